@@ -1,0 +1,26 @@
+# shellcheck shell=bash
+# The one environment file of hydro-nav: source it (scripts do) to get the venv, the colcon
+# workspace and an isolated, local-only ROS 2 graph.
+#   HYDRO_RUN_DIR   folder for this run's logs (default: runs/<timestamp>)
+#   ROS_DOMAIN_ID   kept if set; otherwise derived from the shell's PID (0..101)
+HYDRO_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+export HYDRO_ROOT
+if [ ! -x "$HYDRO_ROOT/.venv/bin/python" ] || [ ! -f "$HYDRO_ROOT/install/setup.bash" ]; then
+  echo "hydro-nav: not set up yet; run scripts/setup.sh first" >&2
+  return 1 2>/dev/null || exit 1
+fi
+# shellcheck disable=SC1091
+. "$HYDRO_ROOT/.venv/bin/activate"
+export AMENT_PREFIX_PATH="$VIRTUAL_ENV"
+# install/setup.bash must come after AMENT_PREFIX_PATH: it prepends the workspace to it.
+_hydro_nounset=0; case $- in *u*) _hydro_nounset=1; set +u;; esac
+# shellcheck disable=SC1091
+. "$HYDRO_ROOT/install/setup.bash"
+[ "$_hydro_nounset" = 1 ] && set -u; unset _hydro_nounset
+export HYDRO_RUN_DIR="${HYDRO_RUN_DIR:-$HYDRO_ROOT/runs/$(date +%Y%m%d-%H%M%S)-$$}"
+export ROS_LOG_DIR="${ROS_LOG_DIR:-$HYDRO_RUN_DIR/ros_log}"
+mkdir -p "$ROS_LOG_DIR"
+export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( $$ % 102 ))}"
+export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
+export PYTHONUNBUFFERED=1

@@ -1,0 +1,75 @@
+"""The semantic class table shared by the simulator, the sensors and the policy.
+
+Class ids are the pixel values of the mono8 images on ``/camera/semantic`` and
+``/bev/semantic``. A real robot's segmentation network must be remapped onto these ids.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class SemanticClass:
+    """One row of the class table: id, name and an RGB colour for pictures."""
+
+    id: int
+    name: str
+    rgb: tuple[int, int, int]
+
+
+CLASSES: tuple[SemanticClass, ...] = (
+    SemanticClass(0, 'unknown', (0, 0, 0)),
+    SemanticClass(1, 'road', (128, 64, 128)),
+    SemanticClass(2, 'sidewalk', (244, 35, 232)),
+    SemanticClass(3, 'crosswalk', (255, 255, 255)),
+    SemanticClass(4, 'building', (70, 70, 70)),
+    SemanticClass(5, 'obstacle', (190, 153, 153)),
+    SemanticClass(6, 'vehicle', (0, 0, 142)),
+    SemanticClass(7, 'pedestrian', (220, 20, 60)),
+    SemanticClass(8, 'agent', (255, 200, 0)),
+    SemanticClass(9, 'goal', (0, 255, 0)),
+    SemanticClass(10, 'sky', (70, 130, 180)),
+    SemanticClass(11, 'vegetation', (107, 142, 35)),
+)
+
+NUM_CLASSES: int = len(CLASSES)
+CLASS_ID: dict[str, int] = {c.name: c.id for c in CLASSES}
+CLASS_NAME: dict[int, str] = {c.id: c.name for c in CLASSES}
+
+#: (NUM_CLASSES, 3) uint8 colour lookup table, indexed by class id.
+PALETTE: np.ndarray = np.array([c.rgb for c in CLASSES], dtype=np.uint8)
+PALETTE.setflags(write=False)
+
+
+def class_id(name: str) -> int:
+    """Return the id of a class by name; raise ValueError naming the known classes."""
+    try:
+        return CLASS_ID[name]
+    except KeyError:
+        raise ValueError(
+            f'unknown semantic class {name!r}; known classes: {", ".join(CLASS_ID)}'
+        ) from None
+
+
+def validate_labels(labels: np.ndarray, what: str = 'label image') -> np.ndarray:
+    """Check that ``labels`` is a uint8 array of known class ids and return it.
+
+    Raises ValueError naming the offending dtype or the unknown ids.
+    """
+    labels = np.asarray(labels)
+    if labels.dtype != np.uint8:
+        raise ValueError(f'{what}: expected dtype uint8 class ids, got {labels.dtype}')
+    if labels.size and int(labels.max()) >= NUM_CLASSES:
+        bad = np.unique(labels[labels >= NUM_CLASSES])
+        raise ValueError(
+            f'{what}: unknown class id(s) {bad.tolist()}; valid ids are 0..{NUM_CLASSES - 1}'
+        )
+    return labels
+
+
+def colorize(labels: np.ndarray) -> np.ndarray:
+    """Map a class-id image (H, W) to an RGB image (H, W, 3) with the class palette."""
+    return PALETTE[validate_labels(labels)]
