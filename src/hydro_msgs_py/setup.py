@@ -16,7 +16,10 @@ setup(
     zip_safe=True,
     maintainer='hydro-nav developers',
     maintainer_email='hydro-nav@users.noreply.github.com',
-    description='The hydro-nav topic contract: topic names, QoS, frames, semantic classes and numpy/ROS/rosbags conversions.',
+    description=(
+        'The hydro-nav topic contract: topic names, QoS, frames, semantic classes and '
+        'numpy/ROS/rosbags conversions.'
+    ),
     license='Apache-2.0',
     extras_require={'test': ['pytest']},
     entry_points={
