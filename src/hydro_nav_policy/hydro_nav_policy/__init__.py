@@ -1,0 +1,1 @@
+"""Hydrodynamics Regularization for Stable-Baselines3 and the crowd-navigation policy."""
