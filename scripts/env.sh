@@ -17,6 +17,12 @@ _hydro_nounset=0; case $- in *u*) _hydro_nounset=1; set +u;; esac
 # shellcheck disable=SC1091
 . "$HYDRO_ROOT/install/setup.bash"
 [ "$_hydro_nounset" = 1 ] && set -u; unset _hydro_nounset
+# There is no `ros2 run` here: put each package's executables (install/<pkg>/lib/<pkg>) on PATH.
+for _hydro_lib in "$HYDRO_ROOT"/install/*/lib/*/; do
+  case ":$PATH:" in *":${_hydro_lib%/}:"*) ;; *) PATH="${_hydro_lib%/}:$PATH";; esac
+done
+unset _hydro_lib
+export PATH
 export HYDRO_RUN_DIR="${HYDRO_RUN_DIR:-$HYDRO_ROOT/runs/$(date +%Y%m%d-%H%M%S)-$$}"
 export ROS_LOG_DIR="${ROS_LOG_DIR:-$HYDRO_RUN_DIR/ros_log}"
 mkdir -p "$ROS_LOG_DIR"

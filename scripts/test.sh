@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# The test command: set up if needed, then ruff, the integration tests (test/) and every
+# package's unit tests through `colcon test`, then one summary line over all of them.
+# Exits non-zero if anything fails, or if any test suite collected no test.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/setup.sh
+# shellcheck disable=SC1091
+. scripts/env.sh
+export OMP_NUM_THREADS="${OMP_NUM_THREADS:-1}"
+results="$HYDRO_RUN_DIR/test-results"
+mkdir -p "$results"
+status=0
+
+echo "[test] ruff check"
+ruff check . || status=1
+
+echo "[test] pytest test/ (integration: real nodes on ROS_DOMAIN_ID=$ROS_DOMAIN_ID)"
+python -m pytest test --junit-xml="$results/integration.xml" -q || status=1
+
+echo "[test] colcon test (unit tests of each package)"
+rm -rf build/*/pytest.xml
+colcon --log-base "$HYDRO_RUN_DIR/colcon_log" test --base-paths src \
+  --return-code-on-test-failure --parallel-workers 2 \
+  --event-handlers console_cohesion+ summary+ || status=1
+
+python scripts/test_summary.py "$results/integration.xml" build/*/pytest.xml || status=1
+exit "$status"

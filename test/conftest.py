@@ -1,0 +1,78 @@
+"""Fixtures for the integration tests: an isolated ROS 2 graph and real node processes."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    if not os.environ.get('AMENT_PREFIX_PATH') or not os.environ.get('COLCON_PREFIX_PATH'):
+        raise pytest.UsageError(
+            'the integration tests need the workspace environment: '
+            'run scripts/test.sh, or `source scripts/env.sh` first')
+
+
+@pytest.fixture
+def ros_env(tmp_path: Path) -> dict[str, str]:
+    """The environment for node processes: a ROS domain of this test run, local only."""
+    env = dict(os.environ)
+    env['ROS_DOMAIN_ID'] = str(1 + (os.getpid() + os.getppid()) % 100)
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    env['ROS_LOG_DIR'] = str(tmp_path / 'ros_log')
+    env['PYTHONUNBUFFERED'] = '1'
+    return env
+
+
+class NodeProcesses:
+    """Starts node executables as real processes and stops them all at teardown."""
+
+    def __init__(self, env: dict[str, str], log_dir: Path) -> None:
+        self.env, self.log_dir = env, log_dir
+        self.procs: list[subprocess.Popen] = []
+
+    def start(self, *argv: str) -> subprocess.Popen:
+        log = open(self.log_dir / f'{Path(argv[0]).name}-{len(self.procs)}.log', 'w+b')  # noqa: SIM115
+        proc = subprocess.Popen(argv, env=self.env, stdout=log, stderr=subprocess.STDOUT,
+                                start_new_session=True)
+        proc.log = log  # type: ignore[attr-defined]
+        self.procs.append(proc)
+        return proc
+
+    @staticmethod
+    def output(proc: subprocess.Popen) -> str:
+        proc.log.flush()  # type: ignore[attr-defined]
+        proc.log.seek(0)  # type: ignore[attr-defined]
+        return proc.log.read().decode(errors='replace')  # type: ignore[attr-defined]
+
+    def stop_all(self) -> None:
+        for proc in self.procs:
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGINT)
+        for proc in self.procs:
+            try:
+                proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
+            proc.log.close()  # type: ignore[attr-defined]
+
+
+@pytest.fixture
+def nodes(ros_env: dict[str, str], tmp_path: Path) -> Iterator[NodeProcesses]:
+    procs = NodeProcesses(ros_env, tmp_path)
+    yield procs
+    procs.stop_all()
+
+
+@pytest.fixture(scope='session')
+def python() -> str:
+    return sys.executable
