@@ -1,0 +1,328 @@
+"""Oriented-box geometry and collision detection (numba), no ROS.
+
+Every body is an oriented box in the plane, packed as one row ``[cx, cy, yaw, hx, hy]``
+(centre, orientation, half depth along the body x axis, half width along body y). A wall
+segment is a box of zero half width (``segments_as_boxes``), so one separating-axis test
+(SAT) covers pedestrian-pedestrian, agent-pedestrian and agent-wall/vehicle contacts.
+
+- ``obb_gap``: signed shape-to-shape distance of two boxes (exact separation distance when
+  apart, minus the smallest SAT penetration depth when overlapping) and the unit normal
+  pointing from the second body to the first. The crowd's social force uses it.
+- ``candidate_pairs``: uniform-grid broad phase (counting sort of cell keys), all pairs of
+  active bodies whose centres are closer than a radius, in a deterministic order.
+- ``swept_hit``: no tunnelling. The relative motion of two bodies over a step is sampled in
+  sub-steps no longer than a fraction of the thinner body's smallest half extent, so that
+  consecutive samples of a box overlap and a thin wall or a fast body cannot slip between
+  two samples.
+- ``crowd_contacts`` / ``first_contact``: the pedestrian-pedestrian pairs in contact during
+  a step, and the agent's first contact against a set of bodies.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+#: Sub-step length for the swept test, as a fraction of the smallest half extent in a pair.
+SWEEP_FRACTION = 0.5
+_EPS = 1e-12
+
+
+def boxes_from_arrays(
+    center: np.ndarray, yaw: np.ndarray, half_extent: np.ndarray
+) -> np.ndarray:
+    """Pack centres (M,2), yaws (M,) and half extents (M,2) into box rows (M,5)."""
+    out = np.empty((center.shape[0], 5), dtype=np.float64)
+    out[:, 0:2] = center
+    out[:, 2] = yaw
+    out[:, 3:5] = half_extent
+    return out
+
+
+def segments_as_boxes(walls: np.ndarray) -> np.ndarray:
+    """Wall segments (W,2,2) as zero-width boxes (W,5) along each segment."""
+    walls = np.asarray(walls, dtype=np.float64).reshape(-1, 2, 2)
+    a, b = walls[:, 0], walls[:, 1]
+    d = b - a
+    out = np.empty((walls.shape[0], 5), dtype=np.float64)
+    out[:, 0:2] = 0.5 * (a + b)
+    out[:, 2] = np.arctan2(d[:, 1], d[:, 0])
+    out[:, 3] = 0.5 * np.hypot(d[:, 0], d[:, 1])
+    out[:, 4] = 0.0
+    return out
+
+
+@njit(cache=True)
+def support(hx: float, hy: float, c: float, s: float, ax: float, ay: float) -> float:
+    """Half length of a box's projection on the unit axis (ax, ay)."""
+    return hx * abs(c * ax + s * ay) + hy * abs(-s * ax + c * ay)
+
+
+@njit(cache=True)
+def _corners(cx: float, cy: float, yaw: float, hx: float, hy: float) -> np.ndarray:
+    """The four corners (4,2) of a box, counter-clockwise."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    out = np.empty((4, 2))
+    sx = (1.0, -1.0, -1.0, 1.0)
+    sy = (1.0, 1.0, -1.0, -1.0)
+    for k in range(4):
+        out[k, 0] = cx + c * hx * sx[k] - s * hy * sy[k]
+        out[k, 1] = cy + s * hx * sx[k] + c * hy * sy[k]
+    return out
+
+
+@njit(cache=True)
+def point_segment(px, py, ax, ay, bx, by):
+    """Squared distance from a point to a segment, and the closest point on it."""
+    dx, dy = bx - ax, by - ay
+    ll = dx * dx + dy * dy
+    t = 0.0
+    if ll > _EPS:
+        t = ((px - ax) * dx + (py - ay) * dy) / ll
+        t = min(1.0, max(0.0, t))
+    qx, qy = ax + t * dx, ay + t * dy
+    return (px - qx) ** 2 + (py - qy) ** 2, qx, qy
+
+
+@njit(cache=True)
+def sat_separation(a: np.ndarray, b: np.ndarray):
+    """Largest separation of boxes ``a`` and ``b`` over the four SAT axes.
+
+    Returns (sep, nx, ny): sep < 0 means overlap with penetration depth -sep along the unit
+    axis (nx, ny), oriented from ``b`` to ``a``.
+    """
+    ca, sa = math.cos(a[2]), math.sin(a[2])
+    cb, sb = math.cos(b[2]), math.sin(b[2])
+    dx, dy = a[0] - b[0], a[1] - b[1]
+    best, bnx, bny = -1e300, 1.0, 0.0
+    for k in range(4):
+        if k == 0:
+            ax, ay = ca, sa
+        elif k == 1:
+            ax, ay = -sa, ca
+        elif k == 2:
+            ax, ay = cb, sb
+        else:
+            ax, ay = -sb, cb
+        proj = dx * ax + dy * ay
+        sep = abs(proj) - support(a[3], a[4], ca, sa, ax, ay) - support(b[3], b[4], cb, sb, ax, ay)
+        if sep > best:
+            best = sep
+            sign = 1.0 if proj >= 0.0 else -1.0
+            bnx, bny = sign * ax, sign * ay
+    return best, bnx, bny
+
+
+@njit(cache=True)
+def obb_overlap(a: np.ndarray, b: np.ndarray) -> bool:
+    """SAT test: True if the two boxes overlap (touching counts as no overlap)."""
+    return sat_separation(a, b)[0] < 0.0
+
+
+@njit(cache=True)
+def obb_gap(a: np.ndarray, b: np.ndarray):
+    """Signed shape-to-shape distance of two boxes and the unit normal from ``b`` to ``a``.
+
+    Apart: the exact Euclidean distance between the two rectangles (closest corner-edge
+    pair) and the direction between the closest points. Overlapping: minus the SAT
+    penetration depth, along the axis of least penetration.
+    """
+    sep, nx, ny = sat_separation(a, b)
+    if sep < 0.0:
+        return sep, nx, ny
+    pa = _corners(a[0], a[1], a[2], a[3], a[4])
+    pb = _corners(b[0], b[1], b[2], b[3], b[4])
+    best = 1e300
+    bx_, by_, qx_, qy_ = 0.0, 0.0, 0.0, 0.0
+    for side in range(2):
+        p = pa if side == 0 else pb
+        q = pb if side == 0 else pa
+        for i in range(4):
+            for k in range(4):
+                k2 = (k + 1) % 4
+                d2, cx, cy = point_segment(p[i, 0], p[i, 1], q[k, 0], q[k, 1], q[k2, 0], q[k2, 1])
+                if d2 < best:
+                    best = d2
+                    if side == 0:
+                        bx_, by_, qx_, qy_ = p[i, 0], p[i, 1], cx, cy
+                    else:
+                        bx_, by_, qx_, qy_ = cx, cy, p[i, 0], p[i, 1]
+    dist = math.sqrt(best)
+    if dist > _EPS:
+        return dist, (bx_ - qx_) / dist, (by_ - qy_) / dist
+    return 0.0, nx, ny
+
+
+@njit(cache=True)
+def candidate_pairs(pos: np.ndarray, active: np.ndarray, radius: float) -> np.ndarray:
+    """All pairs (i, j), i < j, of active bodies with centre distance < ``radius``.
+
+    Uniform grid of cell size >= radius (grown if the occupied extent would need too many
+    cells), counting sort of the cell keys, then a 3x3 cell search per body: O(N) for a
+    bounded density. Deterministic order.
+    """
+    idx = np.nonzero(active)[0]
+    m = idx.shape[0]
+    if m < 2 or radius <= 0.0:
+        return np.empty((0, 2), dtype=np.int64)
+    xmin, ymin = pos[idx[0], 0], pos[idx[0], 1]
+    xmax, ymax = xmin, ymin
+    for a in idx:
+        xmin = min(xmin, pos[a, 0])
+        xmax = max(xmax, pos[a, 0])
+        ymin = min(ymin, pos[a, 1])
+        ymax = max(ymax, pos[a, 1])
+    cell = radius
+    nx = int((xmax - xmin) / cell) + 1
+    ny = int((ymax - ymin) / cell) + 1
+    while nx * ny > 4 * m + 64:
+        cell *= 2.0
+        nx = int((xmax - xmin) / cell) + 1
+        ny = int((ymax - ymin) / cell) + 1
+    ncell = nx * ny
+    cx = np.empty(m, dtype=np.int64)
+    cy = np.empty(m, dtype=np.int64)
+    start = np.zeros(ncell + 1, dtype=np.int64)
+    for k in range(m):
+        a = idx[k]
+        cx[k] = min(nx - 1, int((pos[a, 0] - xmin) / cell))
+        cy[k] = min(ny - 1, int((pos[a, 1] - ymin) / cell))
+        start[cx[k] * ny + cy[k] + 1] += 1
+    for c in range(ncell):
+        start[c + 1] += start[c]
+    fill = start[:-1].copy()
+    members = np.empty(m, dtype=np.int64)
+    for k in range(m):
+        key = cx[k] * ny + cy[k]
+        members[fill[key]] = idx[k]
+        fill[key] += 1
+    r2 = radius * radius
+    cap = 8 * m
+    out = np.empty((cap, 2), dtype=np.int64)
+    n = 0
+    for k in range(m):
+        a = idx[k]
+        for gx in range(max(0, cx[k] - 1), min(nx, cx[k] + 2)):
+            for gy in range(max(0, cy[k] - 1), min(ny, cy[k] + 2)):
+                key = gx * ny + gy
+                for t in range(start[key], start[key + 1]):
+                    b = members[t]
+                    if b <= a:
+                        continue
+                    dx = pos[a, 0] - pos[b, 0]
+                    dy = pos[a, 1] - pos[b, 1]
+                    if dx * dx + dy * dy < r2:
+                        if n == cap:
+                            cap *= 2
+                            grown = np.empty((cap, 2), dtype=np.int64)
+                            grown[:n] = out[:n]
+                            out = grown
+                        out[n, 0] = a
+                        out[n, 1] = b
+                        n += 1
+    return out[:n]
+
+
+@njit(cache=True)
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+@njit(cache=True)
+def _lerp_box(p: np.ndarray, q: np.ndarray, t: float, out: np.ndarray) -> None:
+    out[0] = p[0] + t * (q[0] - p[0])
+    out[1] = p[1] + t * (q[1] - p[1])
+    out[2] = p[2] + t * _wrap(q[2] - p[2])
+    out[3] = p[3] + t * (q[3] - p[3])
+    out[4] = p[4] + t * (q[4] - p[4])
+
+
+@njit(cache=True)
+def swept_hit(a0: np.ndarray, a1: np.ndarray, b0: np.ndarray, b1: np.ndarray) -> float:
+    """Earliest sampled fraction t in (0, 1] of a step at which boxes a and b overlap, or -1.
+
+    Both boxes move linearly from pose 0 to pose 1 (yaw on the short arc). The relative
+    motion, including the sweep of the corners by rotation, is cut into sub-steps no longer
+    than ``SWEEP_FRACTION`` times the smallest non-zero half extent of the pair, so thin or
+    fast bodies cannot pass through each other between samples.
+    """
+    rel = math.hypot((a1[0] - a0[0]) - (b1[0] - b0[0]), (a1[1] - a0[1]) - (b1[1] - b0[1]))
+    rel += abs(_wrap(a1[2] - a0[2])) * math.hypot(a1[3], a1[4])
+    rel += abs(_wrap(b1[2] - b0[2])) * math.hypot(b1[3], b1[4])
+    small = 1e300
+    for v in (a0[3], a0[4], a1[3], a1[4], b0[3], b0[4], b1[3], b1[4]):
+        if v > 1e-6:
+            small = min(small, v)
+    if small == 1e300:
+        small = 1e-3
+    n_sub = max(1, math.ceil(rel / (SWEEP_FRACTION * small)))
+    sa = np.empty(5)
+    sb = np.empty(5)
+    for k in range(1, n_sub + 1):
+        t = k / n_sub
+        _lerp_box(a0, a1, t, sa)
+        _lerp_box(b0, b1, t, sb)
+        if sat_separation(sa, sb)[0] < 0.0:
+            return t
+    return -1.0
+
+
+@njit(cache=True)
+def crowd_contacts(
+    prev: np.ndarray, now: np.ndarray, active: np.ndarray, max_step: float
+) -> np.ndarray:
+    """Pairs (i, j), i < j, of active pedestrians whose boxes overlap during the step.
+
+    ``prev`` and ``now`` are box rows (N,5) at the start and end of the step; ``max_step``
+    bounds any body's displacement in the step (m), which widens the broad phase.
+    """
+    rmax = 0.0
+    for i in range(now.shape[0]):
+        if active[i]:
+            rmax = max(rmax, math.hypot(now[i, 3], now[i, 4]), math.hypot(prev[i, 3], prev[i, 4]))
+    pairs = candidate_pairs(now[:, 0:2], active, 2.0 * rmax + 2.0 * max_step + 1e-9)
+    keep = np.zeros(pairs.shape[0], dtype=np.bool_)
+    for k in range(pairs.shape[0]):
+        i, j = pairs[k, 0], pairs[k, 1]
+        keep[k] = swept_hit(prev[i], now[i], prev[j], now[j]) >= 0.0
+    return pairs[keep]
+
+
+@njit(cache=True)
+def first_contact(
+    a0: np.ndarray, a1: np.ndarray, prev: np.ndarray, now: np.ndarray, active: np.ndarray
+):
+    """The body one box hits first during a step: (index, t) or (-1, -1.0).
+
+    ``a0``/``a1``: the moving box at the start and end of the step; ``prev``/``now``: the
+    other bodies' boxes (M,5) at the start and end (equal for static walls).
+    """
+    best_t, best_k = 2.0, -1
+    ra = max(math.hypot(a0[3], a0[4]), math.hypot(a1[3], a1[4]))
+    da = math.hypot(a1[0] - a0[0], a1[1] - a0[1])
+    for k in range(now.shape[0]):
+        if not active[k]:
+            continue
+        # cull: the centres can come no closer than their end distance minus both moves
+        db = math.hypot(now[k, 0] - prev[k, 0], now[k, 1] - prev[k, 1])
+        rb = max(math.hypot(prev[k, 3], prev[k, 4]), math.hypot(now[k, 3], now[k, 4]))
+        if math.hypot(a1[0] - now[k, 0], a1[1] - now[k, 1]) - da - db > ra + rb:
+            continue
+        t = swept_hit(a0, a1, prev[k], now[k])
+        if 0.0 <= t < best_t:
+            best_t, best_k = t, k
+    if best_k < 0:
+        return -1, -1.0
+    return best_k, best_t
+
+
+def contact_keys(pairs: np.ndarray, n: int) -> np.ndarray:
+    """Sorted int64 keys i*n + j of contact pairs, to tell new contacts from lasting ones."""
+    return np.sort(pairs[:, 0].astype(np.int64) * n + pairs[:, 1])
+
+
+def count_new_contacts(prev_keys: np.ndarray, keys: np.ndarray) -> int:
+    """Number of contacts in ``keys`` that were not in contact in ``prev_keys``."""
+    return int(keys.size - np.count_nonzero(np.isin(keys, prev_keys, assume_unique=True)))

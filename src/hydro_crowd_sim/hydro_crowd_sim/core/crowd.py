@@ -1,0 +1,308 @@
+"""Pedestrians as deformable bodies: a social-force model on oriented boxes (numba).
+
+Helbing & Molnar (1995), "Social force model for pedestrian dynamics", with the repulsion
+evaluated on the actual body shapes rather than on centre distances:
+
+- driving term ``(v0 e - v) / tau`` towards the next waypoint of the pedestrian's route;
+- pedestrian-pedestrian repulsion ``A exp(-g / B) w(phi) n`` where ``g`` is the signed
+  shape-to-shape gap of the two oriented boxes (``collision.obb_gap``; for pairs farther
+  than ``exact_gap_below`` the gap along the centre line, which converges to it), ``n`` the
+  unit normal between the closest points and ``w(phi) = lam + (1 - lam)(1 + cos phi)/2``
+  the anisotropy of Helbing et al. (2000); a linear body-contact term when boxes overlap;
+- the same repulsion from walls (segments), static and dynamic obstacles (boxes), and from
+  the agent when ``react_to_agent`` (people do not walk through the robot);
+- posture: in the free (deformable) mode the torso faces the desired walking direction, so
+  a pedestrian pushed sideways side-steps while facing forward, and turns its shoulders
+  towards a close neighbour it is passing (up to ``shoulder_turn_max``) with a first-order
+  yaw response; the box follows ``posture.posture_box`` (gait and twist). The rigid mode
+  locks the yaw to the velocity heading and the box to ``rest_box`` (paper Sec. IV-B).
+
+Forces are accelerations (m/s^2); integration is semi-implicit Euler with a speed cap
+``max_speed_factor * v0``. Slots with ``reactive = False`` (replayed pedestrians) are not
+integrated but still repel the others. A pedestrian whose ``route_index`` reaches
+``route_len`` has finished its route and stops (``world`` respawns it).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections import namedtuple
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from numba import njit
+
+from hydro_crowd_sim.core.collision import candidate_pairs, obb_gap, point_segment, support
+from hydro_crowd_sim.core.params import bounded, check_ranges, config_dir, load_params
+from hydro_crowd_sim.core.posture import advance_gait, posture_box, twist_of
+from hydro_crowd_sim.core.state import CrowdData
+
+
+@dataclass(frozen=True)
+class CrowdParams:
+    """Social-force and posture parameters (``config/crowd.yaml``)."""
+
+    relaxation_time: float = bounded(0.5, 0.05, 10.0)  # tau, s
+    max_speed_factor: float = bounded(1.3, 1.0, 3.0)  # speed cap / desired speed
+    waypoint_radius: float = bounded(0.5, 0.05, 5.0)  # m, waypoint counts as reached
+    ped_strength: float = bounded(7.0, 0.0, 1000.0)  # A, m/s^2 (H&M: V0/sigma = 2.1/0.3)
+    ped_range: float = bounded(0.3, 0.01, 5.0)  # B, m
+    anisotropy: float = bounded(0.5, 0.0, 1.0)  # lambda: weight of interactions behind
+    contact_stiffness: float = bounded(50.0, 0.0, 200.0)  # 1/s^2 per metre of overlap
+    neighbor_cutoff: float = bounded(2.0, 0.5, 10.0)  # m, centre distance
+    exact_gap_below: float = bounded(1.0, 0.0, 10.0)  # m, exact box distance below this gap
+    wall_strength: float = bounded(20.0, 0.0, 1000.0)  # m/s^2
+    wall_range: float = bounded(0.2, 0.01, 5.0)  # m
+    wall_cutoff: float = bounded(1.5, 0.1, 10.0)  # m, centre-to-wall distance
+    agent_strength: float = bounded(7.0, 0.0, 1000.0)  # m/s^2, repulsion from the agent
+    agent_range: float = bounded(0.3, 0.01, 5.0)  # m
+    shoulder_turn_max: float = bounded(1.3, 0.0, math.pi / 2)  # rad
+    shoulder_turn_gap: float = bounded(0.5, 0.0, 5.0)  # m, gap at which turning starts
+    yaw_time_constant: float = bounded(0.25, 0.01, 10.0)  # s
+    max_yaw_rate: float = bounded(4.0, 0.1, 20.0)  # rad/s
+    stride_length: float = bounded(1.4, 0.2, 3.0)  # m per gait cycle (two steps)
+    stride_depth_gain: float = bounded(0.3, 0.0, 2.0)  # b_x growth at full stride
+    shoulder_narrow: float = bounded(0.15, 0.0, 0.9)  # b_y shrink when fully turned
+    gait_bob: float = bounded(0.03, 0.0, 0.3)  # b_z dip at full stride
+    reference_speed: float = bounded(1.3, 0.1, 5.0)  # m/s, speed of a full stride
+
+    def __post_init__(self) -> None:
+        check_ranges(self, 'CrowdParams.')
+
+    @classmethod
+    def load(cls, path: str | Path | None = None) -> CrowdParams:
+        """Load from YAML (default ``config/crowd.yaml``)."""
+        return load_params(cls, path or config_dir() / 'crowd.yaml')
+
+    def kernel(self) -> tuple:
+        """The parameters as the homogeneous named tuple the numba kernel reads."""
+        return _KernelParams(*(float(getattr(self, f)) for f in _KernelParams._fields))
+
+
+_KernelParams = namedtuple('_KernelParams', [f.name for f in dataclasses.fields(CrowdParams)])
+
+
+def body_boxes(crowd: CrowdData) -> np.ndarray:
+    """The pedestrians' boxes as rows [cx, cy, yaw, b_x/2, b_y/2] (N, 5)."""
+    out = np.empty((crowd.n, 5), dtype=np.float64)
+    out[:, 0:2] = crowd.position
+    out[:, 2] = crowd.yaw
+    out[:, 3:5] = 0.5 * crowd.box[:, 0:2]
+    return out
+
+
+@njit(cache=True)
+def _repulsion(gap: float, strength: float, rng: float, stiffness: float) -> float:
+    """Magnitude of the exponential repulsion plus the body-contact term at a signed gap."""
+    mag = strength * math.exp(-gap / rng)
+    if gap < 0.0:
+        mag -= stiffness * gap
+    return mag
+
+
+@njit(cache=True)
+def _pair_gap(a: np.ndarray, b: np.ndarray, exact_below: float):
+    """Gap and normal (from b to a): exact when close, along the centre line when far."""
+    dx, dy = a[0] - b[0], a[1] - b[1]
+    d = math.hypot(dx, dy)
+    if d > 1e-9:
+        nx, ny = dx / d, dy / d
+    else:
+        nx, ny = 1.0, 0.0
+    g = (
+        d
+        - support(a[3], a[4], math.cos(a[2]), math.sin(a[2]), nx, ny)
+        - support(b[3], b[4], math.cos(b[2]), math.sin(b[2]), nx, ny)
+    )
+    if g < exact_below:
+        return obb_gap(a, b)
+    return g, nx, ny
+
+
+@njit(cache=True)
+def _step_kernel(
+    pos, vel, yaw, yaw_rate, box, rest_box, v0, phase, waypoints, route_len, route_index,
+    active, reactive, statics, agent, agent_on, p, rigid, dt,
+):  # fmt: skip
+    n = pos.shape[0]
+    fx = np.zeros(n)
+    fy = np.zeros(n)
+    ex = np.zeros(n)
+    ey = np.zeros(n)
+    has_goal = np.zeros(n, dtype=np.bool_)
+    near_gap = np.full(n, 1e300)
+    near_x = np.zeros(n)
+    near_y = np.zeros(n)
+    live = active & reactive
+
+    # driving term towards the next waypoint (H&M Eq. 2)
+    for i in range(n):
+        if not live[i]:
+            continue
+        k = route_index[i]
+        d = 0.0
+        while k < route_len[i]:
+            d = math.hypot(waypoints[i, k, 0] - pos[i, 0], waypoints[i, k, 1] - pos[i, 1])
+            if d >= p.waypoint_radius:
+                break
+            k += 1
+        route_index[i] = k
+        if k < route_len[i]:
+            has_goal[i] = True
+            ex[i] = (waypoints[i, k, 0] - pos[i, 0]) / d
+            ey[i] = (waypoints[i, k, 1] - pos[i, 1]) / d
+        fx[i] = (v0[i] * ex[i] - vel[i, 0]) / p.relaxation_time
+        fy[i] = (v0[i] * ey[i] - vel[i, 1]) / p.relaxation_time
+
+    bodies = np.empty((n, 5))
+    for i in range(n):
+        bodies[i, 0] = pos[i, 0]
+        bodies[i, 1] = pos[i, 1]
+        bodies[i, 2] = yaw[i]
+        bodies[i, 3] = 0.5 * box[i, 0]
+        bodies[i, 4] = 0.5 * box[i, 1]
+
+    # the direction a pedestrian looks in, for the anisotropy and the shoulder turn
+    lookx = ex.copy()
+    looky = ey.copy()
+    for i in range(n):
+        if not has_goal[i]:
+            lookx[i] = math.cos(yaw[i])
+            looky[i] = math.sin(yaw[i])
+
+    # pedestrian-pedestrian repulsion on the body shapes (H&M Eq. 3-4, shape gap)
+    lam = p.anisotropy
+    pairs = candidate_pairs(pos, active, p.neighbor_cutoff)
+    for k in range(pairs.shape[0]):
+        i, j = pairs[k, 0], pairs[k, 1]
+        if not (live[i] or live[j]):
+            continue
+        g, nx, ny = _pair_gap(bodies[i], bodies[j], p.exact_gap_below)
+        mag = _repulsion(g, p.ped_strength, p.ped_range, p.contact_stiffness)
+        cos_i = -(lookx[i] * nx + looky[i] * ny)  # j seen from i
+        cos_j = lookx[j] * nx + looky[j] * ny
+        wi = lam + (1.0 - lam) * 0.5 * (1.0 + cos_i)
+        wj = lam + (1.0 - lam) * 0.5 * (1.0 + cos_j)
+        fx[i] += mag * wi * nx
+        fy[i] += mag * wi * ny
+        fx[j] -= mag * wj * nx
+        fy[j] -= mag * wj * ny
+        if cos_i > 0.0 and g < near_gap[i]:
+            near_gap[i], near_x[i], near_y[i] = g, -nx, -ny
+        if cos_j > 0.0 and g < near_gap[j]:
+            near_gap[j], near_x[j], near_y[j] = g, nx, ny
+
+    # the agent as one more body to avoid and pass
+    if agent_on:
+        for i in range(n):
+            if not live[i]:
+                continue
+            if math.hypot(pos[i, 0] - agent[0], pos[i, 1] - agent[1]) > p.neighbor_cutoff:
+                continue
+            g, nx, ny = _pair_gap(bodies[i], agent, p.exact_gap_below)
+            mag = _repulsion(g, p.agent_strength, p.agent_range, p.contact_stiffness)
+            cos_i = -(lookx[i] * nx + looky[i] * ny)
+            wi = lam + (1.0 - lam) * 0.5 * (1.0 + cos_i)
+            fx[i] += mag * wi * nx
+            fy[i] += mag * wi * ny
+            if cos_i > 0.0 and g < near_gap[i]:
+                near_gap[i], near_x[i], near_y[i] = g, -nx, -ny
+
+    # walls (segments) and obstacles (boxes), isotropic (H&M Eq. 5)
+    for w in range(statics.shape[0]):
+        c, s = math.cos(statics[w, 2]), math.sin(statics[w, 2])
+        ax = statics[w, 0] - c * statics[w, 3]
+        ay = statics[w, 1] - s * statics[w, 3]
+        bx = statics[w, 0] + c * statics[w, 3]
+        by = statics[w, 1] + s * statics[w, 3]
+        slack = statics[w, 4]
+        for i in range(n):
+            if not live[i]:
+                continue
+            d2, _, _ = point_segment(pos[i, 0], pos[i, 1], ax, ay, bx, by)
+            if d2 > (p.wall_cutoff + slack) ** 2:
+                continue
+            g, nx, ny = obb_gap(bodies[i], statics[w])
+            mag = _repulsion(g, p.wall_strength, p.wall_range, p.contact_stiffness)
+            fx[i] += mag * nx
+            fy[i] += mag * ny
+
+    # integrate, then posture
+    for i in range(n):
+        if not live[i]:
+            continue
+        old_yaw = yaw[i]
+        vx = vel[i, 0] + fx[i] * dt
+        vy = vel[i, 1] + fy[i] * dt
+        speed = math.hypot(vx, vy)
+        vmax = p.max_speed_factor * v0[i]
+        if speed > vmax:
+            vx *= vmax / speed
+            vy *= vmax / speed
+            speed = vmax
+        vel[i, 0] = vx
+        vel[i, 1] = vy
+        pos[i, 0] += vx * dt
+        pos[i, 1] += vy * dt
+        phase[i] = advance_gait(phase[i], speed, p.stride_length, dt)
+        if rigid:
+            if speed > 1e-6:
+                yaw[i] = math.atan2(vy, vx)
+            yaw_rate[i] = ((yaw[i] - old_yaw + math.pi) % (2.0 * math.pi) - math.pi) / dt
+            box[i, 0] = rest_box[i, 0]
+            box[i, 1] = rest_box[i, 1]
+            box[i, 2] = rest_box[i, 2]
+            continue
+        target = math.atan2(looky[i], lookx[i])
+        if near_gap[i] < p.shoulder_turn_gap:
+            urgency = 1.0 - max(near_gap[i], 0.0) / p.shoulder_turn_gap
+            side = lookx[i] * near_y[i] - looky[i] * near_x[i]
+            target += (1.0 if side >= 0.0 else -1.0) * p.shoulder_turn_max * urgency
+        err = (target - old_yaw + math.pi) % (2.0 * math.pi) - math.pi
+        rate = min(p.max_yaw_rate, max(-p.max_yaw_rate, err / p.yaw_time_constant))
+        if abs(rate * dt) > abs(err):
+            rate = err / dt
+        yaw[i] = (old_yaw + rate * dt + math.pi) % (2.0 * math.pi) - math.pi
+        yaw_rate[i] = rate
+        tw = twist_of(yaw[i], vx, vy, p.reference_speed)
+        bx, by, bz = posture_box(
+            rest_box[i, 0], rest_box[i, 1], rest_box[i, 2], speed, phase[i], tw,
+            p.reference_speed, p.stride_depth_gain, p.shoulder_narrow, p.gait_bob,
+        )  # fmt: skip
+        box[i, 0] = bx
+        box[i, 1] = by
+        box[i, 2] = bz
+
+
+_NO_AGENT = np.zeros(5)
+_NO_STATICS = np.zeros((0, 5))
+
+
+def step_crowd(
+    crowd: CrowdData,
+    params: CrowdParams,
+    dt: float,
+    statics: np.ndarray | None = None,
+    agent_box: np.ndarray | None = None,
+    rigid: bool = False,
+    kernel_params: tuple | None = None,
+) -> None:
+    """Advance the reactive, active pedestrians by ``dt`` seconds, in place.
+
+    ``statics``: wall segments and obstacles as box rows (S, 5) (``collision.
+    segments_as_boxes`` / ``boxes_from_arrays``); ``agent_box``: the agent's box row (5,)
+    when pedestrians react to it, else None; ``rigid``: lock yaw to heading, box to rest.
+    ``kernel_params``: ``params.kernel()`` cached by the caller (saves a few microseconds).
+    """
+    if not dt > 0.0:
+        raise ValueError(f'dt: must be > 0, got {dt}')
+    _step_kernel(
+        crowd.position, crowd.velocity, crowd.yaw, crowd.yaw_rate, crowd.box, crowd.rest_box,
+        crowd.desired_speed, crowd.gait_phase, crowd.waypoints, crowd.route_len,
+        crowd.route_index, crowd.active, crowd.reactive,
+        _NO_STATICS if statics is None else statics,
+        _NO_AGENT if agent_box is None else agent_box, agent_box is not None,
+        kernel_params or params.kernel(), bool(rigid), float(dt),
+    )  # fmt: skip
