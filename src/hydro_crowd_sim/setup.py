@@ -16,7 +16,10 @@ setup(
     zip_safe=True,
     maintainer='hydro-nav developers',
     maintainer_email='hydro-nav@users.noreply.github.com',
-    description='The hydro-nav crowd simulator: deformable pedestrians, a humanoid agent, road scenarios and semantic sensors (core without ROS), and its ROS 2 node.',
+    description=(
+        'The hydro-nav crowd simulator: deformable pedestrians, a humanoid agent, road '
+        'scenarios and semantic sensors (core without ROS), and its ROS 2 node.'
+    ),
     license='Apache-2.0',
     extras_require={'test': ['pytest']},
     entry_points={

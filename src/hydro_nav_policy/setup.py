@@ -16,7 +16,10 @@ setup(
     zip_safe=True,
     maintainer='hydro-nav developers',
     maintainer_email='hydro-nav@users.noreply.github.com',
-    description='Hydrodynamics Regularization for Stable-Baselines3, the crowd-navigation Gymnasium env, the feature extractor, and the policy and trainer ROS 2 nodes.',
+    description=(
+        'Hydrodynamics Regularization for Stable-Baselines3, the crowd-navigation '
+        'Gymnasium env, the feature extractor, and the policy and trainer ROS 2 nodes.'
+    ),
     license='Apache-2.0',
     extras_require={'test': ['pytest']},
     entry_points={
