@@ -29,8 +29,10 @@ if [ "$(cat install/.hydro-build 2>/dev/null)" != "$build_hash" ]; then
   # shellcheck disable=SC1091
   . .venv/bin/activate
   export AMENT_PREFIX_PATH="$VIRTUAL_ENV"
+  # colcon warns that the venv has no local_setup files: true and harmless, so filtered out
   colcon --log-base log build --symlink-install --base-paths src \
-    --event-handlers console_direct- summary+ >/dev/null
+    --event-handlers console_direct- summary+ 2>&1 >/dev/null \
+    | { grep -v "doesn't contain any 'local_setup" || true; } >&2
   echo "$build_hash" > install/.hydro-build
 else
   echo "[setup] workspace build up to date"

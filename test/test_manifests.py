@@ -12,10 +12,8 @@ import importlib
 import re
 import sys
 import xml.etree.ElementTree as ET
-from pathlib import Path
 
 import pytest
-
 from conftest import REPO
 
 PACKAGES = sorted(p.parent.name for p in (REPO / 'src').glob('*/package.xml'))

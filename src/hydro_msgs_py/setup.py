@@ -26,6 +26,7 @@ setup(
         'console_scripts': [
             'contract_demo_publisher = hydro_msgs_py.contract_demo:main_publisher',
             'contract_check = hydro_msgs_py.contract_demo:main_check',
+            'bag_recorder = hydro_msgs_py.recorder:main',
         ],
     },
 )

@@ -1,0 +1,56 @@
+"""The bag recorder: real processes, a readable bag after a signal, no lost messages."""
+
+from __future__ import annotations
+
+import shutil
+import signal
+import time
+
+import pytest
+from conftest import REPO
+
+from hydro_msgs_py import convert, topics
+from hydro_msgs_py.bag import bag_topics, read_bag
+
+
+def wait_for_output(nodes, proc, text: str, timeout: float = 30.0) -> None:
+    deadline = time.monotonic() + timeout
+    while text not in nodes.output(proc):
+        assert proc.poll() is None, nodes.output(proc)
+        assert time.monotonic() < deadline, f'no {text!r} in: {nodes.output(proc)}'
+        time.sleep(0.05)
+
+
+@pytest.mark.parametrize(('storage', 'sig'), [('mcap', signal.SIGINT),
+                                              ('sqlite3', signal.SIGTERM)])
+def test_recording_survives_a_signal_and_loses_nothing(nodes, python, tmp_path, storage, sig):
+    bag = tmp_path / 'bag'
+    publisher = nodes.start(shutil.which('contract_demo_publisher'), '--ros-args',
+                            '-p', 'rate_hz:=50.0', '-p', 'seed:=3')
+    recorder = nodes.start(python, str(REPO / 'scripts' / 'record_bag.py'), str(bag),
+                           '--storage', storage)
+    wait_for_output(nodes, recorder, 'recording 10 topics')
+    # wait until the recorder has matched the publisher (the checker sees the same graph)
+    checker = nodes.start(shutil.which('contract_check'), '--topics', topics.SIM_STEP,
+                          '--count', '50', '--timeout', '40')
+    assert checker.wait(timeout=60) == 0, nodes.output(checker)
+    recorder.send_signal(sig)
+    assert recorder.wait(timeout=20) == 0, nodes.output(recorder)
+    assert 'bag closed' in nodes.output(recorder)
+    assert publisher.poll() is None
+
+    counts = bag_topics(bag)
+    assert set(counts) == {t.name for t in topics.CONTRACT}
+    steps = [convert.step_from_msg(m.msg).step for m in read_bag(bag, [topics.SIM_STEP])]
+    assert len(steps) >= 50
+    assert steps == list(range(steps[0], steps[0] + len(steps))), 'a /sim/step was lost'
+    stamps = [convert.image_from_msg(m.msg).stamp_ns
+              for m in read_bag(bag, [topics.CAMERA_SEMANTIC])]
+    assert len(stamps) >= 40 and stamps == sorted(stamps)
+
+
+def test_recorder_rejects_unknown_topic_without_type(nodes, python, tmp_path):
+    recorder = nodes.start(python, str(REPO / 'scripts' / 'record_bag.py'),
+                           str(tmp_path / 'bag'), '--topics', '/not_contract')
+    assert recorder.wait(timeout=30) == 1
+    assert 'give it as NAME:pkg/msg/Type' in nodes.output(recorder)
