@@ -8,7 +8,8 @@ evaluated on the actual body shapes rather than on centre distances:
   shape-to-shape gap of the two oriented boxes (``collision.obb_gap``; for pairs farther
   than ``exact_gap_below`` the gap along the centre line, which converges to it), ``n`` the
   unit normal between the closest points and ``w(phi) = lam + (1 - lam)(1 + cos phi)/2``
-  the anisotropy of Helbing et al. (2000); a linear body-contact term when boxes overlap;
+  the anisotropy of Helbing et al. (2000), phi the angle between the looking direction and
+  the neighbour's centre; a linear body-contact term when boxes overlap;
 - the same repulsion from walls (segments), static and dynamic obstacles (boxes), and from
   the agent when ``react_to_agent`` (people do not walk through the robot);
 - posture: in the free (deformable) mode the torso faces the desired walking direction, so
@@ -103,14 +104,19 @@ def _repulsion(gap: float, strength: float, rng: float, stiffness: float) -> flo
 
 
 @njit(cache=True)
+def _unit(x: float, y: float):
+    """(x, y) normalized; (1, 0) for a zero vector."""
+    d = math.hypot(x, y)
+    if d > 1e-9:
+        return x / d, y / d
+    return 1.0, 0.0
+
+
+@njit(cache=True)
 def _pair_gap(a: np.ndarray, b: np.ndarray, exact_below: float):
     """Gap and normal (from b to a): exact when close, along the centre line when far."""
-    dx, dy = a[0] - b[0], a[1] - b[1]
-    d = math.hypot(dx, dy)
-    if d > 1e-9:
-        nx, ny = dx / d, dy / d
-    else:
-        nx, ny = 1.0, 0.0
+    d = math.hypot(a[0] - b[0], a[1] - b[1])
+    nx, ny = _unit(a[0] - b[0], a[1] - b[1])
     g = (
         d
         - support(a[3], a[4], math.cos(a[2]), math.sin(a[2]), nx, ny)
@@ -124,7 +130,7 @@ def _pair_gap(a: np.ndarray, b: np.ndarray, exact_below: float):
 @njit(cache=True)
 def _step_kernel(
     pos, vel, yaw, yaw_rate, box, rest_box, v0, phase, waypoints, route_len, route_index,
-    active, reactive, statics, agent, agent_on, p, rigid, dt,
+    active, reactive, statics, n_always, gated, agent, agent_on, p, rigid, dt,
 ):  # fmt: skip
     n = pos.shape[0]
     fx = np.zeros(n)
@@ -181,8 +187,9 @@ def _step_kernel(
             continue
         g, nx, ny = _pair_gap(bodies[i], bodies[j], p.exact_gap_below)
         mag = _repulsion(g, p.ped_strength, p.ped_range, p.contact_stiffness)
-        cos_i = -(lookx[i] * nx + looky[i] * ny)  # j seen from i
-        cos_j = lookx[j] * nx + looky[j] * ny
+        ux, uy = _unit(pos[i, 0] - pos[j, 0], pos[i, 1] - pos[j, 1])
+        cos_i = -(lookx[i] * ux + looky[i] * uy)  # where j is seen from i
+        cos_j = lookx[j] * ux + looky[j] * uy
         wi = lam + (1.0 - lam) * 0.5 * (1.0 + cos_i)
         wj = lam + (1.0 - lam) * 0.5 * (1.0 + cos_j)
         fx[i] += mag * wi * nx
@@ -190,9 +197,9 @@ def _step_kernel(
         fx[j] -= mag * wj * nx
         fy[j] -= mag * wj * ny
         if cos_i > 0.0 and g < near_gap[i]:
-            near_gap[i], near_x[i], near_y[i] = g, -nx, -ny
+            near_gap[i], near_x[i], near_y[i] = g, -ux, -uy
         if cos_j > 0.0 and g < near_gap[j]:
-            near_gap[j], near_x[j], near_y[j] = g, nx, ny
+            near_gap[j], near_x[j], near_y[j] = g, ux, uy
 
     # the agent as one more body to avoid and pass
     if agent_on:
@@ -203,14 +210,16 @@ def _step_kernel(
                 continue
             g, nx, ny = _pair_gap(bodies[i], agent, p.exact_gap_below)
             mag = _repulsion(g, p.agent_strength, p.agent_range, p.contact_stiffness)
-            cos_i = -(lookx[i] * nx + looky[i] * ny)
+            ux, uy = _unit(pos[i, 0] - agent[0], pos[i, 1] - agent[1])
+            cos_i = -(lookx[i] * ux + looky[i] * uy)
             wi = lam + (1.0 - lam) * 0.5 * (1.0 + cos_i)
             fx[i] += mag * wi * nx
             fy[i] += mag * wi * ny
             if cos_i > 0.0 and g < near_gap[i]:
-                near_gap[i], near_x[i], near_y[i] = g, -nx, -ny
+                near_gap[i], near_x[i], near_y[i] = g, -ux, -uy
 
-    # walls (segments) and obstacles (boxes), isotropic (H&M Eq. 5)
+    # walls (segments) and obstacles (boxes), isotropic (H&M Eq. 5); rows from n_always on
+    # (gates of closed crosswalks) only for the pedestrians marked in ``gated``
     for w in range(statics.shape[0]):
         c, s = math.cos(statics[w, 2]), math.sin(statics[w, 2])
         ax = statics[w, 0] - c * statics[w, 3]
@@ -219,7 +228,7 @@ def _step_kernel(
         by = statics[w, 1] + s * statics[w, 3]
         slack = statics[w, 4]
         for i in range(n):
-            if not live[i]:
+            if not live[i] or (w >= n_always and not gated[i]):
                 continue
             d2, _, _ = point_segment(pos[i, 0], pos[i, 1], ax, ay, bx, by)
             if d2 > (p.wall_cutoff + slack) ** 2:
@@ -278,6 +287,7 @@ def _step_kernel(
 
 _NO_AGENT = np.zeros(5)
 _NO_STATICS = np.zeros((0, 5))
+_NO_GATED = np.zeros(0, dtype=bool)
 
 
 def step_crowd(
@@ -288,6 +298,8 @@ def step_crowd(
     agent_box: np.ndarray | None = None,
     rigid: bool = False,
     kernel_params: tuple | None = None,
+    gates: np.ndarray | None = None,
+    gated: np.ndarray | None = None,
 ) -> None:
     """Advance the reactive, active pedestrians by ``dt`` seconds, in place.
 
@@ -295,14 +307,23 @@ def step_crowd(
     segments_as_boxes`` / ``boxes_from_arrays``); ``agent_box``: the agent's box row (5,)
     when pedestrians react to it, else None; ``rigid``: lock yaw to heading, box to rest.
     ``kernel_params``: ``params.kernel()`` cached by the caller (saves a few microseconds).
+    ``gates`` (G, 5): walls that act only on the pedestrians where ``gated`` (N,) is True
+    (closed crosswalks, for the people not already on them).
     """
     if not dt > 0.0:
         raise ValueError(f'dt: must be > 0, got {dt}')
+    rows = _NO_STATICS if statics is None else statics
+    n_always = rows.shape[0]
+    if gates is not None and len(gates):
+        rows = np.concatenate([rows, gates])
+        if gated is None or gated.shape != (crowd.n,):
+            raise ValueError('gated: a (N,) bool mask is required with gates')
+    else:
+        gated = _NO_GATED
     _step_kernel(
         crowd.position, crowd.velocity, crowd.yaw, crowd.yaw_rate, crowd.box, crowd.rest_box,
         crowd.desired_speed, crowd.gait_phase, crowd.waypoints, crowd.route_len,
-        crowd.route_index, crowd.active, crowd.reactive,
-        _NO_STATICS if statics is None else statics,
+        crowd.route_index, crowd.active, crowd.reactive, rows, n_always, gated,
         _NO_AGENT if agent_box is None else agent_box, agent_box is not None,
         kernel_params or params.kernel(), bool(rigid), float(dt),
     )  # fmt: skip
