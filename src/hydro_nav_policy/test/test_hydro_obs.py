@@ -1,0 +1,89 @@
+"""The hidden "hydro" observation key and the extractor that ignores it."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch as th
+
+from hydro_nav_policy.hydro_obs import (
+    HYDRO_KEY,
+    HydroCombinedExtractor,
+    HydroObsLayout,
+    build_hydro_obs,
+    eigenvector_centrality,
+)
+from hydro_nav_policy.hydrodynamics import Perception, velocity_terms
+
+BOX0 = np.array([0.3, 0.5, 1.7])
+BOX1 = np.array([0.4, 0.6, 1.7])
+
+
+def _perception(pos, rel_yaw, mask=None) -> Perception:
+    pos = np.asarray(pos, dtype=float)
+    n = len(pos)
+    return Perception(
+        agent_box_prev=BOX0, agent_box=BOX1, agent_velocity=np.array([1.0, 0.2, 0.0]),
+        agent_yaw_rate=0.4, dt=0.5, ped_position=pos, ped_velocity=np.zeros((n, 2)),
+        ped_box=np.tile(BOX0, (n, 1)), ped_rel_yaw=np.asarray(rel_yaw, dtype=float),
+        ped_mask=np.ones(n, bool) if mask is None else np.asarray(mask),
+    )
+
+
+def test_layout():
+    lay = HydroObsLayout(3)
+    assert lay.size == 22
+    assert (lay.rel_yaw, lay.distance, lay.mask, lay.centrality) == (
+        slice(10, 13), slice(13, 16), slice(16, 19), slice(19, 22))
+    assert lay.space().shape == (22,)
+    with pytest.raises(ValueError, match="k "):
+        HydroObsLayout(0)
+
+
+def test_build_keeps_k_nearest_valid_and_pads():
+    lay = HydroObsLayout(3)
+    p = _perception([[3.0, 4.0], [0.0, 1.0], [0.0, -2.0], [0.5, 0.0]], [0.1, 0.2, 7.0, 0.4],
+                    mask=[True, True, True, False])
+    h = build_hydro_obs(p, lay)
+    assert h.dtype == np.float32 and lay.space().contains(h)
+    np.testing.assert_allclose(h[lay.terms], np.concatenate(velocity_terms(
+        BOX0, BOX1, p.agent_velocity, 0.4, 0.5)), rtol=1e-6)
+    assert h[lay.dt] == pytest.approx(0.5)
+    np.testing.assert_allclose(h[lay.distance], [1.0, 2.0, 5.0])
+    np.testing.assert_allclose(h[lay.rel_yaw], [0.2, 7.0 - 2 * np.pi, 0.1], rtol=1e-6)
+    np.testing.assert_allclose(h[lay.mask], [1, 1, 1])
+    h1 = build_hydro_obs(_perception([[0.0, 2.0]], [0.3]), lay)
+    np.testing.assert_allclose(h1[lay.mask], [1, 0, 0])
+    np.testing.assert_allclose(h1[lay.distance], [2.0, 1.0, 1.0])
+    np.testing.assert_allclose(h1[lay.centrality][1:], [0, 0])
+
+
+def test_build_rejects_non_finite_valid_rows():
+    with pytest.raises(ValueError, match="finite"):
+        build_hydro_obs(_perception([[np.nan, 0.0]], [0.0]), HydroObsLayout(2))
+
+
+def test_eigenvector_centrality_by_hand():
+    # Agent alone with one pedestrian: two nodes, one edge, equal centrality.
+    np.testing.assert_allclose(eigenvector_centrality(np.array([[2.0, 0.0]])), [1.0, 1.0])
+    # Symmetric pair at (+-1, 0): adjacency [[0, 1, 1], [1, 0, 1/2], [1, 1/2, 0]]. With the
+    # eigenvector (x, 1, 1): 2 = lambda x and x + 1/2 = lambda, so x^2 + x/2 - 2 = 0,
+    # x = (-1/2 + sqrt(33/4)) / 2; scaled to a maximum of 1: (1, 1/x, 1/x).
+    c = eigenvector_centrality(np.array([[1.0, 0.0], [-1.0, 0.0]]))
+    x = (-0.5 + np.sqrt(8.25)) / 2
+    np.testing.assert_allclose(c, [1.0, 1 / x, 1 / x])
+
+
+def test_extractor_ignores_hydro_key():
+    space = gym.spaces.Dict({
+        "features": gym.spaces.Box(-1, 1, shape=(5,)),
+        HYDRO_KEY: HydroObsLayout(2).space(),
+    })
+    ext = HydroCombinedExtractor(space)
+    assert ext.features_dim == 5
+    obs = {"features": th.randn(4, 5), HYDRO_KEY: th.randn(4, 18)}
+    out1 = ext(obs)
+    out2 = ext({**obs, HYDRO_KEY: th.randn(4, 18) * 100})
+    assert th.equal(out1, out2)
+    th.testing.assert_close(out1, obs["features"])
+    with pytest.raises(ValueError, match="no key other"):
+        HydroCombinedExtractor(gym.spaces.Dict({HYDRO_KEY: HydroObsLayout(2).space()}))
