@@ -27,6 +27,16 @@ export HYDRO_RUN_DIR="${HYDRO_RUN_DIR:-$HYDRO_ROOT/runs/$(date +%Y%m%d-%H%M%S)-$
 export ROS_LOG_DIR="${ROS_LOG_DIR:-$HYDRO_RUN_DIR/ros_log}"
 mkdir -p "$ROS_LOG_DIR"
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
-export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( $$ % 102 ))}"
+# A ROS domain no other hydro-nav run on this machine holds: lock files in /tmp, the lock
+# (fd 9) held as long as this shell and its children live. Set ROS_DOMAIN_ID to choose one.
+if [ -z "${ROS_DOMAIN_ID:-}" ]; then
+  mkdir -p /tmp/hydro-nav-domains
+  for _hydro_try in $(seq 0 101); do
+    _hydro_id=$(( (_hydro_try + $$) % 101 + 1 ))
+    exec 9>"/tmp/hydro-nav-domains/$_hydro_id.lock"
+    if flock -n 9; then export ROS_DOMAIN_ID=$_hydro_id; break; fi
+  done
+  unset _hydro_try _hydro_id
+fi
 export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
 export PYTHONUNBUFFERED=1

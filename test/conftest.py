@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import fcntl
 import os
 import signal
 import subprocess
@@ -21,11 +22,32 @@ def pytest_configure(config: pytest.Config) -> None:
             'run scripts/test.sh, or `source scripts/env.sh` first')
 
 
+DOMAIN_LOCKS = Path('/tmp/hydro-nav-domains')
+
+
+@pytest.fixture(scope='session')
+def ros_domain() -> Iterator[int]:
+    """A ROS domain id no other hydro-nav run on this machine holds (see scripts/env.sh)."""
+    DOMAIN_LOCKS.mkdir(exist_ok=True)
+    for attempt in range(101):
+        domain = (attempt + os.getpid()) % 101 + 1
+        lock = open(DOMAIN_LOCKS / f'{domain}.lock', 'w')  # noqa: SIM115
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            lock.close()
+            continue
+        yield domain
+        lock.close()
+        return
+    raise RuntimeError('all ROS domain ids 1..101 are held by other hydro-nav runs')
+
+
 @pytest.fixture
-def ros_env(tmp_path: Path) -> dict[str, str]:
-    """The environment for node processes: a ROS domain of this test run, local only."""
+def ros_env(tmp_path: Path, ros_domain: int) -> dict[str, str]:
+    """The environment for node processes: this test run's ROS domain, local only."""
     env = dict(os.environ)
-    env['ROS_DOMAIN_ID'] = str(1 + (os.getpid() + os.getppid()) % 100)
+    env['ROS_DOMAIN_ID'] = str(ros_domain)
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     env['ROS_LOG_DIR'] = str(tmp_path / 'ros_log')
     env['PYTHONUNBUFFERED'] = '1'

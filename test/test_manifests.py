@@ -32,15 +32,22 @@ ROSDEP_KEYS = {
     'gymnasium': 'python3-gymnasium-pip',
     'rosbags': 'python3-rosbags-pip',
 }
+INTERFACE_NAME = re.compile(r'^(\w+)/(?:msg|srv|action)/\w+$')
 ROS_PACKAGE = re.compile(r'^(rclpy|rcl_interfaces|builtin_interfaces|hydro_\w+|\w+_msgs|\w+_srvs)$')
 
 
 def imported_modules(package: str) -> set[str]:
-    """Top-level names imported by the package's modules (tests excluded)."""
+    """Top-level names imported by the package's modules (tests excluded).
+
+    Message types named as strings ('pkg/msg/Type', resolved at run time) count as imports.
+    """
     names: set[str] = set()
     for path in (REPO / 'src' / package / package).rglob('*.py'):
         for node in ast.walk(ast.parse(path.read_text(), str(path))):
-            if isinstance(node, ast.Import):
+            if isinstance(node, ast.Constant) and isinstance(node.value, str):
+                if match := INTERFACE_NAME.match(node.value):
+                    names.add(match.group(1))
+            elif isinstance(node, ast.Import):
                 names.update(a.name.split('.')[0] for a in node.names)
             elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
                 names.add(node.module.split('.')[0])

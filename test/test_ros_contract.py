@@ -16,7 +16,7 @@ def executable(name: str) -> str:
 
 def test_checker_receives_and_decodes_every_contract_topic(nodes):
     publisher = nodes.start(executable('contract_demo_publisher'), '--ros-args', '-p', 'seed:=7')
-    checker = nodes.start(executable('contract_check'), '--expect-demo', '7', '--count', '5',
+    checker = nodes.start(executable('contract_check'), '--expect-demo', '7', '--count', '20',
                           '--timeout', '40')
     assert checker.wait(timeout=60) == 0, nodes.output(checker)
     report = nodes.output(checker)

@@ -14,7 +14,6 @@ import argparse
 import math
 import sys
 import time
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -89,22 +88,31 @@ def encode_frame(frame: dict[str, Any]) -> dict[str, Any]:
     }
 
 
-#: topic -> decoder returning (stamp_ns or None, comparable value)
-DECODERS: dict[str, Callable[[Any], tuple[int | None, Any]]] = {
-    topics.PEDESTRIANS: lambda m: (convert.time_to_stamp(m.header.stamp),
-                                   np.array([[p.position.x, p.position.y] for p in m.poses])),
-    topics.BOXES: lambda m: (lambda p: (p.stamp_ns, p.box))(convert.pedestrians_from_markers(m)),
-    topics.CAMERA_SEMANTIC: lambda m: (lambda i: (i.stamp_ns, i.labels))(
-        convert.image_from_msg(m, topic=topics.CAMERA_SEMANTIC)),
-    topics.BEV_SEMANTIC: lambda m: (lambda i: (i.stamp_ns, i.labels))(
-        convert.image_from_msg(m, topic=topics.BEV_SEMANTIC)),
-    topics.ODOM: lambda m: (lambda o: (o.stamp_ns, o.velocity))(convert.odometry_from_msg(m)),
-    topics.GOAL_POSE: lambda m: (None, convert.goal_from_msg(m).position),
-    topics.CMD_VEL: lambda m: (None, convert.command_from_msg(m).as_array()),
-    topics.PREDICTION: convert.prediction_from_msg,
-    topics.SIM_STEP: lambda m: (lambda s: (s.stamp_ns, s.reward))(convert.step_from_msg(m)),
-    topics.CLOCK: lambda m: (convert.clock_from_msg(m), convert.clock_from_msg(m)),
-}
+def decode(topic: str, msg: Any) -> tuple[int | None, Any]:
+    """Decode a contract message: (its stamp or None, the part the checker compares)."""
+    if topic == topics.PEDESTRIANS:
+        poses = [convert.pose_xy_yaw(p, f'{topic}.poses[{i}]') for i, p in enumerate(msg.poses)]
+        return convert.time_to_stamp(msg.header.stamp), np.array(poses).reshape(-1, 3)[:, :2]
+    if topic == topics.BOXES:
+        peds = convert.pedestrians_from_markers(msg)
+        return peds.stamp_ns, peds.box
+    if topic in (topics.CAMERA_SEMANTIC, topics.BEV_SEMANTIC):
+        image = convert.image_from_msg(msg, topic=topic)
+        return image.stamp_ns, image.labels
+    if topic == topics.ODOM:
+        odom = convert.odometry_from_msg(msg)
+        return odom.stamp_ns, odom.velocity
+    if topic == topics.GOAL_POSE:
+        return None, convert.goal_from_msg(msg).position
+    if topic == topics.CMD_VEL:
+        return None, convert.command_from_msg(msg).as_array()
+    if topic == topics.PREDICTION:
+        return convert.prediction_from_msg(msg)
+    if topic == topics.SIM_STEP:
+        signal = convert.step_from_msg(msg)
+        return signal.stamp_ns, signal.reward
+    stamp = convert.clock_from_msg(msg)
+    return stamp, stamp
 
 
 def expected_value(seed: int, topic: str, stamp: int | None) -> Any | None:
@@ -172,7 +180,7 @@ class ContractChecker(Node):
 
     def on_message(self, topic: str, msg: Any) -> None:
         try:
-            stamp, value = DECODERS[topic](msg)
+            stamp, value = decode(topic, msg)
             if self.expect_seed is not None:
                 expected = expected_value(self.expect_seed, topic, stamp)
                 if expected is not None and not np.array_equal(value, expected):

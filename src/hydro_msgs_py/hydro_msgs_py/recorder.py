@@ -85,7 +85,8 @@ class BagRecorder(Node):
     def destroy_node(self) -> None:
         self.writer.close()
         counts = ', '.join(f'{t} {n}' for t, n in self.writer.counts.items())
-        self.get_logger().info(f'bag closed: {self.writer.path} ({counts})')
+        # printed, not logged: after a signal the context (and so /rosout) is already down
+        print(f'bag closed: {self.writer.path} ({counts})', flush=True)
         super().destroy_node()
 
 

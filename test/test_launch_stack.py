@@ -1,0 +1,110 @@
+"""The plain-Python launcher: graph readiness, prefixes, signals, required nodes, remaps."""
+
+from __future__ import annotations
+
+import signal
+import sys
+import time
+
+from conftest import REPO
+
+from hydro_msgs_py import topics
+from hydro_msgs_py.bag import bag_topics
+
+LAUNCH = str(REPO / 'scripts' / 'launch_stack.py')
+
+
+def launch(nodes, python, *args: str, run_dir=None):
+    if run_dir is not None:
+        nodes.env['HYDRO_RUN_DIR'] = str(run_dir)
+    return nodes.start(python, LAUNCH, *args)
+
+
+def wait_for(nodes, proc, text: str, timeout: float = 40.0) -> None:
+    deadline = time.monotonic() + timeout
+    while text not in nodes.output(proc):
+        assert proc.poll() is None, nodes.output(proc)
+        assert time.monotonic() < deadline, nodes.output(proc)
+        time.sleep(0.05)
+
+
+def write(tmp_path, text: str):
+    path = tmp_path / 'stack.yaml'
+    path.write_text(text)
+    return str(path)
+
+
+def test_contract_demo_stack_runs_until_the_checker_ends(nodes, python, tmp_path):
+    proc = launch(nodes, python, str(REPO / 'config' / 'launch' / 'contract_demo.yaml'),
+                  '--set', 'seed=2', '--until', 'check', run_dir=tmp_path)
+    assert proc.wait(timeout=90) == 0, nodes.output(proc)
+    out = nodes.output(proc)
+    assert 'graph connected after' in out
+    assert '[check] ' in out and '[demo] ' not in out.replace('started demo', '')
+    assert 'contract check passed' in out
+    assert '[launch] recorder exited with 0' in out
+    assert set(bag_topics(tmp_path / 'bag')) == {t.name for t in topics.CONTRACT}
+
+
+def test_a_dead_required_node_stops_the_stack(nodes, python, tmp_path):
+    path = write(tmp_path, f"""
+nodes:
+  - name: demo
+    cmd: [contract_demo_publisher]
+  - name: crasher
+    cmd: [{sys.executable}, -c, "import time, sys; time.sleep(1.0); sys.exit(3)"]
+""")
+    proc = launch(nodes, python, path)
+    assert proc.wait(timeout=60) == 3, nodes.output(proc)
+    out = nodes.output(proc)
+    assert 'required node crasher exited with 3: stopping the stack' in out
+    assert '[launch] demo exited with 0' in out
+
+
+def test_signals_are_forwarded_and_everything_stops_cleanly(nodes, python, tmp_path):
+    path = write(tmp_path, """
+nodes:
+  - name: demo
+    cmd: [contract_demo_publisher]
+  - name: check
+    cmd: [contract_check, --topics, /clock, --count, "100000", --timeout, "600"]
+connected:
+  - {topic: /clock, publishers: 1, subscribers: 1}
+""")
+    proc = launch(nodes, python, path)
+    wait_for(nodes, proc, 'graph connected after')
+    proc.send_signal(signal.SIGTERM)
+    assert proc.wait(timeout=30) == 0, nodes.output(proc)
+    out = nodes.output(proc)
+    assert 'signal received: stopping the stack' in out
+    assert '[launch] demo exited with 0' in out
+
+
+def test_ros_args_pass_through_to_every_node(nodes, python, tmp_path):
+    path = write(tmp_path, """
+nodes:
+  - name: demo
+    cmd: [contract_demo_publisher]
+  - name: check
+    cmd: [contract_check, --topics, /clock, --timeout, "30"]
+    required: false
+connected:
+  - {topic: /remapped_clock, publishers: 1, subscribers: 1}
+connect_timeout: 30
+""")
+    proc = launch(nodes, python, path, '--until', 'check', '--ros-args', '-r',
+                  '/clock:=/remapped_clock')
+    assert proc.wait(timeout=60) == 0, nodes.output(proc)
+    assert 'graph connected after' in nodes.output(proc)
+
+
+def test_bad_launch_files_fail_with_the_key(nodes, python, tmp_path):
+    proc = launch(nodes, python, write(tmp_path, 'nodes: []\nnodez: 1\n'))
+    assert proc.wait(timeout=30) == 1
+    assert "unknown key(s) ['nodez']" in nodes.output(proc)
+    proc = launch(nodes, python, write(tmp_path, 'nodes:\n  - {name: a, cmd: x}\n'))
+    assert proc.wait(timeout=30) == 1
+    assert 'nodes[0].cmd: expected a non-empty list of strings' in nodes.output(proc)
+    proc = launch(nodes, python, write(tmp_path, 'nodes:\n  - {name: a, cmd: ["${nope}"]}\n'))
+    assert proc.wait(timeout=30) == 1
+    assert 'unknown variable ${nope}' in nodes.output(proc)
