@@ -1,0 +1,79 @@
+"""Small 2-D geometry helpers shared by the world modules (numpy, vectorized)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def points_in_polygon(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
+    """(N,) bool: even-odd rule point-in-polygon test of ``points`` (N, 2) in ``poly`` (V, 2)."""
+    x, y = points[:, 0:1], points[:, 1:2]
+    x1, y1 = poly[:, 0], poly[:, 1]
+    x2, y2 = np.roll(x1, -1), np.roll(y1, -1)
+    crosses = (y1 > y) != (y2 > y)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        xint = x1 + (y - y1) * (x2 - x1) / (y2 - y1)
+    return np.count_nonzero(crosses & (x < xint), axis=1) % 2 == 1
+
+
+def polyline_arclength(points: np.ndarray) -> np.ndarray:
+    """(K,) cumulative arc length of a polyline (K, 2), starting at 0."""
+    seg = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    return np.concatenate([[0.0], np.cumsum(seg)])
+
+
+def point_at_arclength(points: np.ndarray, cum: np.ndarray, s: np.ndarray):
+    """Points (M, 2) and unit tangents (M, 2) at arc lengths ``s`` (M,) along a polyline."""
+    s = np.clip(np.asarray(s, dtype=np.float64), 0.0, cum[-1])
+    k = np.clip(np.searchsorted(cum, s, side='right') - 1, 0, len(points) - 2)
+    seg = points[k + 1] - points[k]
+    length = np.maximum(cum[k + 1] - cum[k], 1e-12)
+    u = ((s - cum[k]) / length)[:, None]
+    tangent = seg / length[:, None]
+    return points[k] + u * seg, tangent
+
+
+def project_on_polyline(points: np.ndarray, cum: np.ndarray, p: np.ndarray) -> float:
+    """Arc length of the point of the polyline nearest to ``p`` (2,)."""
+    a, b = points[:-1], points[1:]
+    ab = b - a
+    t = np.clip(np.einsum('ij,ij->i', p - a, ab) / np.maximum((ab**2).sum(1), 1e-12), 0, 1)
+    d = np.linalg.norm(a + t[:, None] * ab - p, axis=1)
+    k = int(np.argmin(d))
+    return float(cum[k] + t[k] * (cum[k + 1] - cum[k]))
+
+
+def box_corners(center: np.ndarray, yaw: np.ndarray, half: np.ndarray) -> np.ndarray:
+    """(N, 4, 2) corners of oriented boxes: centers (N, 2), yaw (N,), half extents (N, 2)."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    ux = np.stack([c, s], axis=-1) * half[:, 0:1]
+    uy = np.stack([-s, c], axis=-1) * half[:, 1:2]
+    signs = np.array([[1, 1], [-1, 1], [-1, -1], [1, -1]], dtype=np.float64)
+    return (center[:, None, :] + signs[None, :, 0:1] * ux[:, None]
+            + signs[None, :, 1:2] * uy[:, None])
+
+
+def obb_overlap(
+    c1: np.ndarray, yaw1: np.ndarray, h1: np.ndarray,
+    c2: np.ndarray, yaw2: np.ndarray, h2: np.ndarray,
+) -> np.ndarray:
+    """Separating-axis test of oriented boxes, broadcast over leading dims; True = overlap.
+
+    Centers (..., 2), yaws (...), half extents (..., 2) (half depth along yaw, half width).
+    """
+    a1 = np.stack([np.cos(yaw1), np.sin(yaw1)], -1)
+    b1 = np.stack([-np.sin(yaw1), np.cos(yaw1)], -1)
+    a2 = np.stack([np.cos(yaw2), np.sin(yaw2)], -1)
+    b2 = np.stack([-np.sin(yaw2), np.cos(yaw2)], -1)
+    d = c2 - c1
+    separated = np.zeros(np.broadcast_shapes(d.shape[:-1], a1.shape[:-1], a2.shape[:-1]), bool)
+    for axis in (a1, b1, a2, b2):
+        r1 = h1[..., 0] * np.abs((axis * a1).sum(-1)) + h1[..., 1] * np.abs((axis * b1).sum(-1))
+        r2 = h2[..., 0] * np.abs((axis * a2).sum(-1)) + h2[..., 1] * np.abs((axis * b2).sum(-1))
+        separated |= np.abs((axis * d).sum(-1)) > r1 + r2
+    return ~separated
+
+
+def wrap_angle(a: np.ndarray) -> np.ndarray:
+    """Angles wrapped to [-pi, pi)."""
+    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi

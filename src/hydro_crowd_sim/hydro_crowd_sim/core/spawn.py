@@ -1,0 +1,354 @@
+"""Spawning pedestrians at a density without overlap, with routes; respawning them.
+
+Density rho is pedestrians per m^2 of walkable area: n = round(rho * S_ped) (paper Sec.
+IV-B). Road worlds use a jittered grid: sites at spacing s = sqrt(A_inner / n) over S_ped
+eroded by the largest box's circumradius (so every box lies inside S_ped at any yaw), n sites
+drawn without replacement, each moved by at most s/2 - r_i. Neighbouring sites are then
+tested as oriented boxes (separating axes); an overlapping pair turns to the grid axes, where
+boxes no wider than the spacing cannot overlap. The smallest spacing is the widest rest box,
+which sets the most pedestrians that fit; a larger n is an error naming both. All vectorized:
+2000 pedestrians in a few tens of milliseconds.
+
+Routes follow the walk graph: the nearest visible node, then the shortest path to a random
+portal, each waypoint moved within its node's jitter radius. Open-space scenarios draw
+starts and goals as CrowdNav does, rejecting overlapping candidates.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from .geometry2d import obb_overlap
+from .state import CrowdData
+from .traffic import crossing_allowed
+
+if TYPE_CHECKING:
+    from .scenario import Scenario
+
+GRID_AXES = np.array([0.0, 0.5 * np.pi, np.pi, -0.5 * np.pi])
+CANDIDATES = 16  # per respawned pedestrian
+OPEN_ATTEMPTS = 200  # candidate draws per pedestrian in open space
+SPACING_MARGIN = 0.01  # m added to the widest box for the smallest grid spacing
+KEEP_CLEAR_RADIUS = 1.5  # m around keep_clear points (the agent) when respawning
+
+
+def pedestrian_count(scenario: Scenario, density: float | None, n: int | None = None) -> int:
+    """n = round(density * S_ped); open space falls back to its CrowdNav N."""
+    if n is not None:
+        if n < 0:
+            raise ValueError(f'number of pedestrians must be >= 0, got {n}')
+        return int(n)
+    if density is None:
+        if scenario.default_n:
+            return scenario.default_n
+        raise ValueError(f'{scenario.name}: give a density (pedestrians per m^2)')
+    if not np.isfinite(density) or density < 0:
+        raise ValueError(f'density must be a finite number >= 0, got {density}')
+    return round(float(density) * scenario.walkable_area)
+
+
+def draw_bodies(scenario: Scenario, n: int, rng: np.random.Generator):
+    """Rest boxes (n, 3) and desired speeds (n,) from the scenario's pedestrian ranges."""
+    spec = scenario.pedestrians
+    box = np.stack([rng.uniform(*spec.depth, n), rng.uniform(*spec.width, n),
+                    rng.uniform(*spec.height, n)], axis=1)
+    return box, rng.uniform(*spec.speed, n)
+
+
+def spawn_crowd(
+    scenario: Scenario,
+    density: float | None,
+    rng: np.random.Generator,
+    max_waypoints: int = 8,
+    n: int | None = None,
+) -> CrowdData:
+    """A crowd of round(density * S_ped) (or ``n``) non-overlapping pedestrians with routes."""
+    if scenario.crowd_layout == 'replay':
+        return scenario.replay.crowd(max_waypoints)
+    count = pedestrian_count(scenario, density, n)
+    crowd = CrowdData.empty(count, max_waypoints)
+    if count == 0:
+        return crowd
+    box, speed = draw_bodies(scenario, count, rng)
+    if scenario.crowd_layout == 'graph':
+        pos, yaw, wps, lens = _spawn_on_grid(scenario, box, rng, max_waypoints, density)
+    else:
+        pos, yaw, wps, lens = _spawn_open(scenario, box, rng, max_waypoints)
+    crowd.position[:] = pos
+    crowd.yaw[:] = yaw
+    crowd.box[:] = box
+    crowd.rest_box[:] = box
+    crowd.desired_speed[:] = speed
+    crowd.gait_phase[:] = rng.uniform(0, 2 * np.pi, count)
+    crowd.waypoints[:] = wps
+    crowd.route_len[:] = lens
+    crowd.track_id[:] = np.arange(count)
+    crowd.active[:] = True
+    return crowd
+
+
+def _grid_sites(scenario: Scenario, inner: np.ndarray, spacing: float, offset: np.ndarray):
+    """Integer grid indices (M, 2) and centres (M, 2) of the grid sites on the inner mask."""
+    lm = scenario.label_map
+    x0, y0, x1, y1 = scenario.bounds
+    gx = np.arange(int((x1 - x0 - offset[0]) / spacing) + 1)
+    gy = np.arange(int((y1 - y0 - offset[1]) / spacing) + 1)
+    ij = np.stack(np.meshgrid(gx, gy, indexing='ij'), -1).reshape(-1, 2)
+    pts = np.array([x0, y0]) + offset + ij * spacing
+    row, col, inside = lm.cells(pts)
+    keep = inside & inner[row, col]
+    return ij[keep], pts[keep]
+
+
+def _spawn_on_grid(scenario, box, rng, max_waypoints, density):
+    n = len(box)
+    lm = scenario.label_map
+    inner = scenario.spawn_mask
+    area_inner = float(inner.sum()) * lm.resolution**2
+    s_min = scenario.pedestrians.width[1] + SPACING_MARGIN
+    offset = rng.uniform(0.0, 1.0, 2)
+    cap_ij, _ = _grid_sites(scenario, inner, s_min, offset * s_min)
+    if n > len(cap_ij):
+        rho = 'n' if density is None else f'density {density}'
+        raise ValueError(
+            f'{scenario.name}: {rho} needs {n} pedestrians on S_ped = '
+            f'{scenario.walkable_area:.1f} m^2, but at most {len(cap_ij)} fit without overlap '
+            f'(max density {len(cap_ij) / scenario.walkable_area:.2f} per m^2)')
+    spacing = max(np.sqrt(area_inner / n), s_min)
+    for _ in range(60):
+        ij, sites = _grid_sites(scenario, inner, spacing, offset * spacing)
+        if len(sites) >= n:
+            break
+        spacing = max(s_min, spacing * min(0.98, np.sqrt(max(len(sites), 1) / n)))
+    else:  # pragma: no cover - the capacity check above guarantees the s_min grid fits
+        raise RuntimeError('grid spacing search did not converge')
+    pick = rng.permutation(len(sites))[:n]
+    ij, pos = ij[pick], sites[pick].copy()
+    radius = 0.5 * np.hypot(box[:, 0], box[:, 1])
+    amp = np.maximum(0.5 * spacing - radius, 0.0)[:, None]
+    moved = pos + rng.uniform(-1, 1, (n, 2)) * amp
+    row, col, inside = lm.cells(moved)
+    ok = inside & inner[row, col]
+    pos[ok] = moved[ok]
+    wps, lens = graph_routes(scenario, pos, rng, max_waypoints)
+    yaw = _heading_to(pos, wps) + rng.normal(0.0, 0.15, n)
+    _separate_neighbours(ij, pos, yaw, box)
+    return pos, yaw, wps, lens
+
+
+def _separate_neighbours(ij, pos, yaw, box) -> None:
+    """Turn overlapping neighbours (oriented boxes) to the nearest grid axis, in place."""
+    key = ij[:, 0] * 1_000_003 + ij[:, 1]
+    order = np.argsort(key)
+    skey = key[order]
+    pairs = []
+    for dx, dy in ((1, 0), (0, 1), (1, 1), (1, -1)):
+        k = np.searchsorted(skey, key + dx * 1_000_003 + dy)
+        k = np.minimum(k, len(skey) - 1)
+        hit = skey[k] == key + dx * 1_000_003 + dy
+        pairs.append(np.stack([np.nonzero(hit)[0], order[k[hit]]], 1))
+    pairs = np.concatenate(pairs)
+    half = 0.5 * box[:, :2]
+    for _ in range(len(GRID_AXES) + 4):
+        a, b = pairs[:, 0], pairs[:, 1]
+        bad = obb_overlap(pos[a], yaw[a], half[a], pos[b], yaw[b], half[b])
+        if not bad.any():
+            return
+        who = np.unique(pairs[bad].ravel())
+        diff = np.abs((yaw[who, None] - GRID_AXES[None] + np.pi) % (2 * np.pi) - np.pi)
+        yaw[who] = GRID_AXES[np.argmin(diff, axis=1)]
+    raise RuntimeError('overlap repair did not converge')  # pragma: no cover
+
+
+def _heading_to(pos: np.ndarray, wps: np.ndarray) -> np.ndarray:
+    """Yaw towards the first waypoint at least 0.3 m away (else the last one)."""
+    d = wps - pos[:, None, :]
+    far = np.linalg.norm(d, axis=2) > 0.3
+    k = np.where(far.any(1), far.argmax(1), wps.shape[1] - 1)
+    v = d[np.arange(len(pos)), k]
+    return np.arctan2(v[:, 1], v[:, 0])
+
+
+def graph_routes(scenario, starts, rng, max_waypoints, start_nodes=None):
+    """Waypoints (n, K, 2) and route lengths (n,): nearest visible node -> random portal."""
+    g = scenario.walk_graph
+    lm = scenario.label_map
+    n = len(starts)
+    if start_nodes is None:
+        d = np.linalg.norm(starts[:, None, :] - g.nodes[None], axis=2)
+        cand = np.argsort(d, axis=1)[:, : min(4, len(g.nodes))]
+        t = np.linspace(0.0, 1.0, 16)[None, None, :, None]
+        seg = starts[:, None, None, :] + t * (g.nodes[cand][:, :, None, :] - starts[:, None,
+                                                                                   None, :])
+        visible = lm.is_walkable(seg.reshape(-1, 2)).reshape(n, cand.shape[1], -1).all(2)
+        first = np.where(visible.any(1), visible.argmax(1), 0)
+        start_nodes = cand[np.arange(n), first]
+    portals = g.portals
+    dest = portals[rng.choice(len(portals), n, p=g.portal_p)]
+    same = dest == start_nodes
+    if same.any():  # already at the drawn portal: go to another one
+        p_other = np.where(portals[None, :] == start_nodes[same][:, None], 0.0, g.portal_p[None])
+        cum = np.cumsum(p_other, axis=1)
+        u = rng.uniform(0, 1, same.sum()) * cum[:, -1]
+        dest[same] = portals[np.minimum((cum < u[:, None]).sum(1), len(portals) - 1)]
+    seq = np.zeros((n, max_waypoints), dtype=np.int64)
+    cur = start_nodes.copy()
+    lens = np.ones(n, dtype=np.int64)
+    seq[:, 0] = cur
+    for k in range(1, max_waypoints):
+        moving = cur != dest
+        cur = np.where(moving, g.next_hop[cur, dest], cur)
+        lens += moving
+        seq[:, k] = cur
+    ang = rng.uniform(0, 2 * np.pi, seq.shape)
+    rad = g.jitter[seq] * np.sqrt(rng.uniform(0, 1, seq.shape))
+    wps = g.nodes[seq] + np.stack([np.cos(ang), np.sin(ang)], -1) * rad[..., None]
+    wps[:] = np.where((np.arange(max_waypoints)[None] < lens[:, None])[..., None], wps,
+                      wps[np.arange(n), lens - 1][:, None, :])
+    return wps, lens
+
+
+def _open_candidates(scenario: Scenario, radius: np.ndarray, rng: np.random.Generator):
+    """CrowdNav start/goal candidates (m, 2) each for pedestrians of circumradius ``radius``."""
+    m = len(radius)
+    size = scenario.open_space_size
+    if scenario.crowd_layout == 'circle':
+        ang = rng.uniform(0, 2 * np.pi, m)
+        noise = rng.uniform(-0.5, 0.5, (m, 2))  # CrowdNav: (rand - 0.5) * v_pref, v_pref = 1
+        start = size * np.stack([np.cos(ang), np.sin(ang)], 1) + noise
+        return start, -start
+    sign = np.where(rng.uniform(0, 1, m) < 0.5, -1.0, 1.0)
+    start = np.stack([rng.uniform(0, 1, m) * size * 0.5 * sign,
+                      (rng.uniform(0, 1, m) - 0.5) * size], 1)
+    goal = np.stack([rng.uniform(0, 1, m) * size * 0.5 * -sign,
+                     (rng.uniform(0, 1, m) - 0.5) * size], 1)
+    return start, goal
+
+
+def _spawn_open(scenario, box, rng, max_waypoints):
+    """CrowdNav-style sequential rejection: a start box must not overlap the boxes placed so
+    far, and start and goal keep clear of the others' goals and of the robot's start/goal."""
+    n = len(box)
+    half = 0.5 * box[:, :2]
+    radius = np.hypot(half[:, 0], half[:, 1])
+    robot = np.stack([scenario.agent_start[:2], scenario.agent_goal])
+    robot_r = 0.5 * float(np.hypot(0.3, 0.5))
+    pos, goal, yaw = np.zeros((n, 2)), np.zeros((n, 2)), np.zeros(n)
+    for i in range(n):
+        s, g = _open_candidates(scenario, np.full(OPEN_ATTEMPTS, radius[i]), rng)
+        y = np.arctan2(g[:, 1] - s[:, 1], g[:, 0] - s[:, 0])
+        ok = np.ones(OPEN_ATTEMPTS, bool)
+        for pt in robot:
+            ok &= np.linalg.norm(s - pt, axis=1) > radius[i] + robot_r
+            ok &= np.linalg.norm(g - pt, axis=1) > radius[i] + robot_r
+        if i:
+            ok &= ~obb_overlap(s[:, None], y[:, None], half[i][None, None], pos[None, :i],
+                               yaw[None, :i], half[None, :i]).any(1)
+            ok &= (np.linalg.norm(g[:, None] - goal[None, :i], axis=2)
+                   > radius[i] + radius[None, :i]).all(1)
+        if not ok.any():
+            raise ValueError(
+                f'{scenario.name}: cannot place pedestrian {i + 1} of {n} without overlap; at '
+                f'most about {i} fit (size {scenario.open_space_size} m)')
+        k = int(np.argmax(ok))
+        pos[i], goal[i], yaw[i] = s[k], g[k], y[k]
+    wps = np.repeat(goal[:, None, :], max_waypoints, axis=1)
+    return pos, yaw, wps, np.ones(n, dtype=np.int64)
+
+
+def respawn(
+    scenario: Scenario,
+    crowd: CrowdData,
+    rng: np.random.Generator,
+    t: float,
+    keep_clear: np.ndarray | None = None,
+) -> np.ndarray:
+    """Respawn, in place, the reactive slots that finished their route, left the bounds, or
+    are inactive; return their indices. Graph worlds: a route that ended short of a portal
+    (truncated to K waypoints) continues from where the pedestrian stands, same track id;
+    everyone else re-enters as a new person (new box, speed and track id) at a free spot,
+    portals first, never on a crosswalk closed at ``t`` and at least 1.5 m from the
+    ``keep_clear`` points (e.g. the agent). A slot with no free spot stays inactive."""
+    if scenario.crowd_layout == 'replay' or crowd.n == 0:
+        return np.zeros(0, dtype=np.int64)
+    x0, y0, x1, y1 = scenario.bounds
+    p = crowd.position
+    outside = (p[:, 0] < x0) | (p[:, 0] > x1) | (p[:, 1] < y0) | (p[:, 1] > y1)
+    done = crowd.reactive & (~crowd.active | outside | (crowd.route_index >= crowd.route_len))
+    idx = np.nonzero(done)[0]
+    if len(idx) == 0:
+        return idx
+    k_max = crowd.waypoints.shape[1]
+    renew = idx
+    if scenario.crowd_layout == 'graph':
+        g = scenario.walk_graph
+        last = crowd.waypoints[idx, np.maximum(crowd.route_len[idx] - 1, 0)]
+        gap = np.linalg.norm(last[:, None] - g.nodes[g.portals][None], axis=2)
+        at_portal = (gap <= g.jitter[g.portals][None] + 1e-6).any(1)
+        cont = crowd.active[idx] & ~outside[idx] & ~at_portal
+        if cont.any():
+            c = idx[cont]
+            wps, lens = graph_routes(scenario, p[c], rng, k_max)
+            crowd.waypoints[c], crowd.route_len[c], crowd.route_index[c] = wps, lens, 0
+        renew = idx[~cont]
+    for i in renew:
+        _renew_one(scenario, crowd, int(i), rng, t, keep_clear)
+    return idx
+
+
+def _renew_one(scenario, crowd, i, rng, t, keep_clear) -> None:
+    box, speed = draw_bodies(scenario, 1, rng)
+    r = 0.5 * float(np.hypot(box[0, 0], box[0, 1]))
+    k_max = crowd.waypoints.shape[1]
+    if scenario.crowd_layout == 'graph':
+        g = scenario.walk_graph
+        lm = scenario.label_map
+        half = CANDIDATES // 2
+        which = rng.integers(0, len(g.portals), half)
+        ang = rng.uniform(0, 2 * np.pi, half)
+        rad = g.jitter[g.portals[which]] * np.sqrt(rng.uniform(0, 1, half))
+        at_portal = g.nodes[g.portals[which]] + np.stack([np.cos(ang), np.sin(ang)], 1) * rad[:,
+                                                                                         None]
+        cells = scenario.spawn_cells
+        anywhere = cells[rng.integers(0, len(cells), CANDIDATES - half)]
+        cand = np.concatenate([at_portal, anywhere])
+        row, col, inside = lm.cells(cand)
+        ok = inside & scenario.spawn_mask[row, col]
+        if scenario.crosswalks:
+            on_cw = scenario.on_crosswalk(cand)
+            closed = ~crossing_allowed(scenario, t)
+            ok &= ~((on_cw >= 0) & closed[np.maximum(on_cw, 0)])
+        goals = None
+    else:
+        cand, goals = _open_candidates(scenario, np.full(CANDIDATES, r), rng)
+        ok = np.ones(len(cand), bool)
+    others = crowd.active.copy()
+    others[i] = False
+    if others.any():
+        r_o = 0.5 * np.hypot(crowd.box[others, 0], crowd.box[others, 1])
+        d = np.linalg.norm(cand[:, None] - crowd.position[others][None], axis=2)
+        ok &= (d > r + r_o[None]).all(1)
+    if keep_clear is not None and len(keep_clear):
+        kc = np.asarray(keep_clear, dtype=np.float64).reshape(-1, 2)
+        ok &= (np.linalg.norm(cand[:, None] - kc[None], axis=2) > KEEP_CLEAR_RADIUS).all(1)
+    crowd.active[i] = False
+    if not ok.any():
+        return
+    k = int(np.argmax(ok))
+    pos = cand[k : k + 1]
+    if goals is None:
+        wps, lens = graph_routes(scenario, pos, rng, k_max)
+    else:
+        wps, lens = np.repeat(goals[k][None, None], k_max, axis=1), np.ones(1, np.int64)
+    crowd.position[i] = pos[0]
+    crowd.velocity[i] = 0.0
+    crowd.yaw[i] = _heading_to(pos, wps)[0]
+    crowd.yaw_rate[i] = 0.0
+    crowd.box[i] = crowd.rest_box[i] = box[0]
+    crowd.desired_speed[i] = speed[0]
+    crowd.gait_phase[i] = rng.uniform(0, 2 * np.pi)
+    crowd.waypoints[i], crowd.route_len[i], crowd.route_index[i] = wps[0], lens[0], 0
+    crowd.track_id[i] = int(crowd.track_id.max()) + 1
+    crowd.active[i] = True

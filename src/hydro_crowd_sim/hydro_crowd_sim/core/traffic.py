@@ -1,0 +1,238 @@
+"""Dynamic obstacles: pedestrian signals, vehicles on lanes, the EOA obstacle.
+
+Everything is a deterministic function of (scenario, seed, t): ``start_episode`` draws the
+seeded quantities (vehicle offsets along their lanes, the EOA obstacle's time and place) and
+pre-computes every vehicle's arc length on a fixed 0.05 s grid up to the time limit, so
+``obstacles_at(episode, t)`` is a lookup with linear interpolation, independent of how often
+or in which order it is called.
+
+Vehicles drive at their lane's constant speed, keep a minimum gap to the vehicle ahead, and
+stop with their front at a stop line while its signal group is red (SI). Unsignalized stops do
+not exist: on USI vehicles yield to nobody; on RAB they circulate. Open lanes (``closed:
+false``) carry vehicles in from the map edge and out again over a virtual off-map stretch.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from hydro_msgs_py.classes import CLASS_ID
+
+from .config_check import Node
+from .geometry2d import point_at_arclength, polyline_arclength, project_on_polyline
+from .state import DynamicObstacles
+
+if TYPE_CHECKING:
+    from .scenario import Scenario
+
+TRAFFIC_STEP = 0.05  # s, grid of the pre-computed vehicle motion
+OFF_MAP = 25.0  # m of virtual road after the end of an open lane
+ARC_STEP_DEG = 5.0
+
+
+@dataclass(frozen=True)
+class SignalPlan:
+    """Fixed-time signal plan: a cycle and, per group, its green intervals within the cycle."""
+
+    cycle: float
+    groups: dict[str, np.ndarray]  # name -> (I, 2) [start, end) seconds
+
+    def green(self, group: str, t: float) -> bool:
+        tau = float(t) % self.cycle
+        iv = self.groups[group]
+        return bool(((iv[:, 0] <= tau) & (tau < iv[:, 1])).any())
+
+
+@dataclass(frozen=True)
+class Lane:
+    """A vehicle lane: polyline, constant speed, vehicle count and size, signalized stops."""
+
+    points: np.ndarray  # (P, 2)
+    cum: np.ndarray  # (P,) arc length
+    closed: bool
+    speed: float  # m/s
+    count: int
+    vehicle: np.ndarray  # (3,) length, width, height
+    min_gap: float  # m bumper to bumper
+    stops: tuple[tuple[float, str], ...]  # (arc length of the stop line, signal group)
+
+    @property
+    def period(self) -> float:
+        """Length of the lane's cycle of arc length (with the off-map stretch if open)."""
+        return float(self.cum[-1]) + (0.0 if self.closed else OFF_MAP)
+
+
+def parse_signals(node: Node) -> SignalPlan:
+    node.mapping(['cycle', 'groups'])
+    cycle = node.get('cycle').number(0.0, 3600.0, lo_open=True)
+    groups = {}
+    for name, iv in node.get('groups').items():
+        groups[name] = np.array([x.interval(0.0, cycle) for x in iv.seq(1)], dtype=np.float64)
+    return SignalPlan(cycle, groups)
+
+
+def _lane_path(node: Node) -> np.ndarray:
+    """Polyline from a list of [x, y] points and {arc: {center, radius, from_deg, to_deg}}."""
+    pts: list[np.ndarray] = []
+    for item in node.seq(1):
+        if isinstance(item.value, dict):
+            arc = item.mapping(['arc']).get('arc').mapping(['center', 'radius', 'from_deg',
+                                                             'to_deg'])
+            c, r = arc.get('center').vector(2), arc.get('radius').number(0, lo_open=True)
+            a0, a1 = arc.get('from_deg').number(), arc.get('to_deg').number()
+            n = max(2, int(abs(a1 - a0) / ARC_STEP_DEG) + 1)
+            ang = np.radians(np.linspace(a0, a1, n))
+            pts.extend(c + r * np.stack([np.cos(ang), np.sin(ang)], 1))
+        else:
+            pts.append(item.vector(2))
+    out = np.array(pts, dtype=np.float64)
+    keep = np.concatenate([[True], np.linalg.norm(np.diff(out, axis=0), axis=1) > 1e-9])
+    out = out[keep]
+    if len(out) < 2:
+        raise node.error('a lane path needs at least two distinct points')
+    return out
+
+
+def parse_lanes(node: Node, signals: SignalPlan | None) -> tuple[Lane, ...]:
+    lanes = []
+    for ln in node.seq():
+        ln.mapping(['path', 'closed', 'speed', 'count', 'vehicle', 'min_gap', 'stops'])
+        closed = ln.get('closed', False).boolean()
+        pts = _lane_path(ln.get('path'))
+        if closed and np.linalg.norm(pts[0] - pts[-1]) > 1e-6:
+            pts = np.concatenate([pts, pts[:1]])
+        cum = polyline_arclength(pts)
+        vehicle = ln.get('vehicle', [4.5, 1.8, 1.5]).vector(3)
+        if (vehicle <= 0).any():
+            raise ln.error(f'vehicle sizes must be > 0, got {vehicle.tolist()}', 'vehicle')
+        count = ln.get('count', 1).integer(0, 100)
+        min_gap = ln.get('min_gap', 2.0).number(0.0, 50.0)
+        period = float(cum[-1]) + (0.0 if closed else OFF_MAP)
+        if count * (vehicle[0] + min_gap) > period:
+            raise ln.error(f'{count} vehicles of length {vehicle[0]} m with gap {min_gap} m do '
+                           f'not fit on a lane of {period:.1f} m', 'count')
+        stops = []
+        for st in ln.get('stops', []).seq():
+            st.mapping(['at', 'signal'])
+            group = st.get('signal').string()
+            if signals is None or group not in signals.groups:
+                known = [] if signals is None else sorted(signals.groups)
+                raise st.error(f'unknown signal group {group!r}; groups: {known}', 'signal')
+            stops.append((project_on_polyline(pts, cum, st.get('at').vector(2)), group))
+        lanes.append(Lane(pts, cum, closed, ln.get('speed').number(0.0, 40.0, lo_open=True),
+                          count, vehicle, min_gap, tuple(stops)))
+    return tuple(lanes)
+
+
+@dataclass(frozen=True)
+class Episode:
+    """Seeded dynamic-obstacle plan of one episode (see ``start_episode``)."""
+
+    scenario: Scenario
+    seed: int
+    lane_s: tuple[np.ndarray, ...]  # per lane (T, count) arc length of each vehicle's centre
+    eoa_time: float  # s (inf when the scenario has no EOA obstacle)
+    eoa_center: np.ndarray  # (2,)
+    eoa_yaw: float
+
+
+def _simulate_lane(lane: Lane, signals: SignalPlan | None, s0: np.ndarray, horizon: float):
+    """(T, count) vehicle centre arc lengths on the TRAFFIC_STEP grid, with car following."""
+    n_t = int(np.ceil(horizon / TRAFFIC_STEP)) + 2
+    out = np.zeros((n_t, lane.count))
+    s = s0.copy()
+    period = lane.period
+    half = 0.5 * lane.vehicle[0]
+    step = lane.speed * TRAFFIC_STEP
+    for k in range(n_t):
+        out[k] = s
+        adv = np.full(lane.count, step)
+        if lane.count > 1:
+            order = np.argsort(s)
+            gaps = (np.roll(s[order], -1) - s[order]) % period
+            room = np.maximum(gaps - lane.vehicle[0] - lane.min_gap, 0.0)
+            adv[order] = np.minimum(adv[order], room)
+        t = k * TRAFFIC_STEP
+        for s_stop, group in lane.stops:
+            if signals is not None and not signals.green(group, t):
+                dist = (s_stop - (s + half)) % period
+                adv = np.where(dist < adv, np.maximum(dist - 1e-6, 0.0), adv)
+        s = (s + adv) % period
+    return out
+
+
+def start_episode(scenario: Scenario, seed: int) -> Episode:
+    """Draw the seeded dynamic-obstacle quantities of one episode and pre-compute vehicles."""
+    rng = np.random.default_rng([int(seed), 0x7AFF1C])
+    horizon = scenario.time_limit + 1.0
+    lane_s = []
+    for lane in scenario.lanes:
+        period = lane.period
+        slot = period / max(lane.count, 1)
+        jitter = max(slot - lane.vehicle[0] - lane.min_gap, 0.0)
+        s0 = (rng.uniform(0, period) + slot * np.arange(lane.count)
+              + rng.uniform(0, 1, lane.count) * 0.5 * jitter) % period
+        lane_s.append(_simulate_lane(lane, scenario.signals, s0, horizon))
+    eoa_time, center, yaw = np.inf, np.zeros(2), 0.0
+    if scenario.eoa is not None:
+        eoa_time = float(rng.uniform(*scenario.eoa.appear_time))
+        route = scenario.agent_route
+        cum = polyline_arclength(route)
+        s = rng.uniform(*scenario.eoa.route_fraction) * cum[-1]
+        p, tan = point_at_arclength(route, cum, np.array([s]))
+        center, yaw = p[0], float(np.arctan2(tan[0, 1], tan[0, 0]) + np.pi / 2)
+    return Episode(scenario, int(seed), tuple(lane_s), eoa_time, center, yaw)
+
+
+def obstacles_at(episode: Episode, t: float) -> DynamicObstacles:
+    """Vehicles (M slots, inactive when off the map) and the EOA obstacle (last slot) at t."""
+    sc = episode.scenario
+    n_veh = sum(lane.count for lane in sc.lanes)
+    has_eoa = sc.eoa is not None
+    obs = DynamicObstacles.empty(n_veh + int(has_eoa))
+    k = 0
+    tau = max(float(t), 0.0) / TRAFFIC_STEP
+    for lane, traj in zip(sc.lanes, episode.lane_s, strict=True):
+        if lane.count == 0:
+            continue
+        i = min(int(tau), len(traj) - 2)
+        frac = min(tau - i, 1.0)
+        period = lane.period
+        ds = (traj[i + 1] - traj[i]) % period
+        s = (traj[i] + frac * ds) % period
+        pos, tan = point_at_arclength(lane.points, lane.cum, s)
+        sl = slice(k, k + lane.count)
+        obs.center[sl] = pos
+        obs.yaw[sl] = np.arctan2(tan[:, 1], tan[:, 0])
+        obs.half_extent[sl] = 0.5 * lane.vehicle[:2]
+        obs.height[sl] = lane.vehicle[2]
+        obs.velocity[sl] = tan * (ds / TRAFFIC_STEP)[:, None]
+        obs.semantic[sl] = CLASS_ID['vehicle']
+        obs.active[sl] = s <= lane.cum[-1]
+        k += lane.count
+    if has_eoa:
+        obs.center[k] = episode.eoa_center
+        obs.yaw[k] = episode.eoa_yaw
+        obs.half_extent[k] = 0.5 * sc.eoa.size[:2]
+        obs.height[k] = sc.eoa.size[2]
+        obs.semantic[k] = CLASS_ID['obstacle']
+        obs.active[k] = t >= episode.eoa_time
+    return obs
+
+
+def crossing_allowed(scenario: Scenario, t: float) -> np.ndarray:
+    """(C,) bool per crosswalk: True when pedestrians may enter it (unsignalized: always)."""
+    sig = scenario.signals
+    return np.array(
+        [cw.signal is None or (sig is not None and sig.green(cw.signal, t))
+         for cw in scenario.crosswalks], dtype=bool)
+
+
+def closed_crosswalk_walls(scenario: Scenario, t: float) -> np.ndarray:
+    """(G, 2, 2) gate segments of the crosswalks pedestrians may not enter at t."""
+    allowed = crossing_allowed(scenario, t)
+    gates = [cw.gates for cw, ok in zip(scenario.crosswalks, allowed, strict=True) if not ok]
+    return np.concatenate(gates) if gates else np.zeros((0, 2, 2))

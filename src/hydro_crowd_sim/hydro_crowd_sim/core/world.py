@@ -1,0 +1,475 @@
+"""Road worlds from YAML: semantic layers, walkable area S_ped, walls, crosswalks, walk graph.
+
+A world file (``config/worlds/env<N>.yaml``) holds one *site* per path type (SI, USI, RAB,
+LANE, EOA). A site is a local map: semantic layers painted in file order (later layers cover
+earlier ones: the painter's algorithm), crosswalks, a pedestrian walk graph, vehicle lanes,
+pedestrian signals and the agent's task. Schema (every key is checked; see
+``config/worlds/README.md``)::
+
+    env_id: 1                         dt: 0.1 (s, > 0)       resolution: 0.05 (m per cell)
+    pedestrians: {depth: [a, b], width: [a, b], height: [a, b], speed: [a, b]}
+    sites:
+      SI:
+        bounds: [xmin, ymin, xmax, ymax]
+        layers: [{class: road, rect: [x0, y0, x1, y1]} | {class: c, polygon: [[x, y], ...]}
+                 | {class: c, circle: {center: [x, y], radius: r}}
+                 | {class: c, ring: {center: [x, y], r_in: a, r_out: b}}, ...]
+        crosswalks: [{id: n, rect|polygon: ..., signal: group-name (optional)}, ...]
+        signals: {cycle: 40, groups: {name: [[t0, t1], ...]}}        (optional)
+        lanes: [{path: [[x, y] | {arc: {...}}, ...], closed: false, speed: 6, count: 2,
+                 vehicle: [length, width, height], stops: [{at: [x, y], signal: g}]}]
+        walk_graph: {nodes: {name: [x, y] | [x, y, jitter_radius]}, edges: [[a, b], ...],
+                     portals: [name, ...]}
+        agent: {start: [x, y, yaw], goal: [x, y], route: [[x, y], ...], goal_radius: 0.5,
+                time_limit: 60}
+        eoa: {appear_time: [t0, t1], route_fraction: [f0, f1], size: [l, w, h]}  (EOA)
+
+S_ped (sidewalk + crosswalk cells not covered by buildings, obstacles or vegetation) is
+measured on a raster at ``resolution`` (default 5 cm): a cell belongs to a shape when its
+centre does (exact discs and rings, even-odd test for polygons, slicing for rectangles), and
+the area is the cell count times the cell area: exact for axis-aligned layouts on the grid,
+within a fraction of a percent for curved ones.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import cv2
+import numpy as np
+
+from hydro_msgs_py.classes import CLASS_ID, class_id
+
+from .config_check import ConfigError, Node, load_yaml
+from .geometry2d import points_in_polygon
+from .state import StaticGeometry
+
+if TYPE_CHECKING:
+    from .scenario import Scenario
+
+WALKABLE_CLASSES: tuple[str, ...] = ('sidewalk', 'crosswalk')
+LAYER_CLASSES: tuple[str, ...] = (
+    'road', 'sidewalk', 'crosswalk', 'building', 'obstacle', 'vegetation', 'unknown'
+)
+CIRCLE_SEGMENTS = 180
+
+
+@dataclass(frozen=True)
+class LabelMap:
+    """A top-down raster of class ids; cell (row, col) covers x0 + col*res, y0 + row*res."""
+
+    labels: np.ndarray  # (H, W) uint8, row index grows with y
+    origin: np.ndarray  # (2,) x0, y0 of the lower-left corner
+    resolution: float  # m per cell
+
+    def cells(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(row, col, inside) of world points (N, 2)."""
+        rc = np.floor((points - self.origin) / self.resolution).astype(np.int64)
+        h, w = self.labels.shape
+        inside = (rc[:, 0] >= 0) & (rc[:, 0] < w) & (rc[:, 1] >= 0) & (rc[:, 1] < h)
+        return np.clip(rc[:, 1], 0, h - 1), np.clip(rc[:, 0], 0, w - 1), inside
+
+    def class_at(self, points: np.ndarray) -> np.ndarray:
+        """(N,) uint8 class id under each point; 'unknown' outside the map."""
+        row, col, inside = self.cells(np.asarray(points, dtype=np.float64).reshape(-1, 2))
+        out = self.labels[row, col].copy()
+        out[~inside] = CLASS_ID['unknown']
+        return out
+
+    def walkable(self) -> np.ndarray:
+        """(H, W) bool mask of S_ped."""
+        return np.isin(self.labels, [CLASS_ID[c] for c in WALKABLE_CLASSES])
+
+    def is_walkable(self, points: np.ndarray) -> np.ndarray:
+        """(N,) bool: the points lie on sidewalk or crosswalk."""
+        ids = self.class_at(points)
+        return np.isin(ids, [CLASS_ID[c] for c in WALKABLE_CLASSES])
+
+    def cell_centers(self, mask: np.ndarray) -> np.ndarray:
+        """(M, 2) world coordinates of the centres of the True cells of ``mask``."""
+        rows, cols = np.nonzero(mask)
+        return self.origin + (np.stack([cols, rows], 1) + 0.5) * self.resolution
+
+
+@dataclass(frozen=True)
+class Crosswalk:
+    """A crosswalk polygon, its pedestrian signal group (None: unsignalized) and its gates."""
+
+    id: str
+    polygon: np.ndarray  # (V, 2)
+    signal: str | None
+    gates: np.ndarray  # (G, 2, 2) edges shared with the sidewalk (closed on red)
+
+    def contains(self, points: np.ndarray) -> np.ndarray:
+        return points_in_polygon(np.asarray(points, dtype=np.float64).reshape(-1, 2), self.polygon)
+
+
+@dataclass(frozen=True)
+class WalkGraph:
+    """Pedestrian walk graph: nodes, edges, portals, and all-pairs shortest-path next hops."""
+
+    names: tuple[str, ...]
+    nodes: np.ndarray  # (V, 2)
+    jitter: np.ndarray  # (V,) radius a waypoint may be moved around its node, m
+    edges: np.ndarray  # (E, 2) int
+    portals: np.ndarray  # (P,) int, where pedestrians enter and leave
+    portal_p: np.ndarray  # (P,) probability of each portal as a destination
+    next_hop: np.ndarray  # (V, V) int, next node on a shortest path i -> j
+    dist: np.ndarray  # (V, V) shortest path length
+
+    def path(self, i: int, j: int) -> list[int]:
+        """Node indices of a shortest path from i to j (both included)."""
+        out = [i]
+        while out[-1] != j:
+            out.append(int(self.next_hop[out[-1], j]))
+        return out
+
+
+@dataclass(frozen=True)
+class PedestrianSpec:
+    """Ranges the pedestrians' rest boxes and desired speeds are drawn from (uniform)."""
+
+    depth: tuple[float, float] = (0.22, 0.32)  # b_x, m
+    width: tuple[float, float] = (0.40, 0.52)  # b_y, m
+    height: tuple[float, float] = (1.55, 1.90)  # b_z, m
+    speed: tuple[float, float] = (1.0, 1.5)  # m/s
+
+    @property
+    def max_radius(self) -> float:
+        """Circumscribed radius of the largest possible rest box."""
+        return 0.5 * float(np.hypot(self.depth[1], self.width[1]))
+
+
+@dataclass(frozen=True)
+class EoaSpec:
+    """The Emergency Obstacle Avoidance obstacle: when and where on the agent route it appears."""
+
+    appear_time: tuple[float, float]  # s, uniform
+    route_fraction: tuple[float, float]  # of the agent route's length, uniform
+    size: np.ndarray  # (3,) length (across the route), width (along), height
+
+
+def parse_pedestrians(node: Node) -> PedestrianSpec:
+    """PedestrianSpec from a ``pedestrians:`` mapping (all keys optional)."""
+    node.mapping(['depth', 'width', 'height', 'speed'])
+    d = PedestrianSpec()
+    return PedestrianSpec(
+        depth=node.get('depth', list(d.depth)).interval(0.05, 1.0),
+        width=node.get('width', list(d.width)).interval(0.05, 1.5),
+        height=node.get('height', list(d.height)).interval(0.3, 2.5),
+        speed=node.get('speed', list(d.speed)).interval(0.0, 3.0),
+    )
+
+
+@dataclass(frozen=True)
+class Shape:
+    """A layer shape: its outline polygon (V, 2) and, for discs and rings, the exact circle."""
+
+    polygon: np.ndarray
+    center: np.ndarray | None = None  # disc / ring
+    r_in: float = 0.0
+    r_out: float = 0.0
+
+    def mask(self, centers_x: np.ndarray, centers_y: np.ndarray) -> np.ndarray:
+        """(H, W) bool: which cell centres (x along columns, y along rows) the shape covers."""
+        if self.center is not None:
+            d2 = (centers_x[None, :] - self.center[0]) ** 2 + (centers_y[:, None]
+                                                               - self.center[1]) ** 2
+            return (d2 < self.r_out**2) & (d2 >= self.r_in**2)
+        lo, hi = self.polygon.min(0), self.polygon.max(0)
+        out = np.zeros((len(centers_y), len(centers_x)), bool)
+        cols = np.nonzero((centers_x >= lo[0]) & (centers_x < hi[0]))[0]
+        rows = np.nonzero((centers_y >= lo[1]) & (centers_y < hi[1]))[0]
+        if not len(cols) or not len(rows):
+            return out
+        sub = out[rows[0] : rows[-1] + 1, cols[0] : cols[-1] + 1]
+        if len(self.polygon) == 4 and _axis_aligned(self.polygon):
+            sub[:] = True
+        else:
+            gx, gy = np.meshgrid(centers_x[cols], centers_y[rows])
+            pts = np.stack([gx.ravel(), gy.ravel()], 1)
+            sub[:] = points_in_polygon(pts, self.polygon).reshape(sub.shape)
+        return out
+
+
+def _axis_aligned(poly: np.ndarray) -> bool:
+    d = np.diff(np.concatenate([poly, poly[:1]]), axis=0)
+    return bool(np.all((np.abs(d[:, 0]) < 1e-12) | (np.abs(d[:, 1]) < 1e-12)))
+
+
+def parse_shape(node: Node) -> Shape:
+    """One shape entry: exactly one of rect / polygon / circle / ring."""
+    kinds = [k for k in ('rect', 'polygon', 'circle', 'ring') if node.has(k)]
+    if len(kinds) != 1:
+        raise node.error('expected exactly one of rect, polygon, circle, ring')
+    kind = kinds[0]
+    sub = node.get(kind)
+    if kind == 'rect':
+        x0, y0, x1, y1 = sub.vector(4)
+        if x1 <= x0 or y1 <= y0:
+            raise sub.error(f'expected [xmin, ymin, xmax, ymax] with max > min, got {sub.value}')
+        return Shape(np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]]))
+    if kind == 'polygon':
+        return Shape(sub.points(3))
+    ang = np.linspace(0, 2 * np.pi, CIRCLE_SEGMENTS, endpoint=False)
+    unit = np.stack([np.cos(ang), np.sin(ang)], 1)
+    if kind == 'circle':
+        sub.mapping(['center', 'radius'])
+        c, r = sub.get('center').vector(2), sub.get('radius').number(0, lo_open=True)
+        return Shape(c + r * unit, c, 0.0, r)
+    sub.mapping(['center', 'r_in', 'r_out'])
+    c = sub.get('center').vector(2)
+    r_in = sub.get('r_in').number(0, lo_open=True)
+    r_out = sub.get('r_out').number(r_in, lo_open=True)
+    return Shape(c + r_out * unit, c, r_in, r_out)
+
+
+def rasterize(bounds: np.ndarray, res: float, layers: list[tuple[int, Shape]]) -> LabelMap:
+    """LabelMap of the layers (class id, shape) painted in order over 'unknown'; a cell takes
+    the class of the last shape containing its centre."""
+    origin = bounds[:2].astype(np.float64)
+    w = round((bounds[2] - bounds[0]) / res)
+    h = round((bounds[3] - bounds[1]) / res)
+    cx = origin[0] + (np.arange(w) + 0.5) * res
+    cy = origin[1] + (np.arange(h) + 0.5) * res
+    labels = np.full((h, w), CLASS_ID['unknown'], np.uint8)
+    for cid, shape in layers:
+        labels[shape.mask(cx, cy)] = cid
+    labels.setflags(write=False)
+    return LabelMap(labels, origin, res)
+
+
+def eroded_walkable(label_map: LabelMap, radius: float) -> np.ndarray:
+    """(H, W) bool: S_ped eroded by ``radius`` (a disc of that radius centred there fits)."""
+    k = int(np.ceil(radius / label_map.resolution))
+    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * k + 1, 2 * k + 1))
+    mask = label_map.walkable().astype(np.uint8)
+    return cv2.erode(mask, kernel, borderValue=0).astype(bool)
+
+
+def wall_segments(label_map: LabelMap, simplify_px: float = 1.0) -> StaticGeometry:
+    """Wall segments around S_ped from the raster's contours, each tagged with the class of the
+    non-walkable side (road kerb, building face, obstacle edge, 'unknown' at the map edge)."""
+    mask = label_map.walkable().astype(np.uint8)
+    mask = np.pad(mask, 1)  # walkable cells on the map edge get a closing wall
+    contours, _ = cv2.findContours(mask, cv2.RETR_LIST, cv2.CHAIN_APPROX_NONE)
+    segs = []
+    for cnt in contours:
+        if len(cnt) < 2:
+            continue
+        poly = cv2.approxPolyDP(cnt, simplify_px, True)[:, 0, :].astype(np.float64)
+        if len(poly) < 2:
+            continue
+        # contour points are boundary cells (padded): cell centre in world coordinates
+        pts = label_map.origin + (poly - 1 + 0.5) * label_map.resolution
+        segs.append(np.stack([pts, np.roll(pts, -1, axis=0)], axis=1))
+    if not segs:
+        return StaticGeometry(np.zeros((0, 2, 2)), np.zeros(0, np.uint8))
+    walls = np.concatenate(segs)
+    walls = walls[np.linalg.norm(walls[:, 1] - walls[:, 0], axis=1) > 1e-9]
+    return StaticGeometry(walls, _outer_class(label_map, walls))
+
+
+def _outer_class(label_map: LabelMap, walls: np.ndarray) -> np.ndarray:
+    """Class id of the non-walkable side of each wall (probed 1.5 cells off its midpoint)."""
+    mid = walls.mean(axis=1)
+    d = walls[:, 1] - walls[:, 0]
+    n = np.stack([-d[:, 1], d[:, 0]], 1) / np.linalg.norm(d, axis=1, keepdims=True)
+    off = 1.5 * label_map.resolution
+    a, b = label_map.class_at(mid + off * n), label_map.class_at(mid - off * n)
+    walk = [CLASS_ID[c] for c in WALKABLE_CLASSES]
+    return np.where(np.isin(a, walk), b, a).astype(np.uint8)
+
+
+def _crosswalk_gates(label_map: LabelMap, poly: np.ndarray) -> np.ndarray:
+    """Edges of a crosswalk polygon whose outside neighbour is sidewalk (where people enter)."""
+    edges = np.stack([poly, np.roll(poly, -1, axis=0)], axis=1)
+    mid = edges.mean(axis=1)
+    d = edges[:, 1] - edges[:, 0]
+    n = np.stack([-d[:, 1], d[:, 0]], 1) / np.linalg.norm(d, axis=1, keepdims=True)
+    off = 2.0 * label_map.resolution
+    outside = np.where(points_in_polygon(mid + off * n, poly)[:, None], -n, n)
+    return edges[label_map.class_at(mid + off * outside) == CLASS_ID['sidewalk']]
+
+
+def _segment_walkable(label_map: LabelMap, a: np.ndarray, b: np.ndarray) -> bool:
+    n = max(2, int(np.ceil(np.linalg.norm(b - a) / label_map.resolution)) + 1)
+    t = np.linspace(0, 1, n)[:, None]
+    return bool(label_map.is_walkable(a + t * (b - a)).all())
+
+
+def parse_walk_graph(node: Node, label_map: LabelMap) -> WalkGraph:
+    """WalkGraph from YAML; every node and edge must lie on S_ped and the graph be connected."""
+    node.mapping(['nodes', 'edges', 'portals', 'portal_weights'])
+    names, pts, jit = [], [], []
+    for name, v in node.get('nodes').items():
+        vals = v.seq()
+        if len(vals) not in (2, 3):
+            raise v.error('expected [x, y] or [x, y, jitter_radius]')
+        names.append(name)
+        pts.append([vals[0].number(), vals[1].number()])
+        jit.append(vals[2].number(0.0, 10.0) if len(vals) == 3 else 0.3)
+    pts_a = np.array(pts, dtype=np.float64).reshape(-1, 2)
+    bad = ~label_map.is_walkable(pts_a)
+    if bad.any():
+        raise node.error(f'node(s) {[names[i] for i in np.nonzero(bad)[0]]} not on S_ped', 'nodes')
+    index = {n: i for i, n in enumerate(names)}
+
+    def lookup(item: Node) -> int:
+        name = item.string()
+        if name not in index:
+            raise item.error(f'unknown node {name!r}')
+        return index[name]
+
+    edges = []
+    for e in node.get('edges').seq(1):
+        a, b = (lookup(x) for x in e.seq(2))
+        if not _segment_walkable(label_map, pts_a[a], pts_a[b]):
+            raise e.error(f'edge {names[a]}-{names[b]} leaves S_ped (crosses a non-walkable cell)')
+        edges.append((a, b))
+    portals = np.array([lookup(p) for p in node.get('portals').seq(2)], dtype=np.int64)
+    wnode = node.get('portal_weights', [1.0] * len(portals))
+    weights = np.array([w.number(0.0) for w in wnode.seq()])
+    if len(weights) != len(portals) or weights.sum() <= 0:
+        raise wnode.error(f'expected {len(portals)} weights >= 0 with a positive sum')
+    ring = np.linspace(0, 2 * np.pi, 8, endpoint=False)
+    for i, (pt, r) in enumerate(zip(pts_a, jit, strict=True)):
+        disc = pt + r * np.stack([np.cos(ring), np.sin(ring)], 1)
+        if r > 0 and not label_map.is_walkable(disc).all():
+            raise node.error(f'jitter radius {r} of node {names[i]!r} reaches off S_ped', 'nodes')
+    v = len(names)
+    dist = np.full((v, v), np.inf)
+    np.fill_diagonal(dist, 0.0)
+    nxt = np.tile(np.arange(v), (v, 1))
+    for a, b in edges:
+        d = float(np.linalg.norm(pts_a[a] - pts_a[b]))
+        dist[a, b] = dist[b, a] = d
+    for k in range(v):  # Floyd-Warshall with next-hop table
+        better = dist[:, k : k + 1] + dist[k : k + 1, :] < dist
+        dist = np.where(better, dist[:, k : k + 1] + dist[k : k + 1, :], dist)
+        nxt = np.where(better, nxt[:, k : k + 1], nxt)
+    if not np.isfinite(dist).all():
+        unreachable = names[int(np.nonzero(~np.isfinite(dist[0]))[0][0])]
+        raise node.error(f'walk graph is not connected ({names[0]!r} cannot reach {unreachable!r})')
+    return WalkGraph(tuple(names), pts_a, np.array(jit), np.array(edges, np.int64), portals,
+                     weights / weights.sum(), nxt, dist)
+
+
+def parse_eoa(node: Node) -> EoaSpec:
+    node.mapping(['appear_time', 'route_fraction', 'size'])
+    size = node.get('size', [1.2, 0.6, 1.0]).vector(3)
+    if (size <= 0).any():
+        raise node.error(f'sizes must be > 0, got {size.tolist()}', 'size')
+    return EoaSpec(
+        appear_time=node.get('appear_time').interval(0.0),
+        route_fraction=node.get('route_fraction').interval(0.0, 1.0),
+        size=size,
+    )
+
+
+WORLD_KEYS = ('env_id', 'description', 'dt', 'resolution', 'pedestrians', 'sites')
+SITE_KEYS = ('description', 'bounds', 'layers', 'crosswalks', 'signals', 'lanes', 'walk_graph',
+             'agent', 'eoa')
+AGENT_KEYS = ('start', 'goal', 'route', 'goal_radius', 'time_limit')
+
+
+def build_road_scenario(path: str | Path, path_type: str, **overrides: object) -> Scenario:
+    """Load ``path`` and build the site ``path_type``; any error names the file and key."""
+    from .scenario import Scenario
+    from .traffic import parse_lanes, parse_signals
+
+    root = load_yaml(path).mapping(WORLD_KEYS)
+    env_id = root.get('env_id').value
+    if not isinstance(env_id, int | str) or isinstance(env_id, bool):
+        raise root.error(f'expected an integer or a string, got {env_id!r}', 'env_id')
+    dt = float(overrides.pop('dt', None) or root.get('dt').number(0.0, 1.0, lo_open=True))
+    if dt <= 0:
+        raise ConfigError(f'dt override must be > 0, got {dt}')
+    res = root.get('resolution', 0.05).number(0.005, 1.0)
+    peds = parse_pedestrians(root.get('pedestrians', {}))
+    sites = root.get('sites')
+    if not sites.has(path_type):
+        names = [k for k, _ in sites.items()]
+        raise sites.error(f'no site for path type {path_type!r}; this file has {names}')
+    site = sites.get(path_type).mapping(SITE_KEYS)
+
+    bounds = site.get('bounds').vector(4)
+    if bounds[2] <= bounds[0] or bounds[3] <= bounds[1]:
+        raise site.error('expected [xmin, ymin, xmax, ymax] with max > min', 'bounds')
+    layers = []
+    for layer in site.get('layers').seq(1):
+        layer.mapping(['class', 'rect', 'polygon', 'circle', 'ring'])
+        name = layer.get('class').string()
+        if name not in LAYER_CLASSES:
+            try:
+                class_id(name)
+            except ValueError as exc:
+                raise layer.error(str(exc), 'class') from None
+            raise layer.error(f'class {name!r} is not a map layer; layers: {list(LAYER_CLASSES)}',
+                              'class')
+        layers.append((CLASS_ID[name], parse_shape(layer)))
+    cw_nodes = site.get('crosswalks', []).seq()
+    cw_polys = []
+    for cw in cw_nodes:
+        cw.mapping(['id', 'rect', 'polygon', 'signal'])
+        cw_polys.append(parse_shape(cw).polygon)
+    layers += [(CLASS_ID['crosswalk'], Shape(p)) for p in cw_polys]
+    label_map = rasterize(bounds, res, layers)
+    walkable_area = float(label_map.walkable().sum()) * res * res
+    if walkable_area <= 0:
+        raise site.error('the site has no walkable area (no sidewalk or crosswalk)', 'layers')
+
+    signals = parse_signals(site.get('signals')) if site.has('signals') else None
+    crosswalks = []
+    for cw, poly in zip(cw_nodes, cw_polys, strict=True):
+        sig = cw.get('signal', None).value
+        if sig is not None and (signals is None or sig not in signals.groups):
+            known = [] if signals is None else sorted(signals.groups)
+            raise cw.error(f'unknown signal group {sig!r}; groups: {known}', 'signal')
+        crosswalks.append(Crosswalk(str(cw.get('id').value), poly, sig,
+                                    _crosswalk_gates(label_map, poly)))
+    lanes = parse_lanes(site.get('lanes', []), signals)
+
+    agent = site.get('agent').mapping(AGENT_KEYS)
+    start = agent.get('start').vector(3)
+    goal = agent.get('goal').vector(2)
+    via = agent.get('route', []).points(0) if agent.get('route', []).value else np.zeros((0, 2))
+    route = np.concatenate([start[None, :2], via, goal[None]])
+    for k in range(len(route) - 1):
+        if not _segment_walkable(label_map, route[k], route[k + 1]):
+            raise agent.error(f'route leg {k} {route[k].tolist()} -> {route[k + 1].tolist()} '
+                              'leaves S_ped', 'route')
+    goal_radius = float(overrides.pop('goal_radius', None)
+                        or agent.get('goal_radius', 0.5).number(0.05, 10.0))
+    time_limit = float(overrides.pop('time_limit', None)
+                       or agent.get('time_limit').number(0.0, 3600.0, lo_open=True))
+    if overrides:
+        raise ConfigError(f'unknown override(s) {sorted(overrides)} for a road scenario')
+    eoa = parse_eoa(site.get('eoa')) if site.has('eoa') else None
+    if path_type == 'EOA' and eoa is None:
+        raise site.error('an EOA site needs an eoa: section', 'eoa')
+
+    return Scenario(
+        name=f'env{env_id}_{path_type}',
+        env_id=env_id,
+        path_type=path_type,
+        geometry=wall_segments(label_map),
+        walkable_area=walkable_area,
+        agent_start=start,
+        agent_goal=goal,
+        goal_radius=goal_radius,
+        agent_route=route,
+        time_limit=time_limit,
+        dt=dt,
+        bounds=bounds,
+        label_map=label_map,
+        pedestrians=peds,
+        crowd_layout='graph',
+        walk_graph=parse_walk_graph(site.get('walk_graph'), label_map),
+        crosswalks=tuple(crosswalks),
+        signals=signals,
+        lanes=lanes,
+        eoa=eoa,
+    )
