@@ -31,7 +31,7 @@ KWARGS = {
     "dqn": OFF_POLICY, "qrdqn": OFF_POLICY, "sac": OFF_POLICY, "tqc": OFF_POLICY,
     "td3": OFF_POLICY, "ddpg": OFF_POLICY,
     "ppo": dict(n_steps=32, batch_size=16, n_epochs=2),
-    "a2c": dict(n_steps=8, batch_size=8),
+    "a2c": dict(n_steps=8),
     "trpo": dict(n_steps=32, batch_size=16),
     "recurrent_ppo": dict(n_steps=32, batch_size=16, n_epochs=2),
     "maskable_ppo": dict(n_steps=32, batch_size=16, n_epochs=2),
