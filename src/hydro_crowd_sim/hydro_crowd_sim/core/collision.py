@@ -28,6 +28,9 @@ from numba import njit
 #: Sub-step length for the swept test, as a fraction of the smallest half extent in a pair.
 SWEEP_FRACTION = 0.5
 _EPS = 1e-12
+# the half stencil of the grid broad phase: same cell, then E, NW, N, NE
+_HALF_DX = (0, 1, -1, 0, 1)
+_HALF_DY = (0, 0, 1, 1, 1)
 
 
 def boxes_from_arrays(
@@ -61,16 +64,11 @@ def support(hx: float, hy: float, c: float, s: float, ax: float, ay: float) -> f
 
 
 @njit(cache=True)
-def _corners(cx: float, cy: float, yaw: float, hx: float, hy: float) -> np.ndarray:
-    """The four corners (4,2) of a box, counter-clockwise."""
-    c, s = math.cos(yaw), math.sin(yaw)
-    out = np.empty((4, 2))
-    sx = (1.0, -1.0, -1.0, 1.0)
-    sy = (1.0, 1.0, -1.0, -1.0)
-    for k in range(4):
-        out[k, 0] = cx + c * hx * sx[k] - s * hy * sy[k]
-        out[k, 1] = cy + s * hx * sx[k] + c * hy * sy[k]
-    return out
+def _corner(cx, cy, c, s, hx, hy, k):
+    """Corner k (0..3, counter-clockwise from front-left) of a box."""
+    sx = 1.0 if k == 0 or k == 3 else -1.0
+    sy = 1.0 if k < 2 else -1.0
+    return cx + c * hx * sx - s * hy * sy, cy + s * hx * sx + c * hy * sy
 
 
 @njit(cache=True)
@@ -87,38 +85,77 @@ def point_segment(px, py, ax, ay, bx, by):
 
 
 @njit(cache=True)
+def _sat(ax, ay, ca, sa, ahx, ahy, bx, by, cb, sb, bhx, bhy):
+    """Scalar core of ``sat_separation``; yaws given by their cosine and sine."""
+    dx, dy = ax - bx, ay - by
+    best, bnx, bny = -1e300, 1.0, 0.0
+    for k in range(4):
+        if k == 0:
+            ux, uy = ca, sa
+        elif k == 1:
+            ux, uy = -sa, ca
+        elif k == 2:
+            ux, uy = cb, sb
+        else:
+            ux, uy = -sb, cb
+        proj = dx * ux + dy * uy
+        sep = abs(proj) - support(ahx, ahy, ca, sa, ux, uy) - support(bhx, bhy, cb, sb, ux, uy)
+        if sep > best:
+            best = sep
+            sign = 1.0 if proj >= 0.0 else -1.0
+            bnx, bny = sign * ux, sign * uy
+    return best, bnx, bny
+
+
+@njit(cache=True)
 def sat_separation(a: np.ndarray, b: np.ndarray):
     """Largest separation of boxes ``a`` and ``b`` over the four SAT axes.
 
     Returns (sep, nx, ny): sep < 0 means overlap with penetration depth -sep along the unit
     axis (nx, ny), oriented from ``b`` to ``a``.
     """
-    ca, sa = math.cos(a[2]), math.sin(a[2])
-    cb, sb = math.cos(b[2]), math.sin(b[2])
-    dx, dy = a[0] - b[0], a[1] - b[1]
-    best, bnx, bny = -1e300, 1.0, 0.0
-    for k in range(4):
-        if k == 0:
-            ax, ay = ca, sa
-        elif k == 1:
-            ax, ay = -sa, ca
-        elif k == 2:
-            ax, ay = cb, sb
-        else:
-            ax, ay = -sb, cb
-        proj = dx * ax + dy * ay
-        sep = abs(proj) - support(a[3], a[4], ca, sa, ax, ay) - support(b[3], b[4], cb, sb, ax, ay)
-        if sep > best:
-            best = sep
-            sign = 1.0 if proj >= 0.0 else -1.0
-            bnx, bny = sign * ax, sign * ay
-    return best, bnx, bny
+    return _sat(a[0], a[1], math.cos(a[2]), math.sin(a[2]), a[3], a[4],
+                b[0], b[1], math.cos(b[2]), math.sin(b[2]), b[3], b[4])  # fmt: skip
 
 
 @njit(cache=True)
 def obb_overlap(a: np.ndarray, b: np.ndarray) -> bool:
     """SAT test: True if the two boxes overlap (touching counts as no overlap)."""
     return sat_separation(a, b)[0] < 0.0
+
+
+@njit(cache=True)
+def box_gap(ax, ay, ca, sa, ahx, ahy, bx, by, cb, sb, bhx, bhy):
+    """Scalar core of ``obb_gap``: boxes as (cx, cy, cos yaw, sin yaw, hx, hy) each."""
+    sep, nx, ny = _sat(ax, ay, ca, sa, ahx, ahy, bx, by, cb, sb, bhx, bhy)
+    if sep < 0.0:
+        return sep, nx, ny
+    best = 1e300
+    px_, py_, qx_, qy_ = 0.0, 0.0, 0.0, 0.0
+    for side in range(2):
+        if side == 0:
+            p0, p1, cp, sp, ph0, ph1 = ax, ay, ca, sa, ahx, ahy
+            q0, q1, cq, sq, qh0, qh1 = bx, by, cb, sb, bhx, bhy
+        else:
+            p0, p1, cp, sp, ph0, ph1 = bx, by, cb, sb, bhx, bhy
+            q0, q1, cq, sq, qh0, qh1 = ax, ay, ca, sa, ahx, ahy
+        for i in range(4):
+            vx, vy = _corner(p0, p1, cp, sp, ph0, ph1, i)
+            ex, ey = _corner(q0, q1, cq, sq, qh0, qh1, 3)
+            for k in range(4):
+                fx, fy = _corner(q0, q1, cq, sq, qh0, qh1, k)
+                d2, cx, cy = point_segment(vx, vy, ex, ey, fx, fy)
+                ex, ey = fx, fy
+                if d2 < best:
+                    best = d2
+                    if side == 0:
+                        px_, py_, qx_, qy_ = vx, vy, cx, cy
+                    else:
+                        px_, py_, qx_, qy_ = cx, cy, vx, vy
+    dist = math.sqrt(best)
+    if dist > _EPS:
+        return dist, (px_ - qx_) / dist, (py_ - qy_) / dist
+    return 0.0, nx, ny
 
 
 @njit(cache=True)
@@ -129,30 +166,8 @@ def obb_gap(a: np.ndarray, b: np.ndarray):
     pair) and the direction between the closest points. Overlapping: minus the SAT
     penetration depth, along the axis of least penetration.
     """
-    sep, nx, ny = sat_separation(a, b)
-    if sep < 0.0:
-        return sep, nx, ny
-    pa = _corners(a[0], a[1], a[2], a[3], a[4])
-    pb = _corners(b[0], b[1], b[2], b[3], b[4])
-    best = 1e300
-    bx_, by_, qx_, qy_ = 0.0, 0.0, 0.0, 0.0
-    for side in range(2):
-        p = pa if side == 0 else pb
-        q = pb if side == 0 else pa
-        for i in range(4):
-            for k in range(4):
-                k2 = (k + 1) % 4
-                d2, cx, cy = point_segment(p[i, 0], p[i, 1], q[k, 0], q[k, 1], q[k2, 0], q[k2, 1])
-                if d2 < best:
-                    best = d2
-                    if side == 0:
-                        bx_, by_, qx_, qy_ = p[i, 0], p[i, 1], cx, cy
-                    else:
-                        bx_, by_, qx_, qy_ = cx, cy, p[i, 0], p[i, 1]
-    dist = math.sqrt(best)
-    if dist > _EPS:
-        return dist, (bx_ - qx_) / dist, (by_ - qy_) / dist
-    return 0.0, nx, ny
+    return box_gap(a[0], a[1], math.cos(a[2]), math.sin(a[2]), a[3], a[4],
+                   b[0], b[1], math.cos(b[2]), math.sin(b[2]), b[3], b[4])  # fmt: skip
 
 
 @njit(cache=True)
@@ -160,8 +175,8 @@ def candidate_pairs(pos: np.ndarray, active: np.ndarray, radius: float) -> np.nd
     """All pairs (i, j), i < j, of active bodies with centre distance < ``radius``.
 
     Uniform grid of cell size >= radius (grown if the occupied extent would need too many
-    cells), counting sort of the cell keys, then a 3x3 cell search per body: O(N) for a
-    bounded density. Deterministic order.
+    cells), counting sort of the cell keys, then each cell against itself and half of its
+    neighbours: O(N) for a bounded density. Deterministic order.
     """
     idx = np.nonzero(active)[0]
     m = idx.shape[0]
@@ -202,25 +217,31 @@ def candidate_pairs(pos: np.ndarray, active: np.ndarray, radius: float) -> np.nd
     cap = 8 * m
     out = np.empty((cap, 2), dtype=np.int64)
     n = 0
-    for k in range(m):
-        a = idx[k]
-        for gx in range(max(0, cx[k] - 1), min(nx, cx[k] + 2)):
-            for gy in range(max(0, cy[k] - 1), min(ny, cy[k] + 2)):
-                key = gx * ny + gy
-                for t in range(start[key], start[key + 1]):
-                    b = members[t]
-                    if b <= a:
-                        continue
-                    dx = pos[a, 0] - pos[b, 0]
-                    dy = pos[a, 1] - pos[b, 1]
-                    if dx * dx + dy * dy < r2:
+    # half stencil: each cell with itself and 4 of its 8 neighbours, so every pair once
+    for gx in range(nx):
+        for gy in range(ny):
+            key = gx * ny + gy
+            for s in range(5):
+                hx, hy = gx + _HALF_DX[s], gy + _HALF_DY[s]
+                if hx < 0 or hx >= nx or hy >= ny:
+                    continue
+                other = hx * ny + hy
+                for u in range(start[key], start[key + 1]):
+                    a = members[u]
+                    first = u + 1 if s == 0 else start[other]
+                    for t in range(first, start[other + 1]):
+                        b = members[t]
+                        dx = pos[a, 0] - pos[b, 0]
+                        dy = pos[a, 1] - pos[b, 1]
+                        if dx * dx + dy * dy >= r2:
+                            continue
                         if n == cap:
                             cap *= 2
                             grown = np.empty((cap, 2), dtype=np.int64)
                             grown[:n] = out[:n]
                             out = grown
-                        out[n, 0] = a
-                        out[n, 1] = b
+                        out[n, 0] = min(a, b)
+                        out[n, 1] = max(a, b)
                         n += 1
     return out[:n]
 
@@ -231,26 +252,26 @@ def _wrap(a: float) -> float:
 
 
 @njit(cache=True)
-def _lerp_box(p: np.ndarray, q: np.ndarray, t: float, out: np.ndarray) -> None:
-    out[0] = p[0] + t * (q[0] - p[0])
-    out[1] = p[1] + t * (q[1] - p[1])
-    out[2] = p[2] + t * _wrap(q[2] - p[2])
-    out[3] = p[3] + t * (q[3] - p[3])
-    out[4] = p[4] + t * (q[4] - p[4])
-
-
-@njit(cache=True)
 def swept_hit(a0: np.ndarray, a1: np.ndarray, b0: np.ndarray, b1: np.ndarray) -> float:
     """Earliest sampled fraction t in (0, 1] of a step at which boxes a and b overlap, or -1.
 
     Both boxes move linearly from pose 0 to pose 1 (yaw on the short arc). The relative
     motion, including the sweep of the corners by rotation, is cut into sub-steps no longer
     than ``SWEEP_FRACTION`` times the smallest non-zero half extent of the pair, so thin or
-    fast bodies cannot pass through each other between samples.
+    fast bodies cannot pass through each other between samples. Pairs whose bounding circles
+    never meet on the straight relative path are rejected first.
     """
-    rel = math.hypot((a1[0] - a0[0]) - (b1[0] - b0[0]), (a1[1] - a0[1]) - (b1[1] - b0[1]))
-    rel += abs(_wrap(a1[2] - a0[2])) * math.hypot(a1[3], a1[4])
-    rel += abs(_wrap(b1[2] - b0[2])) * math.hypot(b1[3], b1[4])
+    r = max(math.hypot(a0[3], a0[4]), math.hypot(a1[3], a1[4]))
+    r += max(math.hypot(b0[3], b0[4]), math.hypot(b1[3], b1[4]))
+    d0x, d0y = a0[0] - b0[0], a0[1] - b0[1]
+    mx, my = (a1[0] - a0[0]) - (b1[0] - b0[0]), (a1[1] - a0[1]) - (b1[1] - b0[1])
+    mm = mx * mx + my * my
+    t_close = 0.0 if mm < _EPS else min(1.0, max(0.0, -(d0x * mx + d0y * my) / mm))
+    if (d0x + t_close * mx) ** 2 + (d0y + t_close * my) ** 2 >= r * r:
+        return -1.0
+    da = _wrap(a1[2] - a0[2])
+    db = _wrap(b1[2] - b0[2])
+    rel = math.sqrt(mm) + abs(da) * math.hypot(a1[3], a1[4]) + abs(db) * math.hypot(b1[3], b1[4])
     small = 1e300
     for v in (a0[3], a0[4], a1[3], a1[4], b0[3], b0[4], b1[3], b1[4]):
         if v > 1e-6:
@@ -258,13 +279,16 @@ def swept_hit(a0: np.ndarray, a1: np.ndarray, b0: np.ndarray, b1: np.ndarray) ->
     if small == 1e300:
         small = 1e-3
     n_sub = max(1, math.ceil(rel / (SWEEP_FRACTION * small)))
-    sa = np.empty(5)
-    sb = np.empty(5)
     for k in range(1, n_sub + 1):
         t = k / n_sub
-        _lerp_box(a0, a1, t, sa)
-        _lerp_box(b0, b1, t, sb)
-        if sat_separation(sa, sb)[0] < 0.0:
+        ya, yb = a0[2] + t * da, b0[2] + t * db
+        sep = _sat(
+            a0[0] + t * (a1[0] - a0[0]), a0[1] + t * (a1[1] - a0[1]), math.cos(ya),
+            math.sin(ya), a0[3] + t * (a1[3] - a0[3]), a0[4] + t * (a1[4] - a0[4]),
+            b0[0] + t * (b1[0] - b0[0]), b0[1] + t * (b1[1] - b0[1]), math.cos(yb),
+            math.sin(yb), b0[3] + t * (b1[3] - b0[3]), b0[4] + t * (b1[4] - b0[4]),
+        )[0]  # fmt: skip
+        if sep < 0.0:
             return t
     return -1.0
 

@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 from numba import njit
 
-from hydro_crowd_sim.core.collision import candidate_pairs, obb_gap, point_segment, support
+from hydro_crowd_sim.core.collision import box_gap, candidate_pairs, point_segment, support
 from hydro_crowd_sim.core.params import bounded, check_ranges, config_dir, load_params
 from hydro_crowd_sim.core.posture import advance_gait, posture_box, twist_of
 from hydro_crowd_sim.core.state import CrowdData
@@ -113,18 +113,31 @@ def _unit(x: float, y: float):
 
 
 @njit(cache=True)
-def _pair_gap(a: np.ndarray, b: np.ndarray, exact_below: float):
-    """Gap and normal (from b to a): exact when close, along the centre line when far."""
-    d = math.hypot(a[0] - b[0], a[1] - b[1])
-    nx, ny = _unit(a[0] - b[0], a[1] - b[1])
-    g = (
-        d
-        - support(a[3], a[4], math.cos(a[2]), math.sin(a[2]), nx, ny)
-        - support(b[3], b[4], math.cos(b[2]), math.sin(b[2]), nx, ny)
-    )
+def _pair_gap(a: np.ndarray, i: int, b: np.ndarray, j: int, exact_below: float):
+    """Gap and normal (from body b[j] to a[i]) of rows [cx, cy, cos, sin, hx, hy]: exact
+    when close, along the centre line when far (where the two converge)."""
+    ax, ay, ca, sa, ahx, ahy = a[i, 0], a[i, 1], a[i, 2], a[i, 3], a[i, 4], a[i, 5]
+    bx, by, cb, sb, bhx, bhy = b[j, 0], b[j, 1], b[j, 2], b[j, 3], b[j, 4], b[j, 5]
+    d = math.hypot(ax - bx, ay - by)
+    nx, ny = _unit(ax - bx, ay - by)
+    g = d - support(ahx, ahy, ca, sa, nx, ny) - support(bhx, bhy, cb, sb, nx, ny)
     if g < exact_below:
-        return obb_gap(a, b)
+        return box_gap(ax, ay, ca, sa, ahx, ahy, bx, by, cb, sb, bhx, bhy)
     return g, nx, ny
+
+
+@njit(cache=True)
+def _trig_rows(boxes: np.ndarray) -> np.ndarray:
+    """Box rows [cx, cy, yaw, hx, hy] as [cx, cy, cos yaw, sin yaw, hx, hy]."""
+    out = np.empty((boxes.shape[0], 6))
+    for k in range(boxes.shape[0]):
+        out[k, 0] = boxes[k, 0]
+        out[k, 1] = boxes[k, 1]
+        out[k, 2] = math.cos(boxes[k, 2])
+        out[k, 3] = math.sin(boxes[k, 2])
+        out[k, 4] = boxes[k, 3]
+        out[k, 5] = boxes[k, 4]
+    return out
 
 
 @njit(cache=True)
@@ -162,21 +175,23 @@ def _step_kernel(
         fx[i] = (v0[i] * ex[i] - vel[i, 0]) / p.relaxation_time
         fy[i] = (v0[i] * ey[i] - vel[i, 1]) / p.relaxation_time
 
-    bodies = np.empty((n, 5))
+    bodies = np.empty((n, 6))
     for i in range(n):
         bodies[i, 0] = pos[i, 0]
         bodies[i, 1] = pos[i, 1]
-        bodies[i, 2] = yaw[i]
-        bodies[i, 3] = 0.5 * box[i, 0]
-        bodies[i, 4] = 0.5 * box[i, 1]
+        bodies[i, 2] = math.cos(yaw[i])
+        bodies[i, 3] = math.sin(yaw[i])
+        bodies[i, 4] = 0.5 * box[i, 0]
+        bodies[i, 5] = 0.5 * box[i, 1]
+    walls = _trig_rows(statics)
 
     # the direction a pedestrian looks in, for the anisotropy and the shoulder turn
     lookx = ex.copy()
     looky = ey.copy()
     for i in range(n):
         if not has_goal[i]:
-            lookx[i] = math.cos(yaw[i])
-            looky[i] = math.sin(yaw[i])
+            lookx[i] = bodies[i, 2]
+            looky[i] = bodies[i, 3]
 
     # pedestrian-pedestrian repulsion on the body shapes (H&M Eq. 3-4, shape gap)
     lam = p.anisotropy
@@ -185,7 +200,7 @@ def _step_kernel(
         i, j = pairs[k, 0], pairs[k, 1]
         if not (live[i] or live[j]):
             continue
-        g, nx, ny = _pair_gap(bodies[i], bodies[j], p.exact_gap_below)
+        g, nx, ny = _pair_gap(bodies, i, bodies, j, p.exact_gap_below)
         mag = _repulsion(g, p.ped_strength, p.ped_range, p.contact_stiffness)
         ux, uy = _unit(pos[i, 0] - pos[j, 0], pos[i, 1] - pos[j, 1])
         cos_i = -(lookx[i] * ux + looky[i] * uy)  # where j is seen from i
@@ -202,13 +217,14 @@ def _step_kernel(
             near_gap[j], near_x[j], near_y[j] = g, ux, uy
 
     # the agent as one more body to avoid and pass
+    agent2 = _trig_rows(agent.reshape(1, 5))
     if agent_on:
         for i in range(n):
             if not live[i]:
                 continue
             if math.hypot(pos[i, 0] - agent[0], pos[i, 1] - agent[1]) > p.neighbor_cutoff:
                 continue
-            g, nx, ny = _pair_gap(bodies[i], agent, p.exact_gap_below)
+            g, nx, ny = _pair_gap(bodies, i, agent2, 0, p.exact_gap_below)
             mag = _repulsion(g, p.agent_strength, p.agent_range, p.contact_stiffness)
             ux, uy = _unit(pos[i, 0] - agent[0], pos[i, 1] - agent[1])
             cos_i = -(lookx[i] * ux + looky[i] * uy)
@@ -233,7 +249,7 @@ def _step_kernel(
             d2, _, _ = point_segment(pos[i, 0], pos[i, 1], ax, ay, bx, by)
             if d2 > (p.wall_cutoff + slack) ** 2:
                 continue
-            g, nx, ny = obb_gap(bodies[i], statics[w])
+            g, nx, ny = _pair_gap(bodies, i, walls, w, 1e300)  # always exact
             mag = _repulsion(g, p.wall_strength, p.wall_range, p.contact_stiffness)
             fx[i] += mag * nx
             fy[i] += mag * ny
