@@ -4,8 +4,9 @@
 A square open space (walls on its four sides) at the densities that give N = 20, 100, 400,
 1000 pedestrians, then the same N at the fixed density of the largest (the area grows with
 N) to show the cost per pedestrian stays flat. Non-overlapping starts on a jittered grid,
-long random routes so nobody finishes during the run. One timed step = ``crowd.step_crowd`` (social force on box shapes,
-posture) + ``collision.crowd_contacts`` (swept SAT contacts of the step, grid broad phase).
+long random routes so nobody finishes during the run. One timed step =
+``crowd.step_crowd`` (social force on box shapes, posture) + ``collision.crowd_contacts``
+(swept SAT contacts of the step, grid broad phase).
 Where ``pysocialforce`` is installed (``requirements-bench.txt``), it is timed on the same
 scenes (same starts, goals and walls) in the same run and the ratio is printed.
 
