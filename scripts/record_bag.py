@@ -28,10 +28,13 @@ def main() -> int:
                         help='topics to record (default: every contract topic)')
     parser.add_argument('--duration', type=float, default=0.0,
                         help='seconds to record; 0 = until Ctrl-C / SIGTERM (default)')
+    parser.add_argument('--max-messages', type=int, default=0,
+                        help='stop after this many messages in all (default 0: no limit)')
     opts = parser.parse_args(argv[:len(argv) - len(ros_args)])
     overrides = [Parameter('output', value=opts.output), Parameter('storage', value=opts.storage),
                  Parameter('topics', value=opts.topics),
-                 Parameter('duration', value=float(opts.duration))]
+                 Parameter('duration', value=float(opts.duration)),
+                 Parameter('max_messages', value=opts.max_messages)]
     return run_node(lambda: BagRecorder(parameter_overrides=overrides),
                     ['record_bag', *ros_args])
 

@@ -6,10 +6,10 @@ import signal
 import sys
 import time
 
-from conftest import REPO
-
 from hydro_msgs_py import topics
 from hydro_msgs_py.bag import bag_topics
+
+from conftest import REPO
 
 LAUNCH = str(REPO / 'scripts' / 'launch_stack.py')
 

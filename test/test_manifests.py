@@ -14,6 +14,7 @@ import sys
 import xml.etree.ElementTree as ET
 
 import pytest
+
 from conftest import REPO
 
 PACKAGES = sorted(p.parent.name for p in (REPO / 'src').glob('*/package.xml'))

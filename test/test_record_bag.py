@@ -7,10 +7,11 @@ import signal
 import time
 
 import pytest
-from conftest import REPO
 
 from hydro_msgs_py import convert, topics
 from hydro_msgs_py.bag import bag_topics, read_bag
+
+from conftest import REPO
 
 
 def wait_for_output(nodes, proc, text: str, timeout: float = 30.0) -> None:

@@ -27,6 +27,7 @@ setup(
             'contract_demo_publisher = hydro_msgs_py.contract_demo:main_publisher',
             'contract_check = hydro_msgs_py.contract_demo:main_check',
             'bag_recorder = hydro_msgs_py.recorder:main',
+            'bag_replayer = hydro_msgs_py.replayer:main',
         ],
     },
 )

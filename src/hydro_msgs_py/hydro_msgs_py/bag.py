@@ -71,8 +71,18 @@ class BagMessage:
     msg: Any
 
 
-def read_bag(path: Path | str, topics: Iterable[str] | None = None) -> Iterator[BagMessage]:
-    """Messages of a rosbag2 folder in log-time order, optionally only ``topics``."""
+@dataclass(frozen=True)
+class RawMessage:
+    """One serialised message of a bag: topic, type, log time and its CDR bytes."""
+
+    topic: str
+    msgtype: str
+    log_time_ns: int
+    data: bytes
+
+
+def read_raw(path: Path | str, topics: Iterable[str] | None = None) -> Iterator[RawMessage]:
+    """Serialised messages of a rosbag2 folder in log-time order, optionally only ``topics``."""
     path = Path(path)
     if not (path / 'metadata.yaml').is_file():
         raise ValueError(f'{path}: not a rosbag2 folder (no metadata.yaml)')
@@ -80,8 +90,14 @@ def read_bag(path: Path | str, topics: Iterable[str] | None = None) -> Iterator[
     with Reader(path) as reader:
         conns = [c for c in reader.connections if wanted is None or c.topic in wanted]
         for conn, log_time, raw in reader.messages(connections=conns):
-            yield BagMessage(conn.topic, conn.msgtype, log_time,
-                             TYPESTORE.deserialize_cdr(raw, conn.msgtype))
+            yield RawMessage(conn.topic, conn.msgtype, log_time, bytes(raw))
+
+
+def read_bag(path: Path | str, topics: Iterable[str] | None = None) -> Iterator[BagMessage]:
+    """Deserialised messages of a rosbag2 folder in log-time order, optionally only ``topics``."""
+    for raw in read_raw(path, topics):
+        yield BagMessage(raw.topic, raw.msgtype, raw.log_time_ns,
+                         TYPESTORE.deserialize_cdr(raw.data, raw.msgtype))
 
 
 def bag_topics(path: Path | str) -> dict[str, tuple[str, int]]:

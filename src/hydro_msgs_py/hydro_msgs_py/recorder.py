@@ -41,7 +41,7 @@ def parse_topic(entry: str) -> tuple[str, str]:
 
 
 class BagRecorder(Node):
-    """Records topics to a bag; parameters: output, storage, topics, duration."""
+    """Records topics to a bag; parameters: output, storage, topics, duration, max_messages."""
 
     def __init__(self, **node_kwargs: object) -> None:
         super().__init__('bag_recorder', **node_kwargs)
@@ -56,6 +56,9 @@ class BagRecorder(Node):
         duration = self.declare_parameter(
             'duration', 0.0, ParameterDescriptor(description='seconds to record, 0 = until stopped')
         ).value
+        self.max_messages = self.declare_parameter(
+            'max_messages', 0,
+            ParameterDescriptor(description='stop after this many messages, 0 = no limit')).value
         if not output:
             raise SystemExit('bag_recorder: parameter output (bag folder) is required')
         if storage not in STORAGE_PLUGINS:
@@ -71,12 +74,16 @@ class BagRecorder(Node):
             qos = recording_qos(name) if name in BY_NAME else QoSProfile(depth=RECORD_DEPTH)
             self.subs.append(self.create_subscription(
                 RclpyBackend.message_class(msgtype), name,
-                lambda data, name=name: self.writer.write(
-                    name, self.get_clock().now().nanoseconds, data),
-                qos, raw=True))
+                lambda data, name=name: self.record(name, data), qos, raw=True))
         self.get_logger().info(f'recording {len(topics)} topics to {output} ({storage})')
         if duration > 0.0:
             self.create_timer(duration, self.stop)
+
+    def record(self, topic: str, data: bytes) -> None:
+        """Write one serialised message, stamped with the node clock (sim time if used)."""
+        self.writer.write(topic, self.get_clock().now().nanoseconds, data)
+        if self.max_messages and sum(self.writer.counts.values()) >= self.max_messages:
+            self.stop()
 
     def stop(self) -> None:
         """End the recording (the bag is closed in destroy_node)."""
