@@ -166,8 +166,11 @@ STEP_LABEL = ','.join(STEP_FIELDS)
 class StepSignal:
     """One simulator step as reported on ``/sim/step``.
 
-    ``step`` counts steps within ``episode``; ``stamp_ns`` is the sim time of the observation
-    published after the step; ``reward`` is Eq. 2's reward for the step.
+    ``step`` counts steps within ``episode``: step 0 is the reset (reward 0, RUNNING), step k
+    the k-th command applied. ``stamp_ns`` is the sim time stamped on the observation
+    messages (``/odom``, ``/crowd/*``, images) published after the step, so a bag's episode
+    is rebuilt by matching stamps; sim time keeps increasing across episodes. ``reward`` is
+    Eq. 2's reward of the step.
     """
 
     episode: int
