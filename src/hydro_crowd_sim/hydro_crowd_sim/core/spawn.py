@@ -28,7 +28,7 @@ if TYPE_CHECKING:
     from .scenario import Scenario
 
 GRID_AXES = np.array([0.0, 0.5 * np.pi, np.pi, -0.5 * np.pi])
-CANDIDATES = 16  # per respawned pedestrian
+CANDIDATES = 64  # per respawned pedestrian
 OPEN_ATTEMPTS = 200  # candidate draws per pedestrian in open space
 SPACING_MARGIN = 0.01  # m added to the widest box for the smallest grid spacing
 KEEP_CLEAR_RADIUS = 1.5  # m around keep_clear points (the agent) when respawning
@@ -210,9 +210,8 @@ def graph_routes(scenario, starts, rng, max_waypoints, start_nodes=None):
     return wps, lens
 
 
-def _open_candidates(scenario: Scenario, radius: np.ndarray, rng: np.random.Generator):
-    """CrowdNav start/goal candidates (m, 2) each for pedestrians of circumradius ``radius``."""
-    m = len(radius)
+def _open_candidates(scenario: Scenario, m: int, rng: np.random.Generator):
+    """``m`` CrowdNav start and goal candidates, (m, 2) each."""
     size = scenario.open_space_size
     if scenario.crowd_layout == 'circle':
         ang = rng.uniform(0, 2 * np.pi, m)
@@ -237,7 +236,7 @@ def _spawn_open(scenario, box, rng, max_waypoints):
     robot_r = 0.5 * float(np.hypot(0.3, 0.5))
     pos, goal, yaw = np.zeros((n, 2)), np.zeros((n, 2)), np.zeros(n)
     for i in range(n):
-        s, g = _open_candidates(scenario, np.full(OPEN_ATTEMPTS, radius[i]), rng)
+        s, g = _open_candidates(scenario, OPEN_ATTEMPTS, rng)
         y = np.arctan2(g[:, 1] - s[:, 1], g[:, 0] - s[:, 0])
         ok = np.ones(OPEN_ATTEMPTS, bool)
         for pt in robot:
@@ -300,36 +299,39 @@ def respawn(
 
 def _renew_one(scenario, crowd, i, rng, t, keep_clear) -> None:
     box, speed = draw_bodies(scenario, 1, rng)
-    r = 0.5 * float(np.hypot(box[0, 0], box[0, 1]))
+    half = 0.5 * box[0, :2]
     k_max = crowd.waypoints.shape[1]
+    goals = None
     if scenario.crowd_layout == 'graph':
         g = scenario.walk_graph
         lm = scenario.label_map
-        half = CANDIDATES // 2
-        which = rng.integers(0, len(g.portals), half)
-        ang = rng.uniform(0, 2 * np.pi, half)
-        rad = g.jitter[g.portals[which]] * np.sqrt(rng.uniform(0, 1, half))
-        at_portal = g.nodes[g.portals[which]] + np.stack([np.cos(ang), np.sin(ang)], 1) * rad[:,
-                                                                                         None]
+        n_portal = CANDIDATES // 2
+        which = g.portals[rng.integers(0, len(g.portals), n_portal)]
+        ang = rng.uniform(0, 2 * np.pi, n_portal)
+        rad = g.jitter[which] * np.sqrt(rng.uniform(0, 1, n_portal))
+        at_portal = g.nodes[which] + np.stack([np.cos(ang), np.sin(ang)], 1) * rad[:, None]
         cells = scenario.spawn_cells
-        anywhere = cells[rng.integers(0, len(cells), CANDIDATES - half)]
-        cand = np.concatenate([at_portal, anywhere])
+        anywhere = cells[rng.integers(0, len(cells), CANDIDATES - n_portal)]
+        # where the leaving person stands first: someone else enters right there
+        cand = np.concatenate([crowd.position[i : i + 1], at_portal, anywhere])
         row, col, inside = lm.cells(cand)
         ok = inside & scenario.spawn_mask[row, col]
         if scenario.crosswalks:
             on_cw = scenario.on_crosswalk(cand)
             closed = ~crossing_allowed(scenario, t)
             ok &= ~((on_cw >= 0) & closed[np.maximum(on_cw, 0)])
-        goals = None
     else:
-        cand, goals = _open_candidates(scenario, np.full(CANDIDATES, r), rng)
+        cand, goals = _open_candidates(scenario, CANDIDATES, rng)
         ok = np.ones(len(cand), bool)
-    others = crowd.active.copy()
-    others[i] = False
-    if others.any():
+    others = np.nonzero(crowd.active & (np.arange(crowd.n) != i))[0]
+    if len(others):
         r_o = 0.5 * np.hypot(crowd.box[others, 0], crowd.box[others, 1])
         d = np.linalg.norm(cand[:, None] - crowd.position[others][None], axis=2)
-        ok &= (d > r + r_o[None]).all(1)
+        ci, oi = np.nonzero(d <= np.hypot(*half) + r_o[None])  # close enough to test boxes
+        yaw_c = np.zeros(len(cand))
+        hit = obb_overlap(cand[ci], yaw_c[ci], half[None], crowd.position[others[oi]],
+                          crowd.yaw[others[oi]], 0.5 * crowd.box[others[oi], :2])
+        ok[ci[hit]] = False
     if keep_clear is not None and len(keep_clear):
         kc = np.asarray(keep_clear, dtype=np.float64).reshape(-1, 2)
         ok &= (np.linalg.norm(cand[:, None] - kc[None], axis=2) > KEEP_CLEAR_RADIUS).all(1)
@@ -342,9 +344,12 @@ def _renew_one(scenario, crowd, i, rng, t, keep_clear) -> None:
         wps, lens = graph_routes(scenario, pos, rng, k_max)
     else:
         wps, lens = np.repeat(goals[k][None, None], k_max, axis=1), np.ones(1, np.int64)
+    yaw = _heading_to(pos, wps)[0]
+    if len(others) and not _fits(pos[0], yaw, half, crowd, others):
+        yaw = 0.0  # the box was tested at yaw 0
     crowd.position[i] = pos[0]
     crowd.velocity[i] = 0.0
-    crowd.yaw[i] = _heading_to(pos, wps)[0]
+    crowd.yaw[i] = yaw
     crowd.yaw_rate[i] = 0.0
     crowd.box[i] = crowd.rest_box[i] = box[0]
     crowd.desired_speed[i] = speed[0]
@@ -352,3 +357,10 @@ def _renew_one(scenario, crowd, i, rng, t, keep_clear) -> None:
     crowd.waypoints[i], crowd.route_len[i], crowd.route_index[i] = wps[0], lens[0], 0
     crowd.track_id[i] = int(crowd.track_id.max()) + 1
     crowd.active[i] = True
+
+
+def _fits(pos, yaw, half, crowd, others) -> bool:
+    """The box (pos, yaw, half) overlaps none of the ``others`` pedestrians."""
+    hit = obb_overlap(pos[None], np.array([yaw]), half[None], crowd.position[others],
+                      crowd.yaw[others], 0.5 * crowd.box[others, :2])
+    return not bool(hit.any())

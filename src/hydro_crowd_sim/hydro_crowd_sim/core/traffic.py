@@ -31,6 +31,7 @@ if TYPE_CHECKING:
 TRAFFIC_STEP = 0.05  # s, grid of the pre-computed vehicle motion
 OFF_MAP = 25.0  # m of virtual road after the end of an open lane
 ARC_STEP_DEG = 5.0
+START_TRIES = 100  # draws of a lane's vehicle offsets to start clear of crosswalks
 
 
 @dataclass(frozen=True)
@@ -164,6 +165,16 @@ def _simulate_lane(lane: Lane, signals: SignalPlan | None, s0: np.ndarray, horiz
     return out
 
 
+def _on_crosswalk(scenario: Scenario, lane: Lane, s: np.ndarray) -> bool:
+    """Whether any of the vehicles at arc lengths ``s`` covers a crosswalk (5 probes each)."""
+    if not scenario.crosswalks:
+        return False
+    probes = (s[:, None] + 0.5 * lane.vehicle[0] * np.linspace(-1, 1, 5)[None]).ravel()
+    on_map = (probes >= 0) & (probes <= lane.cum[-1])
+    pts, _ = point_at_arclength(lane.points, lane.cum, probes[on_map])
+    return bool((scenario.on_crosswalk(pts) >= 0).any())
+
+
 def start_episode(scenario: Scenario, seed: int) -> Episode:
     """Draw the seeded dynamic-obstacle quantities of one episode and pre-compute vehicles."""
     rng = np.random.default_rng([int(seed), 0x7AFF1C])
@@ -173,8 +184,11 @@ def start_episode(scenario: Scenario, seed: int) -> Episode:
         period = lane.period
         slot = period / max(lane.count, 1)
         jitter = max(slot - lane.vehicle[0] - lane.min_gap, 0.0)
-        s0 = (rng.uniform(0, period) + slot * np.arange(lane.count)
-              + rng.uniform(0, 1, lane.count) * 0.5 * jitter) % period
+        for _ in range(START_TRIES):  # no vehicle starts on a crosswalk (people stand there)
+            s0 = (rng.uniform(0, period) + slot * np.arange(lane.count)
+                  + rng.uniform(0, 1, lane.count) * 0.5 * jitter) % period
+            if not _on_crosswalk(scenario, lane, s0):
+                break
         lane_s.append(_simulate_lane(lane, scenario.signals, s0, horizon))
     eoa_time, center, yaw = np.inf, np.zeros(2), 0.0
     if scenario.eoa is not None:
