@@ -1,0 +1,68 @@
+"""Episodes rebuilt from a bag give the metrics of the arrays that were recorded."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from bag_fixtures import write_run
+
+from hydro_msgs_py.data import Outcome
+from hydro_nav_policy.bag_episodes import episodes_from_bag
+from hydro_nav_policy.metrics import EpisodeTrace, episode_metrics
+
+
+def test_complete_episodes_match_the_recorded_arrays(tmp_path):
+    truth = write_run(tmp_path / 'bag', [(5, Outcome.SUCCESS), (3, Outcome.COLLISION_PEDESTRIAN),
+                                         (4, Outcome.RUNNING), (6, Outcome.TIMEOUT)],
+                      drop_odom={(3, 2)})
+    found = episodes_from_bag(tmp_path / 'bag', agent_half_width=0.25)
+    assert found.episode_ids == [0, 1]
+    assert 'did not end' in found.skipped[2]
+    assert 'no /odom message' in found.skipped[3] and '(step 2)' in found.skipped[3]
+    for trace, e in zip(found.traces, found.episode_ids):
+        t = truth[e]
+        direct = EpisodeTrace(dt=trace.dt, agent_xy=t['xy'], agent_half_width=0.25,
+                              rewards=t['rewards'], outcome=trace.outcome,
+                              ped_xy=[t['ped']] * len(t['xy']),
+                              ped_half_width=[np.full(2, 0.25)] * len(t['xy']))
+        assert trace.dt == pytest.approx(0.1)
+        assert episode_metrics(trace) == episode_metrics(direct)
+    assert [t.outcome for t in found.traces] == [Outcome.SUCCESS, Outcome.COLLISION_PEDESTRIAN]
+
+
+def test_gaps_in_the_step_sequence_are_reported(tmp_path):
+    from hydro_msgs_py import topics
+    from hydro_msgs_py.bag import BagWriter, read_raw
+
+    write_run(tmp_path / 'full', [(4, Outcome.SUCCESS)])
+    with BagWriter(tmp_path / 'gappy') as bag:
+        for name, mtype in [(topics.SIM_STEP, 'std_msgs/msg/Float64MultiArray'),
+                            (topics.ODOM, 'nav_msgs/msg/Odometry'),
+                            (topics.BOXES, 'visualization_msgs/msg/MarkerArray')]:
+            bag.add_topic(name, mtype)
+        for i, m in enumerate(read_raw(tmp_path / 'full', [topics.SIM_STEP, topics.ODOM,
+                                                            topics.BOXES])):
+            if not (m.topic == topics.SIM_STEP and i > 3 and i < 8):
+                bag.write(m.topic, m.log_time_ns, m.data)
+    found = episodes_from_bag(tmp_path / 'gappy', 0.25)
+    assert not found.traces and 'gaps' in found.skipped[0]
+
+
+def test_evaluate_bag_script_writes_results_and_plot(tmp_path):
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    write_run(tmp_path / 'bag', [(5, Outcome.SUCCESS), (3, Outcome.COLLISION_OTHER)])
+    script = Path(__file__).resolve().parents[3] / 'scripts' / 'evaluate_bag.py'
+    out = tmp_path / 'eval.json'
+    proc = subprocess.run([sys.executable, str(script), str(tmp_path / 'bag'), '--out', str(out)],
+                          capture_output=True, text=True, check=False)
+    assert proc.returncode == 0, proc.stderr
+    assert 'SR 0.50' in proc.stdout
+    result = json.loads(out.read_text())
+    assert result['aggregate']['SR'] == 0.5 and result['aggregate']['episodes'] == 2
+    assert result['git_revision'] and 'evaluate_bag.py' in result['command']
+    assert [row['outcome'] for row in result['episodes']] == ['success', 'collision_other']
+    assert out.with_suffix('.png').stat().st_size > 1000
