@@ -35,7 +35,7 @@ def plot_trajectories(bag: Path, found, png: Path) -> None:
         peds = [p for p in trace.ped_xy if len(p)]
         if peds:
             allp = np.concatenate(peds)
-            ax.scatter(allp[:, 0], allp[:, 1], s=1, c='0.8', zorder=1)
+            ax.scatter(allp[:, 0], allp[:, 1], s=4, c='0.6', zorder=1)
         ax.plot(trace.agent_xy[:, 0], trace.agent_xy[:, 1], lw=2, zorder=3,
                 label=f'episode {episode}: {trace.outcome.name.lower()}')
         ax.plot(*trace.agent_xy[0], 'ko', zorder=4)
