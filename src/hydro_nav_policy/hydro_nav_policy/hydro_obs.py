@@ -2,20 +2,30 @@
 
 The key is a flat float32 vector carried by every rollout and replay buffer unchanged:
 
-====================  =========  =====================================================
-slice                 size       content
-====================  =========  =====================================================
-``terms``             9          v_Trans, v_Deform, v_Rotate (3 each, body frame, Eq. 10)
-``dt``                1          the agent's step dt, s
-``rel_yaw``           K          pedestrian body yaw minus the agent's body yaw, rad
-``distance``          K          distance agent - pedestrian d_i, m (1.0 where invalid)
-``mask``              K          1 for a perceived pedestrian, 0 for padding
-``centrality``        K          eigenvector centrality of the pedestrian (see below)
-====================  =========  =====================================================
+=======================  ====  =========================================================
+slice                    size  content
+=======================  ====  =========================================================
+``terms``                9     v_Trans, v_Deform, v_Rotate (3 each, body frame, Eq. 10)
+``dt``                   1     the agent's step dt, s
+``phasor("inverse")``    2     (R, phi) of sum_i w_i sin(rel_yaw_i - theta), w_i = 1/d_i
+``phasor("centrality")`` 2     the same with w_i = c_i / d_i
+``rel_yaw``              K     pedestrian body yaw minus the agent's body yaw, rad
+``distance``             K     distance agent - pedestrian d_i, m (1.0 where invalid)
+``mask``                 K     1 for a perceived pedestrian, 0 for padding
+``centrality``           K     eigenvector centrality c_i of the pedestrian (see below)
+``w_inverse``            K     Eq. 13 weight mask / max(d_i, 0.1 m)
+``w_centrality``         K     weight c_i mask / max(d_i, 0.1 m) (the centrality option)
+=======================  ====  =========================================================
 
 The three Helmholtz terms are stored separately (not only their sum v_hat) so that Table II's
 ablation is a training switch of ``HydroRegConfig``. With o_a the orientation after the
-commanded yaw rate, o_a x o_i = sin(rel_yaw_i - yaw_rate * dt): frame invariant.
+commanded yaw rate (theta = yaw_rate * dt), o_a x o_i = sin(rel_yaw_i - theta): frame
+invariant. Everything that needs no gradient is precomputed here so that the regularizer costs
+few tensor operations per update: the weights (the floor of 0.1 m keeps overlapping bodies
+finite and the all-zero padding of recurrent batches at weight 0) and the phasor
+sum_i w_i sin(rel_yaw_i - theta) = R sin(phi - theta), R = hypot(S, C), phi = atan2(S, C),
+S = sum_i w_i sin(rel_yaw_i), C = sum_i w_i cos(rel_yaw_i), which turns the signed sum of
+Eq. 13 into one sine per sample.
 Centrality: principal eigenvector of the weighted adjacency of the agent and its K nearest
 pedestrians (complete graph, edge weight 1 / max(d, 0.1 m)), scaled to a maximum of 1.
 """
@@ -31,7 +41,7 @@ from stable_baselines3.common.torch_layers import CombinedExtractor
 from hydro_nav_policy.hydrodynamics import Perception, fluid_element_terms
 
 HYDRO_KEY = "hydro"
-MIN_GRAPH_DISTANCE = 0.1
+MIN_GRAPH_DISTANCE = 0.1  # m, floor of d in the graph and in the Eq. 13 weights
 
 
 @dataclass(frozen=True)
@@ -46,8 +56,8 @@ class HydroObsLayout:
 
     @property
     def size(self) -> int:
-        """Length of the vector, 10 + 4 K."""
-        return 10 + 4 * self.k
+        """Length of the vector, 14 + 6 K."""
+        return 14 + 6 * self.k
 
     @property
     def terms(self) -> slice:
@@ -57,8 +67,13 @@ class HydroObsLayout:
     def dt(self) -> int:
         return 9
 
+    def phasor(self, weights: str) -> tuple[int, int]:
+        """Indices (R, phi) of the phasor for ``weights`` "inverse" or "centrality"."""
+        offset = {"inverse": 10, "centrality": 12}[weights]
+        return offset, offset + 1
+
     def _ped(self, i: int) -> slice:
-        return slice(10 + i * self.k, 10 + (i + 1) * self.k)
+        return slice(14 + i * self.k, 14 + (i + 1) * self.k)
 
     @property
     def rel_yaw(self) -> slice:
@@ -75,6 +90,14 @@ class HydroObsLayout:
     @property
     def centrality(self) -> slice:
         return self._ped(3)
+
+    @property
+    def w_inverse(self) -> slice:
+        return self._ped(4)
+
+    @property
+    def w_centrality(self) -> slice:
+        return self._ped(5)
 
     def space(self) -> gym.spaces.Box:
         """The gymnasium space of the key."""
@@ -119,7 +142,15 @@ def build_hydro_obs(
         out[layout.rel_yaw][:n] = np.angle(np.exp(1j * yaw[keep]))
         out[layout.distance][:n] = dist[keep]
         out[layout.mask][:n] = 1.0
-        out[layout.centrality][:n] = eigenvector_centrality(pos[keep])[1:]
+        centrality = eigenvector_centrality(pos[keep])[1:]
+        inverse = 1.0 / np.maximum(dist[keep], MIN_GRAPH_DISTANCE)
+        out[layout.centrality][:n] = centrality
+        out[layout.w_inverse][:n] = inverse
+        out[layout.w_centrality][:n] = centrality * inverse
+        for name, w in (("inverse", inverse), ("centrality", centrality * inverse)):
+            amp, phase = layout.phasor(name)
+            s, c = np.sum(w * np.sin(yaw[keep])), np.sum(w * np.cos(yaw[keep]))
+            out[amp], out[phase] = np.hypot(s, c), np.arctan2(s, c)
     return out.astype(np.float32)
 
 

@@ -14,12 +14,12 @@ from typing import Any
 
 import torch as th
 import yaml
+from torch.nn import functional as F  # noqa: N812 (the torch convention)
 
 from hydro_nav_policy.actions import ActionMap
 from hydro_nav_policy.hydro_obs import HYDRO_KEY, HydroObsLayout
 from hydro_nav_policy.hydrodynamics import ROTATE_SIGNS, STRATEGIES
 
-MIN_DISTANCE = 0.1  # m, floor of d_i in Eq. 13
 POSTURE_MODES: tuple[str, ...] = ("abs", "squared", "sum_abs")
 POSTURE_WEIGHTS: tuple[str, ...] = ("inverse_distance", "centrality")
 
@@ -107,37 +107,50 @@ def load_regularization_yaml(path: str | Path) -> tuple[HydroRegConfig, ActionMa
             ActionMap.from_dict(data.get("actions") or {}))
 
 
-def speed_loss(velocity: th.Tensor, v_hat: th.Tensor) -> th.Tensor:
-    """Per-sample L_speed = ||v - v_hat||^2 / 3 (Eq. 12), (B,).
+def speed_loss(velocity: th.Tensor, v_hat: th.Tensor, valid: th.Tensor | None = None
+               ) -> th.Tensor:
+    """L_speed = MSE(v, v_hat) = ||v - v_hat||^2 / 3 (Eq. 12), averaged over the batch.
 
-    ``velocity`` is the commanded (v_forward, v_lateral, ...) of which the first two components
-    are the planar velocity; its z component is 0 (a ground robot). ``v_hat`` (B, 3) is a target.
+    ``velocity`` (B, 3) is the commanded linear velocity (v_x, v_y, v_z), ``v_hat`` (B, 3) the
+    target (an observation: no gradient); ``valid`` (B,) bool selects samples.
     """
-    v_hat = v_hat.detach()
-    planar = (velocity[..., :2] - v_hat[..., :2]).square().sum(-1)
-    return (planar + v_hat[..., 2].square()) / 3.0
+    if valid is not None:
+        velocity, v_hat = velocity[valid], v_hat[valid]
+    return F.mse_loss(velocity, v_hat.detach())
 
 
-def posture_loss(yaw_rate: th.Tensor, dt: th.Tensor, rel_yaw: th.Tensor, weight: th.Tensor,
-                 mode: str = "abs") -> th.Tensor:
-    """Per-sample sum_i w_i (o_a x o_i) (Eq. 13) with its magnitude taken per ``mode``, (B,).
-
-    o_a is the agent's orientation after turning yaw_rate * dt, so
-    o_a x o_i = sin(rel_yaw_i - yaw_rate * dt). ``weight`` (B, K) is 0 on padding.
-    """
-    cross = th.sin(rel_yaw - (yaw_rate * dt).unsqueeze(-1))
-    if mode == "sum_abs":
-        return (weight * cross.abs()).sum(-1)
-    total = (weight * cross).sum(-1)
+def _reduce_posture(signed_sum: th.Tensor, mode: str) -> th.Tensor:
     if mode == "abs":
-        return total.abs()
+        return signed_sum.abs()
     if mode == "squared":
-        return total.square()
+        return signed_sum.square()
     raise ValueError(f"posture_mode must be one of {POSTURE_MODES}, got {mode!r}")
 
 
-def _masked_mean(x: th.Tensor, valid: th.Tensor | None) -> th.Tensor:
+def _mean(x: th.Tensor, valid: th.Tensor | None) -> th.Tensor:
     return x.mean() if valid is None else x[valid].mean()
+
+
+def posture_loss(yaw_rate: th.Tensor, dt: th.Tensor, rel_yaw: th.Tensor, weight: th.Tensor,
+                 mode: str = "abs", valid: th.Tensor | None = None) -> th.Tensor:
+    """L_posture / gamma = sum_i w_i (o_a x o_i) (Eq. 13), magnitude per ``mode``, batch mean.
+
+    o_a is the agent's orientation after turning theta = yaw_rate * dt, so
+    o_a x o_i = sin(rel_yaw_i - theta). ``weight`` (B, K) is w_i, 0 on padding.
+    """
+    cross = th.sin(th.addcmul(rel_yaw, yaw_rate.unsqueeze(-1), dt.unsqueeze(-1), value=-1.0))
+    if mode == "sum_abs":
+        return _mean((weight * cross.abs()).sum(-1), valid)
+    return _mean(_reduce_posture((weight * cross).sum(-1), mode), valid)
+
+
+def posture_loss_phasor(yaw_rate: th.Tensor, dt: th.Tensor, amplitude: th.Tensor,
+                        phase: th.Tensor, mode: str = "abs",
+                        valid: th.Tensor | None = None) -> th.Tensor:
+    """``posture_loss`` for the signed-sum modes via sum_i w_i sin(rel_i - theta) =
+    R sin(phi - theta) (R, phi precomputed in the "hydro" key): one sine per sample."""
+    signed_sum = amplitude * th.sin(th.addcmul(phase, yaw_rate, dt, value=-1.0))
+    return _mean(_reduce_posture(signed_sum, mode), valid)
 
 
 class HydroRegularizer:
@@ -147,66 +160,92 @@ class HydroRegularizer:
         self.config = config
         self.action_map = action_map
         self.layout = config.layout
-        self._term_weights: th.Tensor | None = None
-        self._log: list[th.Tensor] = []
+        self._constants: dict[tuple[th.dtype, th.device], dict[str, th.Tensor]] = {}
+        self._log: list[tuple[th.Tensor, th.Tensor]] = []
+        self._yaw_half = float(0.5 * (action_map.high[2] - action_map.low[2]))
+        self._yaw_centre = float(0.5 * (action_map.high[2] + action_map.low[2]))
+
+    def _const(self, like: th.Tensor) -> dict[str, th.Tensor]:
+        """Constant tensors (cached per dtype and device)."""
+        key = (like.dtype, like.device)
+        if key not in self._constants:
+            c, am = self.config, self.action_map
+            switches = th.tensor([float(c.use_trans), float(c.use_deform), float(c.use_rotate)])
+            as_t = {"dtype": like.dtype, "device": like.device}
+            linear = th.tensor([1.0, 1.0, 0.0], **as_t)  # (v_fwd, v_lat, .) -> (v_x, v_y, 0)
+            half = th.as_tensor(0.5 * (am.high - am.low), **as_t)
+            centre = th.as_tensor(0.5 * (am.high + am.low), **as_t)
+            grid = th.as_tensor(am.grid, **as_t)
+            self._constants[key] = {
+                # v_hat = terms (B, 9) @ (switches kron I_3) (9, 3)
+                "terms_to_v_hat": th.kron(switches[:, None], th.eye(3)).to(**as_t),
+                "linear": linear, "linear_half": half * linear, "linear_centre": centre * linear,
+                "linear_grid": grid * linear, "yaw_grid": grid[:, 2].contiguous(),
+            }
+        return self._constants[key]
 
     def v_hat(self, hydro: th.Tensor) -> th.Tensor:
-        """(B, 3) sum of the enabled Helmholtz terms (Eq. 10), stop-gradient."""
-        c = self.config
-        if self._term_weights is None or self._term_weights.device != hydro.device:
-            self._term_weights = th.tensor(
-                [float(c.use_trans), float(c.use_deform), float(c.use_rotate)],
-                dtype=hydro.dtype, device=hydro.device,
-            )
-        terms = hydro[..., self.layout.terms].detach().unflatten(-1, (3, 3))
-        return (self._term_weights.unsqueeze(-1) * terms).sum(-2)
+        """(B, 3) sum of the enabled Helmholtz terms (Eq. 10)."""
+        return hydro[..., self.layout.terms] @ self._const(hydro)["terms_to_v_hat"]
 
     def posture_weights(self, hydro: th.Tensor) -> th.Tensor:
-        """(B, K) w_i: mask / d_i, times the centrality c_i if configured.
-
-        d_i is floored at ``MIN_DISTANCE`` so that overlapping bodies and the all-zero padding
-        of recurrent batches give finite weights (0 where the mask is 0).
-        """
+        """(B, K) w_i = 1 / d_i (Eq. 13) or c_i / d_i, 0 on padding (precomputed in the key)."""
         lay = self.layout
-        w = hydro[..., lay.mask] / hydro[..., lay.distance].clamp_min(MIN_DISTANCE)
-        if self.config.posture_weights == "centrality":
-            w = w * hydro[..., lay.centrality]
-        return w.detach()
+        return hydro[..., lay.w_centrality if self.config.posture_weights == "centrality"
+                     else lay.w_inverse]
 
-    def losses(self, velocity: th.Tensor, hydro: th.Tensor,
+    def losses(self, linear: th.Tensor, yaw_rate: th.Tensor, hydro: th.Tensor,
                valid: th.Tensor | None = None, log: bool = True) -> th.Tensor:
         """speed_weight * L_speed + gamma * L_posture (Eq. 11 minus L_actor), a scalar.
 
-        ``velocity`` (B, 3) = (v_forward, v_lateral, yaw_rate) commanded by the policy;
+        ``linear`` (B, 3) = (v_x, v_y, 0) and ``yaw_rate`` (B,) are what the policy commands;
         ``valid`` (B,) bool selects samples (padding of recurrent batches); ``log`` adds the
         two terms to what ``flush`` reports.
         """
         c = self.config
-        speed = c.speed_weight * _masked_mean(speed_loss(velocity, self.v_hat(hydro)), valid)
+        speed = speed_loss(linear, self.v_hat(hydro), valid)
+        total = speed if c.speed_weight == 1.0 else c.speed_weight * speed
         if c.use_posture and c.gamma > 0.0:
             lay = self.layout
-            per_sample = posture_loss(velocity[..., 2], hydro[..., lay.dt].detach(),
-                                      hydro[..., lay.rel_yaw].detach(),
-                                      self.posture_weights(hydro), c.posture_mode)
-            posture = c.gamma * _masked_mean(per_sample, valid)
+            dt = hydro[..., lay.dt]
+            if c.posture_mode == "sum_abs":
+                posture = posture_loss(yaw_rate, dt, hydro[..., lay.rel_yaw],
+                                       self.posture_weights(hydro), c.posture_mode, valid)
+            else:
+                amp, phase = lay.phasor("centrality" if c.posture_weights == "centrality"
+                                        else "inverse")
+                posture = posture_loss_phasor(yaw_rate, dt, hydro[..., amp], hydro[..., phase],
+                                              c.posture_mode, valid)
+            total = th.add(total, posture, alpha=c.gamma)
         else:
-            posture = th.zeros((), dtype=velocity.dtype, device=velocity.device)
+            posture = th.zeros((), dtype=linear.dtype, device=linear.device)
         if log:
-            self._log.append(th.stack([speed.detach(), posture.detach()]))
-        return speed + posture
+            self._log.append((speed.detach(), posture.detach()))
+        return total
+
+    def command_losses(self, command: th.Tensor, hydro: th.Tensor,
+                       valid: th.Tensor | None = None, log: bool = True) -> th.Tensor:
+        """``losses`` for a (B, 3) command (v_forward, v_lateral, yaw_rate)."""
+        linear = command * self._const(command)["linear"]
+        return self.losses(linear, command[..., 2], hydro, valid, log)
 
     # --- entry points for the algorithms ----------------------------------------------------
     def from_box_action(self, action: th.Tensor, obs: dict[str, th.Tensor],
                         valid: th.Tensor | None = None, log: bool = True) -> th.Tensor:
-        """Loss for a continuous actor output in [-1, 1]^3 (SAC, TQC, TD3, DDPG, PPO mean)."""
-        velocity = self.action_map.box_to_velocity_torch(action)
-        return self.losses(velocity, obs[HYDRO_KEY], valid, log)
+        """Loss for a continuous actor output in [-1, 1]^3 (SAC, TQC, TD3, DDPG, PPO mean),
+        mapped as ``ActionMap.box_to_velocity_torch`` does."""
+        k = self._const(action)
+        linear = th.addcmul(k["linear_centre"], action, k["linear_half"])
+        yaw_rate = action[..., 2] * self._yaw_half + self._yaw_centre
+        return self.losses(linear, yaw_rate, obs[HYDRO_KEY], valid, log)
 
     def from_probs(self, probs: th.Tensor, obs: dict[str, th.Tensor],
                    valid: th.Tensor | None = None, log: bool = True) -> th.Tensor:
-        """Loss for the expected command under categorical action probabilities."""
-        velocity = self.action_map.expected_velocity_torch(probs)
-        return self.losses(velocity, obs[HYDRO_KEY], valid, log)
+        """Loss for the expected command under categorical action probabilities
+        (``ActionMap.expected_velocity_torch``)."""
+        k = self._const(probs)
+        return self.losses(probs @ k["linear_grid"], probs @ k["yaw_grid"], obs[HYDRO_KEY],
+                           valid, log)
 
     def from_logits(self, logits: th.Tensor, obs: dict[str, th.Tensor],
                     valid: th.Tensor | None = None, log: bool = True) -> th.Tensor:
@@ -221,7 +260,7 @@ class HydroRegularizer:
         """Record the mean of each term since the last flush to the SB3 logger."""
         if not self._log:
             return
-        speed, posture = th.stack(self._log).mean(0).tolist()
+        speed, posture = th.tensor(self._log).mean(0).tolist()
         self._log.clear()
         logger.record("train/hydro_speed_loss", speed)
         logger.record("train/hydro_posture_loss", posture)

@@ -225,7 +225,7 @@ def test_enabled_needs_the_hydro_key_and_matching_spaces():
     no_hydro = gym.wrappers.FilterObservation(env, ["features"])
     with pytest.raises(ValueError, match='"hydro" key'):
         ALGORITHMS["ppo"]("MultiInputPolicy", no_hydro, hydro_reg=cfg, n_steps=8, batch_size=8)
-    with pytest.raises(ValueError, match=r"shape \(22,\)"):
+    with pytest.raises(ValueError, match=r"shape \(32,\)"):
         ALGORITHMS["ppo"]("MultiInputPolicy", env, hydro_reg=replace(cfg, k_pedestrians=3),
                           n_steps=8, batch_size=8)
     with pytest.raises(ValueError, match="n_discrete=45"):

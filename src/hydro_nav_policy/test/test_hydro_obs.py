@@ -31,10 +31,12 @@ def _perception(pos, rel_yaw, mask=None) -> Perception:
 
 def test_layout():
     lay = HydroObsLayout(3)
-    assert lay.size == 22
-    assert (lay.rel_yaw, lay.distance, lay.mask, lay.centrality) == (
-        slice(10, 13), slice(13, 16), slice(16, 19), slice(19, 22))
-    assert lay.space().shape == (22,)
+    assert lay.size == 32
+    assert (lay.rel_yaw, lay.distance, lay.mask, lay.centrality, lay.w_inverse,
+            lay.w_centrality) == (slice(14, 17), slice(17, 20), slice(20, 23), slice(23, 26),
+                                  slice(26, 29), slice(29, 32))
+    assert lay.phasor("inverse") == (10, 11) and lay.phasor("centrality") == (12, 13)
+    assert lay.space().shape == (32,)
     with pytest.raises(ValueError, match="k "):
         HydroObsLayout(0)
 
@@ -51,10 +53,19 @@ def test_build_keeps_k_nearest_valid_and_pads():
     np.testing.assert_allclose(h[lay.distance], [1.0, 2.0, 5.0])
     np.testing.assert_allclose(h[lay.rel_yaw], [0.2, 7.0 - 2 * np.pi, 0.1], rtol=1e-6)
     np.testing.assert_allclose(h[lay.mask], [1, 1, 1])
+    np.testing.assert_allclose(h[lay.w_inverse], [1.0, 0.5, 0.2])
+    np.testing.assert_allclose(h[lay.w_centrality], h[lay.centrality] * [1.0, 0.5, 0.2],
+                               rtol=1e-6)
+    for name, w in (("inverse", h[lay.w_inverse]), ("centrality", h[lay.w_centrality])):
+        amp, phase = lay.phasor(name)
+        for theta in (0.0, 0.7, -2.0):  # R sin(phi - theta) = sum_i w_i sin(rel_i - theta)
+            np.testing.assert_allclose(h[amp] * np.sin(h[phase] - theta),
+                                       np.sum(w * np.sin(h[lay.rel_yaw] - theta)), atol=1e-6)
     h1 = build_hydro_obs(_perception([[0.0, 2.0]], [0.3]), lay)
     np.testing.assert_allclose(h1[lay.mask], [1, 0, 0])
     np.testing.assert_allclose(h1[lay.distance], [2.0, 1.0, 1.0])
     np.testing.assert_allclose(h1[lay.centrality][1:], [0, 0])
+    np.testing.assert_allclose(h1[lay.w_inverse], [0.5, 0, 0])
 
 
 def test_build_rejects_non_finite_valid_rows():
@@ -80,9 +91,9 @@ def test_extractor_ignores_hydro_key():
     })
     ext = HydroCombinedExtractor(space)
     assert ext.features_dim == 5
-    obs = {"features": th.randn(4, 5), HYDRO_KEY: th.randn(4, 18)}
+    obs = {"features": th.randn(4, 5), HYDRO_KEY: th.randn(4, 26)}
     out1 = ext(obs)
-    out2 = ext({**obs, HYDRO_KEY: th.randn(4, 18) * 100})
+    out2 = ext({**obs, HYDRO_KEY: th.randn(4, 26) * 100})
     assert th.equal(out1, out2)
     th.testing.assert_close(out1, obs["features"])
     with pytest.raises(ValueError, match="no key other"):

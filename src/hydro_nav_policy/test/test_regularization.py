@@ -8,36 +8,43 @@ import pytest
 import torch as th
 
 from hydro_nav_policy.actions import ActionMap
-from hydro_nav_policy.hydro_obs import HYDRO_KEY, HydroObsLayout
+from hydro_nav_policy.hydro_obs import HYDRO_KEY, HydroObsLayout, build_hydro_obs
+from hydro_nav_policy.hydrodynamics import Perception
 from hydro_nav_policy.regularization import (
     HydroRegConfig,
     HydroRegularizer,
     load_regularization_yaml,
     posture_loss,
+    posture_loss_phasor,
     speed_loss,
 )
 
 CFG = HydroRegConfig(k_pedestrians=2)
-
-
-def _hydro(terms, dt, rel_yaw, dist, mask, centrality=(1.0, 1.0)) -> th.Tensor:
-    lay = HydroObsLayout(2)
-    h = th.zeros(1, lay.size, dtype=th.float64)
-    h[0, lay.terms] = th.tensor(terms, dtype=th.float64)
-    h[0, lay.dt] = dt
-    h[0, lay.rel_yaw] = th.tensor(rel_yaw, dtype=th.float64)
-    h[0, lay.distance] = th.tensor(dist, dtype=th.float64)
-    h[0, lay.mask] = th.tensor(mask, dtype=th.float64)
-    h[0, lay.centrality] = th.tensor(centrality, dtype=th.float64)
-    return h
-
-
 TERMS = [0.5, 0.1, 0.0, 0.2, 0.3, 0.0, -0.1, 0.1, 0.3]  # v_trans, v_deform, v_rotate
-H = _hydro(TERMS, 0.5, [math.pi / 2, 0.0], [2.0, 1.0], [1.0, 1.0], centrality=[0.5, 1.0])
+LAYOUT = HydroObsLayout(2)
+
+
+def _hydro_key() -> th.Tensor:
+    """Pedestrians at distance 2 (rel. yaw pi/2) and 1 (rel. yaw 0), dt = 0.5, given terms."""
+    box = np.array([0.4, 0.6, 1.7])
+    p = Perception(
+        agent_box_prev=box, agent_box=box, agent_velocity=np.zeros(3), agent_yaw_rate=0.0,
+        dt=0.5, ped_position=np.array([[0.0, 2.0], [1.0, 0.0]]), ped_velocity=np.zeros((2, 2)),
+        ped_box=np.tile(box, (2, 1)), ped_rel_yaw=np.array([math.pi / 2, 0.0]),
+        ped_mask=np.ones(2, bool),
+    )
+    h = build_hydro_obs(p, LAYOUT).astype(np.float64)
+    h[LAYOUT.terms] = TERMS
+    return th.tensor(h)[None]
+
+
+H = _hydro_key()
+# build_hydro_obs sorts by distance: pedestrian 0 is the one at 1 m (rel. yaw 0).
+C_NEAR, C_FAR = H[0, LAYOUT.centrality].tolist()
 
 
 def test_speed_loss_eq12_by_hand():
-    v = th.tensor([[1.0, 0.0, 9.0]])  # third component (yaw rate) is not a velocity
+    v = th.tensor([[1.0, 0.0, 0.0]])
     v_hat = th.tensor([[0.5, 0.5, 0.3]])
     assert speed_loss(v, v_hat).item() == pytest.approx((0.25 + 0.25 + 0.09) / 3)
 
@@ -45,7 +52,7 @@ def test_speed_loss_eq12_by_hand():
 def test_speed_loss_gradient_only_through_v():
     v = th.tensor([[1.0, 0.0, 0.0]], requires_grad=True)
     v_hat = th.tensor([[0.5, 0.5, 0.0]], requires_grad=True)
-    speed_loss(v, v_hat).sum().backward()
+    speed_loss(v, v_hat).backward()
     np.testing.assert_allclose(v.grad.numpy(), [[2 * 0.5 / 3, 2 * -0.5 / 3, 0.0]])
     assert v_hat.grad is None
 
@@ -65,6 +72,18 @@ def test_posture_eq13_by_hand_all_modes():
         posture_loss(yaw_rate, dt, rel, w, "signed")
 
 
+def test_phasor_form_equals_the_sum_over_pedestrians():
+    g = th.Generator().manual_seed(0)
+    rel = th.rand(50, 6, generator=g, dtype=th.float64) * 6 - 3
+    w = th.rand(50, 6, generator=g, dtype=th.float64)
+    yaw, dt = th.randn(50, generator=g, dtype=th.float64), th.rand(50, generator=g) + 0.1
+    s, c = (w * rel.sin()).sum(-1), (w * rel.cos()).sum(-1)
+    amp, phase = th.hypot(s, c), th.atan2(s, c)
+    for mode in ("abs", "squared"):
+        th.testing.assert_close(posture_loss_phasor(yaw, dt.double(), amp, phase, mode),
+                                posture_loss(yaw, dt.double(), rel, w, mode))
+
+
 def test_posture_term_is_the_cross_product_of_orientations():
     rng = np.random.default_rng(0)
     yaw_a = rng.uniform(-3, 3, 20)  # yaw_rate * dt with dt = 1
@@ -72,15 +91,17 @@ def test_posture_term_is_the_cross_product_of_orientations():
     o_a = np.stack([np.cos(yaw_a), np.sin(yaw_a), 0 * yaw_a], -1)
     o_i = np.stack([np.cos(yaw_i), np.sin(yaw_i), 0 * yaw_i], -1)
     cross_z = np.cross(o_a, o_i)[:, 2]
-    got = posture_loss(th.tensor(yaw_a), th.ones(20), th.tensor(yaw_i)[:, None],
-                       th.ones(20, 1), "abs")
-    np.testing.assert_allclose(got.numpy(), np.abs(cross_z), atol=1e-12)
+    for k in range(20):
+        got = posture_loss(th.tensor(yaw_a[k:k + 1]), th.ones(1), th.tensor([[yaw_i[k]]]),
+                           th.ones(1, 1), "abs")
+        assert got.item() == pytest.approx(abs(cross_z[k]), abs=1e-12)
 
 
 def test_aligned_or_opposite_orientation_costs_nothing():
-    rel = th.tensor([[0.3, 0.3 + math.pi]])
-    got = posture_loss(th.tensor([0.6]), th.tensor([0.5]), rel, th.ones(1, 2), "sum_abs")
-    assert got.item() == pytest.approx(0.0, abs=1e-6)  # float32
+    rel = th.tensor([[0.3, 0.3 + math.pi]], dtype=th.float64)
+    got = posture_loss(th.tensor([0.6], dtype=th.float64), th.tensor([0.5], dtype=th.float64),
+                       rel, th.ones(1, 2, dtype=th.float64), "sum_abs")
+    assert got.item() == pytest.approx(0.0, abs=1e-12)
 
 
 def test_v_hat_and_ablation_switches():
@@ -92,40 +113,51 @@ def test_v_hat_and_ablation_switches():
     np.testing.assert_allclose(reg.v_hat(H).numpy(), [[0.2, 0.3, 0.0]])
 
 
-def test_regularizer_total_by_hand():
-    cfg = replace(CFG, speed_weight=2.0, gamma=0.1)
-    reg = HydroRegularizer(cfg, ActionMap())
-    velocity = th.tensor([[1.0, 0.0, 1.0]], dtype=th.float64)  # (v_fwd, v_lat, yaw_rate)
+@pytest.mark.parametrize("mode", ["abs", "squared", "sum_abs"])
+def test_regularizer_total_by_hand(mode):
+    cfg = replace(CFG, speed_weight=2.0, gamma=0.1, posture_mode=mode)
+    command = th.tensor([[1.0, 0.0, 1.0]], dtype=th.float64)  # (v_fwd, v_lat, yaw_rate)
     speed = ((1.0 - 0.6) ** 2 + 0.5**2 + 0.3**2) / 3
-    posture = abs(0.5 * math.sin(math.pi / 2 - 0.5) + math.sin(-0.5))  # w = 1/d = (1/2, 1)
-    assert reg.losses(velocity, H).item() == pytest.approx(2.0 * speed + 0.1 * posture)
+    near, far = math.sin(0.0 - 0.5), math.sin(math.pi / 2 - 0.5)  # o_a x o_i, theta = 0.5
+
+    def posture(w_near, w_far):
+        if mode == "sum_abs":
+            return w_near * abs(near) + w_far * abs(far)
+        total = w_near * near + w_far * far
+        return abs(total) if mode == "abs" else total**2
+
+    reg = HydroRegularizer(cfg, ActionMap())
+    assert reg.command_losses(command, H).item() == pytest.approx(
+        2.0 * speed + 0.1 * posture(1.0, 0.5))
     reg_c = HydroRegularizer(replace(cfg, posture_weights="centrality"), ActionMap())
-    posture_c = abs(0.5 * 0.5 * math.sin(math.pi / 2 - 0.5) + math.sin(-0.5))
-    assert reg_c.losses(velocity, H).item() == pytest.approx(2.0 * speed + 0.1 * posture_c)
+    assert reg_c.command_losses(command, H).item() == pytest.approx(
+        2.0 * speed + 0.1 * posture(C_NEAR, 0.5 * C_FAR))
     reg_off = HydroRegularizer(replace(cfg, use_posture=False), ActionMap())
-    assert reg_off.losses(velocity, H).item() == pytest.approx(2.0 * speed)
+    assert reg_off.command_losses(command, H).item() == pytest.approx(2.0 * speed)
 
 
-def test_entry_points_agree():
+def test_entry_points_agree_with_the_action_map():
     am = ActionMap()
     reg = HydroRegularizer(CFG, am)
     obs = {HYDRO_KEY: H.float()}
     a = th.tensor([[0.3, -0.2, 0.1]])
     v = am.box_to_velocity_torch(a)
-    assert reg.from_box_action(a, obs).item() == pytest.approx(reg.losses(v, obs[HYDRO_KEY]).item())
+    assert reg.from_box_action(a, obs).item() == pytest.approx(
+        reg.command_losses(v, obs[HYDRO_KEY]).item(), rel=1e-6)
     logits = th.randn(1, am.n_discrete, generator=th.Generator().manual_seed(0))
     ev = am.expected_velocity_torch(th.softmax(logits / 2.0, -1))
     reg_q = HydroRegularizer(replace(CFG, softmax_temperature=2.0), am)
     assert reg_q.from_q_values(logits, obs).item() == pytest.approx(
-        reg_q.losses(ev, obs[HYDRO_KEY]).item(), rel=1e-6)
+        reg_q.command_losses(ev, obs[HYDRO_KEY]).item(), rel=1e-6)
 
 
-def test_valid_mask_and_zero_padding_are_finite():
-    reg = HydroRegularizer(CFG, ActionMap())
+@pytest.mark.parametrize("mode", ["abs", "sum_abs"])
+def test_valid_mask_and_zero_padding_are_finite(mode):
+    reg = HydroRegularizer(replace(CFG, posture_mode=mode), ActionMap())
     h = th.cat([H, th.zeros_like(H)])  # a recurrent batch's all-zero padding row
     v = th.tensor([[1.0, 0.0, 1.0], [5.0, 5.0, 5.0]], dtype=th.float64, requires_grad=True)
-    loss = reg.losses(v, h, valid=th.tensor([True, False]))
-    assert loss.item() == pytest.approx(reg.losses(v[:1], H).item())
+    loss = reg.command_losses(v, h, valid=th.tensor([True, False]))
+    assert loss.item() == pytest.approx(reg.command_losses(v[:1], H).item())
     loss.backward()
     assert th.isfinite(v.grad).all() and (v.grad[1] == 0).all()
 
@@ -140,9 +172,9 @@ def test_flush_logs_means():
 
     reg = HydroRegularizer(replace(CFG, gamma=0.0), ActionMap())
     v = th.tensor([[1.0, 0.0, 1.0]], dtype=th.float64)
-    reg.losses(v, H)
-    reg.losses(v * 0, H)
-    reg.losses(v * 7, H, log=False)
+    reg.command_losses(v, H)
+    reg.command_losses(v * 0, H)
+    reg.command_losses(v * 7, H, log=False)
     logger = Logger()
     reg.flush(logger)
     expected = 0.5 * (((0.4**2 + 0.25 + 0.09) / 3) + ((0.36 + 0.25 + 0.09) / 3))
