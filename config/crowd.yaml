@@ -29,6 +29,7 @@ shoulder_turn_max: 1.3    # rad, torso turn to pass a close neighbour [0, pi/2]
 shoulder_turn_gap: 0.5    # m, box gap at which the turn starts       [0, 5]
 yaw_time_constant: 0.25   # s, first-order torso yaw response         [0.01, 10]
 max_yaw_rate: 4.0         # rad/s                                     [0.1, 20]
+heading_min_speed: 0.3    # m/s, rigid mode holds the yaw below it    [0, 2]
 
 # gait: the box (b_x, b_y, b_z) changes with stride and twist
 stride_length: 1.4        # m per gait cycle (two steps)              [0.2, 3]

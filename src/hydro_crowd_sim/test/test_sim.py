@@ -140,7 +140,7 @@ def test_rigid_mode_locks_yaw_to_heading_and_box_to_rest():
     sc = scenario(1, 'LANE')
     sim, _ = run(sc, 3, 20, SimConfig(density=0.8, mode='rigid'))
     c = sim.crowd
-    moving = c.active & (np.hypot(*c.velocity.T) > 1e-6)
+    moving = c.active & (np.hypot(*c.velocity.T) > sim.crowd_params.heading_min_speed)
     heading = np.arctan2(c.velocity[moving, 1], c.velocity[moving, 0])
     assert np.allclose(np.sin(c.yaw[moving] - heading), 0.0, atol=1e-12)
     assert np.array_equal(c.box[c.active], c.rest_box[c.active])

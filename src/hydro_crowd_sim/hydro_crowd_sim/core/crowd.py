@@ -16,7 +16,8 @@ evaluated on the actual body shapes rather than on centre distances:
   a pedestrian pushed sideways side-steps while facing forward, and turns its shoulders
   towards a close neighbour it is passing (up to ``shoulder_turn_max``) with a first-order
   yaw response; the box follows ``posture.posture_box`` (gait and twist). The rigid mode
-  locks the yaw to the velocity heading and the box to ``rest_box`` (paper Sec. IV-B).
+  locks the yaw to the velocity heading and the box to ``rest_box`` (paper Sec. IV-B); below
+  ``heading_min_speed`` the heading is undefined (noise) and the yaw is held.
 
 Forces are accelerations (m/s^2); integration is semi-implicit Euler with a speed cap
 ``max_speed_factor * v0``. Slots with ``reactive = False`` (replayed pedestrians) are not
@@ -63,6 +64,7 @@ class CrowdParams:
     shoulder_turn_gap: float = bounded(0.5, 0.0, 5.0)  # m, gap at which turning starts
     yaw_time_constant: float = bounded(0.25, 0.01, 10.0)  # s
     max_yaw_rate: float = bounded(4.0, 0.1, 20.0)  # rad/s
+    heading_min_speed: float = bounded(0.3, 0.0, 2.0)  # m/s, rigid: below it yaw is held
     stride_length: float = bounded(1.4, 0.2, 3.0)  # m per gait cycle (two steps)
     stride_depth_gain: float = bounded(0.3, 0.0, 2.0)  # b_x growth at full stride
     shoulder_narrow: float = bounded(0.15, 0.0, 0.9)  # b_y shrink when fully turned
@@ -273,7 +275,7 @@ def _step_kernel(
         pos[i, 1] += vy * dt
         phase[i] = advance_gait(phase[i], speed, p.stride_length, dt)
         if rigid:
-            if speed > 1e-6:
+            if speed > p.heading_min_speed:
                 yaw[i] = math.atan2(vy, vx)
             yaw_rate[i] = ((yaw[i] - old_yaw + math.pi) % (2.0 * math.pi) - math.pi) / dt
             box[i, 0] = rest_box[i, 0]
