@@ -1,0 +1,48 @@
+"""What the robot perceives over its last two frames, from contract values.
+
+One function serves the Gymnasium env (fed with the frames the simulator would publish) and
+the policy node (fed with a tracker's frames), so training and deployment build the "hydro"
+key identically. Pedestrian velocities come from matching track ids across the two frames.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hydro_msgs_py.data import AgentOdometry, PedestrianSet
+from hydro_nav_policy.hydrodynamics import Perception
+
+
+def rotation(yaw: float) -> np.ndarray:
+    """2x2 rotation matrix of ``yaw``."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.array([[c, -s], [s, c]])
+
+
+def perception_from_frames(prev: PedestrianSet | None, cur: PedestrianSet, odom: AgentOdometry,
+                           agent_box_prev: np.ndarray, agent_box: np.ndarray, dt: float,
+                           max_range: float = 8.0) -> Perception:
+    """The agent-frame ``Perception`` of the pedestrians within ``max_range`` of the agent.
+
+    A pedestrian first seen in ``cur`` (no match in ``prev``) gets zero velocity.
+    """
+    if dt <= 0:
+        raise ValueError(f'dt: must be > 0, got {dt}')
+    world_to_body = rotation(-odom.yaw)
+    rel = (cur.position - odom.position) @ world_to_body.T
+    vel = np.zeros_like(cur.position)
+    if prev is not None and len(prev) and len(cur):
+        order = np.argsort(prev.track_id)
+        idx = np.searchsorted(prev.track_id[order], cur.track_id)
+        idx = np.minimum(idx, len(order) - 1)
+        found = prev.track_id[order][idx] == cur.track_id
+        src = order[idx[found]]
+        vel[found] = (cur.position[found] - prev.position[src]) / dt
+    mask = np.linalg.norm(rel, axis=1) <= max_range
+    v_body = np.array([odom.velocity[0], odom.velocity[1], 0.0])
+    return Perception(
+        agent_box_prev=np.asarray(agent_box_prev, dtype=np.float64),
+        agent_box=np.asarray(agent_box, dtype=np.float64),
+        agent_velocity=v_body, agent_yaw_rate=float(odom.yaw_rate), dt=float(dt),
+        ped_position=rel, ped_velocity=vel @ world_to_body.T, ped_box=cur.box,
+        ped_rel_yaw=np.angle(np.exp(1j * (cur.yaw - odom.yaw))), ped_mask=mask)

@@ -1,0 +1,82 @@
+"""The paper's scenario sets as named, fixed lists (Sec. IV-C), so every method meets the same
+crowds: each entry's seed is a hash of its name, never drawn at run time.
+
+- ``train``: Environment 1 x SI/USI/RAB/LANE/EOA x rho 0.5/1.0/1.5/2.0 x 100 (2000);
+- ``test``: Environments 2 and 3 x the five paths x rho 1.5 x 100 (1000);
+- ``density_train`` / ``density_test``: rho 0, 0.5, 1.0, 1.5, 2.0 on Environment 1 /
+  Environments 2 and 3, five paths, 100 each (Table II, Fig. 6);
+- ``ethucy``: each shipped ETH/UCY file, 100 crossings;
+- ``circle`` / ``square``: CrowdNav's open-space crossings with 5, 10, 20 pedestrians, 100 each.
+
+``per_cell`` keeps the first k entries of every (environment, path, density) cell, for quick
+runs that still cover every cell.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass
+from pathlib import Path
+
+PATHS = ('SI', 'USI', 'RAB', 'LANE', 'EOA')
+TRAIN_DENSITIES = (0.5, 1.0, 1.5, 2.0)
+SWEEP_DENSITIES = (0.0, 0.5, 1.0, 1.5, 2.0)
+OPEN_SPACE_SIZES = (5, 10, 20)
+REPEATS = 100
+ETHUCY_DIR = Path(__file__).resolve().parents[3] / '..' / 'shared' / 'data' / 'eth_ucy'
+
+
+@dataclass(frozen=True)
+class ScenarioSpec:
+    """One evaluation or training episode: where, how crowded, and its fixed seed."""
+
+    split: str
+    env: int | str  # 1/2/3, 'open', or an ETH/UCY file path
+    path_type: str
+    density: float  # rho for road worlds; pedestrian count for open space; 0 for replay
+    index: int
+
+    @property
+    def seed(self) -> int:
+        """A 31-bit seed fixed by the entry's identity."""
+        key = f'{self.split}/{self.env}/{self.path_type}/{self.density:g}/{self.index}'
+        return int.from_bytes(hashlib.sha256(key.encode()).digest()[:4], 'little') >> 1
+
+    @property
+    def cell(self) -> str:
+        """The (environment, path, density) cell, e.g. 'env2/SI/rho1.5' or 'open/circle/n10'."""
+        if self.env == 'open':
+            return f'open/{self.path_type}/n{self.density:g}'
+        env = Path(str(self.env)).stem if isinstance(self.env, str) else f'env{self.env}'
+        return f'{env}/{self.path_type}/rho{self.density:g}'
+
+
+def _grid(split: str, envs, paths, densities, per_cell: int) -> list[ScenarioSpec]:
+    return [ScenarioSpec(split, e, p, d, i) for e in envs for p in paths for d in densities
+            for i in range(per_cell)]
+
+
+def split(name: str, per_cell: int | None = None) -> list[ScenarioSpec]:
+    """The named set (see the module docstring); ``per_cell`` in [1, 100] truncates cells."""
+    k = REPEATS if per_cell is None else per_cell
+    if not isinstance(k, int) or not 1 <= k <= REPEATS:
+        raise ValueError(f'per_cell: must be an integer in [1, {REPEATS}], got {per_cell!r}')
+    if name == 'train':
+        return _grid(name, (1,), PATHS, TRAIN_DENSITIES, k)
+    if name == 'test':
+        return _grid(name, (2, 3), PATHS, (1.5,), k)
+    if name == 'density_train':
+        return _grid(name, (1,), PATHS, SWEEP_DENSITIES, k)
+    if name == 'density_test':
+        return _grid(name, (2, 3), PATHS, SWEEP_DENSITIES, k)
+    if name in ('circle', 'square'):
+        return _grid(name, ('open',), (name,), OPEN_SPACE_SIZES, k)
+    if name == 'ethucy':
+        files = sorted(str(p.resolve()) for p in ETHUCY_DIR.glob('*.txt'))
+        if not files:
+            raise ValueError(f'ethucy: no ETH/UCY files in {ETHUCY_DIR.resolve()}')
+        return _grid(name, files, ('ethucy',), (0.0,), k)
+    raise ValueError(f'unknown scenario set {name!r}; known: {", ".join(SPLIT_NAMES)}')
+
+
+SPLIT_NAMES = ('train', 'test', 'density_train', 'density_test', 'ethucy', 'circle', 'square')
