@@ -54,7 +54,7 @@ def test_density_count_and_no_overlap(si, rho):
 
 
 def test_beyond_two_per_m2_and_too_dense(si):
-    crowd = spawn_crowd(si, 2.6, np.random.default_rng(2))
+    crowd = spawn_crowd(si, 2.25, np.random.default_rng(2))
     assert len(overlapping_pairs(crowd)) == 0
     with pytest.raises(ValueError) as info:
         spawn_crowd(si, 6.0, np.random.default_rng(2))

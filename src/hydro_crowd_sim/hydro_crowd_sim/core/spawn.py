@@ -2,16 +2,17 @@
 
 Density rho is pedestrians per m^2 of walkable area: n = round(rho * S_ped) (paper Sec.
 IV-B). Road worlds use a jittered grid: sites at spacing s = sqrt(A_inner / n) over S_ped
-eroded by the largest box's circumradius (so every box lies inside S_ped at any yaw), n sites
-drawn without replacement, each moved by at most s/2 - r_i. Neighbouring sites are then
-tested as oriented boxes (separating axes); an overlapping pair turns to the grid axes, where
-boxes no wider than the spacing cannot overlap. The smallest spacing is the widest rest box,
-which sets the most pedestrians that fit; a larger n is an error naming both. All vectorized:
-2000 pedestrians in a few tens of milliseconds.
+eroded by the largest box's circumradius (so every box lies inside S_ped at any yaw) and
+off the crosswalks closed at t = 0; n sites are drawn without replacement, each moved by at
+most s/2 - r_i. Neighbouring sites are then tested as oriented boxes (separating axes); an
+overlapping pair turns to the grid axes, where boxes no wider than the spacing cannot
+overlap. The smallest spacing is the widest rest box, which sets the most pedestrians that
+fit; a larger n is an error naming both. All vectorized: 2000 pedestrians in a few tens of
+milliseconds.
 
 Routes follow the walk graph: the nearest visible node, then the shortest path to a random
-portal, each waypoint moved within its node's jitter radius. Open-space scenarios draw
-starts and goals as CrowdNav does, rejecting overlapping candidates.
+portal (weighted), each waypoint moved within its node's jitter radius. Open-space scenarios
+draw starts and goals as CrowdNav does, rejecting overlapping candidates.
 """
 
 from __future__ import annotations
@@ -89,27 +90,35 @@ def spawn_crowd(
     return crowd
 
 
-def _grid_sites(scenario: Scenario, inner: np.ndarray, spacing: float, offset: np.ndarray):
-    """Integer grid indices (M, 2) and centres (M, 2) of the grid sites on the inner mask."""
-    lm = scenario.label_map
+def standable(scenario: Scenario, pts: np.ndarray, t: float) -> np.ndarray:
+    """(N,) bool: a pedestrian box of any yaw centred there lies on S_ped, and not on a
+    crosswalk closed at time t."""
+    row, col, inside = scenario.label_map.cells(pts)
+    ok = inside & scenario.spawn_mask[row, col]
+    if scenario.crosswalks:
+        closed = ~crossing_allowed(scenario, t)
+        on_cw = scenario.on_crosswalk(pts)
+        ok &= ~((on_cw >= 0) & closed[np.maximum(on_cw, 0)])
+    return ok
+
+
+def _grid_sites(scenario: Scenario, spacing: float, offset: np.ndarray):
+    """Integer grid indices (M, 2) and centres (M, 2) of the standable grid sites at t = 0."""
     x0, y0, x1, y1 = scenario.bounds
     gx = np.arange(int((x1 - x0 - offset[0]) / spacing) + 1)
     gy = np.arange(int((y1 - y0 - offset[1]) / spacing) + 1)
     ij = np.stack(np.meshgrid(gx, gy, indexing='ij'), -1).reshape(-1, 2)
     pts = np.array([x0, y0]) + offset + ij * spacing
-    row, col, inside = lm.cells(pts)
-    keep = inside & inner[row, col]
+    keep = standable(scenario, pts, 0.0)
     return ij[keep], pts[keep]
 
 
 def _spawn_on_grid(scenario, box, rng, max_waypoints, density):
     n = len(box)
-    lm = scenario.label_map
-    inner = scenario.spawn_mask
-    area_inner = float(inner.sum()) * lm.resolution**2
+    area_inner = float(scenario.spawn_mask.sum()) * scenario.label_map.resolution**2
     s_min = scenario.pedestrians.width[1] + SPACING_MARGIN
     offset = rng.uniform(0.0, 1.0, 2)
-    cap_ij, _ = _grid_sites(scenario, inner, s_min, offset * s_min)
+    cap_ij, _ = _grid_sites(scenario, s_min, offset * s_min)
     if n > len(cap_ij):
         rho = 'n' if density is None else f'density {density}'
         raise ValueError(
@@ -118,7 +127,7 @@ def _spawn_on_grid(scenario, box, rng, max_waypoints, density):
             f'(max density {len(cap_ij) / scenario.walkable_area:.2f} per m^2)')
     spacing = max(np.sqrt(area_inner / n), s_min)
     for _ in range(60):
-        ij, sites = _grid_sites(scenario, inner, spacing, offset * spacing)
+        ij, sites = _grid_sites(scenario, spacing, offset * spacing)
         if len(sites) >= n:
             break
         spacing = max(s_min, spacing * min(0.98, np.sqrt(max(len(sites), 1) / n)))
@@ -129,8 +138,7 @@ def _spawn_on_grid(scenario, box, rng, max_waypoints, density):
     radius = 0.5 * np.hypot(box[:, 0], box[:, 1])
     amp = np.maximum(0.5 * spacing - radius, 0.0)[:, None]
     moved = pos + rng.uniform(-1, 1, (n, 2)) * amp
-    row, col, inside = lm.cells(moved)
-    ok = inside & inner[row, col]
+    ok = standable(scenario, moved, 0.0)
     pos[ok] = moved[ok]
     wps, lens = graph_routes(scenario, pos, rng, max_waypoints)
     yaw = _heading_to(pos, wps) + rng.normal(0.0, 0.15, n)
@@ -304,7 +312,6 @@ def _renew_one(scenario, crowd, i, rng, t, keep_clear) -> None:
     goals = None
     if scenario.crowd_layout == 'graph':
         g = scenario.walk_graph
-        lm = scenario.label_map
         n_portal = CANDIDATES // 2
         which = g.portals[rng.integers(0, len(g.portals), n_portal)]
         ang = rng.uniform(0, 2 * np.pi, n_portal)
@@ -314,12 +321,7 @@ def _renew_one(scenario, crowd, i, rng, t, keep_clear) -> None:
         anywhere = cells[rng.integers(0, len(cells), CANDIDATES - n_portal)]
         # where the leaving person stands first: someone else enters right there
         cand = np.concatenate([crowd.position[i : i + 1], at_portal, anywhere])
-        row, col, inside = lm.cells(cand)
-        ok = inside & scenario.spawn_mask[row, col]
-        if scenario.crosswalks:
-            on_cw = scenario.on_crosswalk(cand)
-            closed = ~crossing_allowed(scenario, t)
-            ok &= ~((on_cw >= 0) & closed[np.maximum(on_cw, 0)])
+        ok = standable(scenario, cand, t)
     else:
         cand, goals = _open_candidates(scenario, CANDIDATES, rng)
         ok = np.ones(len(cand), bool)
