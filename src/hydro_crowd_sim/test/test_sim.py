@@ -201,3 +201,29 @@ def test_bad_config_fails_naming_the_key():
     with pytest.raises(ValueError, match='density'):
         SimConfig(density=-1.0)
     assert SimConfig.load().dt > 0
+
+
+class _Appearing:
+    """A replay whose one person appears on the far side of the agent at t = 0.2 s."""
+
+    def __init__(self, where):
+        self.where = where
+
+    def apply(self, crowd, t):
+        crowd.active[0] = t >= 0.2 - 1e-9
+        if crowd.active[0]:
+            crowd.position[0] = self.where
+
+
+def test_people_appearing_in_a_replay_are_not_swept_across_the_map():
+    sc = scenario(1, 'LANE')
+    x, y, yaw = sc.agent_start
+    f = np.array([math.cos(yaw), math.sin(yaw)])
+    c = lone_pedestrian(*(np.array([x, y]) - 5 * f))  # stale slot behind the agent
+    c.active[0] = False
+    sim = Simulator(dataclasses.replace(sc, replay=_Appearing(np.array([x, y]) + 5 * f)),
+                    SimConfig(respawn=False))  # fmt: skip
+    sim.reset(0, crowd=c)
+    results = [sim.step([0.0, 0.0, 0.0]) for _ in range(3)]
+    assert sim.crowd.active[0]
+    assert all(r.collision is None for r in results)

@@ -184,6 +184,7 @@ class Simulator:
         obs1 = self._obstacle_boxes()
 
         prev = body_boxes(self.crowd)
+        was_active = self.crowd.active.copy()
         statics = np.concatenate([self._walls, obs1[self.obstacles.active]])
         gates = segments_as_boxes(world.closed_crosswalk_walls(sc, self.t))
         # people already on a crosswalk finish crossing; the others stop at its gate
@@ -192,6 +193,8 @@ class Simulator:
                    cfg.mode == 'rigid', self._kernel_params, gates, gated)  # fmt: skip
         self._apply_replay()
         now = body_boxes(self.crowd)
+        appeared = self.crowd.active & ~was_active  # replayed people entering: no sweep
+        prev[appeared] = now[appeared]
 
         hit_kind, hit_class, hit_index = None, None, -1
         if cfg.with_agent:
