@@ -27,6 +27,7 @@ from hydro_crowd_sim.core.sim import SimConfig, Simulator
 from hydro_crowd_sim.core.topdown import render_topdown, save_png
 
 REPO = Path(__file__).resolve().parents[1]
+MIN_WIDTH_PX = 640
 
 
 def picture(scenario, density, seed, seconds, px_per_m):
@@ -51,7 +52,8 @@ def main() -> None:
     ap.add_argument('--open-n', type=int, default=20, help='pedestrians in open space')
     ap.add_argument('--seed', type=int, default=0)
     ap.add_argument('--seconds', type=float, default=4.0, help='simulated time before drawing')
-    ap.add_argument('--px-per-m', type=float, default=20.0)
+    ap.add_argument('--px-per-m', type=float, default=20.0, help='at least; small scenes '
+                    f'are drawn {MIN_WIDTH_PX} px wide')
     ap.add_argument('--replay', type=Path, default=REPO.parent / 'shared' / 'data' / 'eth_ucy'
                     / 'crowds_zara01.txt', help='ETH/UCY file for the replay picture')
     ap.add_argument('--out', type=Path, default=REPO / 'docs' / 'scenarios')
@@ -66,7 +68,9 @@ def main() -> None:
                      None))
     for name, make, density in tqdm(jobs, desc='scenarios'):
         scenario = make()
-        img = picture(scenario, density, args.seed, args.seconds, args.px_per_m)
+        width = float(scenario.bounds[2] - scenario.bounds[0])
+        ppm = max(args.px_per_m, MIN_WIDTH_PX / width)  # small scenes drawn larger
+        img = picture(scenario, density, args.seed, args.seconds, ppm)
         save_png(args.out / f'{name}.png', img)
     print(f'wrote {len(jobs)} pictures to {args.out}')
 

@@ -159,5 +159,6 @@ def _caption(scenario: Scenario, crowd: CrowdData | None, t: float) -> str:
 
 def save_png(path, image: np.ndarray) -> None:
     """Write an RGB image as PNG."""
-    if not cv2.imwrite(str(path), cv2.cvtColor(image, cv2.COLOR_RGB2BGR)):
+    bgr = cv2.cvtColor(image, cv2.COLOR_RGB2BGR)
+    if not cv2.imwrite(str(path), bgr, [cv2.IMWRITE_PNG_COMPRESSION, 9]):
         raise OSError(f'could not write {path}')
