@@ -160,6 +160,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
 
 def main(argv: list[str] | None = None) -> list[dict]:
     args = parse_args(argv)
+    rev = git_rev()  # the code that runs the pairs of this call
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
     run_cfg = {k: getattr(args, k) for k in RUN_KEYS}
@@ -204,7 +205,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
         writer.writerows(summary)
     meta = {
         'command': ' '.join([Path(sys.argv[0]).name, *(sys.argv[1:] if argv is None else argv)]),
-        'git_rev': git_rev(),
+        'git_rev': rev,
         'run': run_cfg,
         'last_call': {'n_repeat': args.n_repeat, 'envs': args.envs, 'densities': args.densities},
         'crowd_config': str(ROOT / 'config' / 'crowd.yaml'),

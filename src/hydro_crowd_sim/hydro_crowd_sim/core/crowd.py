@@ -147,6 +147,7 @@ def _step_kernel(
     pos, vel, yaw, yaw_rate, box, rest_box, v0, phase, waypoints, route_len, route_index,
     active, reactive, statics, n_always, gated, agent, agent_on, p, rigid, dt,
 ):  # fmt: skip
+    """One social-force step of the live (active, reactive) slots, in place (module doc)."""
     n = pos.shape[0]
     fx = np.zeros(n)
     fy = np.zeros(n)
@@ -158,7 +159,7 @@ def _step_kernel(
     near_y = np.zeros(n)
     live = active & reactive
 
-    # driving term towards the next waypoint (H&M Eq. 2)
+    # driving term towards the next waypoint
     for i in range(n):
         if not live[i]:
             continue
@@ -195,7 +196,7 @@ def _step_kernel(
             lookx[i] = bodies[i, 2]
             looky[i] = bodies[i, 3]
 
-    # pedestrian-pedestrian repulsion on the body shapes (H&M Eq. 3-4, shape gap)
+    # pedestrian-pedestrian repulsion on the body shapes
     lam = p.anisotropy
     pairs = candidate_pairs(pos, active, p.neighbor_cutoff)
     for k in range(pairs.shape[0]):
@@ -236,7 +237,7 @@ def _step_kernel(
             if cos_i > 0.0 and g < near_gap[i]:
                 near_gap[i], near_x[i], near_y[i] = g, -ux, -uy
 
-    # walls (segments) and obstacles (boxes), isotropic (H&M Eq. 5); rows from n_always on
+    # walls (segments) and obstacles (boxes), isotropic; rows from n_always on
     # (gates of closed crosswalks) only for the pedestrians marked in ``gated``
     for w in range(statics.shape[0]):
         c, s = math.cos(statics[w, 2]), math.sin(statics[w, 2])
