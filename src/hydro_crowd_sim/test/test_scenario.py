@@ -45,7 +45,7 @@ def test_routes_cross_the_road_where_the_path_type_says():
 def test_overrides(si):
     sc = build_scenario(1, 'SI', time_limit=33.0, goal_radius=0.8)
     assert sc.time_limit == 33.0 and sc.goal_radius == 0.8
-    with pytest.raises(ValueError, match='unknown override'):
+    with pytest.raises(ValueError, match='unknown key'):
         build_scenario(1, 'SI', colour='red')
     with pytest.raises(ValueError, match='unknown path_type'):
         build_scenario(1, 'ROUNDABOUT')

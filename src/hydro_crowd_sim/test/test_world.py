@@ -193,6 +193,11 @@ def test_missing_site_and_missing_file(tmp_path):
         build_scenario(str(tmp_path / 'absent.yaml'), 'SI')
 
 
-def test_dt_override_must_be_positive(tmp_path):
-    with pytest.raises(ConfigError, match='dt'):
-        build_scenario(str(write_world(tmp_path, WORLD)), 'LANE', dt=-1.0)
+def test_overrides_are_checked_like_the_file(tmp_path):
+    path = str(write_world(tmp_path, WORLD))
+    for key, bad in (('dt', -1.0), ('dt', 0.0), ('time_limit', -5.0), ('goal_radius', 0.0)):
+        with pytest.raises(ConfigError, match=f'overrides.*{key}'):
+            build_scenario(path, 'LANE', **{key: bad})
+    assert build_scenario(path, 'LANE', dt=0.05, time_limit=12.0).dt == 0.05
+    with pytest.raises(ConfigError, match='unknown key'):
+        build_scenario(path, 'LANE', colour='red')

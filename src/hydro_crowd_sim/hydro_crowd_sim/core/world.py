@@ -42,7 +42,7 @@ import numpy as np
 
 from hydro_msgs_py.classes import CLASS_ID, class_id
 
-from .config_check import ConfigError, Node, load_yaml
+from .config_check import Node, load_yaml
 from .geometry2d import points_in_polygon
 from .state import StaticGeometry
 
@@ -375,6 +375,12 @@ SITE_KEYS = ('description', 'bounds', 'layers', 'crosswalks', 'signals', 'lanes'
 AGENT_KEYS = ('start', 'goal', 'route', 'goal_radius', 'time_limit')
 
 
+def _value(over: Node, node: Node, key: str, lo: float, hi: float, default=...) -> float:
+    """``key`` from the keyword overrides if given there, else from the file; in (lo, hi]."""
+    src = over if over.has(key) else node
+    return src.get(key, default).number(lo, hi, lo_open=True)
+
+
 def build_road_scenario(path: str | Path, path_type: str, **overrides: object) -> Scenario:
     """Load ``path`` and build the site ``path_type``; any error names the file and key."""
     from .scenario import Scenario
@@ -384,9 +390,8 @@ def build_road_scenario(path: str | Path, path_type: str, **overrides: object) -
     env_id = root.get('env_id').value
     if not isinstance(env_id, int | str) or isinstance(env_id, bool):
         raise root.error(f'expected an integer or a string, got {env_id!r}', 'env_id')
-    dt = float(overrides.pop('dt', None) or root.get('dt').number(0.0, 1.0, lo_open=True))
-    if dt <= 0:
-        raise ConfigError(f'dt override must be > 0, got {dt}')
+    over = Node(overrides, f'{path} (overrides)')
+    dt = _value(over, root, 'dt', 0.0, 1.0)
     res = root.get('resolution', 0.05).number(0.005, 1.0)
     peds = parse_pedestrians(root.get('pedestrians', {}))
     sites = root.get('sites')
@@ -441,12 +446,9 @@ def build_road_scenario(path: str | Path, path_type: str, **overrides: object) -
         if not _segment_walkable(label_map, route[k], route[k + 1]):
             raise agent.error(f'route leg {k} {route[k].tolist()} -> {route[k + 1].tolist()} '
                               'leaves S_ped', 'route')
-    goal_radius = float(overrides.pop('goal_radius', None)
-                        or agent.get('goal_radius', 0.5).number(0.05, 10.0))
-    time_limit = float(overrides.pop('time_limit', None)
-                       or agent.get('time_limit').number(0.0, 3600.0, lo_open=True))
-    if overrides:
-        raise ConfigError(f'unknown override(s) {sorted(overrides)} for a road scenario')
+    goal_radius = _value(over, agent, 'goal_radius', 0.05, 10.0, default=0.5)
+    time_limit = _value(over, agent, 'time_limit', 0.0, 3600.0)
+    over.mapping(['dt', 'goal_radius', 'time_limit'])
     eoa = parse_eoa(site.get('eoa')) if site.has('eoa') else None
     if path_type == 'EOA' and eoa is None:
         raise site.error('an EOA site needs an eoa: section', 'eoa')
