@@ -10,7 +10,7 @@ differentiable and are what the regularizer uses.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cached_property, lru_cache
 from typing import Any
 
 import gymnasium as gym
@@ -114,12 +114,19 @@ class ActionMap:
     # --- torch (differentiable) ------------------------------------------------------------
     def box_to_velocity_torch(self, action: th.Tensor) -> th.Tensor:
         """Differentiable affine map of the actor's (..., 3) output to the command (no clip)."""
-        low = th.as_tensor(self.low, dtype=action.dtype, device=action.device)
-        scale = th.as_tensor(0.5 * (self.high - self.low), dtype=action.dtype,
-                             device=action.device)
-        return th.addcmul(low + scale, action, scale)
+        centre, half, _ = _torch_constants(self, action.dtype, action.device)
+        return th.addcmul(centre, action, half)
 
     def expected_velocity_torch(self, probs: th.Tensor) -> th.Tensor:
         """E[command] under (..., n_discrete) action probabilities: probs @ grid."""
-        grid = th.as_tensor(self.grid, dtype=probs.dtype, device=probs.device)
-        return probs @ grid
+        return probs @ _torch_constants(self, probs.dtype, probs.device)[2]
+
+
+@lru_cache(maxsize=32)
+def _torch_constants(action_map: ActionMap, dtype: th.dtype, device: th.device
+                     ) -> tuple[th.Tensor, th.Tensor, th.Tensor]:
+    """(centre, half range, grid) as tensors, cached: the map is called every update."""
+    kw = {"dtype": dtype, "device": device}
+    return (th.as_tensor(0.5 * (action_map.high + action_map.low), **kw),
+            th.as_tensor(0.5 * (action_map.high - action_map.low), **kw),
+            th.as_tensor(action_map.grid, **kw))

@@ -162,25 +162,19 @@ class HydroRegularizer:
         self.layout = config.layout
         self._constants: dict[tuple[th.dtype, th.device], dict[str, th.Tensor]] = {}
         self._log: list[tuple[th.Tensor, th.Tensor]] = []
-        self._yaw_half = float(0.5 * (action_map.high[2] - action_map.low[2]))
-        self._yaw_centre = float(0.5 * (action_map.high[2] + action_map.low[2]))
 
     def _const(self, like: th.Tensor) -> dict[str, th.Tensor]:
         """Constant tensors (cached per dtype and device)."""
         key = (like.dtype, like.device)
         if key not in self._constants:
-            c, am = self.config, self.action_map
+            c = self.config
             switches = th.tensor([float(c.use_trans), float(c.use_deform), float(c.use_rotate)])
             as_t = {"dtype": like.dtype, "device": like.device}
-            linear = th.tensor([1.0, 1.0, 0.0], **as_t)  # (v_fwd, v_lat, .) -> (v_x, v_y, 0)
-            half = th.as_tensor(0.5 * (am.high - am.low), **as_t)
-            centre = th.as_tensor(0.5 * (am.high + am.low), **as_t)
-            grid = th.as_tensor(am.grid, **as_t)
             self._constants[key] = {
                 # v_hat = terms (B, 9) @ (switches kron I_3) (9, 3)
                 "terms_to_v_hat": th.kron(switches[:, None], th.eye(3)).to(**as_t),
-                "linear": linear, "linear_half": half * linear, "linear_centre": centre * linear,
-                "linear_grid": grid * linear, "yaw_grid": grid[:, 2].contiguous(),
+                # (v_forward, v_lateral, yaw_rate) -> linear velocity (v_x, v_y, v_z = 0)
+                "linear": th.tensor([1.0, 1.0, 0.0], **as_t),
             }
         return self._constants[key]
 
@@ -232,20 +226,15 @@ class HydroRegularizer:
     # --- entry points for the algorithms ----------------------------------------------------
     def from_box_action(self, action: th.Tensor, obs: dict[str, th.Tensor],
                         valid: th.Tensor | None = None, log: bool = True) -> th.Tensor:
-        """Loss for a continuous actor output in [-1, 1]^3 (SAC, TQC, TD3, DDPG, PPO mean),
-        mapped as ``ActionMap.box_to_velocity_torch`` does."""
-        k = self._const(action)
-        linear = th.addcmul(k["linear_centre"], action, k["linear_half"])
-        yaw_rate = action[..., 2] * self._yaw_half + self._yaw_centre
-        return self.losses(linear, yaw_rate, obs[HYDRO_KEY], valid, log)
+        """Loss for a continuous actor output in [-1, 1]^3 (SAC, TQC, TD3, DDPG, PPO mean)."""
+        command = self.action_map.box_to_velocity_torch(action)
+        return self.command_losses(command, obs[HYDRO_KEY], valid, log)
 
     def from_probs(self, probs: th.Tensor, obs: dict[str, th.Tensor],
                    valid: th.Tensor | None = None, log: bool = True) -> th.Tensor:
-        """Loss for the expected command under categorical action probabilities
-        (``ActionMap.expected_velocity_torch``)."""
-        k = self._const(probs)
-        return self.losses(probs @ k["linear_grid"], probs @ k["yaw_grid"], obs[HYDRO_KEY],
-                           valid, log)
+        """Loss for the expected command under categorical action probabilities."""
+        command = self.action_map.expected_velocity_torch(probs)
+        return self.command_losses(command, obs[HYDRO_KEY], valid, log)
 
     def from_logits(self, logits: th.Tensor, obs: dict[str, th.Tensor],
                     valid: th.Tensor | None = None, log: bool = True) -> th.Tensor:
