@@ -1,0 +1,19 @@
+# HydroCrowdNav-v0 (hydro_nav_policy.env.EnvConfig.load()); a bad key or value fails at
+# start-up naming it. The training set is the paper's: Environment 1 x 5 paths x 4 densities.
+scenario_set: train          # a named set of hydro_nav_policy/splits.py, or null to use:
+env: 1                       #   1, 2, 3, 'open' or an ETH/UCY file
+path_type: SI                #   SI, USI, RAB, LANE, EOA, circle, square, ethucy
+density: 1.0                 #   rho per m^2 (open space: pedestrian count)  [0, 1000]
+per_cell: null               # first k scenarios of each cell of the set       [1, 100]
+action_space: discrete       # discrete (grid, action masks) or continuous
+mode: free                   # pedestrians deformable (free) or rigid
+react_to_agent: true
+dt: 0.1                      # s                                               [0.001, 1]
+perception_range: 8.0        # m                                               [0.5, 100]
+mask_horizon: 0.5            # s, look-ahead of the discrete action mask       [0, 10]
+record_trace: false
+reward:                      # Eq. 2
+  alpha: -0.1                # [-100, 0]
+  v_star: 1.0                # m/s, desired speed                              (0, 10]
+  speed_tolerance: 0.2       # m/s without speed penalty around v*             [0, 10]
+  progress_weight: 0.0       # potential-based progress term, 0 for the paper  [0, 100]

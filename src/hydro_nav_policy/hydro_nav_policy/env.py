@@ -1,0 +1,330 @@
+"""``HydroCrowdNav-v0``: the crowd-navigation task as a Gymnasium environment.
+
+It wraps the simulator core, the semantic sensors and the shared observation builder, and
+produces exactly what the ROS stack does: each state is first turned into the contract's
+frames (``hydro_crowd_sim.core.frames``), and the observation is built from those.
+
+- observation: ``Dict(obs=Box(2 r + 8), hydro=Box(...))``: ``obs`` is Eq. 1's
+  i^t = FE_r(g^t) + FE_r(m^t) + p^t (``observation.build_observation``), ``hydro`` the
+  regularizer's inputs (``hydro_obs``), which the policy network never sees;
+- action: continuous Box([-1, 1]^3) or a discrete grid of body-frame (v_forward, v_lateral,
+  yaw_rate) (``actions.ActionMap``); ``action_masks()`` marks the discrete moves whose swept
+  body would enter a static obstacle or wall within ``mask_horizon`` seconds (MaskablePPO);
+- reward: Eq. 2 (``reward.step_reward``); an episode ends on collision or success
+  (terminated) or at the scenario's time limit L (truncated); ``info['outcome']`` says which.
+
+A scenario comes from ``reset(options={'spec': ScenarioSpec})`` (evaluation), else from the
+configured scenario set (training: the next entry each reset, starting at an offset drawn
+from the reset seed) or from the fixed environment/path/density of the config.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field, fields, replace
+from pathlib import Path
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import numpy as np
+import yaml
+
+from hydro_crowd_sim.core.collision import boxes_from_arrays, first_contact, segments_as_boxes
+from hydro_crowd_sim.core.frames import agent_odometry, pedestrian_set
+from hydro_crowd_sim.core.replay import build_replay_scenario
+from hydro_crowd_sim.core.scenario import PATH_TYPES, Scenario, build_scenario
+from hydro_crowd_sim.core.sensors import SemanticSensors
+from hydro_crowd_sim.core.sensors_config import SensorsConfig
+from hydro_crowd_sim.core.sim import MODES, SimConfig, Simulator
+from hydro_msgs_py.data import Outcome
+from hydro_nav_policy.actions import ActionMap
+from hydro_nav_policy.hydro_obs import HYDRO_KEY, build_hydro_obs
+from hydro_nav_policy.metrics import EpisodeTrace
+from hydro_nav_policy.observation import SensorEncoders, build_observation, load_sensor_encoders
+from hydro_nav_policy.perception import perception_from_frames
+from hydro_nav_policy.regularization import HydroRegConfig
+from hydro_nav_policy.reward import RewardConfig, step_reward
+from hydro_nav_policy.splits import SPLIT_NAMES, ScenarioSpec, split
+
+OBS_KEY = 'obs'
+ACTION_SPACES = ('discrete', 'continuous')
+CONFIG_DIR = Path(__file__).resolve().parents[3] / 'config'
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """How ``HydroCrowdNav-v0`` is built (``config/env.yaml``); every key is validated."""
+
+    env: int | str = 1  # 1, 2, 3, 'open', or an ETH/UCY file
+    path_type: str = 'SI'
+    density: float = 1.0  # rho (road worlds), pedestrian count (open space), unused (replay)
+    scenario_set: str | None = None  # a named set of splits.py; overrides env/path/density
+    per_cell: int | None = None  # keep the first k entries of each cell of the set
+    action_space: str = 'discrete'
+    mode: str = 'free'  # pedestrians deformable ('free') or rigid
+    react_to_agent: bool = True
+    dt: float = 0.1
+    perception_range: float = 8.0  # m, pedestrians farther away are not perceived
+    mask_horizon: float = 0.5  # s, look-ahead of the discrete action mask
+    record_trace: bool = False  # put an EpisodeTrace in the final step's info
+    reward: RewardConfig = field(default_factory=RewardConfig)
+    regularization: HydroRegConfig = field(default_factory=HydroRegConfig)
+    actions: ActionMap = field(default_factory=ActionMap)
+
+    def __post_init__(self) -> None:
+        if self.scenario_set is not None and self.scenario_set not in SPLIT_NAMES:
+            raise ValueError(f'env.scenario_set: {self.scenario_set!r} is not one of '
+                             f'{list(SPLIT_NAMES)}')
+        if self.scenario_set is None and self.path_type not in PATH_TYPES:
+            raise ValueError(f'env.path_type: {self.path_type!r} is not one of {list(PATH_TYPES)}')
+        if self.action_space not in ACTION_SPACES:
+            raise ValueError(f'env.action_space: {self.action_space!r} is not one of '
+                             f'{list(ACTION_SPACES)}')
+        if self.mode not in MODES:
+            raise ValueError(f'env.mode: {self.mode!r} is not one of {list(MODES)}')
+        for name, lo, hi in (('density', 0.0, 1000.0), ('dt', 1e-3, 1.0),
+                             ('perception_range', 0.5, 100.0), ('mask_horizon', 0.0, 10.0)):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int | float) or not (
+                    lo <= value <= hi):
+                raise ValueError(f'env.{name}: {value!r} is outside the allowed range '
+                                 f'[{lo}, {hi}]')
+        if self.per_cell is not None:
+            split('test', self.per_cell)  # validates the range with a message naming it
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> EnvConfig:
+        """Build from a YAML mapping; unknown keys fail, naming them."""
+        known = {f.name for f in fields(cls)}
+        unknown = set(data) - known
+        if unknown:
+            raise ValueError(f'env: unknown key(s) {sorted(unknown)}; allowed: {sorted(known)}')
+        data = dict(data)
+        if 'reward' in data:
+            data['reward'] = RewardConfig.from_dict(data['reward'] or {})
+        if 'regularization' in data:
+            data['regularization'] = HydroRegConfig.from_dict(data['regularization'] or {})
+        if 'actions' in data:
+            data['actions'] = ActionMap.from_dict(data['actions'] or {})
+        return cls(**data)
+
+    @classmethod
+    def load(cls, path: str | Path | None = None) -> EnvConfig:
+        """Read a YAML file (default ``config/env.yaml``); errors name the file and key."""
+        path = Path(path) if path else CONFIG_DIR / 'env.yaml'
+        try:
+            return cls.from_dict(yaml.safe_load(path.read_text()) or {})
+        except (ValueError, TypeError) as err:
+            raise ValueError(f'{path}: {err}') from None
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain mapping (saved with a trained model)."""
+        out = asdict(self)
+        out['actions'] = {k: list(v) if isinstance(v, tuple) else v
+                          for k, v in out['actions'].items()}
+        return out
+
+
+def agent_half_width(sim: Simulator) -> float:
+    """Half the agent's rest width b_y / 2 (used by the clearance metrics)."""
+    return float(sim.agent.params.rest_width) / 2.0
+
+
+class HydroCrowdNavEnv(gym.Env):
+    """The crowd-navigation task (module docstring)."""
+
+    metadata: ClassVar[dict] = {'render_modes': ['rgb_array']}
+
+    def __init__(self, config: EnvConfig | None = None, encoders: SensorEncoders | None = None,
+                 sensors_config: SensorsConfig | None = None,
+                 render_mode: str | None = None, **overrides: Any) -> None:
+        super().__init__()
+        self.config = replace(config or EnvConfig(), **overrides)
+        self.sensors_config = sensors_config or SensorsConfig.load()
+        cam, bev = self.sensors_config.camera, self.sensors_config.bev
+        self.encoders = encoders or load_sensor_encoders(
+            fpv_shape=(cam.height, cam.width), bev_shape=(bev.height, bev.width))
+        self.render_mode = render_mode
+        reg = self.config.regularization
+        self.layout = reg.layout
+        self.observation_space = gym.spaces.Dict({
+            OBS_KEY: gym.spaces.Box(-np.inf, np.inf, shape=(self.encoders.size,),
+                                    dtype=np.float32),
+            HYDRO_KEY: self.layout.space(),
+        })
+        amap = self.config.actions
+        self.action_space = (amap.discrete_space() if self.config.action_space == 'discrete'
+                             else amap.box_space())
+        self.specs = (split(self.config.scenario_set, self.config.per_cell)
+                      if self.config.scenario_set else None)
+        self._next_spec = 0
+        self._scenarios: dict[tuple, tuple[Scenario, SemanticSensors]] = {}
+        self.sim: Simulator | None = None
+        self.sensors: SemanticSensors | None = None
+        self.spec_now: ScenarioSpec | None = None
+        self._last_images: tuple[np.ndarray, np.ndarray] | None = None
+
+    # -- scenarios -----------------------------------------------------------------------
+
+    def _spec_for_reset(self, options: dict | None) -> ScenarioSpec:
+        if options and 'spec' in options:
+            return options['spec']
+        if self.specs is not None:
+            if self._next_spec == 0:
+                self._next_spec = int(self.np_random.integers(len(self.specs)))
+            spec = self.specs[self._next_spec % len(self.specs)]
+            self._next_spec += 1
+            return spec
+        c = self.config
+        return ScenarioSpec('custom', c.env, c.path_type, float(c.density),
+                            int(self.np_random.integers(2**31 - 1)))
+
+    def _scenario(self, spec: ScenarioSpec) -> tuple[Scenario, SemanticSensors, float | None]:
+        """The (cached) scenario and sensors of ``spec`` and the density to spawn."""
+        if spec.path_type == 'ethucy':
+            key: tuple = ('ethucy', spec.env, spec.seed)
+            density = None
+        elif spec.env == 'open':
+            key, density = ('open', spec.path_type, int(spec.density)), None
+        else:
+            key, density = (spec.env, spec.path_type), float(spec.density)
+        if key not in self._scenarios:
+            if len(self._scenarios) > 64:
+                self._scenarios.clear()
+            if spec.path_type == 'ethucy':
+                scenario = build_replay_scenario(spec.env, dt=self.config.dt, seed=spec.seed)
+            elif spec.env == 'open':
+                scenario = build_scenario('open', spec.path_type, n_pedestrians=int(spec.density))
+            else:
+                scenario = build_scenario(spec.env, spec.path_type)
+            self._scenarios[key] = (scenario, SemanticSensors(scenario, self.sensors_config))
+        scenario, sensors = self._scenarios[key]
+        return scenario, sensors, density
+
+    # -- gymnasium API ----------------------------------------------------------------
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        spec = self._spec_for_reset(options)
+        scenario, sensors, density = self._scenario(spec)
+        c = self.config
+        sim_config = SimConfig(dt=c.dt, mode=c.mode, react_to_agent=c.react_to_agent,
+                               density=density)
+        if self.sim is None or self.sim.scenario is not scenario or self.sim.config != sim_config:
+            self.sim = Simulator(scenario, sim_config)
+            self._walls = segments_as_boxes(scenario.geometry.walls)
+        self.sensors, self.spec_now = sensors, spec
+        self.sim.reset(spec.seed)
+        self._prev_peds = None
+        self._prev_box = self.sim.agent.data.box.copy()
+        self._trace = {'xy': [], 'ped_xy': [], 'ped_half': [], 'rewards': []}
+        obs = self._observe()
+        return obs, {'scenario': spec.cell, 'seed': spec.seed}
+
+    def step(self, action):
+        sim = self.sim
+        if sim is None:
+            raise RuntimeError('call reset() before step()')
+        command = self.command_of(action)
+        goal = sim.scenario.agent_goal
+        before = float(np.hypot(*(sim.agent.data.position - goal)))
+        self._prev_box = sim.agent.data.box.copy()
+        result = sim.step(command)
+        after = float(np.hypot(*(sim.agent.data.position - goal)))
+        speed = float(np.hypot(*sim.agent.data.velocity))
+        reward = step_reward(self.config.reward, result.collision, result.success, speed,
+                             before, after)
+        self._trace['rewards'].append(reward)
+        obs = self._observe()
+        outcome = self.outcome_of(result)
+        info: dict[str, Any] = {'outcome': outcome.name.lower(), 'collision': result.collision,
+                                'is_success': result.success, 'command': command,
+                                't': result.t, 'scenario': self.spec_now.cell}
+        done = result.terminated or result.truncated
+        if done and self.config.record_trace:
+            info['trace'] = self._episode_trace(outcome)
+        return obs, reward, result.terminated, result.truncated, info
+
+    def action_masks(self) -> np.ndarray:
+        """Discrete moves whose swept body stays clear of walls and obstacles for
+        ``mask_horizon`` s (all True for a continuous action space; never all False)."""
+        amap = self.config.actions
+        if self.config.action_space != 'discrete':
+            return np.ones(1, dtype=bool)
+        a = self.sim.agent.data
+        box = self.sim.agent.box_row()
+        horizon = self.config.mask_horizon
+        c, s = math.cos(a.yaw), math.sin(a.yaw)
+        o = self.sim.obstacles
+        statics = np.concatenate([self._walls,
+                                  boxes_from_arrays(o.center, o.yaw, o.half_extent)[o.active]])
+        active = np.ones(len(statics), dtype=bool)
+        mask = np.ones(amap.n_discrete, dtype=bool)
+        for k, (vf, vl, w) in enumerate(amap.grid):
+            end = box.copy()
+            end[0] += (c * vf - s * vl) * horizon
+            end[1] += (s * vf + c * vl) * horizon
+            end[2] += w * horizon
+            mask[k] = first_contact(box, end, statics, statics, active)[0] < 0
+        return mask if mask.any() else np.ones_like(mask)
+
+    def render(self):
+        """An RGB strip of the current FPV and BEV images (``render_mode='rgb_array'``)."""
+        from hydro_msgs_py.classes import colorize
+
+        if self._last_images is None:
+            return None
+        fpv, bev = (colorize(im) for im in self._last_images)
+        height = max(fpv.shape[0], bev.shape[0])
+        pad = [np.zeros((height - im.shape[0], im.shape[1], 3), np.uint8) for im in (fpv, bev)]
+        return np.concatenate([np.concatenate([fpv, pad[0]]), np.concatenate([bev, pad[1]])],
+                              axis=1)
+
+    # -- pieces ------------------------------------------------------------------------
+
+    def command_of(self, action) -> np.ndarray:
+        """The body-frame command of an SB3 action."""
+        amap = self.config.actions
+        if self.config.action_space == 'discrete':
+            return amap.discrete_to_velocity(int(np.asarray(action).reshape(())))
+        return amap.box_to_velocity(np.asarray(action, dtype=np.float64).reshape(3))
+
+    @staticmethod
+    def outcome_of(result) -> Outcome:
+        """The contract's outcome code of a StepResult."""
+        if result.collision == 'pedestrian':
+            return Outcome.COLLISION_PEDESTRIAN
+        if result.collision is not None:
+            return Outcome.COLLISION_OTHER
+        if result.success:
+            return Outcome.SUCCESS
+        return Outcome.TIMEOUT if result.timeout else Outcome.RUNNING
+
+    def _observe(self) -> dict[str, np.ndarray]:
+        sim, reg = self.sim, self.config.regularization
+        stamp = sim.steps * round(sim.config.dt * 1e9)
+        peds = pedestrian_set(sim, stamp)
+        odom = agent_odometry(sim, stamp)
+        fpv, bev = self.sensors.render(sim.agent.data, sim.crowd, sim.obstacles)
+        self._last_images = (fpv, bev)
+        obs = build_observation(self.encoders, fpv[None], bev[None], odom.position[None],
+                                np.array([odom.yaw]), odom.velocity[None],
+                                np.array([odom.yaw_rate]), sim.scenario.agent_goal[None])[0]
+        perception = perception_from_frames(self._prev_peds, peds, odom, self._prev_box,
+                                            sim.agent.data.box, sim.config.dt,
+                                            self.config.perception_range)
+        hydro = build_hydro_obs(perception, self.layout, reg.strategy, reg.rotate_sign,
+                                reg.smoothing_length)
+        self._prev_peds = peds
+        if self.config.record_trace:
+            self._trace['xy'].append(odom.position)
+            self._trace['ped_xy'].append(peds.position)
+            self._trace['ped_half'].append(peds.box[:, 1] / 2.0)
+        return {OBS_KEY: obs, HYDRO_KEY: hydro}
+
+    def _episode_trace(self, outcome: Outcome) -> EpisodeTrace:
+        t = self._trace
+        return EpisodeTrace(dt=self.sim.config.dt, agent_xy=np.array(t['xy']),
+                            agent_half_width=agent_half_width(self.sim),
+                            rewards=np.array(t['rewards']), outcome=outcome,
+                            ped_xy=t['ped_xy'], ped_half_width=t['ped_half'])

@@ -1,0 +1,114 @@
+"""HydroCrowdNav-v0: the Gymnasium and SB3 checkers, determinism, masks, traces, bad config."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch as th
+from gymnasium.utils.env_checker import check_env as gym_check_env
+from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+import hydro_nav_policy  # noqa: F401  (registers HydroCrowdNav-v0)
+from hydro_crowd_sim.core.collision import segments_as_boxes
+from hydro_nav_policy.env import EnvConfig, HydroCrowdNavEnv
+from hydro_nav_policy.feature_extractor import EncoderSpec, SemanticEncoder
+from hydro_nav_policy.hydro_obs import HYDRO_KEY
+from hydro_nav_policy.observation import SensorEncoders
+from hydro_nav_policy.splits import split
+
+
+@pytest.fixture(scope='module')
+def encoders() -> SensorEncoders:
+    """Untrained encoders of the configured image sizes (the env's contract, not its skill)."""
+    th.manual_seed(0)
+    return SensorEncoders(fpv=SemanticEncoder(EncoderSpec(sensor='fpv')).eval(),
+                          bev=SemanticEncoder(EncoderSpec(sensor='bev')).eval())
+
+
+def open_env(encoders, **kw) -> HydroCrowdNavEnv:
+    cfg = EnvConfig(env='open', path_type='circle', density=5, scenario_set=None, **kw)
+    return HydroCrowdNavEnv(cfg, encoders=encoders)
+
+
+@pytest.mark.parametrize('action_space', ['discrete', 'continuous'])
+def test_env_passes_both_checkers(encoders, action_space):
+    env = open_env(encoders, action_space=action_space)
+    gym_check_env(env, skip_render_check=True)
+    sb3_check_env(open_env(encoders, action_space=action_space), warn=True)
+
+
+def test_registered_id_makes_the_env(encoders):
+    env = gym.make('HydroCrowdNav-v0', config=EnvConfig(env=2, path_type='LANE', density=0.3,
+                                                         scenario_set=None), encoders=encoders)
+    obs, info = env.reset(seed=0)
+    assert set(obs) == {'obs', HYDRO_KEY} and info['scenario'] == 'env2/LANE/rho0.3'
+
+
+def rollout(env, seed, steps=15):
+    obs, _ = env.reset(seed=seed)
+    out = [obs['obs'].copy(), obs[HYDRO_KEY].copy()]
+    rng = np.random.default_rng(seed)
+    for _ in range(steps):
+        obs, reward, term, trunc, _ = env.step(rng.integers(env.action_space.n))
+        out += [obs['obs'].copy(), obs[HYDRO_KEY].copy(), np.array([reward])]
+        if term or trunc:
+            break
+    return out
+
+
+def test_same_seed_same_episode_bit_for_bit(encoders):
+    a = rollout(open_env(encoders), seed=4)
+    b = rollout(open_env(encoders), seed=4)
+    c = rollout(open_env(encoders), seed=5)
+    assert len(a) == len(b) and all(np.array_equal(x, y) for x, y in zip(a, b))
+    assert not all(np.array_equal(x, y) for x, y in zip(a, c))
+
+
+def test_scenario_set_and_explicit_spec(encoders):
+    spec = split('test', per_cell=1)[3]
+    env = HydroCrowdNavEnv(EnvConfig(scenario_set='test', per_cell=1, record_trace=True),
+                           encoders=encoders)
+    _, info = env.reset(seed=0, options={'spec': spec})
+    assert info == {'scenario': spec.cell, 'seed': spec.seed}
+    masks = env.action_masks()
+    assert masks.shape == (env.action_space.n,) and masks.dtype == bool and masks.any()
+    for _ in range(2000):
+        _, _, term, trunc, info = env.step(int(np.flatnonzero(masks)[0]))
+        if term or trunc:
+            break
+        masks = env.action_masks()
+    assert term or trunc
+    trace = info['trace']
+    assert info['outcome'] in ('success', 'collision_pedestrian', 'collision_other', 'timeout')
+    assert len(trace.rewards) + 1 == len(trace.agent_xy)
+
+
+def test_mask_blocks_moves_into_a_wall(encoders):
+    env = open_env(encoders)
+    env.reset(seed=0)
+    a = env.sim.agent.data
+    # put a wall 0.45 m in front of the agent, across its heading
+    ahead = a.position + 0.45 * np.array([np.cos(a.yaw), np.sin(a.yaw)])
+    side = 1.0 * np.array([-np.sin(a.yaw), np.cos(a.yaw)])
+    env._walls = segments_as_boxes(np.array([[ahead - side, ahead + side]]))
+    masks = env.action_masks()
+    grid = env.config.actions.grid
+    assert not masks[grid[:, 0] >= 1.0].any()  # full speed ahead hits the wall
+    assert masks[grid[:, 0] < 0].all()  # backing away is free
+
+
+def test_bad_config_fails_naming_the_key(tmp_path):
+    with pytest.raises(ValueError, match=r"env.action_space: 'hybrid' is not one of"):
+        EnvConfig(action_space='hybrid')
+    with pytest.raises(ValueError, match=r'env.density: -1 is outside the allowed range'):
+        EnvConfig(density=-1)
+    with pytest.raises(ValueError, match=r"unknown key\(s\) \['densty'\]"):
+        EnvConfig.from_dict({'densty': 1.0})
+    bad = tmp_path / 'env.yaml'
+    bad.write_text('reward: {alpha: 3}\n')
+    with pytest.raises(ValueError, match=r'env.yaml: reward.alpha: 3 is outside'):
+        EnvConfig.load(bad)
+    with pytest.raises(ValueError, match="scenario_set: 'valid' is not one of"):
+        EnvConfig(scenario_set='valid')
+    assert EnvConfig.load().scenario_set == 'train'
