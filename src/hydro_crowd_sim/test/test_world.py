@@ -201,3 +201,18 @@ def test_overrides_are_checked_like_the_file(tmp_path):
     assert build_scenario(path, 'LANE', dt=0.05, time_limit=12.0).dt == 0.05
     with pytest.raises(ConfigError, match='unknown key'):
         build_scenario(path, 'LANE', colour='red')
+
+
+def test_vehicle_green_must_not_overlap_the_walk_phase(tmp_path):
+    world = copy.deepcopy(WORLD)
+    site = world['sites']['LANE']
+    site['signals'] = {'cycle': 20.0, 'groups': {'walk': [[0.0, 8.0]], 'veh': [[10.0, 18.0]]}}
+    site['crosswalks'][0]['signal'] = 'walk'
+    site['lanes'] = [{'path': [[-10.0, -2.0], [10.0, -2.0]], 'speed': 5.0,
+                      'stops': [{'at': [0.0, -2.0], 'signal': 'veh'}]}]
+    assert build_scenario(str(write_world(tmp_path, world)), 'LANE').signals is not None
+    site['signals']['groups']['veh'] = [[6.0, 18.0]]
+    msg = _error(tmp_path, world)
+    assert 'sites.LANE.lanes[0]' in msg and "'veh' is green while crosswalk 'c'" in msg
+    site['lanes'][0]['stops'] = []
+    assert 'no stop line' in _error(tmp_path, world)

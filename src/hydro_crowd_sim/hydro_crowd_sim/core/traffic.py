@@ -128,6 +128,33 @@ def parse_lanes(node: Node, signals: SignalPlan | None) -> tuple[Lane, ...]:
     return tuple(lanes)
 
 
+def check_signal_conflicts(node: Node, lanes: tuple[Lane, ...], crosswalks, signals) -> None:
+    """Vehicles must meet every signalized crosswalk behind a stop line whose green never
+    overlaps that crosswalk's walk phase; otherwise raise naming the lane and crosswalk."""
+    for li, lane in enumerate(lanes):
+        s = np.arange(0.0, lane.cum[-1], 0.25)
+        pts, _ = point_at_arclength(lane.points, lane.cum, s)
+        hit = np.full(len(s), -1)
+        for k, cw in enumerate(crosswalks):
+            hit[(hit < 0) & cw.contains(pts)] = k
+        for k in np.unique(hit[hit >= 0]):
+            cw = crosswalks[k]
+            if cw.signal is None:
+                continue
+            s_in = float(s[np.argmax(hit == k)])
+            before = [(st, g) for st, g in lane.stops if st <= s_in]
+            if not before:
+                raise node.error(f'crosses signalized crosswalk {cw.id!r} with no stop line '
+                                 'before it', li)
+            group = max(before)[1]
+            a, b = signals.groups[group], signals.groups[cw.signal]
+            overlap = (np.maximum(a[:, None, 0], b[None, :, 0])
+                       < np.minimum(a[:, None, 1], b[None, :, 1]))
+            if overlap.any():
+                raise node.error(f'vehicle signal {group!r} is green while crosswalk {cw.id!r} '
+                                 f'({cw.signal!r}) shows walk', li)
+
+
 @dataclass(frozen=True)
 class Episode:
     """Seeded dynamic-obstacle plan of one episode (see ``start_episode``)."""

@@ -384,7 +384,7 @@ def _value(over: Node, node: Node, key: str, lo: float, hi: float, default=...) 
 def build_road_scenario(path: str | Path, path_type: str, **overrides: object) -> Scenario:
     """Load ``path`` and build the site ``path_type``; any error names the file and key."""
     from .scenario import Scenario
-    from .traffic import parse_lanes, parse_signals
+    from .traffic import check_signal_conflicts, parse_lanes, parse_signals
 
     root = load_yaml(path).mapping(WORLD_KEYS)
     env_id = root.get('env_id').value
@@ -436,6 +436,7 @@ def build_road_scenario(path: str | Path, path_type: str, **overrides: object) -
         crosswalks.append(Crosswalk(str(cw.get('id').value), poly, sig,
                                     _crosswalk_gates(label_map, poly)))
     lanes = parse_lanes(site.get('lanes', []), signals)
+    check_signal_conflicts(site.get('lanes', []), lanes, crosswalks, signals)
 
     agent = site.get('agent').mapping(AGENT_KEYS)
     start = agent.get('start').vector(3)
