@@ -39,8 +39,10 @@ def algo_kwargs(name: str, args: argparse.Namespace) -> tuple[dict, int]:
     if name in OFF_POLICY:
         kw = dict(learning_starts=args.buffer, batch_size=args.off_batch, buffer_size=args.buffer,
                   policy_kwargs=dict(net_arch=[256, 256]))
-        if name in ("td3",):
+        if name == "td3":
             kw["policy_delay"] = 1  # time the actor update every step (its worst case)
+        if name == "qrdqn":
+            kw["policy_kwargs"]["n_quantiles"] = args.n_quantiles
         return kw, args.gradient_steps
     net = dict(net_arch=[64, 64])
     if name == "a2c":
@@ -94,7 +96,7 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--algorithms", nargs="+", default=list(ALGORITHMS), choices=list(ALGORITHMS))
-    p.add_argument("--repeats", type=int, default=15, help="interleaved timing repeats")
+    p.add_argument("--repeats", type=int, default=11, help="interleaved timing repeats")
     p.add_argument("--warmup", type=int, default=2, help="untimed train() calls per model")
     p.add_argument("--features", type=int, default=2 * 64 + 10, help="visible feature size")
     p.add_argument("--k", type=int, default=8, help="pedestrians in the hydro key")
@@ -102,6 +104,7 @@ def main() -> None:
     p.add_argument("--on-batch", type=int, default=64, help="on-policy minibatch size")
     p.add_argument("--n-steps", type=int, default=512, help="on-policy rollout length")
     p.add_argument("--gradient-steps", type=int, default=10, help="off-policy steps per call")
+    p.add_argument("--n-quantiles", type=int, default=50, help="QR-DQN quantiles")
     p.add_argument("--buffer", type=int, default=1000, help="replay transitions collected")
     p.add_argument("--threads", type=int, default=1, help="torch.set_num_threads")
     p.add_argument("--seed", type=int, default=0)

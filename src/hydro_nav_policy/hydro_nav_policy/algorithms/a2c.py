@@ -1,8 +1,9 @@
 # ruff: noqa: E501, N812, SIM108
-"""HydroA2C: upstream ``stable_baselines3`` A2C with Hydrodynamics Regularization (Eq. 11).
+"""HydroA2C: upstream ``stable_baselines3`` A2C with Hydrodynamics Regularization.
 
-``train()`` is A2C.train copied verbatim (the installed, pinned version); the only
-additions are the blocks marked ``# >>> hydro-reg``. The term enters the A2C loss, on the ``action_net`` output (Gaussian mean or logits) of evaluate_actions().
+``train()`` is A2C.train copied verbatim (the installed, pinned version) by
+scripts/generate_hydro_algorithms.py; the only additions are the blocks marked
+``# >>> hydro-reg`` (Eq. 11). The term enters the A2C loss, on the ``action_net`` output (Gaussian mean or logits) of evaluate_actions().
 """
 
 from __future__ import annotations
@@ -19,9 +20,9 @@ from hydro_nav_policy.algorithms.mixin import HydroRegMixin
 
 
 class HydroA2C(HydroRegMixin, A2C):
-    """A2C + L_speed + L_posture; ``hydro_reg`` / ``action_map`` kwargs, saved with the model."""
+    """A2C + L_speed + L_posture; ``hydro_reg`` / ``action_map`` kwargs (saved)."""
 
-    hydro_output_module: ClassVar[str | None] = 'policy.action_net'
+    hydro_output_module: ClassVar[str | None] = "policy.action_net"
     hydro_action_spaces: ClassVar[tuple[type[spaces.Space], ...]] = (spaces.Box, spaces.Discrete)
 
     def train(self) -> None:

@@ -1,8 +1,9 @@
 # ruff: noqa: E501, N812
-"""HydroDQN: upstream ``stable_baselines3`` DQN with Hydrodynamics Regularization (Eq. 11).
+"""HydroDQN: upstream ``stable_baselines3`` DQN with Hydrodynamics Regularization.
 
-``train()`` is DQN.train copied verbatim (the installed, pinned version); the only
-additions are the blocks marked ``# >>> hydro-reg``. The term enters the TD loss, as a term on softmax(Q / tau) over the Q-values of ``q_net(obs)``.
+``train()`` is DQN.train copied verbatim (the installed, pinned version) by
+scripts/generate_hydro_algorithms.py; the only additions are the blocks marked
+``# >>> hydro-reg`` (Eq. 11). The term enters the TD loss, as a term on softmax(Q / tau) over the Q-values of ``q_net(obs)``.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from hydro_nav_policy.algorithms.mixin import HydroRegMixin
 
 
 class HydroDQN(HydroRegMixin, DQN):
-    """DQN + L_speed + L_posture; ``hydro_reg`` / ``action_map`` kwargs, saved with the model."""
+    """DQN + L_speed + L_posture; ``hydro_reg`` / ``action_map`` kwargs (saved)."""
 
     hydro_output_module: ClassVar[str | None] = None
     hydro_action_spaces: ClassVar[tuple[type[spaces.Space], ...]] = (spaces.Discrete,)

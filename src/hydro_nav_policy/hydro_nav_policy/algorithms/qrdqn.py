@@ -1,8 +1,9 @@
 # ruff: noqa: E501
-"""HydroQRDQN: upstream ``sb3_contrib`` QRDQN with Hydrodynamics Regularization (Eq. 11).
+"""HydroQRDQN: upstream ``sb3_contrib`` QRDQN with Hydrodynamics Regularization.
 
-``train()`` is QRDQN.train copied verbatim (the installed, pinned version); the only
-additions are the blocks marked ``# >>> hydro-reg``. The term enters the quantile loss, as a term on softmax(Q / tau), Q the mean of ``quantile_net(obs)``.
+``train()`` is QRDQN.train copied verbatim (the installed, pinned version) by
+scripts/generate_hydro_algorithms.py; the only additions are the blocks marked
+``# >>> hydro-reg`` (Eq. 11). The term enters the quantile loss, as a term on softmax(Q / tau), Q the mean of ``quantile_net(obs)``.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from hydro_nav_policy.algorithms.mixin import HydroRegMixin
 
 
 class HydroQRDQN(HydroRegMixin, QRDQN):
-    """QRDQN + L_speed + L_posture; ``hydro_reg`` / ``action_map`` kwargs, saved with the model."""
+    """QRDQN + L_speed + L_posture; ``hydro_reg`` / ``action_map`` kwargs (saved)."""
 
     hydro_output_module: ClassVar[str | None] = None
     hydro_action_spaces: ClassVar[tuple[type[spaces.Space], ...]] = (spaces.Discrete,)

@@ -1,8 +1,9 @@
 # ruff: noqa: E501
-"""HydroRecurrentPPO: upstream ``sb3_contrib`` RecurrentPPO with Hydrodynamics Regularization (Eq. 11).
+"""HydroRecurrentPPO: upstream ``sb3_contrib`` RecurrentPPO with Hydrodynamics Regularization.
 
-``train()`` is RecurrentPPO.train copied verbatim (the installed, pinned version); the only
-additions are the blocks marked ``# >>> hydro-reg``. The term enters the PPO loss over the unpadded samples (``mask``), on the ``action_net`` output.
+``train()`` is RecurrentPPO.train copied verbatim (the installed, pinned version) by
+scripts/generate_hydro_algorithms.py; the only additions are the blocks marked
+``# >>> hydro-reg`` (Eq. 11). The term enters the PPO loss over the unpadded samples (``mask``), on the ``action_net`` output.
 """
 
 from __future__ import annotations
@@ -19,9 +20,9 @@ from hydro_nav_policy.algorithms.mixin import HydroRegMixin
 
 
 class HydroRecurrentPPO(HydroRegMixin, RecurrentPPO):
-    """RecurrentPPO + L_speed + L_posture; ``hydro_reg`` / ``action_map`` kwargs, saved with the model."""
+    """RecurrentPPO + L_speed + L_posture; ``hydro_reg`` / ``action_map`` kwargs (saved)."""
 
-    hydro_output_module: ClassVar[str | None] = 'policy.action_net'
+    hydro_output_module: ClassVar[str | None] = "policy.action_net"
     hydro_action_spaces: ClassVar[tuple[type[spaces.Space], ...]] = (spaces.Box, spaces.Discrete)
 
     def train(self) -> None:

@@ -1,8 +1,9 @@
 # ruff: noqa: E501, N812
-"""HydroTD3: upstream ``stable_baselines3`` TD3 with Hydrodynamics Regularization (Eq. 11).
+"""HydroTD3: upstream ``stable_baselines3`` TD3 with Hydrodynamics Regularization.
 
-``train()`` is TD3.train copied verbatim (the installed, pinned version); the only
-additions are the blocks marked ``# >>> hydro-reg``. The term enters the (delayed) actor loss, on ``self.actor(obs)`` of the actor-loss line (forward hook).
+``train()`` is TD3.train copied verbatim (the installed, pinned version) by
+scripts/generate_hydro_algorithms.py; the only additions are the blocks marked
+``# >>> hydro-reg`` (Eq. 11). The term enters the (delayed) actor loss, on ``self.actor(obs)`` of the actor-loss line (forward hook).
 """
 
 from __future__ import annotations
@@ -20,9 +21,9 @@ from hydro_nav_policy.algorithms.mixin import HydroRegMixin
 
 
 class HydroTD3(HydroRegMixin, TD3):
-    """TD3 + L_speed + L_posture; ``hydro_reg`` / ``action_map`` kwargs, saved with the model."""
+    """TD3 + L_speed + L_posture; ``hydro_reg`` / ``action_map`` kwargs (saved)."""
 
-    hydro_output_module: ClassVar[str | None] = 'actor'
+    hydro_output_module: ClassVar[str | None] = "actor"
     hydro_action_spaces: ClassVar[tuple[type[spaces.Space], ...]] = (spaces.Box,)
 
     def train(self, gradient_steps: int, batch_size: int = 100) -> None:

@@ -1,8 +1,9 @@
 # ruff: noqa: E501
-"""HydroTQC: upstream ``sb3_contrib`` TQC with Hydrodynamics Regularization (Eq. 11).
+"""HydroTQC: upstream ``sb3_contrib`` TQC with Hydrodynamics Regularization.
 
-``train()`` is TQC.train copied verbatim (the installed, pinned version); the only
-additions are the blocks marked ``# >>> hydro-reg``. The term enters the actor loss, on ``actions_pi`` (the reparameterized action train() samples).
+``train()`` is TQC.train copied verbatim (the installed, pinned version) by
+scripts/generate_hydro_algorithms.py; the only additions are the blocks marked
+``# >>> hydro-reg`` (Eq. 11). The term enters the actor loss, on ``actions_pi`` (the reparameterized action train() samples).
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from hydro_nav_policy.algorithms.mixin import HydroRegMixin
 
 
 class HydroTQC(HydroRegMixin, TQC):
-    """TQC + L_speed + L_posture; ``hydro_reg`` / ``action_map`` kwargs, saved with the model."""
+    """TQC + L_speed + L_posture; ``hydro_reg`` / ``action_map`` kwargs (saved)."""
 
     hydro_output_module: ClassVar[str | None] = None
     hydro_action_spaces: ClassVar[tuple[type[spaces.Space], ...]] = (spaces.Box,)

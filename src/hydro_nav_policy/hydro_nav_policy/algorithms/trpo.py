@@ -1,8 +1,9 @@
 # ruff: noqa: E501, N812
-"""HydroTRPO: upstream ``sb3_contrib`` TRPO with Hydrodynamics Regularization (Eq. 11).
+"""HydroTRPO: upstream ``sb3_contrib`` TRPO with Hydrodynamics Regularization.
 
-``train()`` is TRPO.train copied verbatim (the installed, pinned version); the only
-additions are the blocks marked ``# >>> hydro-reg``. The term enters the surrogate objective (gradient and line search), on the ``action_net`` output.
+``train()`` is TRPO.train copied verbatim (the installed, pinned version) by
+scripts/generate_hydro_algorithms.py; the only additions are the blocks marked
+``# >>> hydro-reg`` (Eq. 11). The term enters the surrogate objective (gradient and line search), on the ``action_net`` output.
 """
 
 from __future__ import annotations
@@ -25,9 +26,9 @@ from hydro_nav_policy.algorithms.mixin import HydroRegMixin
 
 
 class HydroTRPO(HydroRegMixin, TRPO):
-    """TRPO + L_speed + L_posture; ``hydro_reg`` / ``action_map`` kwargs, saved with the model."""
+    """TRPO + L_speed + L_posture; ``hydro_reg`` / ``action_map`` kwargs (saved)."""
 
-    hydro_output_module: ClassVar[str | None] = 'policy.action_net'
+    hydro_output_module: ClassVar[str | None] = "policy.action_net"
     hydro_action_spaces: ClassVar[tuple[type[spaces.Space], ...]] = (spaces.Box, spaces.Discrete)
 
     def train(self) -> None:
