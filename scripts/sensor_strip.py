@@ -1,9 +1,9 @@
 #!/usr/bin/env python3
 """Write PNG strips (top-down scene | first-person semantic image | BEV map) for scenarios.
 
-Each row is one scenario after ``--steps`` simulator steps of a forward walk along the
-agent's route: the top-down view is the label map around the agent with the pedestrians and
-vehicles drawn as their boxes (agent in yellow, its view cone in white, BEV extent in
+Each row is one scenario after ``--steps`` simulator steps of a walk along the agent's
+route: the top-down view is the label map around the agent with the pedestrians and vehicles
+drawn as their boxes (agent in yellow, its view cone in white, BEV extent in
 green); the two sensor images are colour-coded with ``hydro_msgs_py.classes.colorize``.
 """
 
@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 from pathlib import Path
 
 import cv2
@@ -18,29 +19,19 @@ import matplotlib
 import numpy as np
 
 matplotlib.use('Agg')
-import matplotlib.pyplot as plt  # noqa: E402
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import matplotlib.pyplot as plt
+from sensor_scenes import walk_episode
 
-from hydro_crowd_sim.core.camera import scene_boxes  # noqa: E402
-from hydro_crowd_sim.core.geometry2d import box_corners  # noqa: E402
-from hydro_crowd_sim.core.scenario import build_scenario  # noqa: E402
-from hydro_crowd_sim.core.sensors import SemanticSensors  # noqa: E402
-from hydro_crowd_sim.core.sensors_config import SensorsConfig  # noqa: E402
-from hydro_crowd_sim.core.sim import SimConfig, Simulator  # noqa: E402
-from hydro_msgs_py.classes import CLASSES, PALETTE, colorize  # noqa: E402
+from hydro_crowd_sim.core.camera import scene_boxes
+from hydro_crowd_sim.core.geometry2d import box_corners
+from hydro_crowd_sim.core.scenario import build_scenario
+from hydro_crowd_sim.core.sensors import SemanticSensors
+from hydro_crowd_sim.core.sensors_config import SensorsConfig
+from hydro_crowd_sim.core.sim import SimConfig, Simulator
+from hydro_msgs_py.classes import CLASSES, PALETTE, colorize
 
 DEFAULT_SCENES = ('1:SI', '1:RAB', '1:LANE', '1:EOA', '2:USI')
-
-
-def route_command(sim: Simulator, speed: float = 1.0) -> np.ndarray:
-    """Body-frame command walking towards the next point of the agent route."""
-    ag = sim.agent.data
-    route = sim.scenario.agent_route
-    d = np.linalg.norm(route - ag.position, axis=1)
-    k = min(int(np.argmin(d)) + 1, len(route) - 1)
-    dx, dy = route[k] - ag.position
-    err = math.atan2(dy, dx) - ag.yaw
-    err = math.atan2(math.sin(err), math.cos(err))
-    return np.array([speed * max(0.0, math.cos(err)), 0.0, 2.0 * err])
 
 
 def top_down(sim: Simulator, cfg: SensorsConfig, half: float, px: int) -> np.ndarray:
@@ -95,9 +86,8 @@ def main() -> None:
         env, path_type = item.split(':')
         sc = build_scenario(int(env), path_type)
         sim = Simulator(sc, SimConfig(density=args.density))
-        sim.reset(args.seed)
-        for _ in range(args.steps):
-            sim.step(route_command(sim))
+        for _ in walk_episode(sim, args.seed, args.steps, args.steps):
+            pass
         sensors = SemanticSensors(sc, cfg)
         fpv, bev = sensors.render(sim.agent.data, sim.crowd, sim.obstacles)
         rows.append((sc.name, top_down(sim, cfg, args.half, 384), colorize(fpv), colorize(bev)))

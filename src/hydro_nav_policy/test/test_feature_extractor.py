@@ -1,0 +1,98 @@
+"""Feature extractor FE_r (Eq. 1): shape contracts, save / reload, file checks."""
+
+import numpy as np
+import pytest
+import torch as th
+
+from hydro_msgs_py.classes import NUM_CLASSES
+from hydro_nav_policy.feature_extractor import (
+    EncoderSpec,
+    SemanticAutoencoder,
+    SemanticEncoder,
+    default_encoder_path,
+    load_encoder,
+    one_hot,
+    save_encoder,
+)
+
+
+def labels(b, h=64, w=64, seed=0):
+    g = th.Generator().manual_seed(seed)
+    return th.randint(0, NUM_CLASSES, (b, h, w), generator=g, dtype=th.uint8)
+
+
+@pytest.mark.parametrize(('h', 'w', 'r', 'channels'), [(64, 64, 64, (16, 32, 32, 32)),
+                                                       (32, 48, 16, (8, 8))])
+def test_shapes(h, w, r, channels):
+    spec = EncoderSpec(sensor='bev', height=h, width=w, features=r, channels=channels)
+    ae = SemanticAutoencoder(spec)
+    x = labels(3, h, w)
+    z = ae.encoder(x)
+    assert z.shape == (3, r) and z.abs().max() <= 1.0
+    assert ae(x).shape == (3, NUM_CLASSES, h, w)
+
+
+def test_one_hot():
+    x = th.tensor([[[0, 3], [NUM_CLASSES - 1, 3]]], dtype=th.uint8)
+    oh = one_hot(x, NUM_CLASSES)
+    assert oh.shape == (1, NUM_CLASSES, 2, 2)
+    assert oh.sum(1).eq(1).all() and oh[0, 3, 0, 1] == 1 and oh[0, NUM_CLASSES - 1, 1, 0] == 1
+
+
+def test_spec_validation():
+    with pytest.raises(ValueError, match='sensor'):
+        EncoderSpec(sensor='lidar')
+    with pytest.raises(ValueError, match='divisible'):
+        EncoderSpec(height=60)
+    with pytest.raises(ValueError, match=r'features: expected an integer in \[1, 4096\]'):
+        EncoderSpec(features=0)
+
+
+def test_saved_encoder_reloads_to_identical_outputs(tmp_path):
+    th.manual_seed(1)
+    enc = SemanticEncoder(EncoderSpec(sensor='fpv', features=32))
+    path = tmp_path / 'enc.pt'
+    save_encoder(path, enc, {'metrics': {'mean_iou': 0.5}})
+    loaded = load_encoder(path, 'fpv', (64, 64), 32)
+    x = labels(5, seed=2)
+    with th.no_grad():
+        assert th.equal(enc(x), loaded(x))
+    assert not loaded.training and not any(p.requires_grad for p in loaded.parameters())
+    assert loaded.meta == {'metrics': {'mean_iou': 0.5}}
+
+
+def test_load_errors_name_the_file_and_the_expectation(tmp_path):
+    path = tmp_path / 'enc.pt'
+    save_encoder(path, SemanticEncoder(EncoderSpec(sensor='fpv')), {})
+    with pytest.raises(FileNotFoundError, match='missing.pt'):
+        load_encoder(tmp_path / 'missing.pt')
+    with pytest.raises(ValueError, match=r'enc.pt: sensor is fpv, expected bev'):
+        load_encoder(path, sensor='bev')
+    with pytest.raises(ValueError, match=r'enc.pt: image \(H, W\) is \(64, 64\), expected \(32, 32\)'):
+        load_encoder(path, image_shape=(32, 32))
+    with pytest.raises(ValueError, match=r'enc.pt: features r is 64, expected 16'):
+        load_encoder(path, features=16)
+    blob = th.load(path, weights_only=True)
+    blob['state_dict']['fc.weight'] = th.zeros(3, 3)
+    th.save(blob, path)
+    with pytest.raises(ValueError, match=r'enc.pt: weight fc.weight has shape \(3, 3\)'):
+        load_encoder(path)
+    path.write_bytes(b'not a torch file')
+    with pytest.raises(ValueError, match='enc.pt: cannot be read'):
+        load_encoder(path)
+    th.save({'something': 1}, path)
+    with pytest.raises(ValueError, match='not a hydro_nav_policy.semantic_encoder/1 file'):
+        load_encoder(path)
+
+
+def test_shipped_encoders_match_the_sensor_config():
+    """The committed encoders fit config/sensors.yaml and carry their held-out metrics."""
+    from hydro_crowd_sim.core.sensors_config import SensorsConfig
+
+    cfg = SensorsConfig.load()
+    shapes = {'fpv': (cfg.camera.height, cfg.camera.width), 'bev': (cfg.bev.height, cfg.bev.width)}
+    for sensor, shape in shapes.items():
+        enc = load_encoder(default_encoder_path(sensor), sensor, shape, 64)
+        assert 0.0 < enc.meta['metrics']['mean_iou'] <= 1.0
+        z = enc(th.from_numpy(np.zeros((2, *shape), np.uint8)))
+        assert z.shape == (2, 64)

@@ -1,0 +1,119 @@
+"""Observation builder i^t = FE(g) + FE(m) + p (Eq. 1): layout, batching, bad input."""
+
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import torch as th
+
+from hydro_msgs_py.classes import NUM_CLASSES
+from hydro_nav_policy.feature_extractor import EncoderSpec, SemanticEncoder
+from hydro_nav_policy.observation import (
+    STATE_FIELDS,
+    STATE_SIZE,
+    SensorEncoders,
+    agent_state_vector,
+    build_observation,
+    world_to_body,
+)
+
+R = 16
+
+
+@pytest.fixture(scope='module')
+def encoders():
+    th.manual_seed(0)
+    fpv = SemanticEncoder(EncoderSpec(sensor='fpv', height=32, width=48, features=R,
+                                      channels=(8, 8))).eval()
+    bev = SemanticEncoder(EncoderSpec(sensor='bev', height=32, width=32, features=R,
+                                      channels=(8, 8))).eval()
+    return SensorEncoders(fpv, bev)
+
+
+def inputs(b, seed=0):
+    rng = np.random.default_rng(seed)
+    return dict(
+        fpv=rng.integers(0, NUM_CLASSES, (b, 32, 48), dtype=np.uint8),
+        bev=rng.integers(0, NUM_CLASSES, (b, 32, 32), dtype=np.uint8),
+        position=rng.normal(size=(b, 2)),
+        yaw=rng.uniform(-math.pi, math.pi, b),
+        velocity_body=rng.normal(size=(b, 2)),
+        yaw_rate=rng.normal(size=b),
+        goal=rng.normal(size=(b, 2)) * 5,
+    )
+
+
+def test_layout_and_batching(encoders):
+    assert encoders.size == 2 * R + STATE_SIZE and STATE_SIZE == len(STATE_FIELDS) == 8
+    x = inputs(8)
+    obs = build_observation(encoders, **x)
+    assert obs.shape == (8, 2 * R + 8) and obs.dtype == np.float32
+    # batch rows are independent: each equals the batch-1 call
+    for k in (0, 5):
+        one = build_observation(encoders, **{n: v[k : k + 1] for n, v in x.items()})
+        np.testing.assert_allclose(one[0], obs[k], atol=1e-6)
+    sl = encoders.slices()
+    with th.no_grad():
+        feats = encoders.fpv(th.from_numpy(x['fpv'])).numpy()
+    np.testing.assert_allclose(obs[:, sl['fpv']], feats, atol=1e-6)
+    np.testing.assert_allclose(obs[:, sl['state']], agent_state_vector(
+        x['position'], x['yaw'], x['velocity_body'], x['yaw_rate'], x['goal']))
+
+
+def test_state_vector_goal_in_the_body_frame():
+    # agent at (1, 1) facing +y: a goal at (1, 3) is 2 m straight ahead, (-1, 1) is 2 m left
+    p = agent_state_vector(np.array([[1.0, 1.0], [1.0, 1.0]]), np.array([math.pi / 2] * 2),
+                           np.array([[0.5, -0.1]] * 2), np.array([0.3, 0.3]),
+                           np.array([[1.0, 3.0], [-1.0, 1.0]]))
+    np.testing.assert_allclose(p[0], [2, 0, 2, 0.5, -0.1, 0.3, 0, 1], atol=1e-6)
+    np.testing.assert_allclose(p[1, :3], [0, 2, 2], atol=1e-6)
+    np.testing.assert_allclose(world_to_body(np.array([[1.0, 0.0]]), np.array([math.pi / 2])),
+                               [[0.0, -1.0]], atol=1e-12)
+
+
+def test_bad_images_name_the_expected_shape_and_dtype(encoders):
+    x = inputs(2)
+    with pytest.raises(ValueError, match=r'fpv image: expected shape \(B, 32, 48\) uint8'):
+        build_observation(encoders, **{**x, 'fpv': x['fpv'][:, :, :40]})
+    with pytest.raises(ValueError, match=r'bev image: expected shape \(B, 32, 32\)'):
+        build_observation(encoders, **{**x, 'bev': x['bev'][0]})
+    with pytest.raises(ValueError, match=r'expected dtype \(B, 32, 48\) uint8 .* got int64'):
+        build_observation(encoders, **{**x, 'fpv': x['fpv'].astype(np.int64)})
+    bad = x['bev'].copy()
+    bad[0, 0, 0] = 200
+    with pytest.raises(ValueError, match=r'unknown class id\(s\) \[200\]'):
+        build_observation(encoders, **{**x, 'bev': bad})
+    with pytest.raises(TypeError, match='expected a numpy array'):
+        build_observation(encoders, **{**x, 'fpv': x['fpv'].tolist()})
+    with pytest.raises(ValueError, match='batch sizes differ'):
+        build_observation(encoders, **{**x, 'bev': x['bev'][:1]})
+
+
+def test_bad_state_is_rejected(encoders):
+    x = inputs(2)
+    with pytest.raises(ValueError, match=r'position: expected shape \(B, 2\)'):
+        build_observation(encoders, **{**x, 'position': np.zeros(2)})
+    with pytest.raises(ValueError, match=r'yaw: expected shape \(2,\)'):
+        build_observation(encoders, **{**x, 'yaw': np.zeros(3)})
+    with pytest.raises(ValueError, match='goal: non-finite'):
+        build_observation(encoders, **{**x, 'goal': np.full((2, 2), np.nan)})
+    with pytest.raises(ValueError, match='batch sizes differ: images 2, state 1'):
+        build_observation(encoders, **{**x, **{k: x[k][:1] for k in
+                                                ('position', 'yaw', 'velocity_body',
+                                                 'yaw_rate', 'goal')}})
+
+
+def test_encoders_must_agree_on_r():
+    a = SemanticEncoder(EncoderSpec(sensor='fpv', features=8, channels=(4,), height=8, width=8))
+    b = SemanticEncoder(EncoderSpec(sensor='bev', features=4, channels=(4,), height=8, width=8))
+    with pytest.raises(ValueError, match='disagree on r'):
+        SensorEncoders(a, b)
+
+
+def test_observation_module_does_not_import_the_simulator():
+    code = ('import sys, hydro_nav_policy.observation; '
+            'bad = [m for m in sys.modules if m.startswith("hydro_crowd_sim")]; '
+            'assert not bad, bad')
+    subprocess.run([sys.executable, '-c', code], check=True)
