@@ -29,6 +29,7 @@ ENVS = {
 }
 PORTAL_MARGIN = 0.1  # m between a portal's jitter disc and the map edge
 VEHICLE = [4.5, 1.8, 1.5]
+POST_TOP = 0.7  # m from the kerb: the lamp posts of the LANE sites stand at 0.3 .. 0.7 m
 
 
 def r2(x: float) -> float:
@@ -192,15 +193,16 @@ def roundabout(p: dict) -> dict:
 
 def sidewalk_lane(p: dict) -> dict:
     s, half = p['lane_sw'], p['lane_len'] / 2
-    jit = r2(max(0.2, s / 2 - 0.5))
+    y_walk = (POST_TOP + s) / 2  # centre of the free band between the lamp posts and the wall
+    jit = r2(max(0.2, (s - POST_TOP) / 2 - 0.3))
     inset = jit + PORTAL_MARGIN
     layers = [rect('building', -half, -7.0, half, s + 3.0), rect('road', -half, -7.0, half, 0.0),
               rect('sidewalk', -half, 0.0, half, s)]
     posts = [x for x in range(-int(half) + 6, int(half) - 3, 8)]
-    layers += [rect('obstacle', x - 0.2, 0.3, x + 0.2, 0.7) for x in posts]
+    layers += [rect('obstacle', x - 0.2, 0.3, x + 0.2, POST_TOP) for x in posts]
     xs = [-(half - inset)] + [x + 4.0 for x in posts[:-1]] + [half - inset]
     names = [f'n{k}' for k in range(len(xs))]
-    nodes = {n: [*pt(x, s / 2), jit] for n, x in zip(names, xs, strict=True)}
+    nodes = {n: [*pt(x, y_walk), jit] for n, x in zip(names, xs, strict=True)}
     return {
         'description': f'straight sidewalk lane {s} m wide beside a two-lane road, lamp posts '
                        'at the kerb; two thirds of the pedestrians walk against the agent',
@@ -213,7 +215,7 @@ def sidewalk_lane(p: dict) -> dict:
              'vehicle': VEHICLE}],
         'walk_graph': {'nodes': nodes, 'edges': line_edges(names, xs),
                        'portals': [names[0], names[-1]], 'portal_weights': [2.0, 1.0]},
-        'agent': {'start': [r2(-(half - 2)), r2(s / 2), 0.0], 'goal': pt(half - 2, s / 2),
+        'agent': {'start': [r2(-(half - 2)), r2(y_walk), 0.0], 'goal': pt(half - 2, y_walk),
                   'goal_radius': 0.5, 'time_limit': r2(round(1.5 * (2 * half - 4) + 10))},
     }
 

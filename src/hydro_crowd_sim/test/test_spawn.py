@@ -100,6 +100,20 @@ def test_routes_over_sidewalks_and_crosswalks(si):
     assert crossing.mean() > 0.2  # many routes cross the road
 
 
+@pytest.mark.parametrize('env, path_type', [(1, 'SI'), (2, 'RAB'), (3, 'EOA'), (2, 'LANE')])
+def test_every_leg_of_every_route_stays_on_s_ped(env, path_type):
+    sc = build_scenario(env, path_type)
+    crowd = spawn_crowd(sc, 1.0, np.random.default_rng(11))
+    legs = np.concatenate([crowd.position[:, None], crowd.waypoints], axis=1)
+    t = np.linspace(0, 1, 200)[None, None, :, None]
+    pts = legs[:, :-1, None] + t * (legs[:, 1:] - legs[:, :-1])[:, :, None]
+    assert sc.label_map.is_walkable(pts.reshape(-1, 2)).all()
+    # string-pulled: no waypoint doubles back within a metre of the previous one
+    step = np.linalg.norm(np.diff(crowd.waypoints, axis=1), axis=2)
+    real = np.arange(step.shape[1])[None] < (crowd.route_len - 1)[:, None]
+    assert (step[real] > 0.5).mean() > 0.95
+
+
 def test_lane_counter_flow_weights():
     sc = build_scenario(1, 'LANE')
     crowd = spawn_crowd(sc, 1.0, np.random.default_rng(5))

@@ -216,3 +216,13 @@ def test_vehicle_green_must_not_overlap_the_walk_phase(tmp_path):
     assert 'sites.LANE.lanes[0]' in msg and "'veh' is green while crosswalk 'c'" in msg
     site['lanes'][0]['stops'] = []
     assert 'no stop line' in _error(tmp_path, world)
+
+
+def test_edge_must_leave_room_for_the_jitter(tmp_path):
+    world = copy.deepcopy(WORLD)
+    world['sites']['LANE']['layers'].append({'class': 'obstacle', 'rect': [-5.0, 2.6, -4.0,
+                                                                            3.0]})
+    msg = _error(tmp_path, world)  # 0.6 m from the edge a-b, whose node a has jitter 0.8
+    assert 'sites.LANE.walk_graph.edges[0]' in msg and 'jitter radius 0.8' in msg
+    world['sites']['LANE']['walk_graph']['nodes']['a'] = [-9.0, 2.0, 0.5]
+    assert build_scenario(str(write_world(tmp_path, world)), 'LANE').walk_graph.visible[0, 1]

@@ -84,6 +84,11 @@ class Scenario:
     default_n: int = 0  # CrowdNav's N for open space (used when density is None)
 
     @cached_property
+    def walkable_mask(self) -> np.ndarray:
+        """(H, W) bool raster of S_ped (``label_map.walkable()``, computed once)."""
+        return self.label_map.walkable()
+
+    @cached_property
     def spawn_mask(self) -> np.ndarray:
         """S_ped eroded by the largest rest box's circumradius: boxes centred there fit."""
         return eroded_walkable(self.label_map, self.pedestrians.max_radius)

@@ -120,7 +120,7 @@ def _spawn_on_grid(scenario, box, rng, max_waypoints, density):
     offset = rng.uniform(0.0, 1.0, 2)
     cap_ij, _ = _grid_sites(scenario, s_min, offset * s_min)
     if n > len(cap_ij):
-        rho = 'n' if density is None else f'density {density}'
+        rho = 'the request' if density is None else f'density {density}'
         raise ValueError(
             f'{scenario.name}: {rho} needs {n} pedestrians on S_ped = '
             f'{scenario.walkable_area:.1f} m^2, but at most {len(cap_ij)} fit without overlap '
@@ -179,20 +179,39 @@ def _heading_to(pos: np.ndarray, wps: np.ndarray) -> np.ndarray:
     return np.arctan2(v[:, 1], v[:, 0])
 
 
-def graph_routes(scenario, starts, rng, max_waypoints, start_nodes=None):
-    """Waypoints (n, K, 2) and route lengths (n,): nearest visible node -> random portal."""
-    g = scenario.walk_graph
+def _segments_walkable(scenario: Scenario, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(n,) bool: the straight legs a -> b (n, 2 each) stay on S_ped (sampled every cell)."""
     lm = scenario.label_map
-    n = len(starts)
-    if start_nodes is None:
-        d = np.linalg.norm(starts[:, None, :] - g.nodes[None], axis=2)
-        cand = np.argsort(d, axis=1)[:, : min(4, len(g.nodes))]
-        t = np.linspace(0.0, 1.0, 16)[None, None, :, None]
-        seg = starts[:, None, None, :] + t * (g.nodes[cand][:, :, None, :] - starts[:, None,
-                                                                                   None, :])
-        visible = lm.is_walkable(seg.reshape(-1, 2)).reshape(n, cand.shape[1], -1).all(2)
-        first = np.where(visible.any(1), visible.argmax(1), 0)
-        start_nodes = cand[np.arange(n), first]
+    steps = int(np.ceil(np.linalg.norm(b - a, axis=1).max(initial=0.0) / lm.resolution)) + 2
+    t = np.linspace(0.0, 1.0, steps, dtype=np.float32)[None, :, None]
+    pts = (a[:, None] - lm.origin).astype(np.float32) + t * (b - a)[:, None].astype(np.float32)
+    cell = np.floor(pts / np.float32(lm.resolution)).astype(np.int32)
+    mask = scenario.walkable_mask
+    h, w = mask.shape
+    inside = (cell[..., 0] >= 0) & (cell[..., 0] < w) & (cell[..., 1] >= 0) & (cell[..., 1] < h)
+    hit = mask[np.clip(cell[..., 1], 0, h - 1), np.clip(cell[..., 0], 0, w - 1)]
+    return (hit & inside).all(1)
+
+
+def graph_routes(scenario: Scenario, starts: np.ndarray, rng: np.random.Generator,
+                 max_waypoints: int):
+    """Waypoints (n, K, 2) and route lengths (n,) over the walk graph.
+
+    From the nearest node the start sees to a random portal (``portal_weights``) along the
+    shortest path, string-pulled: a node is skipped when the next-but-one is in clear sight
+    with room for the jitter (``WalkGraph.visible``). Each pedestrian keeps one lateral
+    offset (a point of the unit disc, times each node's jitter radius), so people walk in
+    parallel lanes instead of zig-zagging (no offset when the start would not see its first
+    waypoint); the first waypoint is dropped when the start already sees the second.
+    Routes longer than K are cut (``respawn`` continues them)."""
+    g = scenario.walk_graph
+    n, v = len(starts), len(g.nodes)
+    rows = np.arange(n)
+    d = np.linalg.norm(starts[:, None, :] - g.nodes[None], axis=2)
+    cand = np.argsort(d, axis=1)[:, : min(4, v)]
+    seen = np.stack([_segments_walkable(scenario, starts, g.nodes[cand[:, j]])
+                     for j in range(cand.shape[1])], 1)
+    start_nodes = cand[rows, np.where(seen.any(1), seen.argmax(1), 0)]
     portals = g.portals
     dest = portals[rng.choice(len(portals), n, p=g.portal_p)]
     same = dest == start_nodes
@@ -201,21 +220,38 @@ def graph_routes(scenario, starts, rng, max_waypoints, start_nodes=None):
         cum = np.cumsum(p_other, axis=1)
         u = rng.uniform(0, 1, same.sum()) * cum[:, -1]
         dest[same] = portals[np.minimum((cum < u[:, None]).sum(1), len(portals) - 1)]
-    seq = np.zeros((n, max_waypoints), dtype=np.int64)
-    cur = start_nodes.copy()
+    path = [start_nodes]  # full shortest paths, node indices
     lens = np.ones(n, dtype=np.int64)
-    seq[:, 0] = cur
-    for k in range(1, max_waypoints):
-        moving = cur != dest
-        cur = np.where(moving, g.next_hop[cur, dest], cur)
+    while (path[-1] != dest).any():
+        moving = path[-1] != dest
+        path.append(np.where(moving, g.next_hop[path[-1], dest], path[-1]))
         lens += moving
-        seq[:, k] = cur
-    ang = rng.uniform(0, 2 * np.pi, seq.shape)
-    rad = g.jitter[seq] * np.sqrt(rng.uniform(0, 1, seq.shape))
-    wps = g.nodes[seq] + np.stack([np.cos(ang), np.sin(ang)], -1) * rad[..., None]
-    wps[:] = np.where((np.arange(max_waypoints)[None] < lens[:, None])[..., None], wps,
-                      wps[np.arange(n), lens - 1][:, None, :])
-    return wps, lens
+    seq = np.stack(path, 1)
+    width = seq.shape[1]
+    idx = np.zeros(n, dtype=np.int64)
+    pulled, n_pulled = [seq[:, 0]], np.ones(n, dtype=np.int64)
+    cols = np.arange(width)[None]
+    while (idx < lens - 1).any():
+        live = idx < lens - 1
+        ok = g.visible[seq[rows, idx][:, None], seq] & (cols > idx[:, None]) & (cols < lens[:,
+                                                                                       None])
+        ok[rows, np.minimum(idx + 1, width - 1)] = True  # the next node is always allowed
+        far = width - 1 - np.argmax(ok[:, ::-1], axis=1)
+        idx = np.where(live, far, idx)
+        pulled.append(seq[rows, idx])
+        n_pulled += live
+    nodes = np.stack(pulled, 1)
+    ang = rng.uniform(0, 2 * np.pi, n)
+    offset = np.stack([np.cos(ang), np.sin(ang)], 1) * np.sqrt(rng.uniform(0, 1, n))[:, None]
+    wps = g.nodes[nodes] + g.jitter[nodes][..., None] * offset[:, None, :]
+    blind = ~_segments_walkable(scenario, starts, wps[:, 0])  # the start sees the node only
+    wps[blind] = g.nodes[nodes[blind]]
+    skip = (n_pulled > 1) & _segments_walkable(scenario, starts, wps[:, min(1, wps.shape[1] - 1)])
+    wps[skip, :-1] = wps[skip, 1:]
+    n_pulled = n_pulled - skip
+    lens = np.minimum(n_pulled, max_waypoints)
+    k = np.minimum(np.arange(max_waypoints)[None], (lens - 1)[:, None])
+    return wps[rows[:, None], np.minimum(k, wps.shape[1] - 1)], lens
 
 
 def _open_candidates(scenario: Scenario, m: int, rng: np.random.Generator):

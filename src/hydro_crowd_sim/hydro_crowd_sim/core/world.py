@@ -118,6 +118,7 @@ class WalkGraph:
     portal_p: np.ndarray  # (P,) probability of each portal as a destination
     next_hop: np.ndarray  # (V, V) int, next node on a shortest path i -> j
     dist: np.ndarray  # (V, V) shortest path length
+    visible: np.ndarray  # (V, V) bool: straight leg clear by the larger jitter radius
 
     def path(self, i: int, j: int) -> list[int]:
         """Node indices of a shortest path from i to j (both included)."""
@@ -353,8 +354,31 @@ def parse_walk_graph(node: Node, label_map: LabelMap) -> WalkGraph:
     if not np.isfinite(dist).all():
         unreachable = names[int(np.nonzero(~np.isfinite(dist[0]))[0][0])]
         raise node.error(f'walk graph is not connected ({names[0]!r} cannot reach {unreachable!r})')
-    return WalkGraph(tuple(names), pts_a, np.array(jit), np.array(edges, np.int64), portals,
-                     weights / weights.sum(), nxt, dist)
+    jit_a = np.array(jit)
+    visible = _clear_sight(label_map, pts_a, jit_a)
+    for e, (a, b) in zip(node.get('edges').seq(1), edges, strict=True):
+        if not visible[a, b]:
+            r = max(jit_a[a], jit_a[b])
+            raise e.error(f'edge {names[a]}-{names[b]}: a leg moved by the jitter radius {r} m '
+                          'would leave S_ped; use smaller jitter radii or move the nodes')
+    return WalkGraph(tuple(names), pts_a, jit_a, np.array(edges, np.int64), portals,
+                     weights / weights.sum(), nxt, dist, visible)
+
+
+def _clear_sight(label_map: LabelMap, nodes: np.ndarray, jitter: np.ndarray) -> np.ndarray:
+    """(V, V) bool: the leg i -> j lies in S_ped eroded by max(jitter_i, jitter_j), so any
+    leg between points within those radii of the nodes stays on S_ped."""
+    v = len(nodes)
+    out = np.eye(v, dtype=bool)
+    radius = np.maximum(jitter[:, None], jitter[None, :])
+    for r in np.unique(radius):
+        mask = eroded_walkable(label_map, float(r))
+        lm = LabelMap(mask.astype(np.uint8) * CLASS_ID['sidewalk'], label_map.origin,
+                      label_map.resolution)
+        i, j = np.nonzero(np.triu(radius == r, k=1))
+        for a, b in zip(i, j, strict=True):
+            out[a, b] = out[b, a] = _segment_walkable(lm, nodes[a], nodes[b])
+    return out
 
 
 def parse_eoa(node: Node) -> EoaSpec:
