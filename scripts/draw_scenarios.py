@@ -31,15 +31,14 @@ MIN_WIDTH_PX = 640
 
 
 def picture(scenario, density, seed, seconds, px_per_m):
-    """Render one scenario after ``seconds`` of simulation (0: as spawned)."""
+    """Render one scenario after ``seconds`` of simulation (0: as spawned); density None:
+    the open-space N or the replayed crowd."""
+    crowd = spawn_crowd(scenario, density, np.random.default_rng(seed))
     if seconds <= 0:
-        crowd = spawn_crowd(scenario, density, np.random.default_rng(seed))
         obstacles = obstacles_at(start_episode(scenario, seed), 0.0)
         return render_topdown(scenario, crowd, obstacles, t=0.0, px_per_m=px_per_m)
-    sim = Simulator(scenario, SimConfig(dt=scenario.dt, density=density or 0.0))
-    sim.reset(seed)
-    if density is None and scenario.default_n:  # open space: CrowdNav's N
-        sim.reset(seed, spawn_crowd(scenario, None, np.random.default_rng(seed)))
+    sim = Simulator(scenario, SimConfig(dt=scenario.dt))
+    sim.reset(seed, crowd)
     for _ in range(round(seconds / scenario.dt)):
         sim.step(np.zeros(3))
     return render_topdown(scenario, sim.crowd, sim.obstacles, sim.agent.data, t=sim.t,

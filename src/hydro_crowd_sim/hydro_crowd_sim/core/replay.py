@@ -31,7 +31,7 @@ FRAME_PERIOD = 0.04  # s per frame id unit: 10 frames a 0.4 s sample
 SAMPLE_FRAMES = 10
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Tracks:
     """Raw observations of a trajectory file, sorted by (ped_id, frame)."""
 
@@ -76,7 +76,7 @@ def load_ethucy(path: str | Path) -> Tracks:
     return Tracks(str(path), arr[:, 0], arr[:, 1], arr[:, 2:4])
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Replay:
     """Resampled tracks, stored sample-major (CSR over time steps) for O(present) lookups."""
 

@@ -55,7 +55,7 @@ PATH_TYPES_OPEN: tuple[str, ...] = ('circle', 'square')
 PATH_TYPES: tuple[str, ...] = (*PATH_TYPES_ROAD, *PATH_TYPES_OPEN, 'ethucy')
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Scenario:
     """One built scenario: static world, agent task, crowd layout and dynamic obstacles."""
 

@@ -34,7 +34,7 @@ ARC_STEP_DEG = 5.0
 START_TRIES = 100  # draws of a lane's vehicle offsets to start clear of crosswalks
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class SignalPlan:
     """Fixed-time signal plan: a cycle and, per group, its green intervals within the cycle."""
 
@@ -47,7 +47,7 @@ class SignalPlan:
         return bool(((iv[:, 0] <= tau) & (tau < iv[:, 1])).any())
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Lane:
     """A vehicle lane: polyline, constant speed, vehicle count and size, signalized stops."""
 
@@ -155,7 +155,7 @@ def check_signal_conflicts(node: Node, lanes: tuple[Lane, ...], crosswalks, sign
                                  f'({cw.signal!r}) shows walk', li)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Episode:
     """Seeded dynamic-obstacle plan of one episode (see ``start_episode``)."""
 

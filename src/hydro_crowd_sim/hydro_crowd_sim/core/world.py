@@ -56,7 +56,7 @@ LAYER_CLASSES: tuple[str, ...] = (
 CIRCLE_SEGMENTS = 180
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class LabelMap:
     """A top-down raster of class ids; cell (row, col) covers x0 + col*res, y0 + row*res."""
 
@@ -93,7 +93,7 @@ class LabelMap:
         return self.origin + (np.stack([cols, rows], 1) + 0.5) * self.resolution
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Crosswalk:
     """A crosswalk polygon, its pedestrian signal group (None: unsignalized) and its gates."""
 
@@ -106,7 +106,7 @@ class Crosswalk:
         return points_in_polygon(np.asarray(points, dtype=np.float64).reshape(-1, 2), self.polygon)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class WalkGraph:
     """Pedestrian walk graph: nodes, edges, portals, and all-pairs shortest-path next hops."""
 
@@ -143,7 +143,7 @@ class PedestrianSpec:
         return 0.5 * float(np.hypot(self.depth[1], self.width[1]))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class EoaSpec:
     """The Emergency Obstacle Avoidance obstacle: when and where on the agent route it appears."""
 
@@ -164,7 +164,7 @@ def parse_pedestrians(node: Node) -> PedestrianSpec:
     )
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Shape:
     """A layer shape: its outline polygon (V, 2) and, for discs and rings, the exact circle."""
 
