@@ -74,14 +74,15 @@ def build(name: str, regularized: bool, args: argparse.Namespace):
     return model, updates
 
 
-def train_once(model, name: str, args: argparse.Namespace) -> float:
-    """Seconds of one train() call."""
+def train_calls(model, name: str, args: argparse.Namespace, calls: int) -> float:
+    """Seconds per train() call, averaged over ``calls`` consecutive calls."""
     t0 = time.perf_counter()
-    if name in OFF_POLICY:
-        model.train(gradient_steps=args.gradient_steps, batch_size=args.off_batch)
-    else:
-        model.train()
-    return time.perf_counter() - t0
+    for _ in range(calls):
+        if name in OFF_POLICY:
+            model.train(gradient_steps=args.gradient_steps, batch_size=args.off_batch)
+        else:
+            model.train()
+    return (time.perf_counter() - t0) / calls
 
 
 def git_revision() -> str:
@@ -98,6 +99,8 @@ def main() -> None:
     p.add_argument("--algorithms", nargs="+", default=list(ALGORITHMS), choices=list(ALGORITHMS))
     p.add_argument("--repeats", type=int, default=11, help="interleaved timing repeats")
     p.add_argument("--warmup", type=int, default=2, help="untimed train() calls per model")
+    p.add_argument("--min-sample-s", type=float, default=0.05,
+                   help="each timed sample repeats train() for at least about this long")
     p.add_argument("--features", type=int, default=2 * 64 + 10, help="visible feature size")
     p.add_argument("--k", type=int, default=8, help="pedestrians in the hydro key")
     p.add_argument("--off-batch", type=int, default=256, help="off-policy batch size")
@@ -117,18 +120,18 @@ def main() -> None:
         plain, updates = build(name, False, args)
         reg, _ = build(name, True, args)
         times: dict[str, list[float]] = {"plain": [], "reg": []}
-        for _ in range(args.warmup):
-            train_once(plain, name, args)
-            train_once(reg, name, args)
+        first = [train_calls(m, name, args, args.warmup) for m in (plain, reg)]
+        calls = max(1, round(args.min_sample_s / min(first)))  # calls per timed sample
         for r in range(args.repeats):
             order = [("plain", plain), ("reg", reg)][:: 1 if r % 2 == 0 else -1]
             for label, model in order:
-                times[label].append(train_once(model, name, args) / updates)
+                times[label].append(train_calls(model, name, args, calls) / updates)
         row = {
             "algorithm": name,
             "upstream": UPSTREAM[name].__name__,
             "action_space": "Discrete" if name in DISCRETE else "Box",
             "updates_per_call": updates,
+            "calls_per_sample": calls,
             "plain_ms": 1e3 * median(times["plain"]),
             "reg_ms": 1e3 * median(times["reg"]),
             "plain_all_ms": [1e3 * t for t in times["plain"]],
@@ -147,7 +150,8 @@ def main() -> None:
         "config": {k: str(v) if isinstance(v, Path) else v for k, v in vars(args).items()},
         "hydro_reg": HydroRegConfig(k_pedestrians=args.k).to_dict(),
         "machine": {"platform": platform.platform(), "cpu_count": os.cpu_count(),
-                    "torch": th.__version__, "torch_threads": th.get_num_threads()},
+                    "torch": th.__version__, "torch_threads": th.get_num_threads(),
+                    "load_average_1_5_15": os.getloadavg()},
         "note": "median seconds per gradient update over interleaved repeats; "
                 "reg = regularized class, plain = upstream class, same sizes and seed",
         "results": rows,

@@ -188,9 +188,10 @@ def crowd_flow(
     """
     if smoothing_length <= 0.0:
         raise ValueError("smoothing_length must be > 0")
-    pos = _finite("ped_position", ped_position)
-    vel = _finite("ped_velocity", ped_velocity)
     mask = np.asarray(mask, dtype=bool)
+    # Padding rows (mask False) may hold anything, NaN included: they get zero weight.
+    pos = _finite("ped_position", np.where(mask[..., None], ped_position, 0.0))
+    vel = _finite("ped_velocity", np.where(mask[..., None], ped_velocity, 0.0))
     box = np.where(mask[..., None], np.asarray(ped_box, dtype=np.float64), 1.0)
     _check_box("ped_box", box)
     agent_box = _check_box("agent_box", agent_box)

@@ -203,13 +203,19 @@ def test_crowd_no_neighbours_falls_back_to_agent_velocity():
 
 
 def test_crowd_masked_rows_are_ignored():
-    pos = np.array([[0.5, 0.0], [np.nan, np.nan]])
-    p = _perception(np.nan_to_num(pos), np.array([[1.0, 0.0], [9.0, 9.0]]))
+    pos = np.array([[0.5, 0.0], [np.nan, np.nan]])  # padding may be NaN
+    p = _perception(pos, np.array([[1.0, 0.0], [np.nan, 9.0]]))
     p2 = hd.Perception(**{**p.__dict__, "ped_mask": np.array([True, False])})
     p1 = _perception(pos[:1], np.array([[1.0, 0.0]]))
     for a, b in zip(hd.fluid_element_terms(p2, "crowd"), hd.fluid_element_terms(p1, "crowd"),
                     strict=True):
         np.testing.assert_allclose(a, b)
+
+
+def test_crowd_rejects_non_finite_valid_rows():
+    p = _perception(np.array([[0.5, np.inf]]), np.array([[1.0, 0.0]]))
+    with pytest.raises(ValueError, match="ped_position contains non-finite"):
+        hd.fluid_element_terms(p, "crowd")
 
 
 def test_velocities_from_positions():
