@@ -129,9 +129,15 @@ def _commanded_velocity(model, name: str, obs: dict[str, np.ndarray]) -> np.ndar
     """(N, 3) command as the regularizer sees it (mean action / expected grid velocity)."""
     am = model.action_map
     with th.no_grad():
-        if name in HOOKED:
+        if name in HOOKED:  # the output of the module the regularizer reads (own hook)
+            module = model
+            for attr in model.hydro_output_module.split("."):
+                module = getattr(module, attr)
+            seen = []
+            handle = module.register_forward_hook(lambda _m, _i, o: seen.append(o))
             model.predict(obs, deterministic=True)
-            out = model._hydro_output
+            handle.remove()
+            out = seen[-1]
         else:
             t_obs, _ = model.policy.obs_to_tensor(obs)
             if name in ("sac", "tqc"):
@@ -193,6 +199,13 @@ def test_on_gradient_reaches_actor_and_command_moves_to_v_hat(name, discrete):
     assert "train/hydro_posture_loss" in model.logger.name_to_value
     after = np.abs(_commanded_velocity(model, name, obs)[:, :2] - target).mean()
     assert after < 0.7 * before, (before, after)
+    # Control: the same training without the regularizer (zero reward) does not get there.
+    control = _make(ALGORITHMS[name], name, env=_env(name, discrete),
+                    hydro_reg=replace(cfg, enabled=False),
+                    learning_rate=1e-2 if on_policy else 3e-3)
+    control.learn(STEPS.get(name, 160))
+    after_off = np.abs(_commanded_velocity(control, name, obs)[:, :2] - target).mean()
+    assert after < 0.6 * after_off, (after, after_off)
 
 
 @pytest.mark.parametrize("name", NAMES)
