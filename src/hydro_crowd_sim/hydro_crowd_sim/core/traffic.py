@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
+from numba import njit
 
 from hydro_msgs_py.classes import CLASS_ID
 
@@ -42,9 +43,14 @@ class SignalPlan:
     groups: dict[str, np.ndarray]  # name -> (I, 2) [start, end) seconds
 
     def green(self, group: str, t: float) -> bool:
-        tau = float(t) % self.cycle
+        """Whether ``group`` shows green at time t."""
+        return bool(self.green_at(group, np.array([float(t)]))[0])
+
+    def green_at(self, group: str, times: np.ndarray) -> np.ndarray:
+        """(T,) bool: ``group`` green at each of ``times``."""
+        tau = (np.asarray(times, dtype=np.float64) % self.cycle)[:, None]
         iv = self.groups[group]
-        return bool(((iv[:, 0] <= tau) & (tau < iv[:, 1])).any())
+        return ((iv[None, :, 0] <= tau) & (tau < iv[None, :, 1])).any(1)
 
 
 @dataclass(frozen=True, eq=False)
@@ -170,25 +176,42 @@ class Episode:
 def _simulate_lane(lane: Lane, signals: SignalPlan | None, s0: np.ndarray, horizon: float):
     """(T, count) vehicle centre arc lengths on the TRAFFIC_STEP grid, with car following."""
     n_t = int(np.ceil(horizon / TRAFFIC_STEP)) + 2
-    out = np.zeros((n_t, lane.count))
+    times = np.arange(n_t) * TRAFFIC_STEP
+    stop_s = np.array([st for st, _ in lane.stops], dtype=np.float64)
+    red = np.zeros((n_t, len(lane.stops)), dtype=np.bool_)
+    if signals is not None:
+        for j, (_, group) in enumerate(lane.stops):
+            red[:, j] = ~signals.green_at(group, times)
+    return _lane_kernel(s0.astype(np.float64), lane.period, float(lane.vehicle[0]),
+                        lane.min_gap, lane.speed * TRAFFIC_STEP, stop_s, red)
+
+
+@njit(cache=True)
+def _lane_kernel(s0, period, length, min_gap, step, stop_s, red):  # pragma: no cover - numba
+    """Constant-speed vehicles on a loop of ``period`` m: each advances ``step`` a tick, at
+    most up to ``min_gap`` behind its leader, and holds its front at a stop line while red."""
+    n_t, m = red.shape[0], s0.shape[0]
+    out = np.empty((n_t, m))
     s = s0.copy()
-    period = lane.period
-    half = 0.5 * lane.vehicle[0]
-    step = lane.speed * TRAFFIC_STEP
+    adv = np.empty(m)
     for k in range(n_t):
         out[k] = s
-        adv = np.full(lane.count, step)
-        if lane.count > 1:
-            order = np.argsort(s)
-            gaps = (np.roll(s[order], -1) - s[order]) % period
-            room = np.maximum(gaps - lane.vehicle[0] - lane.min_gap, 0.0)
-            adv[order] = np.minimum(adv[order], room)
-        t = k * TRAFFIC_STEP
-        for s_stop, group in lane.stops:
-            if signals is not None and not signals.green(group, t):
-                dist = (s_stop - (s + half)) % period
-                adv = np.where(dist < adv, np.maximum(dist - 1e-6, 0.0), adv)
-        s = (s + adv) % period
+        order = np.argsort(s)
+        for a in range(m):
+            adv[a] = step
+        if m > 1:
+            for r in range(m):
+                i, lead = order[r], order[(r + 1) % m]
+                gap = (s[lead] - s[i]) % period
+                adv[i] = min(adv[i], max(gap - length - min_gap, 0.0))
+        for j in range(stop_s.shape[0]):
+            if red[k, j]:
+                for i in range(m):
+                    dist = (stop_s[j] - (s[i] + 0.5 * length)) % period
+                    if dist < adv[i]:
+                        adv[i] = max(dist - 1e-6, 0.0)
+        for i in range(m):
+            s[i] = (s[i] + adv[i]) % period
     return out
 
 
