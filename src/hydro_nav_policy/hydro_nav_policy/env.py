@@ -67,6 +67,8 @@ class EnvConfig:
     perception_range: float = 8.0  # m, pedestrians farther away are not perceived
     mask_horizon: float = 0.5  # s, look-ahead of the discrete action mask
     record_trace: bool = False  # put an EpisodeTrace in the final step's info
+    fpv_encoder: str | None = None  # encoder files; None = the shipped models/encoder_*.pt
+    bev_encoder: str | None = None
     reward: RewardConfig = field(default_factory=RewardConfig)
     regularization: HydroRegConfig = field(default_factory=HydroRegConfig)
     actions: ActionMap = field(default_factory=ActionMap)
@@ -143,6 +145,7 @@ class HydroCrowdNavEnv(gym.Env):
         self.sensors_config = sensors_config or SensorsConfig.load()
         cam, bev = self.sensors_config.camera, self.sensors_config.bev
         self.encoders = encoders or load_sensor_encoders(
+            self.config.fpv_encoder, self.config.bev_encoder,
             fpv_shape=(cam.height, cam.width), bev_shape=(bev.height, bev.width))
         self.render_mode = render_mode
         reg = self.config.regularization

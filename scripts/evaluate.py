@@ -1,0 +1,83 @@
+#!/usr/bin/env python3
+"""Evaluate a trained model or a baseline on a named scenario set, deterministically.
+
+Metrics: SR, AR, TS as in the paper, plus collision rates (pedestrian / other), timeout rate,
+path length, minimum clearance to pedestrians, intrusion ratio and jerk
+(hydro_nav_policy.metrics). Writes one JSON results file with the command, config, git
+revision, a row per episode and aggregates (overall, per environment, per density, per path).
+
+Examples:
+  python scripts/evaluate.py --model runs/mppo_hr_s0/model.zip --set test --out results/eval/x.json
+  python scripts/evaluate.py --baseline social_force --set test --per-cell 20 --out ...
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+import torch
+import yaml
+from results_io import write_results
+
+from hydro_nav_policy.baselines import BASELINES
+from hydro_nav_policy.env import EnvConfig
+from hydro_nav_policy.evaluation import BaselineAgent, evaluate, model_agent, summarize
+from hydro_nav_policy.splits import SPLIT_NAMES, split
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    who = parser.add_mutually_exclusive_group(required=True)
+    who.add_argument('--model', type=Path, help='a model.zip written by scripts/train.py')
+    who.add_argument('--baseline', choices=sorted(BASELINES))
+    parser.add_argument('--set', dest='scenario_set', choices=SPLIT_NAMES, default='test')
+    parser.add_argument('--per-cell', type=int, default=None,
+                        help='first k scenarios of each cell (default: all 100)')
+    parser.add_argument('--out', type=Path, required=True, help='results JSON')
+    parser.add_argument('--env-set', action='append', default=[], metavar='KEY=VALUE',
+                        help='override a key of the env config (e.g. mode=rigid)')
+    parser.add_argument('--label', default=None, help='name of the method in tables')
+    parser.add_argument('--no-progress', action='store_true')
+    args = parser.parse_args(argv)
+    torch.set_num_threads(1)
+    overrides = {}
+    for item in args.env_set:
+        key, sep, value = item.partition('=')
+        if not sep:
+            parser.error(f'--env-set expects KEY=VALUE, got {item!r}')
+        overrides[key] = yaml.safe_load(value)
+    try:
+        specs = split(args.scenario_set, args.per_cell)
+        if args.model is not None:
+            agent, env_cfg = model_agent(str(args.model), overrides)
+            method = {'model': str(args.model), 'algorithm': agent.name,
+                      'hydro_regularization': env_cfg.regularization.enabled}
+        else:
+            agent = BaselineAgent(args.baseline)
+            env_cfg = replace(EnvConfig.from_dict({**EnvConfig.load().to_dict(), **overrides}),
+                              action_space='continuous')
+            method = {'baseline': args.baseline}
+        rows = evaluate(agent, env_cfg, specs, progress=not args.no_progress)
+    except (ValueError, FileNotFoundError) as err:
+        print(f'evaluate.py: {err}', file=sys.stderr)
+        return 2
+    summary = summarize(rows, by=('env', 'density', 'path_type'))
+    label = args.label or (f'{agent.name}{"+HR" if method.get("hydro_regularization") else ""}'
+                           if args.model else args.baseline)
+    write_results(args.out, {'set': args.scenario_set, 'per_cell': args.per_cell,
+                             'env': env_cfg.to_dict()},
+                  method={**method, 'label': label}, aggregate=summary, episodes=rows)
+    a = summary['all']
+    print(f'[evaluate] {label} on {args.scenario_set} ({a["episodes"]} episodes): '
+          f'SR {a["SR"]:.3f}  AR {a["AR"]:.2f}  TS {a["TS"]:.1f}  '
+          f'ped-collision {a["collision_pedestrian_rate"]:.3f}  timeout {a["timeout_rate"]:.3f}')
+    print(f'[evaluate] results: {args.out}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

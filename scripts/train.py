@@ -1,0 +1,83 @@
+#!/usr/bin/env python3
+"""Train one of the eleven algorithms on HydroCrowdNav-v0, with or without Hydrodynamics
+Regularization and with any ablation of Table II.
+
+Hyperparameters come from config/train.yaml (RL-Zoo style, per algorithm); the env from
+config/env.yaml (the paper's training set by default); the regularizer from
+config/regularization.yaml. Progress bar, TensorBoard logs in OUT/tensorboard, atomic
+checkpoints every `checkpoint_every` steps, `--resume` continues an interrupted run; the final
+model is OUT/model.zip with its full config in OUT/model.json.
+
+Example: python scripts/train.py maskable_ppo --timesteps 200000 --out runs/mppo_hr_s0
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import torch
+import yaml
+
+from hydro_nav_policy.training import ABLATIONS, REPO, TrainConfig, run_spec, train
+
+
+def key_values(items: list[str], what: str) -> dict:
+    """['a=1', 'b=[1, 2]'] -> {'a': 1, 'b': [1, 2]} (values parsed as YAML)."""
+    out = {}
+    for item in items:
+        key, sep, value = item.partition('=')
+        if not sep or not key:
+            raise SystemExit(f'train.py: {what} expects KEY=VALUE, got {item!r}')
+        out[key] = yaml.safe_load(value)
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument('algorithm', help='dqn, ppo, sac, a2c, ddpg, td3, qrdqn, trpo, tqc, '
+                                          'recurrent_ppo, maskable_ppo')
+    parser.add_argument('--out', type=Path, required=True, help='run folder')
+    parser.add_argument('--timesteps', type=int, required=True, help='training budget (steps)')
+    parser.add_argument('--seed', type=int, default=0)
+    parser.add_argument('--no-hr', action='store_true',
+                        help='train without Hydrodynamics Regularization (upstream algorithm)')
+    parser.add_argument('--ablate', nargs='*', default=[], choices=sorted(ABLATIONS),
+                        help='switch off these terms of the regularizer (Table II)')
+    parser.add_argument('--config', type=Path, default=REPO / 'config' / 'train.yaml')
+    parser.add_argument('--env-set', action='append', default=[], metavar='KEY=VALUE',
+                        help='override a key of the env config (e.g. per_cell=5)')
+    parser.add_argument('--hyper', action='append', default=[], metavar='KEY=VALUE',
+                        help='override a hyperparameter (e.g. n_steps=256)')
+    parser.add_argument('--n-envs', type=int, default=None, help='override n_envs')
+    parser.add_argument('--threads', type=int, default=1, help='torch threads (default 1)')
+    parser.add_argument('--resume', action='store_true', help='continue from OUT/checkpoint')
+    parser.add_argument('--no-progress', action='store_true', help='no progress bar')
+    args = parser.parse_args(argv)
+    torch.set_num_threads(args.threads)
+    try:
+        config = TrainConfig.load(args.config)
+        spec = run_spec(config, args.algorithm, args.seed, args.timesteps, hr=not args.no_hr,
+                        ablate=tuple(args.ablate),
+                        env_overrides=key_values(args.env_set, '--env-set'),
+                        hyper_overrides=key_values(args.hyper, '--hyper'), n_envs=args.n_envs)
+    except (ValueError, TypeError) as err:
+        print(f'train.py: {err}', file=sys.stderr)
+        return 2
+    label = 'with' if spec.regularization.enabled else 'without'
+    print(f'[train] {args.algorithm} {label} Hydrodynamics Regularization'
+          f'{" ablating " + ",".join(args.ablate) if args.ablate else ""}, seed {args.seed}, '
+          f'{args.timesteps} steps, {spec.n_envs} envs, set {spec.env.scenario_set}')
+    try:
+        path = train(spec, args.out, resume=args.resume, progress_bar=not args.no_progress)
+    except (ValueError, FileNotFoundError) as err:
+        print(f'train.py: {err}', file=sys.stderr)
+        return 2
+    print(f'[train] saved {path} (config: {path.with_suffix(".json")})')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,116 @@
+"""Deterministic evaluation of a trained model or a baseline on a named scenario set.
+
+Every method meets the same crowds: each ``ScenarioSpec`` fixes the scenario and its seed,
+the env records the episode (``record_trace``) and ``metrics`` turns it into numbers, the
+same code that evaluates a recorded bag.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections import defaultdict
+from collections.abc import Iterable, Sequence
+from dataclasses import replace
+from typing import Any, Protocol
+
+import numpy as np
+from tqdm import tqdm
+
+from hydro_nav_policy.baselines import BASELINES
+from hydro_nav_policy.env import EnvConfig, HydroCrowdNavEnv
+from hydro_nav_policy.metrics import EpisodeMetrics, aggregate, episode_metrics
+from hydro_nav_policy.model_io import load_model
+from hydro_nav_policy.splits import ScenarioSpec
+
+
+class Agent(Protocol):
+    """Something that acts in ``HydroCrowdNavEnv``."""
+
+    name: str
+
+    def reset(self) -> None: ...
+
+    def act(self, obs: dict[str, np.ndarray], env: HydroCrowdNavEnv) -> Any: ...
+
+
+class PolicyAgent:
+    """A trained SB3 model, deterministic; action masks and recurrent state handled."""
+
+    def __init__(self, model: Any, name: str) -> None:
+        self.model, self.name = model, name
+        self.recurrent = hasattr(model.policy, 'lstm_actor')
+        self.masked = type(model).__name__.endswith('MaskablePPO')
+
+    def reset(self) -> None:
+        self.state = None
+        self.episode_start = np.ones((1,), dtype=bool)
+
+    def act(self, obs: dict[str, np.ndarray], env: HydroCrowdNavEnv) -> Any:
+        kwargs: dict[str, Any] = {'deterministic': True}
+        if self.masked:
+            kwargs['action_masks'] = env.action_masks()
+        if self.recurrent:
+            kwargs.update(state=self.state, episode_start=self.episode_start)
+        action, self.state = self.model.predict(obs, **kwargs)
+        self.episode_start = np.zeros((1,), dtype=bool)
+        return action
+
+
+class BaselineAgent:
+    """A baseline controller acting through the continuous action space."""
+
+    def __init__(self, name: str) -> None:
+        if name not in BASELINES:
+            raise ValueError(f'unknown baseline {name!r}; known: {sorted(BASELINES)}')
+        self.name = name
+        self.controller = BASELINES[name]()
+
+    def reset(self) -> None:
+        """Stateless."""
+
+    def act(self, obs: dict[str, np.ndarray], env: HydroCrowdNavEnv) -> Any:
+        return env.config.actions.velocity_to_box(self.controller.command(env.sim))
+
+
+def model_agent(path: str, env_overrides: dict[str, Any] | None = None
+                ) -> tuple[PolicyAgent, EnvConfig]:
+    """A saved model and the env config it was trained with (observation/action layout)."""
+    model, meta = load_model(path)
+    env_cfg = EnvConfig.from_dict({**meta['env'], **(env_overrides or {})})
+    return PolicyAgent(model, meta['algorithm']), env_cfg
+
+
+def evaluate(agent: Agent, env_config: EnvConfig, specs: Sequence[ScenarioSpec],
+             progress: bool = True, env: HydroCrowdNavEnv | None = None) -> list[dict]:
+    """One deterministic episode per spec; a row of metrics per episode."""
+    env = env or HydroCrowdNavEnv(replace(env_config, scenario_set=None, record_trace=True))
+    if hasattr(agent, 'model'):
+        for name in ('observation_space', 'action_space'):
+            if getattr(agent.model, name) != getattr(env, name):
+                raise ValueError(f'the model\'s {name} {getattr(agent.model, name)} does not '
+                                 f'match the environment\'s {getattr(env, name)}')
+    rows = []
+    for spec in tqdm(specs, desc=f'evaluate {agent.name}', disable=not progress, unit='ep'):
+        obs, _ = env.reset(options={'spec': spec})
+        agent.reset()
+        while True:
+            obs, _, terminated, truncated, info = env.step(agent.act(obs, env))
+            if terminated or truncated:
+                break
+        m = episode_metrics(info['trace'])
+        rows.append({'cell': spec.cell, 'env': str(spec.env), 'path_type': spec.path_type,
+                     'density': spec.density, 'seed': spec.seed, **dataclasses.asdict(m)})
+    return rows
+
+
+def summarize(rows: Iterable[dict], by: tuple[str, ...] = ()) -> dict[str, dict[str, float]]:
+    """Aggregates over all rows ('all') and per value of the ``by`` fields."""
+    fields = [f.name for f in dataclasses.fields(EpisodeMetrics)]
+    rows = list(rows)
+    groups: dict[str, list] = defaultdict(list)
+    for row in rows:
+        metrics = EpisodeMetrics(**{f: row[f] for f in fields})
+        groups['all'].append(metrics)
+        for key in by:
+            groups[f'{key}={row[key]}'].append(metrics)
+    return {name: aggregate(ms) for name, ms in groups.items()}

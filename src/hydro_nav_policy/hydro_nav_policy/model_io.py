@@ -1,0 +1,93 @@
+"""Saving and loading trained policies with everything needed to use them again.
+
+A model is an SB3 zip plus a sidecar JSON of the same stem (``model.zip`` + ``model.json``):
+the algorithm, the environment config (observation and action layout), the regularization
+config, library versions, the training command and git revision. ``load_model`` checks the
+sidecar against what it is asked to load into, so a model of another algorithm or
+observation layout fails with a message that says which.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import sb3_contrib
+import stable_baselines3
+import torch
+
+from hydro_nav_policy.algorithms import ALGORITHMS
+
+FORMAT = 'hydro-nav-model/1'
+
+
+def sidecar_path(path: Path | str) -> Path:
+    """``model.json`` beside ``model.zip``."""
+    return Path(path).with_suffix('.json')
+
+
+def space_layout(space: gym.Space) -> Any:
+    """A JSON description of a (Dict of) Box/Discrete space, for comparing layouts."""
+    if isinstance(space, gym.spaces.Dict):
+        return {k: space_layout(s) for k, s in space.spaces.items()}
+    if isinstance(space, gym.spaces.Discrete):
+        return {'discrete': int(space.n)}
+    return {'box': list(space.shape)}
+
+
+def save_model(model: Any, path: Path | str, algorithm: str, meta: dict[str, Any]) -> Path:
+    """Write ``model`` to ``path`` (.zip) and its sidecar, each atomically (temp + rename)."""
+    path = Path(path).with_suffix('.zip')
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.stem + '.tmp.zip')
+    model.save(tmp)
+    os.replace(tmp, path)
+    side = {
+        'format': FORMAT,
+        'algorithm': algorithm,
+        'observation_space': space_layout(model.observation_space),
+        'action_space': space_layout(model.action_space),
+        'num_timesteps': int(model.num_timesteps),
+        'versions': {'stable_baselines3': stable_baselines3.__version__,
+                     'sb3_contrib': sb3_contrib.__version__, 'torch': torch.__version__},
+        **meta,
+    }
+    side_tmp = sidecar_path(path).with_suffix('.json.tmp')
+    side_tmp.write_text(json.dumps(side, indent=2, default=str) + '\n')
+    os.replace(side_tmp, sidecar_path(path))
+    return path
+
+
+def read_meta(path: Path | str) -> dict[str, Any]:
+    """The sidecar of a saved model; errors name the file."""
+    side = sidecar_path(path)
+    if not Path(path).with_suffix('.zip').is_file():
+        raise FileNotFoundError(f'model file {Path(path).with_suffix(".zip")} not found')
+    if not side.is_file():
+        raise ValueError(f'{side}: missing: not a hydro-nav model (save it with save_model)')
+    meta = json.loads(side.read_text())
+    if meta.get('format') != FORMAT:
+        raise ValueError(f'{side}: format {meta.get("format")!r}, expected {FORMAT!r}')
+    if meta.get('algorithm') not in ALGORITHMS:
+        raise ValueError(f'{side}: unknown algorithm {meta.get("algorithm")!r}')
+    return meta
+
+
+def load_model(path: Path | str, env: Any = None, algorithm: str | None = None,
+               device: str = 'cpu') -> tuple[Any, dict[str, Any]]:
+    """(model, sidecar). ``algorithm`` and ``env``'s spaces, when given, must match."""
+    meta = read_meta(path)
+    if algorithm is not None and algorithm != meta['algorithm']:
+        raise ValueError(f'{path}: is a {meta["algorithm"]} model, not {algorithm}')
+    if env is not None:
+        for name in ('observation_space', 'action_space'):
+            want = space_layout(getattr(env, name))
+            if want != meta[name]:
+                raise ValueError(f'{path}: {name} of the model is {meta[name]}, the '
+                                 f'environment has {want}')
+    model = ALGORITHMS[meta['algorithm']].load(Path(path).with_suffix('.zip'), env=env,
+                                               device=device)
+    return model, meta

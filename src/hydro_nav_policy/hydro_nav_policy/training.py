@@ -1,0 +1,215 @@
+"""Training any of the eleven algorithms, with or without Hydrodynamics Regularization.
+
+``TrainConfig`` is ``config/train.yaml`` (RL-Zoo-style hyperparameters per algorithm),
+validated at load; ``train()`` builds the vectorized ``HydroCrowdNav-v0``, the (regularized)
+model, trains with a progress bar, TensorBoard logs and atomic periodic checkpoints, resumes
+from the last checkpoint after an interruption, and saves the final model with its full
+config (``model_io``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import os
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import yaml
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
+
+from hydro_msgs_py.provenance import provenance
+from hydro_nav_policy.algorithms import ALGORITHMS
+from hydro_nav_policy.env import ACTION_SPACES, EnvConfig, HydroCrowdNavEnv
+from hydro_nav_policy.model_io import load_model, read_meta, save_model
+from hydro_nav_policy.regularization import HydroRegConfig, load_regularization_yaml
+
+REPO = Path(__file__).resolve().parents[3]
+#: ablation name -> the HydroRegConfig switch it turns off (Table II)
+ABLATIONS = {'trans': 'use_trans', 'deform': 'use_deform', 'rotate': 'use_rotate',
+             'posture': 'use_posture'}
+VEC_ENVS = {'subproc': SubprocVecEnv, 'dummy': DummyVecEnv}
+CHECKPOINT = 'checkpoint'
+FINAL = 'model'
+
+
+@dataclass(frozen=True)
+class AlgoSpec:
+    """One algorithm's entry of train.yaml."""
+
+    action_space: str
+    policy: str
+    hyperparams: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """``config/train.yaml``."""
+
+    env: Path
+    regularization: Path
+    n_envs: int = 2
+    vec_env: str = 'subproc'
+    checkpoint_every: int = 20000
+    algorithms: dict[str, AlgoSpec] = field(default_factory=dict)
+
+    @classmethod
+    def load(cls, path: Path | str) -> TrainConfig:
+        """Read and validate; every error names the file and the key."""
+        path = Path(path)
+        try:
+            data = yaml.safe_load(path.read_text()) or {}
+        except OSError as err:
+            raise ValueError(f'{path}: {err}') from None
+
+        def bad(msg: str) -> ValueError:
+            return ValueError(f'{path}: {msg}')
+
+        known = {f.name for f in dataclasses.fields(cls)}
+        if set(data) - known:
+            raise bad(f'unknown key(s) {sorted(set(data) - known)}; allowed: {sorted(known)}')
+        algos = {}
+        for name, entry in (data.get('algorithms') or {}).items():
+            if name not in ALGORITHMS:
+                raise bad(f'algorithms.{name}: unknown algorithm; known: {sorted(ALGORITHMS)}')
+            unknown = set(entry) - {'action_space', 'policy', 'hyperparams'}
+            if unknown or 'action_space' not in entry or 'policy' not in entry:
+                raise bad(f'algorithms.{name}: needs action_space and policy (and optional '
+                          f'hyperparams); unknown: {sorted(unknown)}')
+            if entry['action_space'] not in ACTION_SPACES:
+                raise bad(f'algorithms.{name}.action_space: {entry["action_space"]!r} is not '
+                          f'one of {list(ACTION_SPACES)}')
+            algos[name] = AlgoSpec(entry['action_space'], entry['policy'],
+                                   dict(entry.get('hyperparams') or {}))
+        n_envs = data.get('n_envs', 2)
+        if isinstance(n_envs, bool) or not isinstance(n_envs, int) or not 1 <= n_envs <= 64:
+            raise bad(f'n_envs: {n_envs!r} is outside the allowed range [1, 64]')
+        every = data.get('checkpoint_every', 20000)
+        if isinstance(every, bool) or not isinstance(every, int) or not 100 <= every <= 10**9:
+            raise bad(f'checkpoint_every: {every!r} is outside the allowed range [100, 1e9]')
+        vec = data.get('vec_env', 'subproc')
+        if vec not in VEC_ENVS:
+            raise bad(f'vec_env: {vec!r} is not one of {sorted(VEC_ENVS)}')
+        return cls(env=REPO / data.get('env', 'config/env.yaml'),
+                   regularization=REPO / data.get('regularization', 'config/regularization.yaml'),
+                   n_envs=n_envs, vec_env=vec, checkpoint_every=every, algorithms=algos)
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """Everything one training run is made of (saved with the model)."""
+
+    algorithm: str
+    seed: int
+    timesteps: int
+    env: EnvConfig
+    regularization: HydroRegConfig
+    algo: AlgoSpec
+    n_envs: int
+    vec_env: str
+    checkpoint_every: int
+
+    def meta(self) -> dict[str, Any]:
+        return {
+            'seed': self.seed, 'timesteps': self.timesteps,
+            'env': self.env.to_dict(), 'regularization': self.regularization.to_dict(),
+            'policy': self.algo.policy, 'hyperparams': self.algo.hyperparams,
+            'n_envs': self.n_envs, 'vec_env': self.vec_env,
+            **provenance(),
+        }
+
+
+def run_spec(config: TrainConfig, algorithm: str, seed: int, timesteps: int, hr: bool = True,
+             ablate: tuple[str, ...] = (), env_overrides: dict[str, Any] | None = None,
+             hyper_overrides: dict[str, Any] | None = None,
+             n_envs: int | None = None, vec_env: str | None = None) -> RunSpec:
+    """Resolve a run: the algorithm's entry, the env and regularization configs, overrides."""
+    if algorithm not in config.algorithms:
+        raise ValueError(f'unknown algorithm {algorithm!r}; configured: '
+                         f'{sorted(config.algorithms)}')
+    if timesteps < 1:
+        raise ValueError(f'timesteps: must be >= 1, got {timesteps}')
+    unknown = set(ablate) - set(ABLATIONS)
+    if unknown:
+        raise ValueError(f'unknown ablation(s) {sorted(unknown)}; known: {sorted(ABLATIONS)}')
+    algo = config.algorithms[algorithm]
+    algo = replace(algo, hyperparams={**algo.hyperparams, **(hyper_overrides or {})})
+    reg, amap = load_regularization_yaml(config.regularization)
+    reg = replace(reg, enabled=hr, **{ABLATIONS[a]: False for a in ablate})
+    env = EnvConfig.from_dict({**EnvConfig.load(config.env).to_dict(), **(env_overrides or {})})
+    env = replace(env, action_space=algo.action_space, regularization=reg, actions=amap)
+    if vec_env is not None and vec_env not in VEC_ENVS:
+        raise ValueError(f'vec_env: {vec_env!r} is not one of {sorted(VEC_ENVS)}')
+    return RunSpec(algorithm, seed, timesteps, env, reg, algo, n_envs or config.n_envs,
+                   vec_env or config.vec_env, config.checkpoint_every)
+
+
+def make_env(spec: RunSpec, seed: int) -> VecEnv:
+    """The vectorized training env of a run."""
+    return make_vec_env(functools.partial(HydroCrowdNavEnv, spec.env), n_envs=spec.n_envs,
+                        seed=seed, vec_env_cls=VEC_ENVS[spec.vec_env])
+
+
+class AtomicCheckpoint(BaseCallback):
+    """Every ``every`` env steps: model (+ replay buffer) to ``out/checkpoint.*``, atomically."""
+
+    def __init__(self, out: Path, every: int, meta: dict[str, Any], algorithm: str) -> None:
+        super().__init__()
+        self.out, self.every, self.meta, self.algorithm = out, every, meta, algorithm
+        self._last = 0
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps - self._last >= self.every:
+            self._last = self.num_timesteps
+            save_checkpoint(self.model, self.out, self.algorithm, self.meta)
+        return True
+
+
+def save_checkpoint(model: Any, out: Path, algorithm: str, meta: dict[str, Any]) -> None:
+    """Replay buffer first, then the model: a checkpoint's model never outruns its buffer."""
+    if isinstance(model, OffPolicyAlgorithm):
+        tmp = out / 'replay_buffer.tmp.pkl'
+        model.save_replay_buffer(tmp)
+        os.replace(tmp, out / 'replay_buffer.pkl')
+    save_model(model, out / CHECKPOINT, algorithm, meta)
+
+
+def train(spec: RunSpec, out: Path, resume: bool = False, progress_bar: bool = True) -> Path:
+    """Train (or resume) the run into ``out``; returns the final model's path."""
+    out = Path(out)
+    ckpt = out / f'{CHECKPOINT}.zip'
+    if (out / f'{FINAL}.zip').exists() and not resume:
+        raise ValueError(f'{out} already holds a trained model; use another --out or --resume')
+    if ckpt.exists() and not resume:
+        raise ValueError(f'{out} holds a checkpoint of an interrupted run: pass --resume')
+    out.mkdir(parents=True, exist_ok=True)
+    venv = make_env(spec, spec.seed)
+    meta = spec.meta()
+    try:
+        if resume and ckpt.exists():
+            model, _ = load_model(ckpt, env=venv, algorithm=spec.algorithm)
+            if isinstance(model, OffPolicyAlgorithm) and (out / 'replay_buffer.pkl').exists():
+                model.load_replay_buffer(out / 'replay_buffer.pkl')
+        elif resume and (out / f'{FINAL}.zip').exists():
+            read_meta(out / f'{FINAL}.zip')
+            return out / f'{FINAL}.zip'
+        else:
+            cls = ALGORITHMS[spec.algorithm]
+            model = cls(spec.algo.policy, venv, seed=spec.seed, verbose=0,
+                        tensorboard_log=str(out / 'tensorboard'),
+                        hydro_reg=spec.regularization, action_map=spec.env.actions,
+                        **spec.algo.hyperparams)
+        remaining = spec.timesteps - model.num_timesteps
+        if remaining > 0:
+            model.learn(total_timesteps=remaining, reset_num_timesteps=False,
+                        tb_log_name=spec.algorithm, progress_bar=progress_bar,
+                        callback=AtomicCheckpoint(out, spec.checkpoint_every, meta,
+                                                  spec.algorithm))
+        return save_model(model, out / FINAL, spec.algorithm, meta)
+    finally:
+        venv.close()
+

@@ -1,0 +1,110 @@
+"""All 22 configurations (11 algorithms x with/without HR) train a tiny budget and evaluate;
+resume, saved config and bad input."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+
+import pytest
+import torch as th
+
+from hydro_nav_policy.env import EnvConfig, HydroCrowdNavEnv
+from hydro_nav_policy.evaluation import BaselineAgent, evaluate, model_agent, summarize
+from hydro_nav_policy.feature_extractor import EncoderSpec, SemanticEncoder, save_encoder
+from hydro_nav_policy.model_io import load_model
+from hydro_nav_policy.splits import split
+from hydro_nav_policy.training import REPO, TrainConfig, run_spec, train
+
+CONFIG = TrainConfig.load(REPO / 'config' / 'train.yaml')
+ON_POLICY = {'ppo', 'maskable_ppo', 'recurrent_ppo', 'trpo'}
+TINY = {name: ({'n_steps': 16, 'batch_size': 16} if name == 'trpo' else
+               {'n_steps': 16, 'batch_size': 16, 'n_epochs': 1} if name in ON_POLICY else
+               {'n_steps': 4} if name == 'a2c' else
+               {'learning_starts': 8, 'batch_size': 8, 'buffer_size': 500})
+        for name in CONFIG.algorithms}
+
+
+@pytest.fixture(scope='module')
+def encoders(tmp_path_factory):
+    """Untrained encoder files (the pipeline's contract, not its skill)."""
+    folder = tmp_path_factory.mktemp('encoders')
+    th.manual_seed(0)
+    for sensor in ('fpv', 'bev'):
+        save_encoder(folder / f'{sensor}.pt', SemanticEncoder(EncoderSpec(sensor=sensor)), {})
+    return {'fpv_encoder': str(folder / 'fpv.pt'), 'bev_encoder': str(folder / 'bev.pt')}
+
+
+def tiny_spec(algorithm, encoders, hr=True, timesteps=32, **kw):
+    env = {'scenario_set': None, 'env': 'open', 'path_type': 'circle', 'density': 2, **encoders}
+    return run_spec(CONFIG, algorithm, seed=1, timesteps=timesteps, hr=hr, env_overrides=env,
+                    hyper_overrides=TINY[algorithm], n_envs=1, vec_env='dummy', **kw)
+
+
+@pytest.mark.parametrize('hr', [True, False], ids=['hr', 'plain'])
+@pytest.mark.parametrize('algorithm', sorted(CONFIG.algorithms))
+def test_every_configuration_trains_and_evaluates(tmp_path, encoders, algorithm, hr):
+    th.set_num_threads(1)
+    path = train(tiny_spec(algorithm, encoders, hr), tmp_path / 'run', progress_bar=False)
+    meta = json.loads(path.with_suffix('.json').read_text())
+    assert meta['algorithm'] == algorithm and meta['regularization']['enabled'] is hr
+    assert meta['num_timesteps'] >= 32 and meta['git_revision']
+    agent, env_cfg = model_agent(str(path))
+    assert env_cfg.regularization.enabled is hr
+    env_cfg = replace(env_cfg, dt=0.5)  # a short episode: the 25 s limit in 50 steps
+    rows = evaluate(agent, env_cfg, split('circle', per_cell=1)[:1], progress=False)
+    assert len(rows) == 1 and rows[0]['outcome'] in (
+        'success', 'collision_pedestrian', 'collision_other', 'timeout')
+
+
+def test_resume_continues_an_interrupted_run(tmp_path, encoders):
+    spec = tiny_spec('sac', encoders, timesteps=60)
+    first = replace(spec, timesteps=30)
+    train(first, tmp_path, progress_bar=False)
+    (tmp_path / 'model.zip').rename(tmp_path / 'checkpoint.zip')  # as if killed after a save
+    (tmp_path / 'model.json').rename(tmp_path / 'checkpoint.json')
+    with pytest.raises(ValueError, match='pass --resume'):
+        train(spec, tmp_path, progress_bar=False)
+    path = train(spec, tmp_path, resume=True, progress_bar=False)
+    model, meta = load_model(path)
+    assert meta['num_timesteps'] == model.num_timesteps >= 60
+
+
+def test_bad_training_input_fails_before_training(tmp_path, encoders):
+    with pytest.raises(ValueError, match="unknown algorithm 'ppo2'"):
+        run_spec(CONFIG, 'ppo2', 0, 10)
+    with pytest.raises(ValueError, match=r"unknown ablation\(s\) \['speed'\]"):
+        run_spec(CONFIG, 'ppo', 0, 10, ablate=('speed',))
+    with pytest.raises(ValueError, match=r"env: unknown key\(s\) \['densty'\]"):
+        run_spec(CONFIG, 'ppo', 0, 10, env_overrides={'densty': 1})
+    bad = tmp_path / 'train.yaml'
+    bad.write_text('algorithms:\n  ppo: {action_space: discrete, policy: MultiInputPolicy}\n'
+                   'n_env: 2\n')
+    with pytest.raises(ValueError, match=r"unknown key\(s\) \['n_env'\]"):
+        TrainConfig.load(bad)
+    path = train(tiny_spec('dqn', encoders), tmp_path / 'dqn', progress_bar=False)
+    with pytest.raises(ValueError, match='is a dqn model, not sac'):
+        load_model(path, algorithm='sac')
+    other = HydroEnvOfLayout(tiny_spec('sac', encoders).env)
+    with pytest.raises(ValueError, match='action_space of the model is'):
+        load_model(path, env=other)
+
+
+class HydroEnvOfLayout:
+    """Just the spaces of an env built from ``config`` (for layout checks)."""
+
+    def __init__(self, config: EnvConfig) -> None:
+        env = HydroCrowdNavEnv(config)
+        self.observation_space, self.action_space = env.observation_space, env.action_space
+
+
+def test_baselines_evaluate_on_the_same_scenarios(encoders):
+    env_cfg = replace(EnvConfig.from_dict({**EnvConfig.load().to_dict(), **encoders}),
+                      action_space='continuous')
+    specs = split('circle', per_cell=1)[:2]
+    rows = evaluate(BaselineAgent('straight_to_goal'), env_cfg, specs, progress=False)
+    again = evaluate(BaselineAgent('straight_to_goal'), env_cfg, specs, progress=False)
+    assert rows == again  # deterministic
+    summary = summarize(rows, by=('density',))
+    assert summary['all']['episodes'] == 2 and set(summary) == {'all', 'density=5',
+                                                                'density=10'}
