@@ -102,9 +102,9 @@ def test_vehicles_keep_their_gap_and_move(si):
 
 
 def test_vehicles_do_not_start_on_crosswalks():
-    for seed in range(5):
-        for path_type in ('SI', 'USI', 'RAB'):
-            sc = build_scenario(3, path_type)
+    for path_type in ('SI', 'USI', 'RAB'):
+        sc = build_scenario(3, path_type)
+        for seed in range(5):
             obs = obstacles_at(start_episode(sc, seed), 0.0)
             on = obs.active & (obs.semantic == CLASS_ID['vehicle'])
             assert not (sc.on_crosswalk(obs.center[on]) >= 0).any()

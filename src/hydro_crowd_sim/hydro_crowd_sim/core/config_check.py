@@ -10,6 +10,8 @@ from typing import Any
 import numpy as np
 import yaml
 
+_LOADER = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)  # libyaml when available
+
 
 class ConfigError(ValueError):
     """A configuration value is missing or invalid; the message names the file and the key."""
@@ -122,7 +124,7 @@ def load_yaml(path: str | Path) -> Node:
     if not path.is_file():
         raise ConfigError(f'{path}: no such file')
     try:
-        data = yaml.safe_load(path.read_text())
+        data = yaml.load(path.read_text(), Loader=_LOADER)  # a safe loader
     except yaml.YAMLError as exc:
         raise ConfigError(f'{path}: invalid YAML: {exc}') from None
     return Node(data, str(path))

@@ -84,9 +84,9 @@ class Scenario:
     default_n: int = 0  # CrowdNav's N for open space (used when density is None)
 
     @cached_property
-    def walkable_mask(self) -> np.ndarray:
-        """(H, W) bool raster of S_ped (``label_map.walkable()``, computed once)."""
-        return self.label_map.walkable()
+    def sight_mask(self) -> np.ndarray:
+        """(H, W) bool: S_ped eroded by one cell, for line-of-sight tests by sampling."""
+        return eroded_walkable(self.label_map, self.label_map.resolution)
 
     @cached_property
     def spawn_mask(self) -> np.ndarray:

@@ -180,13 +180,14 @@ def _heading_to(pos: np.ndarray, wps: np.ndarray) -> np.ndarray:
 
 
 def _segments_walkable(scenario: Scenario, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """(n,) bool: the straight legs a -> b (n, 2 each) stay on S_ped (sampled every cell)."""
+    """(n,) bool: the straight legs a -> b (n, 2 each) stay on S_ped: samples one cell apart
+    all fall in ``sight_mask`` (S_ped eroded by a cell), so no corner is clipped between."""
     lm = scenario.label_map
     steps = int(np.ceil(np.linalg.norm(b - a, axis=1).max(initial=0.0) / lm.resolution)) + 2
     t = np.linspace(0.0, 1.0, steps, dtype=np.float32)[None, :, None]
     pts = (a[:, None] - lm.origin).astype(np.float32) + t * (b - a)[:, None].astype(np.float32)
     cell = np.floor(pts / np.float32(lm.resolution)).astype(np.int32)
-    mask = scenario.walkable_mask
+    mask = scenario.sight_mask
     h, w = mask.shape
     inside = (cell[..., 0] >= 0) & (cell[..., 0] < w) & (cell[..., 1] >= 0) & (cell[..., 1] < h)
     hit = mask[np.clip(cell[..., 1], 0, h - 1), np.clip(cell[..., 0], 0, w - 1)]

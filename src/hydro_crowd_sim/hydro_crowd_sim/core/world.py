@@ -242,12 +242,19 @@ def rasterize(bounds: np.ndarray, res: float, layers: list[tuple[int, Shape]]) -
     return LabelMap(labels, origin, res)
 
 
-def eroded_walkable(label_map: LabelMap, radius: float) -> np.ndarray:
-    """(H, W) bool: S_ped eroded by ``radius`` (a disc of that radius centred there fits)."""
-    k = int(np.ceil(radius / label_map.resolution))
-    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * k + 1, 2 * k + 1))
-    mask = label_map.walkable().astype(np.uint8)
-    return cv2.erode(mask, kernel, borderValue=0).astype(bool)
+def walkable_clearance(label_map: LabelMap) -> np.ndarray:
+    """(H, W) float: distance in cells from each cell centre to the nearest cell off S_ped
+    (outside the map counts as off), by an exact Euclidean distance transform."""
+    mask = np.pad(label_map.walkable().astype(np.uint8), 1)
+    return cv2.distanceTransform(mask, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)[1:-1, 1:-1]
+
+
+def eroded_walkable(label_map: LabelMap, radius: float, clearance=None) -> np.ndarray:
+    """(H, W) bool: S_ped eroded by ``radius``: every point within ``radius`` of a True cell's
+    centre lies on S_ped (one cell of margin for the corners of the cells)."""
+    if clearance is None:
+        clearance = walkable_clearance(label_map)
+    return clearance >= radius / label_map.resolution + 1.0
 
 
 def wall_segments(label_map: LabelMap, simplify_px: float = 1.0) -> StaticGeometry:
@@ -371,13 +378,19 @@ def _clear_sight(label_map: LabelMap, nodes: np.ndarray, jitter: np.ndarray) -> 
     v = len(nodes)
     out = np.eye(v, dtype=bool)
     radius = np.maximum(jitter[:, None], jitter[None, :])
+    clearance = walkable_clearance(label_map)
     for r in np.unique(radius):
-        mask = eroded_walkable(label_map, float(r))
+        mask = eroded_walkable(label_map, float(r), clearance)
         lm = LabelMap(mask.astype(np.uint8) * CLASS_ID['sidewalk'], label_map.origin,
                       label_map.resolution)
         i, j = np.nonzero(np.triu(radius == r, k=1))
-        for a, b in zip(i, j, strict=True):
-            out[a, b] = out[b, a] = _segment_walkable(lm, nodes[a], nodes[b])
+        if not len(i):
+            continue
+        longest = float(np.linalg.norm(nodes[j] - nodes[i], axis=1).max())
+        t = np.linspace(0.0, 1.0, int(np.ceil(longest / label_map.resolution)) + 2)
+        pts = nodes[i][:, None] + t[None, :, None] * (nodes[j] - nodes[i])[:, None]
+        clear = lm.is_walkable(pts.reshape(-1, 2)).reshape(len(i), len(t)).all(1)
+        out[i, j] = out[j, i] = clear
     return out
 
 
