@@ -97,9 +97,9 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--algorithms", nargs="+", default=list(ALGORITHMS), choices=list(ALGORITHMS))
-    p.add_argument("--repeats", type=int, default=11, help="interleaved timing repeats")
+    p.add_argument("--repeats", type=int, default=21, help="interleaved timing repeats")
     p.add_argument("--warmup", type=int, default=2, help="untimed train() calls per model")
-    p.add_argument("--min-sample-s", type=float, default=0.05,
+    p.add_argument("--min-sample-s", type=float, default=0.03,
                    help="each timed sample repeats train() for at least about this long")
     p.add_argument("--features", type=int, default=2 * 64 + 10, help="visible feature size")
     p.add_argument("--k", type=int, default=8, help="pedestrians in the hydro key")
@@ -138,12 +138,19 @@ def main() -> None:
             "reg_all_ms": [1e3 * t for t in times["reg"]],
         }
         row["ratio"] = row["reg_ms"] / row["plain_ms"]
+        # Robust to load that drifts during the run: median of the per-repeat ratios.
+        row["ratio_paired_median"] = median(
+            r / p for r, p in zip(times["reg"], times["plain"], strict=True))
+        row["overhead_us"] = 1e3 * (row["reg_ms"] - row["plain_ms"])
         rows.append(row)
 
-    print(f"\n{'algorithm':<14} {'plain ms/update':>16} {'reg ms/update':>14} {'ratio':>7}")
+    print(f"\n{'algorithm':<14} {'plain ms/update':>16} {'reg ms/update':>14} {'ratio':>7} "
+          f"{'paired':>7} {'overhead us':>12}")
     for row in rows:
         print(f"{row['algorithm']:<14} {row['plain_ms']:>16.3f} {row['reg_ms']:>14.3f} "
-              f"{row['ratio']:>7.3f}")
+              f"{row['ratio']:>7.3f} {row['ratio_paired_median']:>7.3f} "
+              f"{row['overhead_us']:>12.1f}")
+    print(f"load average (1, 5, 15 min): {os.getloadavg()}")
     result = {
         "command": " ".join([Path(sys.argv[0]).name, *sys.argv[1:]]),
         "git_revision": git_revision(),
@@ -152,8 +159,10 @@ def main() -> None:
         "machine": {"platform": platform.platform(), "cpu_count": os.cpu_count(),
                     "torch": th.__version__, "torch_threads": th.get_num_threads(),
                     "load_average_1_5_15": os.getloadavg()},
-        "note": "median seconds per gradient update over interleaved repeats; "
-                "reg = regularized class, plain = upstream class, same sizes and seed",
+        "note": "median seconds per gradient update over interleaved repeats (order alternates); "
+                "reg = regularized class with the default HydroRegConfig, plain = upstream "
+                "class, same sizes and seed; ratio = reg/plain medians, ratio_paired_median = "
+                "median of per-repeat ratios; the machine is shared (see load average)",
         "results": rows,
     }
     args.out.parent.mkdir(parents=True, exist_ok=True)
