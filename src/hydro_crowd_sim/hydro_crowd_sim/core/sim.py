@@ -40,6 +40,7 @@ from hydro_crowd_sim.core.collision import (
 )
 from hydro_crowd_sim.core.crowd import CrowdParams, body_boxes, step_crowd
 from hydro_crowd_sim.core.params import bounded, check_ranges, config_dir, load_params
+from hydro_crowd_sim.core.spawn import KEEP_CLEAR_RADIUS
 from hydro_crowd_sim.core.state import CrowdData, DynamicObstacles
 from hydro_msgs_py.classes import CLASS_ID
 
@@ -148,6 +149,8 @@ class Simulator:
         if crowd is None:
             crowd = world.spawn_crowd(sc, self.config.density, self._rng,
                                       max_waypoints=self.config.max_waypoints)  # fmt: skip
+            if self.config.with_agent and sc.crowd_layout != 'replay':
+                self._clear_agent_start(crowd)
         else:
             crowd = crowd.copy()
         self.crowd = crowd
@@ -160,6 +163,15 @@ class Simulator:
         x, y, yaw = (float(v) for v in sc.agent_start)
         self.agent.reset(x, y, yaw)
         self._contacts = self._crowd_contact_keys(body_boxes(self.crowd), body_boxes(self.crowd))
+
+    def _clear_agent_start(self, crowd: CrowdData) -> None:
+        """Move the pedestrians spawned within KEEP_CLEAR_RADIUS of the agent's start
+        elsewhere (the density holds): an episode must not begin in a collision."""
+        start = np.asarray(self.scenario.agent_start[:2], dtype=np.float64)
+        near = crowd.active & (np.hypot(*(crowd.position - start).T) <= KEEP_CLEAR_RADIUS)
+        if near.any():
+            crowd.active[near] = False
+            world.respawn(self.scenario, crowd, self._rng, 0.0, keep_clear=start[None])
 
     def _apply_replay(self) -> None:
         """Set the replayed (non-reactive) pedestrians from the scenario's replay at ``t``."""
