@@ -25,6 +25,7 @@ from results_io import write_results
 from hydro_nav_policy.baselines import BASELINES
 from hydro_nav_policy.env import EnvConfig
 from hydro_nav_policy.evaluation import BaselineAgent, evaluate, model_agent, summarize
+from hydro_nav_policy.model_io import read_meta
 from hydro_nav_policy.splits import SPLIT_NAMES, split
 
 
@@ -54,8 +55,11 @@ def main(argv: list[str] | None = None) -> int:
         specs = split(args.scenario_set, args.per_cell)
         if args.model is not None:
             agent, env_cfg = model_agent(str(args.model), overrides)
+            reg = env_cfg.regularization
             method = {'model': str(args.model), 'algorithm': agent.name,
-                      'hydro_regularization': env_cfg.regularization.enabled}
+                      'hydro_regularization': reg.enabled, 'seed': read_meta(args.model)['seed'],
+                      'terms': {'trans': reg.use_trans, 'deform': reg.use_deform,
+                                'rotate': reg.use_rotate, 'posture': reg.use_posture}}
         else:
             agent = BaselineAgent(args.baseline)
             env_cfg = replace(EnvConfig.from_dict({**EnvConfig.load().to_dict(), **overrides}),

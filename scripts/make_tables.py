@@ -1,0 +1,206 @@
+#!/usr/bin/env python3
+"""Tables I and II and Fig. 6 of the paper, from results files of scripts/evaluate.py.
+
+- Table I: each algorithm with and without Hydrodynamics Regularization on Environments 2
+  and 3 (the test set): SR, AR, TS, and the change HR brings; baselines as extra rows.
+- Table II: MaskablePPO's ablation of v_Trans, v_Deform, v_Rotate and posture: SR per density.
+- Fig. 6: SR against crowd density, with and without HR (PNG).
+
+Where several training seeds of a method exist, cells show mean +- the 95% confidence
+half-width (Student t over seeds). Reads every *.json given (or under results/eval/), writes
+Markdown to results/tables/ and prints it. No number is typed in: everything comes from the
+files, whose command and git revision are listed under each table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from collections import defaultdict
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use('Agg')
+import matplotlib.pyplot as plt
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+#: two-sided 95% Student t critical values, degrees of freedom 1..30
+T95 = (12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179,
+       2.160, 2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064,
+       2.060, 2.056, 2.052, 2.048, 2.045, 2.042)
+TERMS = ('trans', 'deform', 'rotate', 'posture')
+
+
+def mean_ci(values: list[float]) -> tuple[float, float]:
+    """(mean, 95% half-width); half-width 0 for a single value."""
+    arr = np.asarray([v for v in values if v is not None and math.isfinite(v)], float)
+    if arr.size == 0:
+        return math.nan, math.nan
+    if arr.size == 1:
+        return float(arr[0]), 0.0
+    t = T95[arr.size - 2] if arr.size - 1 <= len(T95) else 1.96
+    return float(arr.mean()), float(t * arr.std(ddof=1) / math.sqrt(arr.size))
+
+
+def cell(values: list[float], fmt: str) -> str:
+    m, h = mean_ci(values)
+    if math.isnan(m):
+        return '-'
+    return fmt.format(m) + (f' ± {fmt.format(h)}' if h > 0 else '')
+
+
+def load(paths: list[Path]) -> list[dict]:
+    runs = []
+    for path in paths:
+        data = json.loads(path.read_text())
+        if 'aggregate' not in data or 'method' not in data:
+            print(f'[make_tables] skipping {path}: not an evaluate.py results file')
+            continue
+        data['path'] = str(path.relative_to(REPO) if path.is_relative_to(REPO) else path)
+        runs.append(data)
+    return runs
+
+
+def method_key(run: dict) -> tuple:
+    m = run['method']
+    if 'baseline' in m:
+        return ('baseline', m['baseline'], None, None)
+    terms = tuple(sorted(t for t, on in m.get('terms', {}).items() if not on))
+    return ('model', m['algorithm'], bool(m['hydro_regularization']), terms)
+
+
+def table_one(runs: list[dict]) -> str:
+    test = [r for r in runs if r['config']['set'] == 'test']
+    groups: dict[tuple, list[dict]] = defaultdict(list)
+    for r in test:
+        key = method_key(r)
+        if key[0] == 'baseline' or not key[3]:  # full HR or plain; ablations go to Table II
+            groups[key].append(r)
+    lines = ['| method | HR | Env 2 SR | Env 2 AR | Env 2 TS | Env 3 SR | Env 3 AR | Env 3 TS |'
+             ' seeds |', '|---|---|---|---|---|---|---|---|---|']
+    algos = sorted({k[1] for k in groups if k[0] == 'model'})
+    for algo in algos:
+        for hr in (False, True):
+            rs = groups.get(('model', algo, hr, ()), [])
+            if not rs:
+                continue
+            row = [algo, 'yes' if hr else 'no']
+            for env in ('2', '3'):
+                agg = [r['aggregate'].get(f'env={env}', {}) for r in rs]
+                row += [cell([a.get('SR') for a in agg], '{:.2f}'),
+                        cell([a.get('AR') for a in agg], '{:.1f}'),
+                        cell([a.get('TS') for a in agg], '{:.1f}')]
+            lines.append('| ' + ' | '.join([*row, str(len(rs))]) + ' |')
+        plain = groups.get(('model', algo, False, ()))
+        hr_runs = groups.get(('model', algo, True, ()))
+        if plain and hr_runs:
+            row = [algo, 'change']
+            for env in ('2', '3'):
+                for metric, fmt in (('SR', '{:+.2f}'), ('AR', '{:+.1f}'), ('TS', '{:+.1f}')):
+                    a = mean_ci([r['aggregate'][f'env={env}'][metric] for r in hr_runs])[0]
+                    b = mean_ci([r['aggregate'][f'env={env}'][metric] for r in plain])[0]
+                    row.append(fmt.format(a - b))
+            lines.append('| ' + ' | '.join([*row, '']) + ' |')
+    for key, rs in sorted((k, v) for k, v in groups.items() if k[0] == 'baseline'):
+        row = [f'{key[1]} (baseline)', '-']
+        for env in ('2', '3'):
+            agg = [r['aggregate'].get(f'env={env}', {}) for r in rs]
+            row += [cell([a.get(m) for a in agg], f) for m, f in
+                    (('SR', '{:.2f}'), ('AR', '{:.1f}'), ('TS', '{:.1f}'))]
+        lines.append('| ' + ' | '.join([*row, str(len(rs))]) + ' |')
+    return '\n'.join(lines)
+
+
+def densities_of(runs: list[dict]) -> list[str]:
+    keys = {k for r in runs for k in r['aggregate'] if k.startswith('density=')}
+    return sorted((k.split('=')[1] for k in keys), key=float)
+
+
+def table_two(runs: list[dict]) -> str:
+    sweep = [r for r in runs if r['config']['set'] in ('density_train', 'density_test')
+             and method_key(r)[:3] == ('model', 'maskable_ppo', True)]
+    if not sweep:
+        return '(no MaskablePPO density-sweep results yet)'
+    dens = densities_of(sweep)
+    header = ['v_Trans', 'v_Deform', 'v_Rotate', 'posture']
+    sets = ('density_train', 'density_test')
+    cols = [f'{"train" if s == "density_train" else "test"} ρ={d}' for s in sets for d in dens]
+    lines = ['| ' + ' | '.join(header + cols) + ' |', '|' + '---|' * (len(header) + len(cols))]
+    ablations = sorted({method_key(r)[3] for r in sweep}, key=lambda t: (len(t), t))
+    for off in ablations:
+        row = ['✗' if t in off else '✓' for t in TERMS]
+        for s in sets:
+            rs = [r for r in sweep if r['config']['set'] == s and method_key(r)[3] == off]
+            for d in dens:
+                row.append(cell([r['aggregate'].get(f'density={d}', {}).get('SR') for r in rs],
+                                '{:.2f}') if rs else '-')
+        lines.append('| ' + ' | '.join(row) + ' |')
+    return '\n'.join(lines)
+
+
+def figure_six(runs: list[dict], png: Path) -> bool:
+    sweep = [r for r in runs if r['config']['set'] in ('density_train', 'density_test')
+             and (method_key(r)[0] == 'baseline' or not method_key(r)[3])]
+    if not sweep:
+        return False
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4), sharey=True)
+    for ax, s in zip(axes, ('density_train', 'density_test')):
+        by_method: dict[tuple, list[dict]] = defaultdict(list)
+        for r in sweep:
+            if r['config']['set'] == s:
+                by_method[method_key(r)].append(r)
+        for key, rs in sorted(by_method.items(), key=lambda kv: str(kv[0])):
+            dens = densities_of(rs)
+            stats = [mean_ci([r['aggregate'][f'density={d}']['SR'] for r in rs
+                              if f'density={d}' in r['aggregate']]) for d in dens]
+            label = key[1] if key[0] == 'baseline' else f'{key[1]}{" + HR" if key[2] else ""}'
+            ax.errorbar([float(d) for d in dens], [m for m, _ in stats],
+                        yerr=[h for _, h in stats], marker='o', capsize=3, label=label)
+        ax.set_title('training set (Env 1)' if s == 'density_train' else 'test set (Env 2, 3)')
+        ax.set_xlabel('crowd density ρ [1/m²]')
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel('success rate')
+    axes[0].legend(fontsize=8)
+    fig.tight_layout()
+    png.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(png, dpi=110)
+    plt.close(fig)
+    return True
+
+
+def sources(runs: list[dict]) -> str:
+    return '\n'.join(f'- `{r["path"]}`: `{r["command"]}` (git {r["git_revision"][:12]})'
+                     for r in runs)
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument('results', nargs='*', type=Path,
+                        help='evaluate.py JSON files (default: results/eval/**/*.json)')
+    parser.add_argument('--out', type=Path, default=REPO / 'results' / 'tables')
+    args = parser.parse_args()
+    paths = args.results or sorted((REPO / 'results' / 'eval').rglob('*.json'))
+    runs = load([p.resolve() for p in paths])
+    if not runs:
+        print('make_tables: no evaluate.py results files found', file=sys.stderr)
+        return 1
+    args.out.mkdir(parents=True, exist_ok=True)
+    t1, t2 = table_one(runs), table_two(runs)
+    text = (f'# Table I: test set (Environments 2 and 3)\n\n{t1}\n\n'
+            f'# Table II: MaskablePPO ablation, success rate per density\n\n{t2}\n\n'
+            f'# Sources\n\n{sources(runs)}\n')
+    (args.out / 'tables.md').write_text(text)
+    fig = figure_six(runs, args.out / 'fig6_density.png')
+    print(text)
+    print(f'[make_tables] wrote {args.out / "tables.md"}'
+          + (f' and {args.out / "fig6_density.png"}' if fig else ''))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

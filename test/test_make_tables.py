@@ -1,0 +1,50 @@
+"""make_tables.py: Table I / II cells are the mean +- 95% CI of the results files' numbers."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+from conftest import REPO
+
+
+def write(path, scenario_set, method, aggregate):
+    path.write_text(json.dumps({'command': 'evaluate.py ...', 'git_revision': 'abc123',
+                                'config': {'set': scenario_set}, 'method': method,
+                                'aggregate': aggregate, 'episodes': []}))
+
+
+def agg(sr, ar=10.0, ts=50.0):
+    return {'SR': sr, 'AR': ar, 'TS': ts}
+
+
+def test_tables_from_results_files(tmp_path):
+    terms = {'trans': True, 'deform': True, 'rotate': True, 'posture': True}
+    for seed, (sr_plain, sr_hr) in enumerate([(0.4, 0.5), (0.5, 0.7)]):
+        for hr, sr in ((False, sr_plain), (True, sr_hr)):
+            write(tmp_path / f'mppo_{hr}_{seed}.json', 'test',
+                  {'algorithm': 'maskable_ppo', 'hydro_regularization': hr, 'seed': seed,
+                   'terms': terms}, {'all': agg(sr), 'env=2': agg(sr), 'env=3': agg(sr / 2)})
+    write(tmp_path / 'sf.json', 'test', {'baseline': 'social_force'},
+          {'all': agg(0.1), 'env=2': agg(0.1), 'env=3': agg(0.2)})
+    no_deform = {**terms, 'deform': False}
+    for name, t, srs in (('full', terms, (0.9, 0.6)), ('nodeform', no_deform, (0.8, 0.4))):
+        write(tmp_path / f'sweep_{name}.json', 'density_train',
+              {'algorithm': 'maskable_ppo', 'hydro_regularization': True, 'seed': 0,
+               'terms': t}, {'all': agg(0.7), 'density=0.5': agg(srs[0]),
+                             'density=2': agg(srs[1])})
+    out = tmp_path / 'tables'
+    proc = subprocess.run([sys.executable, str(REPO / 'scripts' / 'make_tables.py'),
+                           *map(str, sorted(tmp_path.glob('*.json'))), '--out', str(out)],
+                          capture_output=True, text=True, check=False)
+    assert proc.returncode == 0, proc.stderr
+    text = (out / 'tables.md').read_text()
+    # two seeds: mean 0.45, half-width t(1) * sd / sqrt(2) = 12.706 * 0.0707 / 1.414 = 0.635
+    assert '| maskable_ppo | no | 0.45 ± 0.64 |' in text
+    assert '| maskable_ppo | yes | 0.60 ± 1.27 |' in text
+    assert '| maskable_ppo | change | +0.15 | +0.0 | +0.0 | +0.07 |' in text
+    assert '| social_force (baseline) | - | 0.10 |' in text
+    assert '| ✓ | ✓ | ✓ | ✓ | 0.90 | 0.60 |' in text
+    assert '| ✓ | ✗ | ✓ | ✓ | 0.80 | 0.40 |' in text
+    assert (out / 'fig6_density.png').stat().st_size > 1000
