@@ -98,3 +98,13 @@ def test_extractor_ignores_hydro_key():
     th.testing.assert_close(out1, obs["features"])
     with pytest.raises(ValueError, match="no key other"):
         HydroCombinedExtractor(gym.spaces.Dict({HYDRO_KEY: HydroObsLayout(2).space()}))
+
+
+@pytest.mark.parametrize("strategy", ["agent", "crowd"])
+def test_build_with_no_pedestrians(strategy):
+    lay = HydroObsLayout(2)
+    h = build_hydro_obs(_perception(np.zeros((0, 2)), np.zeros(0)), lay, strategy)
+    assert np.all(np.isfinite(h))
+    np.testing.assert_allclose(h[lay.mask], 0)
+    np.testing.assert_allclose(h[[*lay.phasor("inverse"), *lay.phasor("centrality")]], 0)
+    np.testing.assert_allclose(h[lay.terms][:3], [1.0, 0.2, 0.0])  # v_Trans either way

@@ -2,6 +2,20 @@
 
 ``ALGORITHMS`` maps a lower-case name ("ppo", "sac", ...) to the regularized class;
 ``BY_UPSTREAM`` maps the upstream class to it; ``UPSTREAM`` maps the name to upstream.
+
+Where L_speed + L_posture enters (Eq. 11), on tensors train() already computes:
+
+============  ============================================================================
+DQN, QR-DQN  added to the TD / quantile loss, on softmax(Q / tau) of the all-action Q-values
+             of ``q_net(obs)`` (QR-DQN: the quantile mean) before the gather
+SAC, TQC     added to the actor loss, on ``actions_pi`` (the reparameterized sample)
+TD3, DDPG    added to the (delayed) actor loss, on ``actor(obs)`` of the actor-loss line
+PPO, A2C     added to the loss, on the ``action_net`` output of evaluate_actions (Gaussian
+             mean or logits)
+RecurrentPPO the same, averaged over unpadded samples (``mask``)
+MaskablePPO  the same, on the logits masked with the rollout's action masks
+TRPO         subtracted from the surrogate objective (its gradient and the line search)
+============  ============================================================================
 """
 
 from __future__ import annotations
