@@ -24,6 +24,7 @@ setup(
     extras_require={'test': ['pytest']},
     entry_points={
         'console_scripts': [
+            'sim_node = hydro_crowd_sim.sim_node:main',
         ],
     },
 )

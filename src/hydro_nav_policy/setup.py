@@ -24,6 +24,7 @@ setup(
     extras_require={'test': ['pytest']},
     entry_points={
         'console_scripts': [
+            'policy_node = hydro_nav_policy.policy_node:main',
         ],
     },
 )

@@ -1,0 +1,153 @@
+"""Episodes of one scenario as the simulator node runs them (no ROS import).
+
+A ``SimSession`` owns a ``Simulator`` and (optionally) its semantic sensors; ``reset(seed)``
+and ``step(command)`` return a ``Snapshot``: the contract's frames of the new state (stamped
+with the sim time, monotonic across episodes) and the ``/sim/step`` signal of the step, whose
+reward is Eq. 2 (``core.reward.step_reward``). Stepping, reward and outcome follow the
+Gymnasium env's ``step`` exactly, so a lockstep run over ROS reproduces an in-process episode.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from hydro_crowd_sim.core.agent import RobotParams
+from hydro_crowd_sim.core.frames import agent_odometry, goal_pose, pedestrian_set, stamp_of
+from hydro_crowd_sim.core.replay import build_replay_scenario
+from hydro_crowd_sim.core.reward import RewardConfig, step_reward
+from hydro_crowd_sim.core.scenario import Scenario, build_scenario
+from hydro_crowd_sim.core.sensors import SemanticSensors
+from hydro_crowd_sim.core.sim import SimConfig, Simulator, StepResult
+from hydro_msgs_py import frames
+from hydro_msgs_py.data import (
+    AgentOdometry,
+    GoalPose,
+    Outcome,
+    PedestrianSet,
+    SemanticImage,
+    StepSignal,
+)
+
+#: relative slack on the command limits before a command counts as out of limits
+LIMIT_SLACK = 1e-6
+
+
+def outcome_of(result: StepResult) -> Outcome:
+    """The contract's outcome code of a ``StepResult``."""
+    if result.collision == 'pedestrian':
+        return Outcome.COLLISION_PEDESTRIAN
+    if result.collision is not None:
+        return Outcome.COLLISION_OTHER
+    if result.success:
+        return Outcome.SUCCESS
+    return Outcome.TIMEOUT if result.timeout else Outcome.RUNNING
+
+
+def scenario_for(env: int | str, path_type: str, density: float, dt: float,
+                 seed: int) -> tuple[Scenario, float | None]:
+    """(scenario, density to spawn) the way the Gymnasium env builds them: a road world
+    ``env`` 1-3 at rho ``density``; ``'open'`` with ``density`` pedestrians; path type
+    ``'ethucy'`` replays the ETH/UCY file ``env`` (its own people, seeded)."""
+    if path_type == 'ethucy':
+        return build_replay_scenario(Path(str(env)), dt=dt, seed=seed), None
+    if env == 'open':
+        return build_scenario('open', path_type, n_pedestrians=int(density)), None
+    return build_scenario(env, path_type), float(density)
+
+
+def command_violation(command: np.ndarray, params: RobotParams) -> str | None:
+    """Why ``command`` (v_forward, v_lateral, yaw_rate) must be rejected, or None."""
+    cmd = np.asarray(command, dtype=np.float64)
+    if cmd.shape != (3,) or not np.all(np.isfinite(cmd)):
+        return f'non-finite or malformed command {cmd.tolist()}'
+    low = np.array([-params.max_backward_speed, -params.max_lateral_speed, -params.max_yaw_rate])
+    high = np.array([params.max_forward_speed, params.max_lateral_speed, params.max_yaw_rate])
+    slack = LIMIT_SLACK * np.maximum(1.0, np.abs(high))
+    bad = (cmd < low - slack) | (cmd > high + slack)
+    if bad.any():
+        names = ('v_forward', 'v_lateral', 'yaw_rate')
+        parts = [f'{n}={v:g} outside [{lo:g}, {hi:g}]'
+                 for n, v, lo, hi, b in zip(names, cmd, low, high, bad) if b]
+        return 'out of limits: ' + ', '.join(parts)
+    return None
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """The state after a reset or a step, as the contract's values."""
+
+    signal: StepSignal
+    pedestrians: PedestrianSet
+    odometry: AgentOdometry
+    goal: GoalPose
+    fpv: SemanticImage | None  # None when the session renders no images
+    bev: SemanticImage | None
+
+    @property
+    def done(self) -> bool:
+        """The episode ended with this step."""
+        return self.signal.terminated or self.signal.truncated
+
+
+class SimSession:
+    """Episodes of one scenario (module docstring)."""
+
+    def __init__(self, scenario: Scenario, sim_config: SimConfig, reward: RewardConfig,
+                 sensors: SemanticSensors | None = None,
+                 robot_params: RobotParams | None = None) -> None:
+        self.sim = Simulator(scenario, sim_config, robot_params=robot_params)
+        self.reward_config = reward
+        self.sensors = sensors
+        self.episode = -1
+        self.episode_start_ns = 0
+        self._last_stamp: int | None = None
+
+    @property
+    def robot_params(self) -> RobotParams:
+        return self.sim.agent.params
+
+    @property
+    def dt_ns(self) -> int:
+        return round(self.sim.config.dt * 1e9)
+
+    def reset(self, seed: int) -> Snapshot:
+        """Start the next episode (the first is episode 0) from ``seed``."""
+        self.episode += 1
+        if self._last_stamp is not None:
+            self.episode_start_ns = self._last_stamp + self.dt_ns
+        self.sim.reset(seed)
+        return self._snapshot(0.0, Outcome.RUNNING, False, False)
+
+    def step(self, command: np.ndarray) -> Snapshot:
+        """Apply ``command`` for one dt; Eq. 2's reward, outcome as the Gymnasium env."""
+        if self.episode < 0:
+            raise RuntimeError('call reset() before step()')
+        sim = self.sim
+        goal = sim.scenario.agent_goal
+        before = float(np.hypot(*(sim.agent.data.position - goal)))
+        result = sim.step(np.asarray(command, dtype=np.float64))
+        after = float(np.hypot(*(sim.agent.data.position - goal)))
+        speed = float(np.hypot(*sim.agent.data.velocity))
+        reward = step_reward(self.reward_config, result.collision, result.success, speed,
+                             before, after)
+        return self._snapshot(reward, outcome_of(result), result.terminated, result.truncated)
+
+    def _snapshot(self, reward: float, outcome: Outcome, terminated: bool,
+                  truncated: bool) -> Snapshot:
+        sim = self.sim
+        stamp = stamp_of(sim, self.episode_start_ns)
+        self._last_stamp = stamp
+        fpv = bev = None
+        if self.sensors is not None:
+            fpv_labels, bev_labels = self.sensors.render(sim.agent.data, sim.crowd,
+                                                         sim.obstacles)
+            fpv = SemanticImage(stamp, fpv_labels, frames.CAMERA)
+            bev = SemanticImage(stamp, bev_labels, frames.BEV)
+        signal = StepSignal(episode=self.episode, step=sim.steps, stamp_ns=stamp, reward=reward,
+                            terminated=terminated, truncated=truncated, outcome=outcome)
+        return Snapshot(signal=signal, pedestrians=pedestrian_set(sim, stamp),
+                        odometry=agent_odometry(sim, stamp), goal=goal_pose(sim, stamp),
+                        fpv=fpv, bev=bev)

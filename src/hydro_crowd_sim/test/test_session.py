@@ -1,0 +1,89 @@
+"""SimSession: the episodes the simulator node runs (stamps, /sim/step signals, Eq. 2, limits)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hydro_crowd_sim.core.agent import RobotParams
+from hydro_crowd_sim.core.reward import RewardConfig
+from hydro_crowd_sim.core.sensors import SemanticSensors
+from hydro_crowd_sim.core.sensors_config import SensorsConfig
+from hydro_crowd_sim.core.session import SimSession, command_violation, scenario_for
+from hydro_crowd_sim.core.sim import SimConfig
+from hydro_msgs_py.data import Outcome
+
+
+def session(images: bool = False, seed: int = 3) -> SimSession:
+    scenario, density = scenario_for(1, 'SI', 1.0, 0.1, seed)
+    sensors = SemanticSensors(scenario, SensorsConfig.load()) if images else None
+    return SimSession(scenario, SimConfig(dt=0.1, density=density), RewardConfig(), sensors)
+
+
+def run_episode(s: SimSession, seed: int, command) -> list:
+    snaps = [s.reset(seed)]
+    while not snaps[-1].done:
+        snaps.append(s.step(np.asarray(command, dtype=float)))
+    return snaps
+
+
+def test_signals_follow_the_sim_step_convention_and_time_is_monotonic():
+    s = session()
+    first = run_episode(s, 3, [1.0, 0.0, 0.1])
+    second = run_episode(s, 4, [1.0, 0.0, 0.1])
+    for episode, snaps in enumerate((first, second)):
+        assert [x.signal.step for x in snaps] == list(range(len(snaps)))
+        assert {x.signal.episode for x in snaps} == {episode}
+        assert snaps[0].signal.reward == 0.0 and snaps[0].signal.outcome == Outcome.RUNNING
+        assert snaps[-1].signal.outcome != Outcome.RUNNING
+        assert all(x.signal.outcome == Outcome.RUNNING for x in snaps[:-1])
+        for x in snaps:  # every frame carries the step's stamp
+            stamps = {x.signal.stamp_ns, x.pedestrians.stamp_ns, x.odometry.stamp_ns}
+            assert stamps == {x.signal.stamp_ns}
+    stamps = [x.signal.stamp_ns for x in first + second]
+    assert np.all(np.diff(stamps) == 100_000_000)  # dt, also across the reset
+
+
+def test_a_seed_fixes_the_episode_and_images_are_stamped():
+    a, b = session(images=True), session(images=True)
+    sa, sb = run_episode(a, 7, [0.8, 0.1, 0.0]), run_episode(b, 7, [0.8, 0.1, 0.0])
+    assert [x.signal for x in sa] == [x.signal for x in sb]
+    for x, y in zip(sa, sb):
+        np.testing.assert_array_equal(x.odometry.position, y.odometry.position)
+        np.testing.assert_array_equal(x.fpv.labels, y.fpv.labels)
+        assert x.fpv.stamp_ns == x.bev.stamp_ns == x.signal.stamp_ns
+    assert session().reset(7).fpv is None
+
+
+def test_a_collision_step_reports_eq2s_penalty():
+    snaps = run_episode(session(), 3, [1.5, 0.0, 0.0])
+    last = snaps[-1].signal
+    if last.outcome == Outcome.COLLISION_PEDESTRIAN:
+        assert last.reward == -2.0 and last.terminated
+    elif last.outcome == Outcome.COLLISION_OTHER:
+        assert last.reward == -0.5 and last.terminated
+    else:
+        pytest.fail(f'expected a collision driving straight at full speed, got {last.outcome}')
+
+
+def test_step_before_reset_fails():
+    with pytest.raises(RuntimeError, match='reset'):
+        session().step(np.zeros(3))
+
+
+@pytest.mark.parametrize('command, words', [
+    ([np.nan, 0.0, 0.0], 'non-finite'),
+    ([0.0, np.inf, 0.0], 'non-finite'),
+    ([9.0, 0.0, 0.0], 'v_forward=9 outside'),
+    ([0.0, 0.0, -3.0], 'yaw_rate=-3 outside'),
+    ([-0.6, 0.0, 0.0], 'v_forward=-0.6 outside'),
+])
+def test_bad_commands_are_named(command, words):
+    assert words in command_violation(np.array(command), RobotParams.load())
+
+
+def test_commands_at_the_limits_pass():
+    p = RobotParams.load()
+    for cmd in ([p.max_forward_speed, p.max_lateral_speed, p.max_yaw_rate],
+                [-p.max_backward_speed, -p.max_lateral_speed, -p.max_yaw_rate], [0, 0, 0]):
+        assert command_violation(np.array(cmd, dtype=float), p) is None

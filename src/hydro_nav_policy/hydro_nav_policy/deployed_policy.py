@@ -1,0 +1,154 @@
+"""A trained policy used outside the Gymnasium env: contract frames in, a command out.
+
+``DeployedPolicy.load(path)`` reads an SB3 model saved by ``model_io.save_model`` and the env
+config in its sidecar (``meta['env']``: action space and map, dt, perception range,
+regularization, encoder files), and ``act(frames)`` builds the SAME observation as
+``HydroCrowdNavEnv._observe`` (``observation.build_observation``, and for the predicted
+velocity ``perception.perception_from_frames`` + ``hydro_obs.build_hydro_obs``), runs the
+model and maps its action through ``actions.ActionMap``. No simulator import: this is what
+the policy node runs on a robot.
+
+The one difference from the env: the agent's own box (b at t and t+dt, Eq. 4) is not on the
+contract's topics, so the "agent" fluid element uses a fixed ``agent_box`` (a robot is
+rigid); the predicted velocity v_hat is published for inspection, the network never sees it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch as th
+
+from hydro_msgs_py.data import AgentOdometry, GoalPose, PedestrianSet, SemanticImage
+from hydro_nav_policy.actions import ActionMap
+from hydro_nav_policy.hydro_obs import HYDRO_KEY, build_hydro_obs
+from hydro_nav_policy.model_io import load_model
+from hydro_nav_policy.observation import SensorEncoders, build_observation, load_sensor_encoders
+from hydro_nav_policy.perception import perception_from_frames
+from hydro_nav_policy.regularization import HydroRegConfig, HydroRegularizer
+
+OBS_KEY = 'obs'  # the env's policy-input key (hydro_nav_policy.env.OBS_KEY)
+ACTION_SPACES = ('discrete', 'continuous')
+
+
+@dataclass(frozen=True)
+class Frames:
+    """One synchronised observation: everything stamped ``odometry.stamp_ns``."""
+
+    pedestrians: PedestrianSet
+    odometry: AgentOdometry
+    goal: GoalPose
+    fpv: SemanticImage
+    bev: SemanticImage
+
+
+@dataclass(frozen=True)
+class PolicyOutput:
+    """What one decision produces."""
+
+    command: np.ndarray  # (3,) v_forward, v_lateral, yaw_rate (clipped to the limits)
+    v_hat: np.ndarray  # (3,) hydrodynamic velocity v^(t+dt) (Eq. 10), body frame
+    observation: np.ndarray  # i^t (Eq. 1) the network saw
+
+
+@dataclass(frozen=True)
+class DeploymentConfig:
+    """The parts of a model's env config the policy needs (from its sidecar)."""
+
+    action_space: str
+    actions: ActionMap
+    dt: float
+    perception_range: float
+    regularization: HydroRegConfig
+    fpv_encoder: str | None = None
+    bev_encoder: str | None = None
+
+    @classmethod
+    def from_meta(cls, meta: dict[str, Any], source: str) -> DeploymentConfig:
+        """Read ``meta['env']`` (``EnvConfig.to_dict()``); errors name ``source``."""
+        env = meta.get('env')
+        if not isinstance(env, dict):
+            raise ValueError(f'{source}: the sidecar has no env config (meta["env"]); save the '
+                             'model with the EnvConfig it was trained on')
+        try:
+            space = env['action_space']
+            if space not in ACTION_SPACES:
+                raise ValueError(f'action_space {space!r} is not one of {list(ACTION_SPACES)}')
+            return cls(action_space=space, actions=ActionMap.from_dict(env.get('actions') or {}),
+                       dt=float(env['dt']), perception_range=float(env['perception_range']),
+                       regularization=HydroRegConfig.from_dict(env.get('regularization') or {}),
+                       fpv_encoder=env.get('fpv_encoder'), bev_encoder=env.get('bev_encoder'))
+        except (KeyError, TypeError, ValueError) as err:
+            raise ValueError(f'{source}: bad env config in the sidecar: {err}') from None
+
+
+class DeployedPolicy:
+    """A loaded model and what it needs to act on contract frames (module docstring)."""
+
+    def __init__(self, model: Any, config: DeploymentConfig, encoders: SensorEncoders,
+                 agent_box: np.ndarray, limits: tuple[np.ndarray, np.ndarray] | None = None,
+                 deterministic: bool = True) -> None:
+        self.model, self.config, self.encoders = model, config, encoders
+        self.agent_box = np.asarray(agent_box, dtype=np.float64)
+        self.limits = limits
+        self.deterministic = deterministic
+        self.regularizer = HydroRegularizer(config.regularization, config.actions)
+        self._prev: PedestrianSet | None = None
+
+    @classmethod
+    def load(cls, path: str | Path, agent_box: np.ndarray, device: str = 'cpu',
+             limits: tuple[np.ndarray, np.ndarray] | None = None,
+             fpv_encoder: str | None = None, bev_encoder: str | None = None,
+             deterministic: bool = True) -> DeployedPolicy:
+        """Load ``path`` (.zip + .json sidecar); encoder files: given, else the sidecar's,
+        else the shipped ones."""
+        model, meta = load_model(path, device=device)
+        config = DeploymentConfig.from_meta(meta, str(path))
+        encoders = load_sensor_encoders(fpv_encoder or config.fpv_encoder,
+                                        bev_encoder or config.bev_encoder)
+        want = model.observation_space[OBS_KEY].shape
+        if want != (encoders.size,):
+            raise ValueError(f'{path}: the model expects an observation of shape {want}, the '
+                             f'encoders give ({encoders.size},)')
+        return cls(model, config, encoders, agent_box, limits, deterministic)
+
+    def reset_history(self) -> None:
+        """Forget the previous pedestrian frame (a new episode or a gap in the stream)."""
+        self._prev = None
+
+    def observe(self, frames: Frames) -> dict[str, np.ndarray]:
+        """The env's observation dict {obs: i^t, hydro: the regularizer's inputs}."""
+        o = frames.odometry
+        obs = build_observation(self.encoders, frames.fpv.labels[None], frames.bev.labels[None],
+                                o.position[None], np.array([o.yaw]), o.velocity[None],
+                                np.array([o.yaw_rate]), frames.goal.position[None])[0]
+        reg = self.config.regularization
+        perception = perception_from_frames(self._prev, frames.pedestrians, o, self.agent_box,
+                                            self.agent_box, self.config.dt,
+                                            self.config.perception_range)
+        hydro = build_hydro_obs(perception, reg.layout, reg.strategy, reg.rotate_sign,
+                                reg.smoothing_length)
+        self._prev = frames.pedestrians
+        return {OBS_KEY: obs, HYDRO_KEY: hydro}
+
+    def command_of(self, action: np.ndarray) -> np.ndarray:
+        """The body-frame command of an SB3 action (the env's ``command_of``)."""
+        amap = self.config.actions
+        if self.config.action_space == 'discrete':
+            return amap.discrete_to_velocity(int(np.asarray(action).reshape(())))
+        return amap.box_to_velocity(np.asarray(action, dtype=np.float64).reshape(3))
+
+    def act(self, frames: Frames) -> PolicyOutput:
+        """One decision: observation, action, command (clipped to ``limits``), v_hat."""
+        observation = self.observe(frames)
+        action, _ = self.model.predict(observation, deterministic=self.deterministic)
+        command = self.command_of(action)
+        if self.limits is not None:
+            command = np.clip(command, *self.limits)
+        with th.no_grad():
+            v_hat = self.regularizer.v_hat(th.as_tensor(observation[HYDRO_KEY][None]))[0]
+        return PolicyOutput(command=command, v_hat=v_hat.numpy().astype(np.float64),
+                            observation=observation[OBS_KEY])

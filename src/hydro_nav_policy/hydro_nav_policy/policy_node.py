@@ -1,0 +1,276 @@
+"""The policy node: contract inputs -> ``DeployedPolicy`` -> ``/cmd_vel`` and ``/hydro/prediction``.
+
+Subscribes to ``/crowd/pedestrians``, ``/crowd/boxes``, ``/camera/semantic``, ``/bev/semantic``,
+``/odom`` (sensor QoS) and ``/goal_pose`` (latched). A decision is made on a complete
+observation: the newest stamp that all five sensor topics carry. ``mode``:
+
+- ``event``: decide as soon as a complete observation arrives, each stamp exactly once (what
+  a lockstep simulator needs; the command is stamped with the observation's stamp);
+- ``timer``: decide at ``control_rate`` Hz on the newest complete observation not yet used.
+
+Watchdog (steady clock, at ``control_rate``): when any sensor input was last received more
+than ``input_timeout`` s ago (or never), it publishes a zero velocity and says so, until the
+inputs are back. Ages are measured in wall time, so a stalled ``/clock`` cannot hide a stall.
+A ``std_msgs/String`` on ``checkpoint_topic`` naming a model file makes the node load it in
+a background thread and switch to it when loaded (a bad file is reported, the old model
+stays). It never imports the simulator.
+"""
+
+from __future__ import annotations
+
+import sys
+import threading
+import time
+from collections import OrderedDict
+
+import numpy as np
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+from hydro_msgs_py import convert, topics
+from hydro_msgs_py.backend import RclpyBackend
+from hydro_msgs_py.data import VelocityCommand
+from hydro_msgs_py.qos import qos_for
+from hydro_msgs_py.runtime import run_node
+from hydro_nav_policy.deployed_policy import DeployedPolicy, Frames
+
+MODES = ('event', 'timer')
+SENSOR_INPUTS = (topics.PEDESTRIANS, topics.BOXES, topics.CAMERA_SEMANTIC, topics.BEV_SEMANTIC,
+                 topics.ODOM)
+KEEP_STAMPS = 8  # messages kept per input while waiting for the rest of an observation
+#: checkpoint announcements: reliable and latched, so a policy started late gets the newest
+CHECKPOINT_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                            durability=DurabilityPolicy.TRANSIENT_LOCAL)
+ZERO = VelocityCommand(0.0, 0.0, 0.0)
+
+
+class PolicyNode(Node):
+    """The policy node (module docstring)."""
+
+    def __init__(self, **node_kwargs: object) -> None:
+        super().__init__('policy', **node_kwargs)
+        p = self._declare
+        self.model_path = p('model', '', 'trained model (.zip with its .json sidecar)')
+        self.device = p('device', 'cpu', 'torch device: cpu, cuda, cuda:0, ...')
+        self.mode = p('mode', 'event', 'event (each observation once) or timer')
+        rate = p('control_rate', 10.0, 'Hz of the timer mode and of the watchdog, (0, 1000]')
+        self.input_timeout = p('input_timeout', 0.5, 'a sensor input older than this (s) '
+                               'stops the robot, > 0')
+        limits = [p('max_forward_speed', 1.5, 'm/s, commands are clipped to it, > 0'),
+                  p('max_backward_speed', 0.5, 'm/s, >= 0'),
+                  p('max_lateral_speed', 0.5, 'm/s, >= 0'),
+                  p('max_yaw_rate', 1.5, 'rad/s, > 0')]
+        self.cmd_stamped = p('cmd_stamped', False, 'publish TwistStamped (else Twist)')
+        fpv_encoder = p('fpv_encoder', '', 'FPV encoder file ("" = the model sidecar\'s)')
+        bev_encoder = p('bev_encoder', '', 'BEV encoder file ("" = the model sidecar\'s)')
+        box = p('agent_box', [0.3, 0.5, 1.6], 'robot box b_x, b_y, b_z (m) for v_hat (Eq. 4)')
+        self.deterministic = p('deterministic', True, 'deterministic actions')
+        checkpoint_topic = p('checkpoint_topic', '/hydro/checkpoint',
+                             'std_msgs/String with a new model file to load')
+        check = self._check
+        check(bool(self.model_path), 'parameter model (a trained model file) is required')
+        check(self.mode in MODES, f'mode must be one of {list(MODES)}')
+        check(0.0 < rate <= 1000.0, 'control_rate must be in (0, 1000]')
+        check(self.input_timeout > 0.0, 'input_timeout must be > 0')
+        check(limits[0] > 0 and limits[3] > 0 and min(limits) >= 0,
+              'velocity limits must be >= 0 (max_forward_speed and max_yaw_rate > 0)')
+        check(len(box) == 3 and min(box) > 0, 'agent_box must be three extents > 0')
+        self.limits = (np.array([-limits[1], -limits[2], -limits[3]]),
+                       np.array([limits[0], limits[2], limits[3]]))
+        self.agent_box = np.array(box, dtype=np.float64)
+        self.encoder_files = (fpv_encoder or None, bev_encoder or None)
+        try:
+            self.policy = self.load_policy(self.model_path)
+        except (ValueError, OSError, KeyError) as err:
+            raise SystemExit(f'policy: cannot load model {self.model_path}: {err}') from None
+        self.dt_ns = round(self.policy.config.dt * 1e9)
+
+        twist = 'geometry_msgs/msg/TwistStamped' if self.cmd_stamped else 'geometry_msgs/msg/Twist'
+        self.cmd_pub = self.create_publisher(RclpyBackend.message_class(twist), topics.CMD_VEL,
+                                             qos_for(topics.CMD_VEL))
+        self.prediction_pub = self.create_publisher(
+            RclpyBackend.message_class(topics.BY_NAME[topics.PREDICTION].type),
+            topics.PREDICTION, qos_for(topics.PREDICTION))
+        self.buffers: dict[str, OrderedDict[int, object]] = {t: OrderedDict()
+                                                             for t in SENSOR_INPUTS}
+        self.received = dict.fromkeys(SENSOR_INPUTS, -np.inf)  # monotonic receive times
+        for name in SENSOR_INPUTS:
+            self.create_subscription(RclpyBackend.message_class(topics.BY_NAME[name].type),
+                                     name, lambda msg, name=name: self.on_input(name, msg),
+                                     qos_for(name))
+        self.goal = None
+        self.create_subscription(RclpyBackend.message_class(topics.BY_NAME[topics.GOAL_POSE].type),
+                                 topics.GOAL_POSE, self.on_goal, qos_for(topics.GOAL_POSE))
+        self.create_subscription(RclpyBackend.message_class('std_msgs/msg/String'),
+                                 checkpoint_topic, self.on_checkpoint, CHECKPOINT_QOS)
+        self.last_stamp: int | None = None  # stamp of the last observation decided on
+        self.last_goal: np.ndarray | None = None
+        self.stalled = False
+        self.decisions = 0
+        self.loading: threading.Thread | None = None
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.wall_clock = Clock(clock_type=ClockType.SYSTEM_TIME)
+        self.create_timer(1.0 / rate, self.tick, clock=steady)
+        self.get_logger().info(f'model {self.model_path} ({self.policy.config.action_space} '
+                               f'actions), mode {self.mode}, watchdog {self.input_timeout:g} s')
+
+    # -- parameters ------------------------------------------------------------------------
+
+    def _declare(self, name: str, default: object, description: str) -> object:
+        """Declare a parameter; a float one also accepts an integer value."""
+        is_float = isinstance(default, float)
+        value = self.declare_parameter(
+            name, default,
+            ParameterDescriptor(description=description, dynamic_typing=is_float)).value
+        if is_float:
+            self._check(isinstance(value, int | float) and not isinstance(value, bool),
+                        f'{name} must be a number, got {value!r}')
+            return float(value)
+        return value
+
+    @staticmethod
+    def _check(ok: bool, message: str) -> None:
+        if not ok:
+            raise SystemExit(f'policy: {message}')
+
+    def load_policy(self, path: str) -> DeployedPolicy:
+        return DeployedPolicy.load(path, self.agent_box, self.device, self.limits,
+                                   *self.encoder_files, deterministic=self.deterministic)
+
+    # -- inputs ----------------------------------------------------------------------------
+
+    def on_input(self, name: str, msg: object) -> None:
+        header = header_of(msg)
+        if header is None:
+            return  # an empty MarkerArray carries no stamp; the simulator always sends one
+        stamp = convert.time_to_stamp(header.stamp)
+        buf = self.buffers[name]
+        if buf and stamp < next(reversed(buf)):
+            buf.clear()  # time went backwards on this input (a new simulator): start over
+        buf[stamp] = msg
+        while len(buf) > KEEP_STAMPS:
+            buf.popitem(last=False)
+        self.received[name] = time.monotonic()
+        if self.mode == 'event':
+            self.decide()
+
+    def on_goal(self, msg: object) -> None:
+        try:
+            self.goal = convert.goal_from_msg(msg)
+        except ValueError as err:
+            self.get_logger().warning(f'/goal_pose rejected: {err}')
+
+    def on_checkpoint(self, msg: object) -> None:
+        if self.loading is not None and self.loading.is_alive():
+            self.get_logger().warning(f'checkpoint {msg.data} ignored: still loading one')
+            return
+        self.loading = threading.Thread(target=self.reload, args=(msg.data,), daemon=True)
+        self.loading.start()
+
+    def reload(self, path: str) -> None:
+        """Load ``path`` off the executor thread and switch to it (the old model stays on
+        failure)."""
+        try:
+            policy = self.load_policy(path)
+        except Exception as err:  # any failure keeps the running model
+            self.get_logger().error(f'checkpoint {path} not loaded: {err}')
+            return
+        self.policy = policy
+        self.get_logger().info(f'switched to checkpoint {path}')
+
+    # -- decisions -------------------------------------------------------------------------
+
+    def complete_stamp(self) -> int | None:
+        """The newest stamp all sensor inputs carry, if not decided on yet."""
+        common = set(self.buffers[topics.ODOM])
+        for name in SENSOR_INPUTS[:-1]:
+            common &= set(self.buffers[name])
+        if not common:
+            return None
+        stamp = max(common)
+        if self.last_stamp is not None and stamp == self.last_stamp:
+            return None
+        if self.last_stamp is not None and stamp < self.last_stamp:
+            self.get_logger().info('time went backwards (a new simulator?): starting over')
+        return stamp
+
+    def stale_inputs(self) -> list[str]:
+        """Sensor inputs not received for more than ``input_timeout`` s (or never)."""
+        now = time.monotonic()
+        return [t for t in SENSOR_INPUTS if now - self.received[t] > self.input_timeout]
+
+    def decide(self) -> None:
+        if self.goal is None or (self.stalled and self.stale_inputs()):
+            return
+        stamp = self.complete_stamp()
+        if stamp is None:
+            return
+        b = self.buffers
+        try:
+            frames = Frames(
+                pedestrians=convert.pedestrians_from_msgs(b[topics.PEDESTRIANS][stamp],
+                                                          b[topics.BOXES][stamp]),
+                odometry=convert.odometry_from_msg(b[topics.ODOM][stamp]),
+                goal=self.goal,
+                fpv=convert.image_from_msg(b[topics.CAMERA_SEMANTIC][stamp],
+                                           topic=topics.CAMERA_SEMANTIC),
+                bev=convert.image_from_msg(b[topics.BEV_SEMANTIC][stamp],
+                                           topic=topics.BEV_SEMANTIC))
+        except ValueError as err:
+            self.get_logger().warning(f'observation {stamp} rejected: {err}: stopping')
+            self.last_stamp = stamp
+            self.publish_command(ZERO, stamp)
+            return
+        gap = self.last_stamp is None or not 0 < stamp - self.last_stamp <= 2 * self.dt_ns
+        goal_moved = self.last_goal is not None and not np.array_equal(self.last_goal,
+                                                                       self.goal.position)
+        if gap or goal_moved:
+            self.policy.reset_history()
+        self.last_stamp, self.last_goal = stamp, self.goal.position
+        try:
+            out = self.policy.act(frames)
+        except ValueError as err:
+            self.get_logger().warning(f'observation {stamp} rejected: {err}: stopping')
+            self.publish_command(ZERO, stamp)
+            return
+        self.publish_command(VelocityCommand(*(float(v) for v in out.command)), stamp)
+        self.prediction_pub.publish(convert.prediction_to_msg(out.v_hat, stamp))
+        self.decisions += 1
+
+    def publish_command(self, cmd: VelocityCommand, stamp_ns: int) -> None:
+        if self.cmd_stamped:
+            self.cmd_pub.publish(convert.command_to_twist_stamped(cmd, stamp_ns))
+        else:
+            self.cmd_pub.publish(convert.command_to_twist(cmd))
+
+    def tick(self) -> None:
+        """Watchdog, and the timer mode's decision."""
+        stale = self.stale_inputs()
+        if stale:
+            if not self.stalled:
+                self.get_logger().warning(
+                    f'watchdog: no {", ".join(stale)} for more than {self.input_timeout:g} s: '
+                    'publishing zero velocity')
+            self.stalled = True
+            # stamped with wall time: never mistaken for the answer to a sim-time observation
+            self.publish_command(ZERO, self.wall_clock.now().nanoseconds)
+            return
+        if self.stalled:
+            self.get_logger().info('watchdog: inputs are back')
+            self.stalled = False
+        if self.mode == 'timer':
+            self.decide()
+
+
+def header_of(msg: object) -> object | None:
+    """The header of an input (a MarkerArray's: its first marker's; None when empty)."""
+    if hasattr(msg, 'header'):
+        return msg.header
+    return msg.markers[0].header if msg.markers else None
+
+
+def main(args: list[str] | None = None) -> None:
+    """Entry point of the ``policy_node`` executable."""
+    sys.exit(run_node(PolicyNode, args))

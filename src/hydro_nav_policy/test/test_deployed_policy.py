@@ -1,0 +1,75 @@
+"""DeployedPolicy on contract frames decides exactly as the model does inside the Gym env."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch as th
+
+from hydro_crowd_sim.core.sensors import SemanticSensors
+from hydro_crowd_sim.core.sensors_config import SensorsConfig
+from hydro_crowd_sim.core.session import SimSession, scenario_for
+from hydro_crowd_sim.core.sim import SimConfig
+from hydro_nav_policy.deployed_policy import DeployedPolicy, DeploymentConfig, Frames
+from hydro_nav_policy.env import EnvConfig, HydroCrowdNavEnv
+from hydro_nav_policy.model_io import read_meta
+from hydro_nav_policy.splits import ScenarioSpec
+from hydro_nav_policy.tiny_model import make_tiny_model
+
+CONFIG = EnvConfig(scenario_set=None, env=1, path_type='SI', density=1.0,
+                   action_space='continuous')
+BOX = np.array([0.3, 0.5, 1.6])
+
+
+@pytest.fixture(scope='module')
+def model_path(tmp_path_factory):
+    threads = th.get_num_threads()
+    th.set_num_threads(1)  # small convolutions: threads only contend on a shared machine
+    yield make_tiny_model(tmp_path_factory.mktemp('tiny'), CONFIG, steps=128)
+    th.set_num_threads(threads)
+
+
+def frames_of(snap) -> Frames:
+    return Frames(snap.pedestrians, snap.odometry, snap.goal, snap.fpv, snap.bev)
+
+
+def test_same_observations_and_commands_as_the_env_step_for_step(model_path):
+    policy = DeployedPolicy.load(model_path, BOX)
+    env = HydroCrowdNavEnv(CONFIG, encoders=policy.encoders)
+    spec = ScenarioSpec('custom', 1, 'SI', 1.0, 5)
+    obs, _ = env.reset(options={'spec': spec})
+    scenario, density = scenario_for(1, 'SI', 1.0, 0.1, spec.seed)
+    sim = SimSession(scenario, SimConfig(dt=0.1, density=density), CONFIG.reward,
+                     SemanticSensors(scenario, SensorsConfig.load()))
+    snap = sim.reset(spec.seed)
+    for step in range(40):
+        out = policy.act(frames_of(snap))
+        action, _ = policy.model.predict(obs, deterministic=True)
+        np.testing.assert_array_equal(out.observation, obs['obs'], err_msg=f'step {step}')
+        np.testing.assert_array_equal(out.command, env.command_of(action))
+        assert out.v_hat.shape == (3,) and np.all(np.isfinite(out.v_hat))
+        obs, reward, terminated, truncated, _ = env.step(action)
+        snap = sim.step(out.command)
+        assert (reward, terminated, truncated) == (snap.signal.reward, snap.signal.terminated,
+                                                   snap.signal.truncated)
+        if terminated or truncated:
+            break
+
+
+def test_limits_clip_the_command(model_path):
+    low, high = np.array([-0.01, -0.01, -0.01]), np.array([0.01, 0.01, 0.01])
+    policy = DeployedPolicy.load(model_path, BOX, limits=(low, high))
+    scenario, density = scenario_for(1, 'SI', 1.0, 0.1, 1)
+    sim = SimSession(scenario, SimConfig(dt=0.1, density=density), CONFIG.reward,
+                     SemanticSensors(scenario, SensorsConfig.load()))
+    out = policy.act(frames_of(sim.reset(1)))
+    assert np.all(out.command >= low) and np.all(out.command <= high)
+
+
+def test_a_sidecar_without_env_config_is_refused(model_path):
+    meta = read_meta(model_path)
+    with pytest.raises(ValueError, match='no env config'):
+        DeploymentConfig.from_meta({k: v for k, v in meta.items() if k != 'env'}, 'm.json')
+    bad = dict(meta, env=dict(meta['env'], action_space='sideways'))
+    with pytest.raises(ValueError, match=r"m\.json: bad env config.*'sideways'"):
+        DeploymentConfig.from_meta(bad, 'm.json')
