@@ -19,6 +19,7 @@
   <exec_depend>python3-stable-baselines3-pip</exec_depend>
   <exec_depend>python3-sb3-contrib-pip</exec_depend>
   <exec_depend>python3-gymnasium-pip</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 
