@@ -28,7 +28,7 @@ from tqdm import tqdm
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from results_io import REPO, run_metadata, write_results
+from results_io import REPO, write_results
 from sensor_scenes import TRAIN_DENSITIES, TRAIN_PATH_TYPES, walk_episode
 
 from hydro_crowd_sim.core.scenario import build_scenario
@@ -36,6 +36,7 @@ from hydro_crowd_sim.core.sensors import SemanticSensors
 from hydro_crowd_sim.core.sensors_config import SensorsConfig
 from hydro_crowd_sim.core.sim import SimConfig, Simulator
 from hydro_msgs_py.classes import CLASS_NAME, NUM_CLASSES
+from hydro_msgs_py.provenance import provenance
 from hydro_nav_policy.feature_extractor import (
     MODELS_DIR,
     SENSORS,
@@ -168,7 +169,7 @@ def main() -> None:
                       'densities': list(TRAIN_DENSITIES)},
         'torch': th.__version__,
     }
-    header = run_metadata(config)
+    header = provenance(config)
     summary = {'images': {split: len(d['fpv']) for split, d in data.items()},
                'collect_seconds': t_collect, 'sensors': {}}
     for sensor in SENSORS:

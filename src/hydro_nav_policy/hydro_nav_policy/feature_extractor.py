@@ -4,9 +4,10 @@ i^t = FE_r(g^t) + FE_r(m^t) + p^t: each sensor image (H x W class ids, one-hot t
 channels) is reduced to r features (default 64) by its own encoder, pre-trained
 self-supervised as an autoencoder reconstructing the one-hot labels
 (``scripts/pretrain_encoder.py``) and frozen for RL. Encoder: ``len(channels)`` 3 x 3
-stride-2 convolutions with ReLU, a linear layer to r and tanh (features in [-1, 1]).
-Decoder (training only): the mirror image with 4 x 4 stride-2 transposed convolutions, to
-per-pixel class logits.
+stride-2 convolutions with batch norm and ReLU, a linear layer to r and tanh (features in
+[-1, 1]; frozen, the batch norm uses its running statistics, so every batch row is encoded
+independently). Decoder (training only): the mirror image with 4 x 4 stride-2 transposed
+convolutions, to per-pixel class logits.
 
 Files: ``models/encoder_<sensor>.pt`` holds ``{'format', 'spec', 'state_dict', 'meta'}``;
 ``load_encoder`` checks the format, the spec (sensor, image shape, classes, r) against what
@@ -86,7 +87,7 @@ class SemanticEncoder(nn.Module):
         layers: list[nn.Module] = []
         c_in = spec.num_classes
         for c in spec.channels:
-            layers += [nn.Conv2d(c_in, c, 3, stride=2, padding=1), nn.ReLU()]
+            layers += [nn.Conv2d(c_in, c, 3, stride=2, padding=1), nn.BatchNorm2d(c), nn.ReLU()]
             c_in = c
         self.conv = nn.Sequential(*layers)
         c, h, w = spec.bottleneck
@@ -111,7 +112,7 @@ class SemanticDecoder(nn.Module):
         for k, c_out in enumerate(widths):
             layers.append(nn.ConvTranspose2d(c_in, c_out, 4, stride=2, padding=1))
             if k < len(widths) - 1:
-                layers.append(nn.ReLU())
+                layers += [nn.BatchNorm2d(c_out), nn.ReLU()]
             c_in = c_out
         self.deconv = nn.Sequential(*layers)
 

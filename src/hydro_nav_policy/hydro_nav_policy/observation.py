@@ -38,7 +38,7 @@ STATE_SIZE = len(STATE_FIELDS)
 
 @dataclass(frozen=True)
 class SensorEncoders:
-    """The two frozen encoders FE_r: first-person image and BEV map."""
+    """The two frozen encoders FE_r: first-person image and BEV map (set to eval, no grad)."""
 
     fpv: SemanticEncoder
     bev: SemanticEncoder
@@ -57,6 +57,9 @@ class SensorEncoders:
         if self.fpv.spec.features != self.bev.spec.features:
             raise ValueError(f'encoders disagree on r: fpv {self.fpv.spec.features}, '
                              f'bev {self.bev.spec.features}')  # fmt: skip
+        for enc in (self.fpv, self.bev):  # frozen: running batch-norm statistics, no grad
+            enc.eval()
+            enc.requires_grad_(False)
 
     def slices(self) -> dict[str, slice]:
         """Where each part lies in the vector."""

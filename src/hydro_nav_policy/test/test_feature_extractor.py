@@ -51,6 +51,9 @@ def test_spec_validation():
 def test_saved_encoder_reloads_to_identical_outputs(tmp_path):
     th.manual_seed(1)
     enc = SemanticEncoder(EncoderSpec(sensor='fpv', features=32))
+    with th.no_grad():  # non-trivial batch-norm statistics
+        enc(labels(16, seed=3))
+    enc.eval()
     path = tmp_path / 'enc.pt'
     save_encoder(path, enc, {'metrics': {'mean_iou': 0.5}})
     loaded = load_encoder(path, 'fpv', (64, 64), 32)
@@ -64,11 +67,12 @@ def test_saved_encoder_reloads_to_identical_outputs(tmp_path):
 def test_load_errors_name_the_file_and_the_expectation(tmp_path):
     path = tmp_path / 'enc.pt'
     save_encoder(path, SemanticEncoder(EncoderSpec(sensor='fpv')), {})
-    with pytest.raises(FileNotFoundError, match='missing.pt'):
+    with pytest.raises(FileNotFoundError, match=r'missing\.pt'):
         load_encoder(tmp_path / 'missing.pt')
     with pytest.raises(ValueError, match=r'enc.pt: sensor is fpv, expected bev'):
         load_encoder(path, sensor='bev')
-    with pytest.raises(ValueError, match=r'enc.pt: image \(H, W\) is \(64, 64\), expected \(32, 32\)'):
+    msg = r'enc.pt: image \(H, W\) is \(64, 64\), expected \(32, 32\)'
+    with pytest.raises(ValueError, match=msg):
         load_encoder(path, image_shape=(32, 32))
     with pytest.raises(ValueError, match=r'enc.pt: features r is 64, expected 16'):
         load_encoder(path, features=16)
@@ -78,10 +82,10 @@ def test_load_errors_name_the_file_and_the_expectation(tmp_path):
     with pytest.raises(ValueError, match=r'enc.pt: weight fc.weight has shape \(3, 3\)'):
         load_encoder(path)
     path.write_bytes(b'not a torch file')
-    with pytest.raises(ValueError, match='enc.pt: cannot be read'):
+    with pytest.raises(ValueError, match=r'enc\.pt: cannot be read'):
         load_encoder(path)
     th.save({'something': 1}, path)
-    with pytest.raises(ValueError, match='not a hydro_nav_policy.semantic_encoder/1 file'):
+    with pytest.raises(ValueError, match=r'not a hydro_nav_policy\.semantic_encoder/1 file'):
         load_encoder(path)
 
 

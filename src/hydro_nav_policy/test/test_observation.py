@@ -26,10 +26,13 @@ R = 16
 def encoders():
     th.manual_seed(0)
     fpv = SemanticEncoder(EncoderSpec(sensor='fpv', height=32, width=48, features=R,
-                                      channels=(8, 8))).eval()
+                                      channels=(8, 8)))
     bev = SemanticEncoder(EncoderSpec(sensor='bev', height=32, width=32, features=R,
-                                      channels=(8, 8))).eval()
-    return SensorEncoders(fpv, bev)
+                                      channels=(8, 8)))
+    with th.no_grad():  # non-trivial batch-norm statistics
+        fpv(th.randint(0, NUM_CLASSES, (16, 32, 48), dtype=th.uint8))
+        bev(th.randint(0, NUM_CLASSES, (16, 32, 32), dtype=th.uint8))
+    return SensorEncoders(fpv, bev)  # sets both to eval
 
 
 def inputs(b, seed=0):
@@ -47,6 +50,7 @@ def inputs(b, seed=0):
 
 def test_layout_and_batching(encoders):
     assert encoders.size == 2 * R + STATE_SIZE and STATE_SIZE == len(STATE_FIELDS) == 8
+    assert not encoders.fpv.training and not encoders.bev.training
     x = inputs(8)
     obs = build_observation(encoders, **x)
     assert obs.shape == (8, 2 * R + 8) and obs.dtype == np.float32
