@@ -11,6 +11,7 @@ import dataclasses
 from collections import defaultdict
 from collections.abc import Iterable, Sequence
 from dataclasses import replace
+from pathlib import Path
 from typing import Any, Protocol
 
 import numpy as np
@@ -21,6 +22,7 @@ from hydro_nav_policy.env import EnvConfig, HydroCrowdNavEnv
 from hydro_nav_policy.metrics import EpisodeMetrics, aggregate, episode_metrics
 from hydro_nav_policy.model_io import load_model
 from hydro_nav_policy.splits import ScenarioSpec
+from hydro_nav_policy.training import resolve_encoders
 
 
 class Agent(Protocol):
@@ -76,7 +78,8 @@ def model_agent(path: str, env_overrides: dict[str, Any] | None = None
                 ) -> tuple[PolicyAgent, EnvConfig]:
     """A saved model and the env config it was trained with (observation/action layout)."""
     model, meta = load_model(path)
-    env_cfg = EnvConfig.from_dict({**meta['env'], **(env_overrides or {})})
+    env_cfg = resolve_encoders(EnvConfig.from_dict({**meta['env'], **(env_overrides or {})}),
+                               Path(path).parent)
     return PolicyAgent(model, meta['algorithm']), env_cfg
 
 

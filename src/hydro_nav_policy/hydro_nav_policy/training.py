@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import os
+import shutil
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -25,6 +26,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 from hydro_msgs_py.provenance import provenance
 from hydro_nav_policy.algorithms import ALGORITHMS
 from hydro_nav_policy.env import ACTION_SPACES, EnvConfig, HydroCrowdNavEnv
+from hydro_nav_policy.feature_extractor import default_encoder_path
 from hydro_nav_policy.model_io import load_model, read_meta, save_model
 from hydro_nav_policy.regularization import HydroRegConfig, load_regularization_yaml
 
@@ -148,10 +150,40 @@ def run_spec(config: TrainConfig, algorithm: str, seed: int, timesteps: int, hr:
                    vec_env or config.vec_env, config.checkpoint_every)
 
 
-def make_env(spec: RunSpec, seed: int) -> VecEnv:
-    """The vectorized training env of a run."""
-    return make_vec_env(functools.partial(HydroCrowdNavEnv, spec.env), n_envs=spec.n_envs,
+def make_env(spec: RunSpec, seed: int, out: Path) -> VecEnv:
+    """The vectorized training env of a run stored in ``out``."""
+    env = resolve_encoders(spec.env, out)
+    return make_vec_env(functools.partial(HydroCrowdNavEnv, env), n_envs=spec.n_envs,
                         seed=seed, vec_env_cls=VEC_ENVS[spec.vec_env])
+
+
+def bundle_encoders(env: EnvConfig, out: Path) -> EnvConfig:
+    """Copy the run's frozen encoders into ``out/encoders`` and point the env config at them
+    (paths relative to ``out``), so a model folder is complete and later encoder files
+    elsewhere cannot change what it sees."""
+    folder = out / 'encoders'
+    folder.mkdir(exist_ok=True)
+    paths = {}
+    for sensor in ('fpv', 'bev'):
+        given = getattr(env, f'{sensor}_encoder')
+        source = Path(given) if given else default_encoder_path(sensor)
+        if not source.is_absolute():
+            source = out / source
+        target = folder / f'{sensor}.pt'
+        if source.resolve() != target.resolve():
+            shutil.copyfile(source, target)
+        paths[f'{sensor}_encoder'] = str(target.relative_to(out))
+    return replace(env, **paths)
+
+
+def resolve_encoders(env: EnvConfig, model_dir: Path) -> EnvConfig:
+    """Encoder paths of a saved run's env config, made absolute against its folder."""
+    paths = {}
+    for key in ('fpv_encoder', 'bev_encoder'):
+        value = getattr(env, key)
+        if value and not Path(value).is_absolute():
+            paths[key] = str(model_dir / value)
+    return replace(env, **paths)
 
 
 class AtomicCheckpoint(BaseCallback):
@@ -187,7 +219,8 @@ def train(spec: RunSpec, out: Path, resume: bool = False, progress_bar: bool = T
     if ckpt.exists() and not resume:
         raise ValueError(f'{out} holds a checkpoint of an interrupted run: pass --resume')
     out.mkdir(parents=True, exist_ok=True)
-    venv = make_env(spec, spec.seed)
+    spec = replace(spec, env=bundle_encoders(spec.env, out))
+    venv = make_env(spec, spec.seed, out)
     meta = spec.meta()
     try:
         if resume and ckpt.exists():

@@ -49,6 +49,8 @@ def test_every_configuration_trains_and_evaluates(tmp_path, encoders, algorithm,
     meta = json.loads(path.with_suffix('.json').read_text())
     assert meta['algorithm'] == algorithm and meta['regularization']['enabled'] is hr
     assert meta['num_timesteps'] >= 32 and meta['git_revision']
+    assert meta['env']['fpv_encoder'] == 'encoders/fpv.pt'  # the run folder is complete
+    assert (path.parent / 'encoders' / 'bev.pt').is_file()
     agent, env_cfg = model_agent(str(path))
     assert env_cfg.regularization.enabled is hr
     env_cfg = replace(env_cfg, dt=0.5)  # a short episode: the 25 s limit in 50 steps
