@@ -261,8 +261,16 @@ class HydroCrowdNavEnv(gym.Env):
         o = self.sim.obstacles
         statics = np.concatenate([self._walls,
                                   boxes_from_arrays(o.center, o.yaw, o.half_extent)[o.active]])
-        active = np.ones(len(statics), dtype=bool)
+        # only what the body can reach within the horizon can block a move
+        reach = horizon * float(np.max(np.hypot(amap.grid[:, 0], amap.grid[:, 1])))
+        reach += float(np.hypot(box[3], box[4]))
+        near = (np.hypot(statics[:, 0] - box[0], statics[:, 1] - box[1])
+                - np.hypot(statics[:, 3], statics[:, 4])) <= reach
+        statics = statics[near]
         mask = np.ones(amap.n_discrete, dtype=bool)
+        if not len(statics):
+            return mask
+        active = np.ones(len(statics), dtype=bool)
         for k, (vf, vl, w) in enumerate(amap.grid):
             end = box.copy()
             end[0] += (c * vf - s * vl) * horizon
