@@ -11,6 +11,7 @@ import pytest
 import sb3_contrib
 import stable_baselines3
 import torch as th
+from stable_baselines3.common.torch_layers import CombinedExtractor
 
 from hydro_nav_policy.actions import ActionMap
 from hydro_nav_policy.algorithms import ALGORITHMS, BY_UPSTREAM, UPSTREAM
@@ -251,6 +252,9 @@ def test_enabled_needs_the_hydro_key_and_matching_spaces():
         ALGORITHMS["ppo"]("MultiInputPolicy", wide, hydro_reg=cfg)
     with pytest.raises(TypeError, match="HydroRegConfig"):
         ALGORITHMS["ppo"]("MultiInputPolicy", env, hydro_reg={"gamma": 1.0})
+    with pytest.warns(UserWarning, match="ignores the \"hydro\" key"):
+        ALGORITHMS["ppo"]("MultiInputPolicy", env, hydro_reg=cfg, n_steps=8, batch_size=8,
+                          policy_kwargs=dict(features_extractor_class=CombinedExtractor))
     # The observation space keeps the key, so the network must not see it:
     model = ALGORITHMS["ppo"]("MultiInputPolicy", env, hydro_reg=cfg, n_steps=8, batch_size=8)
     assert HYDRO_KEY not in model.policy.features_extractor.extractors

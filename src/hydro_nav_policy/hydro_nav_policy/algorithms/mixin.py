@@ -11,6 +11,7 @@ pass runs.
 
 from __future__ import annotations
 
+import warnings
 from typing import Any, ClassVar
 
 import torch as th
@@ -49,7 +50,12 @@ class HydroRegMixin:
     def _setup_model(self) -> None:
         obs_space = self.observation_space
         if isinstance(obs_space, spaces.Dict) and HYDRO_KEY in obs_space.spaces:
-            self.policy_kwargs.setdefault("features_extractor_class", HydroCombinedExtractor)
+            extractor = self.policy_kwargs.setdefault("features_extractor_class",
+                                                      HydroCombinedExtractor)
+            if not issubclass(extractor, HydroCombinedExtractor):
+                warnings.warn(f'{extractor.__name__} is not a HydroCombinedExtractor: make sure '
+                              f'it ignores the "{HYDRO_KEY}" key (the regularizer targets)',
+                              stacklevel=2)
         super()._setup_model()
         self._hydro = HydroRegularizer(self.hydro_reg, self.action_map)
         self._hydro_output: th.Tensor | None = None
