@@ -12,10 +12,11 @@ Timing (``timing``):
 - ``realtime``: a steady-clock timer at dt / real_time_factor steps the simulator with the
   latest command, or zero when there is none or it is older than ``command_timeout`` s;
 - ``lockstep``: publish an observation, wait for the command for it (a TwistStamped whose
-  stamp is the observation's), advance one step. The command answering a terminal
-  observation is consumed before the next reset, so every observation gets exactly one
-  answer. An observation not answered within ``resend_period`` s is published again (not
-  ``/sim/step``), so a best-effort message lost to the transport cannot stall the run.
+  stamp is the observation's), advance one step. The sensor streams are published reliable
+  (a best-effort reader is still served; a policy with ``reliable_inputs`` loses nothing).
+  The command answering a terminal observation is consumed before the next reset, so every
+  observation gets exactly one answer. An observation not answered within ``resend_period``
+  s is published again (not ``/sim/step``), so a lost message cannot stall the run.
 
 The node starts once every observation topic has ``wait_subscribers`` subscribers (and
 ``/sim/step`` has ``wait_step_subscribers``); after ``episodes`` episodes (0 = forever) it
@@ -34,6 +35,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_srvs.srv import Trigger
 
 from hydro_crowd_sim.core.agent import RobotParams
@@ -106,7 +108,7 @@ class SimNode(Node):
             raise SystemExit(f'sim: {err}') from None
 
         self.pubs = {t.name: self.create_publisher(RclpyBackend.message_class(t.type), t.name,
-                                                   qos_for(t.name))
+                                                   self.publisher_qos(t.name))
                      for t in topics.CONTRACT
                      if t.name not in (topics.CMD_VEL, topics.PREDICTION)
                      and (images or t.name not in IMAGE_TOPICS)}
@@ -150,6 +152,15 @@ class SimNode(Node):
     def _check(ok: bool, message: str) -> None:
         if not ok:
             raise SystemExit(f'sim: {message}')
+
+    def publisher_qos(self, topic: str) -> QoSProfile:
+        """The contract's QoS; in lockstep the sensor streams are reliable (a reliable writer
+        still serves best-effort readers), so a reliable reader loses no observation."""
+        qos = qos_for(topic)
+        if self.timing != 'lockstep' or qos.reliability == ReliabilityPolicy.RELIABLE:
+            return qos
+        return QoSProfile(history=qos.history, depth=qos.depth, durability=qos.durability,
+                          reliability=ReliabilityPolicy.RELIABLE)
 
     # -- the loop --------------------------------------------------------------------------
 

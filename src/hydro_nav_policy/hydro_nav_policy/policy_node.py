@@ -24,6 +24,7 @@ import time
 from collections import OrderedDict
 
 import numpy as np
+import torch as th
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -67,6 +68,10 @@ class PolicyNode(Node):
         bev_encoder = p('bev_encoder', '', 'BEV encoder file ("" = the model sidecar\'s)')
         box = p('agent_box', [0.3, 0.5, 1.6], 'robot box b_x, b_y, b_z (m) for v_hat (Eq. 4)')
         self.deterministic = p('deterministic', True, 'deterministic actions')
+        reliable = p('reliable_inputs', False, 'subscribe to the sensor topics reliably (a '
+                     'lockstep simulator; a best-effort publisher then does not match)')
+        threads = p('torch_threads', 1, 'CPU threads of torch (small networks: 1 is fastest '
+                    'on a shared machine), >= 1')
         checkpoint_topic = p('checkpoint_topic', '/hydro/checkpoint',
                              'std_msgs/String with a new model file to load')
         check = self._check
@@ -76,6 +81,8 @@ class PolicyNode(Node):
         check(self.input_timeout > 0.0, 'input_timeout must be > 0')
         check(limits[0] > 0 and limits[3] > 0 and min(limits) >= 0,
               'velocity limits must be >= 0 (max_forward_speed and max_yaw_rate > 0)')
+        check(threads >= 1, 'torch_threads must be >= 1')
+        th.set_num_threads(threads)
         check(len(box) == 3 and min(box) > 0, 'agent_box must be three extents > 0')
         self.limits = (np.array([-limits[1], -limits[2], -limits[3]]),
                        np.array([limits[0], limits[2], limits[3]]))
@@ -99,7 +106,7 @@ class PolicyNode(Node):
         for name in SENSOR_INPUTS:
             self.create_subscription(RclpyBackend.message_class(topics.BY_NAME[name].type),
                                      name, lambda msg, name=name: self.on_input(name, msg),
-                                     qos_for(name))
+                                     input_qos(name, reliable))
         self.goal = None
         self.create_subscription(RclpyBackend.message_class(topics.BY_NAME[topics.GOAL_POSE].type),
                                  topics.GOAL_POSE, self.on_goal, qos_for(topics.GOAL_POSE))
@@ -108,6 +115,7 @@ class PolicyNode(Node):
         self.last_stamp: int | None = None  # stamp of the last observation decided on
         self.last_goal: np.ndarray | None = None
         self.stalled = False
+        self.cmd_matched = 0
         self.decisions = 0
         self.loading: threading.Thread | None = None
         steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -247,6 +255,10 @@ class PolicyNode(Node):
 
     def tick(self) -> None:
         """Watchdog, and the timer mode's decision."""
+        matched = self.cmd_pub.get_subscription_count()
+        if matched != self.cmd_matched:
+            self.get_logger().info(f'{topics.CMD_VEL}: {matched} subscriber(s)')
+            self.cmd_matched = matched
         stale = self.stale_inputs()
         if stale:
             if not self.stalled:
@@ -262,6 +274,15 @@ class PolicyNode(Node):
             self.stalled = False
         if self.mode == 'timer':
             self.decide()
+
+
+def input_qos(topic: str, reliable: bool) -> QoSProfile:
+    """The contract's QoS of an input, made reliable when asked."""
+    qos = qos_for(topic)
+    if not reliable:
+        return qos
+    return QoSProfile(history=qos.history, depth=qos.depth, durability=qos.durability,
+                      reliability=ReliabilityPolicy.RELIABLE)
 
 
 def header_of(msg: object) -> object | None:

@@ -1,0 +1,112 @@
+#!/usr/bin/env python3
+"""A test probe run as its own process: listens to, publishes on or calls the stack.
+
+- ``listen TOPIC --count N``: print one JSON line per decoded message (contract topics and
+  TwistStamped ``/cmd_vel`` with ``--stamped``), exit 0 after N, 1 at ``--timeout``;
+- ``command VX VY WZ --count N``: wait until ``/cmd_vel`` is matched, publish N Twist commands
+  at 20 Hz (``nan``/``inf`` allowed), exit 0;
+- ``reset``: call the simulator's ``/sim/reset`` Trigger service, print its answer.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+
+import rclpy
+from rclpy.node import Node
+from std_srvs.srv import Trigger
+
+from hydro_msgs_py import convert, topics
+from hydro_msgs_py.backend import RclpyBackend
+from hydro_msgs_py.data import VelocityCommand
+from hydro_msgs_py.qos import qos_for
+
+
+def decode(topic: str, msg) -> dict:
+    if topic == topics.SIM_STEP:
+        s = convert.step_from_msg(msg)
+        return {'episode': s.episode, 'step': s.step, 'stamp_ns': s.stamp_ns,
+                'outcome': s.outcome.name}
+    if topic == topics.ODOM:
+        o = convert.odometry_from_msg(msg)
+        return {'stamp_ns': o.stamp_ns, 'velocity': o.velocity.tolist()}
+    if topic == topics.CMD_VEL:
+        out = {'command': convert.command_from_msg(msg).as_array().tolist()}
+        if hasattr(msg, 'header'):
+            out['stamp_ns'] = convert.time_to_stamp(msg.header.stamp)
+        return out
+    return {}
+
+
+def spin_until(node: Node, done, timeout: float) -> bool:
+    deadline = time.monotonic() + timeout
+    while not done():
+        if time.monotonic() > deadline:
+            return False
+        rclpy.spin_once(node, timeout_sec=0.05)
+    return True
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__)
+    sub = parser.add_subparsers(dest='what', required=True)
+    listen = sub.add_parser('listen')
+    listen.add_argument('topic')
+    listen.add_argument('--count', type=int, default=1)
+    listen.add_argument('--stamped', action='store_true')
+    command = sub.add_parser('command')
+    for name in ('vx', 'vy', 'wz'):
+        command.add_argument(name, type=float)
+    command.add_argument('--count', type=int, default=10)
+    sub.add_parser('reset')
+    parser.add_argument('--timeout', type=float, default=30.0)
+    opts = parser.parse_args()
+    rclpy.init()
+    node = Node('probe')
+    try:
+        if opts.what == 'listen':
+            type_name = ('geometry_msgs/msg/TwistStamped' if opts.stamped
+                         else topics.BY_NAME[opts.topic].type)
+            got = []
+
+            def on_msg(msg):
+                got.append(1)
+                print(json.dumps(decode(opts.topic, msg)), flush=True)
+
+            node.create_subscription(RclpyBackend.message_class(type_name), opts.topic, on_msg,
+                                     qos_for(opts.topic))
+            return 0 if spin_until(node, lambda: len(got) >= opts.count, opts.timeout) else 1
+        if opts.what == 'command':
+            pub = node.create_publisher(RclpyBackend.message_class('geometry_msgs/msg/Twist'),
+                                        topics.CMD_VEL, qos_for(topics.CMD_VEL))
+            if not spin_until(node, lambda: pub.get_subscription_count() > 0, opts.timeout):
+                return 1
+            cmd = VelocityCommand.__new__(VelocityCommand)  # NaN on purpose: skip validation
+            object.__setattr__(cmd, 'v_forward', opts.vx)
+            object.__setattr__(cmd, 'v_lateral', opts.vy)
+            object.__setattr__(cmd, 'yaw_rate', opts.wz)
+            for _ in range(opts.count):
+                pub.publish(convert.command_to_twist(cmd))
+                time.sleep(0.05)
+            pub.wait_for_all_acked()
+            print('sent', flush=True)
+            return 0
+        client = node.create_client(Trigger, '/sim/reset')
+        if not client.wait_for_service(timeout_sec=opts.timeout):
+            return 1
+        future = client.call_async(Trigger.Request())
+        if not spin_until(node, future.done, opts.timeout):
+            return 1
+        print(json.dumps({'success': future.result().success,
+                          'message': future.result().message}), flush=True)
+        return 0
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    sys.exit(main())

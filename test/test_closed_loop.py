@@ -1,0 +1,114 @@
+"""Closed loop over ROS: sim_node (lockstep) + policy_node + the bag recorder, real processes.
+
+One run answers three questions of issue 7: the episode ends with the outcome the simulator
+reports; lockstep reproduces the in-process Gymnasium episode of the same seed and policy step
+for step (every command, every pose); the recorded bag evaluates (scripts/evaluate_bag.py) to
+the metrics of the in-process episode.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import signal
+
+import numpy as np
+import pytest
+import torch as th
+from node_helpers import TRAIN_CONFIG, policy_args, sim_args, tiny_model, wait_for_text
+
+from hydro_msgs_py import convert, topics
+from hydro_msgs_py.bag import read_bag
+from hydro_nav_policy.deployed_policy import DeployedPolicy
+from hydro_nav_policy.env import HydroCrowdNavEnv
+from hydro_nav_policy.metrics import episode_metrics
+from hydro_nav_policy.splits import ScenarioSpec
+
+from conftest import REPO
+
+SPEC = ScenarioSpec('test', 'open', 'circle', 12, 3)
+RECORDED = [t.name for t in topics.CONTRACT if t.name != topics.CMD_VEL] + [
+    f'{topics.CMD_VEL}:geometry_msgs/msg/TwistStamped']
+
+
+@pytest.fixture(scope='module')
+def model(tmp_path_factory):
+    return tiny_model(tmp_path_factory.mktemp('tiny_model'))
+
+
+def in_process_episode(model_path):
+    """The Gymnasium episode of SPEC under the model: commands, poses, trace."""
+    policy = DeployedPolicy.load(model_path, np.array([0.3, 0.5, 1.6]))
+    env = HydroCrowdNavEnv(dataclasses.replace(TRAIN_CONFIG, record_trace=True),
+                           encoders=policy.encoders)
+    threads = th.get_num_threads()
+    th.set_num_threads(1)
+    try:
+        obs, _ = env.reset(options={'spec': SPEC})
+        commands, poses = [], [env.sim.agent.data.position.copy()]
+        while True:
+            action, _ = policy.model.predict(obs, deterministic=True)
+            commands.append(env.command_of(action))
+            obs, _, terminated, truncated, info = env.step(action)
+            poses.append(env.sim.agent.data.position.copy())
+            if terminated or truncated:
+                return np.array(commands), np.array(poses), info
+    finally:
+        th.set_num_threads(threads)
+
+
+def bag_run(bag):
+    """/sim/step signals, /odom positions and /cmd_vel commands by stamp."""
+    steps, poses, commands = [], {}, {}
+    for m in read_bag(bag, [topics.SIM_STEP, topics.ODOM, topics.CMD_VEL]):
+        if m.topic == topics.SIM_STEP:
+            steps.append(convert.step_from_msg(m.msg))
+        elif m.topic == topics.ODOM:
+            o = convert.odometry_from_msg(m.msg)
+            poses[o.stamp_ns] = o.position
+        else:
+            commands[convert.time_to_stamp(m.msg.header.stamp)] = \
+                convert.command_from_msg(m.msg).as_array()
+    return steps, poses, commands
+
+
+def test_lockstep_episode_matches_the_gym_episode_and_its_bag(nodes, python, tmp_path, model):
+    bag = tmp_path / 'bag'
+    recorder = nodes.start(python, str(REPO / 'scripts' / 'record_bag.py'), str(bag),
+                           '--topics', *RECORDED)
+    policy = nodes.start(*policy_args(model, '-p', 'cmd_stamped:=true',
+                                      '-p', 'reliable_inputs:=true'))
+    wait_for_text(nodes, policy, '/cmd_vel: 1 subscriber(s)')  # the recorder has matched
+    sim = nodes.start(*sim_args('-p', 'timing:=lockstep', '-p', 'cmd_stamped:=true',
+                                '-p', f'seed:={SPEC.seed}', '-p', 'episodes:=1',
+                                '-p', 'wait_subscribers:=2', '-p', 'wait_step_subscribers:=1'))
+    assert sim.wait(timeout=60) == 0, nodes.output(sim)
+    recorder.send_signal(signal.SIGINT)
+    assert recorder.wait(timeout=20) == 0, nodes.output(recorder)
+
+    commands, poses, info = in_process_episode(model)
+    steps, bag_poses, bag_commands = bag_run(bag)
+    # the outcome the simulator reports, on its log and on /sim/step, is the Gym episode's
+    assert f'episode 0 ended: {info["outcome"]} after {len(commands)} steps' in nodes.output(sim)
+    assert [s.step for s in steps] == list(range(len(commands) + 1))
+    assert steps[-1].outcome.name.lower() == info['outcome']
+    # step for step: every command (stamped with the observation it answers) and every pose
+    stamps = [s.stamp_ns for s in steps]
+    for k, stamp in enumerate(stamps[:-1]):
+        np.testing.assert_array_equal(bag_commands[stamp], commands[k], err_msg=f'step {k}')
+    np.testing.assert_array_equal(np.array([bag_poses[s] for s in stamps]), poses)
+
+    out = tmp_path / 'evaluation.json'
+    done = nodes.start(python, str(REPO / 'scripts' / 'evaluate_bag.py'), str(bag),
+                       '--out', str(out))
+    assert done.wait(timeout=60) == 0, nodes.output(done)
+    row = json.loads(out.read_text())['episodes'][0]
+    live = dataclasses.asdict(episode_metrics(info['trace']))
+    assert row.keys() >= live.keys()
+    for key, value in live.items():
+        if isinstance(value, float):
+            assert math.isclose(row[key], value, rel_tol=1e-9, abs_tol=1e-9) or (
+                math.isnan(value) and math.isnan(row[key])), key
+        else:
+            assert row[key] == value, key
