@@ -5,7 +5,8 @@
   TwistStamped ``/cmd_vel`` with ``--stamped``), exit 0 after N, 1 at ``--timeout``;
 - ``command VX VY WZ --count N``: wait until ``/cmd_vel`` is matched, publish N Twist commands
   at 20 Hz (``nan``/``inf`` allowed), exit 0;
-- ``reset``: call the simulator's ``/sim/reset`` Trigger service, print its answer.
+- ``reset``: call the simulator's ``/sim/reset`` Trigger service, print its answer;
+- ``announce PATH``: publish PATH on ``/hydro/checkpoint`` (latched) until a subscriber acks.
 """
 
 from __future__ import annotations
@@ -62,6 +63,8 @@ def main() -> int:
         command.add_argument(name, type=float)
     command.add_argument('--count', type=int, default=10)
     sub.add_parser('reset')
+    announce = sub.add_parser('announce')
+    announce.add_argument('path')
     parser.add_argument('--timeout', type=float, default=30.0)
     opts = parser.parse_args()
     rclpy.init()
@@ -93,6 +96,17 @@ def main() -> int:
                 time.sleep(0.05)
             pub.wait_for_all_acked()
             print('sent', flush=True)
+            return 0
+        if opts.what == 'announce':
+            from hydro_nav_policy.policy_node import CHECKPOINT_QOS
+
+            pub = node.create_publisher(RclpyBackend.message_class('std_msgs/msg/String'),
+                                        '/hydro/checkpoint', CHECKPOINT_QOS)
+            if not spin_until(node, lambda: pub.get_subscription_count() > 0, opts.timeout):
+                return 1
+            pub.publish(RclpyBackend.message_class('std_msgs/msg/String')(data=opts.path))
+            pub.wait_for_all_acked()
+            print('announced', flush=True)
             return 0
         client = node.create_client(Trigger, '/sim/reset')
         if not client.wait_for_service(timeout_sec=opts.timeout):

@@ -245,6 +245,8 @@ class PolicyNode(Node):
             return
         self.publish_command(VelocityCommand(*(float(v) for v in out.command)), stamp)
         self.prediction_pub.publish(convert.prediction_to_msg(out.v_hat, stamp))
+        if self.decisions == 0:
+            self.get_logger().info(f'first decision, on the observation stamped {stamp}')
         self.decisions += 1
 
     def publish_command(self, cmd: VelocityCommand, stamp_ns: int) -> None:

@@ -1,0 +1,80 @@
+"""policy_node as a real process: watchdog, a killed policy, checkpoint reload, no simulator."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+
+import pytest
+from node_helpers import PROBE, executable, policy_args, sim_args, tiny_model, wait_for_text
+
+
+@pytest.fixture(scope='module')
+def model(tmp_path_factory):
+    return tiny_model(tmp_path_factory.mktemp('tiny_model'))
+
+
+def realtime_pair(nodes, model):
+    sim = nodes.start(*sim_args('-p', 'real_time_factor:=2.0'))
+    policy = nodes.start(*policy_args(model))
+    wait_for_text(nodes, policy, 'first decision')
+    return sim, policy
+
+
+def test_killing_the_policy_leaves_the_sim_running(nodes, python, model):
+    sim, policy = realtime_pair(nodes, model)
+    policy.send_signal(signal.SIGKILL)
+    policy.wait(timeout=10)
+    listener = nodes.start(python, PROBE, 'listen', '/sim/step', '--count', '20')
+    assert listener.wait(timeout=30) == 0, nodes.output(listener)
+    assert sim.poll() is None, nodes.output(sim)
+
+
+def test_the_watchdog_stops_the_robot_when_inputs_stall(nodes, python, model):
+    sim, policy = realtime_pair(nodes, model)
+    sim.send_signal(signal.SIGSTOP)  # every input stalls at once
+    try:
+        out = wait_for_text(nodes, policy, 'watchdog: no /crowd/pedestrians, /crowd/boxes')
+        assert 'publishing zero velocity' in out
+        listener = nodes.start(python, PROBE, 'listen', '/cmd_vel', '--count', '3')
+        assert listener.wait(timeout=30) == 0, nodes.output(listener)
+        commands = [json.loads(x)['command'] for x in nodes.output(listener).splitlines()]
+        assert commands == [[0.0, 0.0, 0.0]] * 3
+    finally:
+        sim.send_signal(signal.SIGCONT)
+    wait_for_text(nodes, policy, 'watchdog: inputs are back')
+
+
+def test_a_new_checkpoint_is_loaded_when_announced_and_a_bad_one_is_not(nodes, python, model):
+    policy = nodes.start(*policy_args(model))
+    wait_for_text(nodes, policy, 'watchdog: no')
+    bad = nodes.start(python, PROBE, 'announce', '/nonexistent/model.zip')
+    assert bad.wait(timeout=30) == 0, nodes.output(bad)
+    wait_for_text(nodes, policy, 'checkpoint /nonexistent/model.zip not loaded')
+    good = nodes.start(python, PROBE, 'announce', str(model))
+    assert good.wait(timeout=30) == 0, nodes.output(good)
+    wait_for_text(nodes, policy, f'switched to checkpoint {model}')
+    assert policy.poll() is None
+
+
+def test_the_policy_never_imports_the_simulator(model, ros_env):
+    code = ('import sys, numpy as np\n'
+            'from hydro_nav_policy.policy_node import PolicyNode\n'
+            'from hydro_nav_policy.deployed_policy import DeployedPolicy\n'
+            f'DeployedPolicy.load({str(model)!r}, np.array([0.3, 0.5, 1.6]))\n'
+            'print(sorted(m for m in sys.modules if m.startswith("hydro_crowd_sim")))\n')
+    out = subprocess.run([sys.executable, '-c', code], env=ros_env, capture_output=True,
+                         text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == '[]'
+
+
+def test_bad_parameters_fail_at_start_naming_them(nodes, model):
+    missing = nodes.start(executable('policy_node'))
+    assert missing.wait(timeout=60) == 1
+    assert 'parameter model (a trained model file) is required' in nodes.output(missing)
+    mode = nodes.start(*policy_args(model, '-p', 'mode:=sometimes'))
+    assert mode.wait(timeout=60) == 1
+    assert "mode must be one of ['event', 'timer']" in nodes.output(mode)

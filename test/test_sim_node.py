@@ -1,0 +1,54 @@
+"""sim_node as a real process: bad commands are rejected, the reset service, bad parameters."""
+
+from __future__ import annotations
+
+import json
+
+from node_helpers import PROBE, sim_args, wait_for_text
+
+
+def probe(nodes, python, *args: str):
+    return nodes.start(python, PROBE, *args)
+
+
+def lines(nodes, proc) -> list[dict]:
+    return [json.loads(x) for x in nodes.output(proc).splitlines() if x.startswith('{')]
+
+
+def test_nan_and_out_of_limit_commands_are_rejected_and_the_sim_runs_on(nodes, python):
+    sim = nodes.start(*sim_args('-p', 'wait_subscribers:=0', '-p', 'publish_images:=false'))
+    wait_for_text(nodes, sim, 'starting episode 0')
+    for command in (['nan', '0', '0'], ['0', 'inf', '0'], ['9.0', '0', '0']):
+        sender = probe(nodes, python, 'command', *command, '--count', '3')
+        assert sender.wait(timeout=30) == 0, nodes.output(sender)
+    out = nodes.output(sim)
+    assert '/cmd_vel rejected (' in out and 'non-finite' in out, out
+    assert 'out of limits: v_forward=9 outside [-0.5, 1.5]' in out, out
+    assert 'Traceback' not in out
+    listener = probe(nodes, python, 'listen', '/odom', '--count', '3')
+    assert listener.wait(timeout=30) == 0, nodes.output(listener)
+    assert all(m['velocity'] == [0.0, 0.0] for m in lines(nodes, listener))  # never moved
+    assert sim.poll() is None
+
+
+def test_reset_service_starts_the_next_episode(nodes, python):
+    sim = nodes.start(*sim_args('-p', 'wait_subscribers:=0', '-p', 'publish_images:=false'))
+    wait_for_text(nodes, sim, 'starting episode 0')
+    caller = probe(nodes, python, 'reset')
+    assert caller.wait(timeout=30) == 0, nodes.output(caller)
+    assert lines(nodes, caller) == [{'success': True, 'message': 'episode 1 started'}]
+    listener = probe(nodes, python, 'listen', '/sim/step', '--count', '2')
+    assert listener.wait(timeout=30) == 0, nodes.output(listener)
+    assert {m['episode'] for m in lines(nodes, listener)} == {1}
+
+
+def test_bad_parameters_fail_at_start_naming_them(nodes):
+    bad = nodes.start(*sim_args('-p', 'timing:=sideways'))
+    assert bad.wait(timeout=30) == 1
+    assert "timing must be one of ['realtime', 'lockstep']" in nodes.output(bad)
+    unstamped = nodes.start(*sim_args('-p', 'timing:=lockstep'))
+    assert unstamped.wait(timeout=30) == 1
+    assert 'lockstep needs cmd_stamped:=true' in nodes.output(unstamped)
+    world = nodes.start(*sim_args('-p', 'path_type:=ZIGZAG'))
+    assert world.wait(timeout=30) == 1
+    assert 'ZIGZAG' in nodes.output(world)
