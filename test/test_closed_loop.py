@@ -16,7 +16,7 @@ import signal
 import numpy as np
 import pytest
 import torch as th
-from node_helpers import TRAIN_CONFIG, policy_args, sim_args, tiny_model, wait_for_text
+from node_helpers import SIM_ARGS, TRAIN_CONFIG, policy_args, sim_args, tiny_model, wait_for_text
 
 from hydro_msgs_py import convert, topics
 from hydro_msgs_py.bag import read_bag
@@ -112,3 +112,39 @@ def test_lockstep_episode_matches_the_gym_episode_and_its_bag(nodes, python, tmp
                 math.isnan(value) and math.isnan(row[key])), key
         else:
             assert row[key] == value, key
+
+
+LAUNCH = str(REPO / 'scripts' / 'launch_stack.py')
+SIM_SCENARIO = [a for a in SIM_ARGS]  # -p env:=open ... reach every node of the stack
+
+
+def test_the_record_launch_file_runs_episodes_into_an_evaluable_bag(nodes, python, tmp_path,
+                                                                     model):
+    nodes.env['HYDRO_RUN_DIR'] = str(tmp_path)
+    stack = nodes.start(python, LAUNCH, str(REPO / 'config' / 'launch' / 'sim_policy_record.yaml'),
+                        '--set', f'model={model}', '--set', 'seed=11', '--set', 'episodes=2',
+                        '--until', 'sim', '--ros-args', *SIM_SCENARIO)
+    assert stack.wait(timeout=90) == 0, nodes.output(stack)
+    out = nodes.output(stack)
+    ended = [line.split('ended: ')[1].split(' after')[0] for line in out.splitlines()
+             if ']: episode ' in line and ' ended: ' in line]
+    assert len(ended) == 2, out
+    evaluation = tmp_path / 'evaluation.json'
+    done = nodes.start(python, str(REPO / 'scripts' / 'evaluate_bag.py'), str(tmp_path / 'bag'),
+                       '--out', str(evaluation))
+    assert done.wait(timeout=60) == 0, nodes.output(done)
+    rows = json.loads(evaluation.read_text())['episodes']
+    assert [r['outcome'] for r in rows] == ended
+
+
+def test_the_robot_profile_drives_the_policy_from_remapped_topics(nodes, python, model):
+    remaps = ['-r', '/odom:=/robot/odom', '-r', '/crowd/pedestrians:=/tracker/people/poses',
+              '-r', '/crowd/boxes:=/tracker/people/boxes',
+              '-r', '/camera/semantic:=/front_camera/semantic',
+              '-r', '/bev/semantic:=/mapping/semantic_bev', '-r', '/goal_pose:=/navigation/goal',
+              '-r', '/cmd_vel:=/robot/cmd_vel']
+    sim = nodes.start(*sim_args(*remaps))
+    stack = nodes.start(python, LAUNCH, str(REPO / 'config' / 'robot_profile.yaml'),
+                        '--set', f'model={model}')
+    wait_for_text(nodes, stack, 'first decision')
+    assert sim.poll() is None

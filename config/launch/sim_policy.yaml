@@ -1,0 +1,17 @@
+description: >
+  Simulator + policy in real time (scripts/launch_stack.py). The simulator steps at
+  dt / real_time_factor on its own clock with the policy's latest /cmd_vel (zero when stale);
+  the policy answers every observation. Give the model with --set model=PATH.zip and the
+  scenario with --set seed=N; other parameters after --ros-args (e.g. -p env:=2
+  -p path_type:=RAB -p density:=1.5), which reach every node.
+nodes:
+  - name: sim
+    cmd: [sim_node]
+    ros_args: [-p, timing:=realtime, -p, "seed:=${seed}", -p, real_time_factor:=1.0]
+  - name: policy
+    cmd: [policy_node]
+    ros_args: [-p, "model:=${model}", -p, mode:=event]
+connected:
+  - {topic: /cmd_vel, publishers: 1, subscribers: 1}
+  - {topic: /odom, publishers: 1, subscribers: 1}
+connect_timeout: 60

@@ -1,0 +1,25 @@
+description: >
+  Simulator (lockstep, exactly reproducible) + policy + bag recorder: runs ${episodes}
+  episode(s) from --set seed=N with --set model=PATH.zip, records every contract topic and
+  the stamped commands to ${run_dir}/bag. Run with --until sim: the stack stops (and the bag
+  is closed) when the simulator has finished its episodes; then
+  scripts/evaluate_bag.py ${run_dir}/bag prints SR/AR/TS.
+nodes:
+  - name: recorder
+    cmd: [python, "${repo}/scripts/record_bag.py", "${run_dir}/bag", --topics,
+          /crowd/pedestrians, /crowd/boxes, /camera/semantic, /bev/semantic, /odom,
+          /goal_pose, /hydro/prediction, /sim/step, /clock,
+          "/cmd_vel:geometry_msgs/msg/TwistStamped"]
+  - name: policy
+    cmd: [policy_node]
+    ros_args: [-p, "model:=${model}", -p, mode:=event, -p, cmd_stamped:=true,
+               -p, reliable_inputs:=true]
+  - name: sim
+    cmd: [sim_node]
+    ros_args: [-p, timing:=lockstep, -p, cmd_stamped:=true, -p, "seed:=${seed}",
+               -p, "episodes:=${episodes}", -p, wait_subscribers:=2,
+               -p, wait_step_subscribers:=1]
+connected:
+  - {topic: /sim/step, publishers: 1, subscribers: 1}
+  - {topic: /cmd_vel, publishers: 1, subscribers: 2}
+connect_timeout: 60

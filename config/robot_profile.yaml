@@ -1,0 +1,36 @@
+description: >
+  Deployment profile: only the policy node, pointed at a robot's topics
+  (scripts/launch_stack.py config/robot_profile.yaml --set model=PATH.zip).
+  The robot must publish, in its odometry frame (REP-105: odom -> base_link):
+    odometry         nav_msgs/Odometry, twist in base_link           -> /odom
+    tracked people   geometry_msgs/PoseArray (body orientation)       -> /crowd/pedestrians
+                     visualization_msgs/MarkerArray, one CUBE each,
+                     id = track id, scale = body box (depth, width, height) -> /crowd/boxes
+    segmentation     sensor_msgs/Image mono8 class ids (hydro_msgs_py.classes), the size
+                     the model's encoders expect: first person      -> /camera/semantic
+                     and robot-centred bird's-eye view               -> /bev/semantic
+    goal             geometry_msgs/PoseStamped, latched              -> /goal_pose
+  The five sensor streams of one instant must carry the same header stamp (a tracker and a
+  segmentation network stamping with the camera frame's time do). Edit the remaps (-r) below
+  to the robot's names; limits (m/s, rad/s) clip every command; input_timeout (s) is the
+  watchdog: any sensor stream older than that stops the robot. The robot body box is used
+  for the published hydrodynamic prediction only. The policy's output is a body-frame
+  velocity on /cmd_vel (Twist; cmd_stamped:=true for TwistStamped).
+nodes:
+  - name: policy
+    cmd: [policy_node]
+    ros_args: [-p, "model:=${model}",
+               -p, mode:=timer, -p, control_rate:=10.0, -p, input_timeout:=0.3,
+               -p, max_forward_speed:=0.8, -p, max_backward_speed:=0.2,
+               -p, max_lateral_speed:=0.3, -p, max_yaw_rate:=1.0,
+               -p, "agent_box:=[0.5, 0.5, 1.2]",
+               -r, /odom:=/robot/odom,
+               -r, /crowd/pedestrians:=/tracker/people/poses,
+               -r, /crowd/boxes:=/tracker/people/boxes,
+               -r, /camera/semantic:=/front_camera/semantic,
+               -r, /bev/semantic:=/mapping/semantic_bev,
+               -r, /goal_pose:=/navigation/goal,
+               -r, /cmd_vel:=/robot/cmd_vel]
+connected:
+  - {topic: /robot/odom, publishers: 1, subscribers: 1}
+connect_timeout: 600
