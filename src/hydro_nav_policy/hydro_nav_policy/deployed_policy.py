@@ -67,20 +67,29 @@ class DeploymentConfig:
     bev_encoder: str | None = None
 
     @classmethod
-    def from_meta(cls, meta: dict[str, Any], source: str) -> DeploymentConfig:
-        """Read ``meta['env']`` (``EnvConfig.to_dict()``); errors name ``source``."""
+    def from_meta(cls, meta: dict[str, Any], source: str | Path) -> DeploymentConfig:
+        """Read ``meta['env']`` (``EnvConfig.to_dict()``) and ``meta['regularization']`` (the
+        model's, else the env's); encoder paths relative to the model's folder (how
+        ``training.bundle_encoders`` stores them) are made absolute. Errors name ``source``."""
         env = meta.get('env')
         if not isinstance(env, dict):
             raise ValueError(f'{source}: the sidecar has no env config (meta["env"]); save the '
                              'model with the EnvConfig it was trained on')
+        folder = Path(source).parent
+
+        def encoder(key: str) -> str | None:
+            value = env.get(key)
+            return str(folder / value) if value and not Path(value).is_absolute() else value
+
         try:
             space = env['action_space']
             if space not in ACTION_SPACES:
                 raise ValueError(f'action_space {space!r} is not one of {list(ACTION_SPACES)}')
+            reg = meta.get('regularization') or env.get('regularization') or {}
             return cls(action_space=space, actions=ActionMap.from_dict(env.get('actions') or {}),
                        dt=float(env['dt']), perception_range=float(env['perception_range']),
-                       regularization=HydroRegConfig.from_dict(env.get('regularization') or {}),
-                       fpv_encoder=env.get('fpv_encoder'), bev_encoder=env.get('bev_encoder'))
+                       regularization=HydroRegConfig.from_dict(reg),
+                       fpv_encoder=encoder('fpv_encoder'), bev_encoder=encoder('bev_encoder'))
         except (KeyError, TypeError, ValueError) as err:
             raise ValueError(f'{source}: bad env config in the sidecar: {err}') from None
 
@@ -106,7 +115,7 @@ class DeployedPolicy:
         """Load ``path`` (.zip + .json sidecar); encoder files: given, else the sidecar's,
         else the shipped ones."""
         model, meta = load_model(path, device=device)
-        config = DeploymentConfig.from_meta(meta, str(path))
+        config = DeploymentConfig.from_meta(meta, Path(path))
         encoders = load_sensor_encoders(fpv_encoder or config.fpv_encoder,
                                         bev_encoder or config.bev_encoder)
         want = model.observation_space[OBS_KEY].shape

@@ -73,3 +73,13 @@ def test_a_sidecar_without_env_config_is_refused(model_path):
     bad = dict(meta, env=dict(meta['env'], action_space='sideways'))
     with pytest.raises(ValueError, match=r"m\.json: bad env config.*'sideways'"):
         DeploymentConfig.from_meta(bad, 'm.json')
+
+
+def test_encoder_paths_relative_to_the_model_folder_are_resolved(model_path):
+    meta = read_meta(model_path)
+    env = dict(meta['env'], fpv_encoder='encoder_fpv.pt', bev_encoder='encoders/bev.pt')
+    config = DeploymentConfig.from_meta(dict(meta, env=env), model_path)
+    assert config.fpv_encoder == str(model_path.parent / 'encoder_fpv.pt')
+    assert config.bev_encoder == str(model_path.parent / 'encoders' / 'bev.pt')
+    absolute = DeploymentConfig.from_meta(meta, model_path)
+    assert absolute.fpv_encoder == meta['env']['fpv_encoder']
