@@ -54,6 +54,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--n-envs', type=int, default=None, help='override n_envs')
     parser.add_argument('--threads', type=int, default=1, help='torch threads (default 1)')
     parser.add_argument('--resume', action='store_true', help='continue from OUT/checkpoint')
+    parser.add_argument('--max-minutes', type=float, default=None,
+                        help='wall-clock budget: stop training then and save the model')
     parser.add_argument('--no-progress', action='store_true', help='no progress bar')
     args = parser.parse_args(argv)
     torch.set_num_threads(args.threads)
@@ -71,7 +73,8 @@ def main(argv: list[str] | None = None) -> int:
           f'{" ablating " + ",".join(args.ablate) if args.ablate else ""}, seed {args.seed}, '
           f'{args.timesteps} steps, {spec.n_envs} envs, set {spec.env.scenario_set}')
     try:
-        path = train(spec, args.out, resume=args.resume, progress_bar=not args.no_progress)
+        path = train(spec, args.out, resume=args.resume, progress_bar=not args.no_progress,
+                     max_minutes=args.max_minutes)
     except (ValueError, FileNotFoundError) as err:
         print(f'train.py: {err}', file=sys.stderr)
         return 2

@@ -13,6 +13,7 @@ import dataclasses
 import functools
 import os
 import shutil
+import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -187,18 +188,21 @@ def resolve_encoders(env: EnvConfig, model_dir: Path) -> EnvConfig:
 
 
 class AtomicCheckpoint(BaseCallback):
-    """Every ``every`` env steps: model (+ replay buffer) to ``out/checkpoint.*``, atomically."""
+    """Every ``every`` env steps: model (+ replay buffer) to ``out/checkpoint.*``, atomically;
+    ends training once the wall-clock ``deadline`` (time.monotonic()) has passed."""
 
-    def __init__(self, out: Path, every: int, meta: dict[str, Any], algorithm: str) -> None:
+    def __init__(self, out: Path, every: int, meta: dict[str, Any], algorithm: str,
+                 deadline: float | None = None) -> None:
         super().__init__()
         self.out, self.every, self.meta, self.algorithm = out, every, meta, algorithm
+        self.deadline = deadline
         self._last = 0
 
     def _on_step(self) -> bool:
         if self.num_timesteps - self._last >= self.every:
             self._last = self.num_timesteps
             save_checkpoint(self.model, self.out, self.algorithm, self.meta)
-        return True
+        return self.deadline is None or time.monotonic() < self.deadline
 
 
 def save_checkpoint(model: Any, out: Path, algorithm: str, meta: dict[str, Any]) -> None:
@@ -210,8 +214,12 @@ def save_checkpoint(model: Any, out: Path, algorithm: str, meta: dict[str, Any])
     save_model(model, out / CHECKPOINT, algorithm, meta)
 
 
-def train(spec: RunSpec, out: Path, resume: bool = False, progress_bar: bool = True) -> Path:
-    """Train (or resume) the run into ``out``; returns the final model's path."""
+def train(spec: RunSpec, out: Path, resume: bool = False, progress_bar: bool = True,
+          max_minutes: float | None = None) -> Path:
+    """Train (or resume) the run into ``out``; returns the final model's path. With
+    ``max_minutes``, training stops at that wall-clock budget (the sidecar's num_timesteps
+    says how far it got)."""
+    deadline = None if max_minutes is None else time.monotonic() + 60.0 * max_minutes
     out = Path(out)
     ckpt = out / f'{CHECKPOINT}.zip'
     if (out / f'{FINAL}.zip').exists() and not resume:
@@ -241,7 +249,7 @@ def train(spec: RunSpec, out: Path, resume: bool = False, progress_bar: bool = T
             model.learn(total_timesteps=remaining, reset_num_timesteps=False,
                         tb_log_name=spec.algorithm, progress_bar=progress_bar,
                         callback=AtomicCheckpoint(out, spec.checkpoint_every, meta,
-                                                  spec.algorithm))
+                                                  spec.algorithm, deadline))
         return save_model(model, out / FINAL, spec.algorithm, meta)
     finally:
         venv.close()
