@@ -52,6 +52,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--hyper', action='append', default=[], metavar='KEY=VALUE',
                         help='override a hyperparameter (e.g. n_steps=256)')
     parser.add_argument('--n-envs', type=int, default=None, help='override n_envs')
+    parser.add_argument('--vec-env', choices=['subproc', 'dummy'], default=None,
+                        help='override vec_env (dummy: all envs in this process)')
     parser.add_argument('--threads', type=int, default=1, help='torch threads (default 1)')
     parser.add_argument('--resume', action='store_true', help='continue from OUT/checkpoint')
     parser.add_argument('--max-minutes', type=float, default=None,
@@ -64,7 +66,8 @@ def main(argv: list[str] | None = None) -> int:
         spec = run_spec(config, args.algorithm, args.seed, args.timesteps, hr=not args.no_hr,
                         ablate=tuple(args.ablate),
                         env_overrides=key_values(args.env_set, '--env-set'),
-                        hyper_overrides=key_values(args.hyper, '--hyper'), n_envs=args.n_envs)
+                        hyper_overrides=key_values(args.hyper, '--hyper'), n_envs=args.n_envs,
+                        vec_env=args.vec_env)
     except (ValueError, TypeError) as err:
         print(f'train.py: {err}', file=sys.stderr)
         return 2
