@@ -2,8 +2,8 @@
 """Benchmark: pedestrian update + collision detection, single core, open space.
 
 A square open space (walls on its four sides) at the densities that give N = 20, 100, 400,
-1000 pedestrians, then the same N at the fixed density of the largest (the area grows with
-N) to show the cost per pedestrian stays flat. Non-overlapping starts on a jittered grid,
+1000 pedestrians, then the same N at one fixed density (``--fixed-density``, the area grows
+with N) to show the cost per pedestrian stays flat. Non-overlapping starts on a jittered grid,
 long random routes so nobody finishes during the run. One timed step =
 ``crowd.step_crowd`` (social force on box shapes, posture) + ``collision.crowd_contacts``
 (swept SAT contacts of the step, grid broad phase).
@@ -118,6 +118,8 @@ def main() -> None:
     ap.add_argument('--dt', type=float, default=0.1)
     ap.add_argument('--seconds', type=float, default=3.0, help='timed seconds per N (ours)')
     ap.add_argument('--psf-seconds', type=float, default=5.0, help='budget per N, pysocialforce')
+    ap.add_argument('--fixed-density', type=float, default=1.0,
+                    help='density of the linearity series, 1/m^2 (default 1.0)')  # fmt: skip
     ap.add_argument('--rigid', action='store_true', help='rigid mode instead of free')
     ap.add_argument('--no-psf', action='store_true', help='skip pysocialforce')
     ap.add_argument('--seed', type=int, default=0)
@@ -166,7 +168,7 @@ def main() -> None:
     for n in tqdm(args.sizes, desc='fixed area'):
         rows.append(measure(n, args.side, not args.no_psf))
         show(rows[-1])
-    rho = max(args.sizes) / args.side**2
+    rho = args.fixed_density
     tqdm.write(f'-- fixed density {rho:.3f}/m^2, area grows with N (linearity check)')
     scaling = []
     for n in tqdm(args.sizes, desc='fixed density'):
