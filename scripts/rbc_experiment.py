@@ -115,6 +115,7 @@ def plot(rows: list[dict], path: Path) -> None:
             ax.violinplot([data[k] for k in keep], positions=pos[keep], showextrema=False)
         ax.boxplot([data[k] for k in keep], positions=pos[keep], widths=0.25)
         ax.set_xticks(pos, [f'{d:g}' for d in dens])
+        ax.set_yscale('symlog', linthresh=10.0)  # counts span orders of magnitude
         ax.set_xlabel('crowd density rho (1/m^2)')
         ax.set_title(f'Environment {env}')
     axes[0].set_ylabel('Rigid Body Collisions per run (n_rigid - n_free)')
@@ -125,6 +126,7 @@ def plot(rows: list[dict], path: Path) -> None:
         ax.violinplot(data, positions=pos, showextrema=False)
     ax.boxplot(data, positions=pos, widths=0.25)
     ax.set_xticks(pos, [f'Env {e}' for e in envs])
+    ax.set_yscale('symlog', linthresh=10.0)
     ax.set_title('All densities')
     fig.tight_layout()
     fig.savefig(path, dpi=120)
