@@ -213,3 +213,16 @@ def test_params_reject_bad_values_naming_key_and_range(tmp_path):
         CrowdParams.load(bad)
     with pytest.raises(ValueError, match='dt'):
         step_crowd(make_crowd([[0, 0]]), P, -0.1)
+
+
+def test_posture_box_hand_worked():
+    from hydro_crowd_sim.core.posture import advance_gait, posture_box, twist_of
+
+    full = posture_box(0.3, 0.5, 1.7, 1.3, math.pi / 2, 0.0, 1.3, 0.3, 0.15, 0.03)
+    assert full == pytest.approx((0.39, 0.5, 1.7 * 0.97))  # mid stride, facing the motion
+    turned = posture_box(0.3, 0.5, 1.7, 1.3, math.pi / 2, 1.0, 1.3, 0.3, 0.15, 0.03)
+    assert turned == pytest.approx((0.3, 0.425, 1.7 * 0.97))  # sideways: no stride depth
+    assert posture_box(0.3, 0.5, 1.7, 0.0, 1.0, 0.0, 1.3, 0.3, 0.15, 0.03) == (0.3, 0.5, 1.7)
+    assert twist_of(0.0, 0.0, 1.3, 1.3) == pytest.approx(1.0)
+    assert twist_of(0.0, -1.3, 0.0, 1.3) == pytest.approx(0.0, abs=1e-12)  # walking backwards
+    assert advance_gait(0.0, 1.4, 1.4, 0.5) == pytest.approx(math.pi)  # half a stride
