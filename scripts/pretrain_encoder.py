@@ -6,7 +6,7 @@ the five path types, densities 0.5 / 1.0 / 1.5 / 2.0): ``--episodes`` episodes p
 (path, density) walk the agent along its route with a seeded heading bias and render both
 sensors every ``--every`` steps. The last episode of each (path, density) is held out. Each
 autoencoder is trained with class-weighted cross-entropy on the one-hot labels (weights
-1 / sqrt(class frequency), so that pedestrians and the goal count), then pixel accuracy and
+frequency^-0.5 by default, so that small classes count), then pixel accuracy and
 mean IoU (over the classes present in the held-out labels or predictions) are measured on
 the held-out images. Writes the encoders (``models/encoder_<sensor>.pt`` + ``.json``) and
 ``results/encoder/pretrain.json`` (command, config, git rev, metrics); the same seed gives
@@ -67,11 +67,11 @@ def collect(args: argparse.Namespace, cfg: SensorsConfig) -> dict[str, dict[str,
     return {split: {s: np.stack(v) for s, v in d.items()} for split, d in data.items()}
 
 
-def class_weights(labels: np.ndarray) -> th.Tensor:
-    """1 / sqrt(frequency), normalised to a pixel-weighted mean of 1; absent classes 0."""
+def class_weights(labels: np.ndarray, power: float) -> th.Tensor:
+    """frequency^-power, normalised to a pixel-weighted mean of 1; absent classes 0."""
     freq = np.bincount(labels.ravel(), minlength=NUM_CLASSES).astype(np.float64)
     freq /= freq.sum()
-    w = np.where(freq > 0, 1.0 / np.sqrt(np.maximum(freq, 1e-12)), 0.0)
+    w = np.where(freq > 0, np.maximum(freq, 1e-12) ** -power, 0.0)
     return th.tensor(w / (w * freq).sum(), dtype=th.float32)
 
 
@@ -109,7 +109,7 @@ def train_one(sensor: str, train: np.ndarray, heldout: np.ndarray, args: argpars
     steps_per_epoch = int(np.ceil(len(train) / args.batch))
     sched = th.optim.lr_scheduler.OneCycleLR(opt, max_lr=args.lr,
                                              total_steps=args.epochs * steps_per_epoch)
-    weights = class_weights(train)
+    weights = class_weights(train, args.weight_power)
     data = th.from_numpy(train)
     bar = tqdm(total=args.epochs * steps_per_epoch, desc=f'train {sensor}', unit='batch')
     for epoch in range(args.epochs):
@@ -146,6 +146,8 @@ def main() -> None:
     ap.add_argument('--epochs', type=int, default=12)
     ap.add_argument('--batch', type=int, default=64)
     ap.add_argument('--lr', type=float, default=3e-3)
+    ap.add_argument('--weight-power', type=float, default=0.5,
+                    help='class weights = frequency^-power (0: plain cross-entropy)')
     ap.add_argument('--threads', type=int, default=2, help='torch.set_num_threads')
     ap.add_argument('--config', type=Path, default=None, help='sensors.yaml (default config/)')
     ap.add_argument('--models-dir', type=Path, default=MODELS_DIR)
