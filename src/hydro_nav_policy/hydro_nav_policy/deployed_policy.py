@@ -94,42 +94,22 @@ class DeploymentConfig:
             raise ValueError(f'{source}: bad env config in the sidecar: {err}') from None
 
 
-class DeployedPolicy:
-    """A loaded model and what it needs to act on contract frames (module docstring)."""
+class ContractObserver:
+    """Builds the env's observation dict from contract frames (the policy's and the trainer's
+    one code path): {obs: i^t (Eq. 1), hydro: the regularizer's inputs}."""
 
-    def __init__(self, model: Any, config: DeploymentConfig, encoders: SensorEncoders,
-                 agent_box: np.ndarray, limits: tuple[np.ndarray, np.ndarray] | None = None,
-                 deterministic: bool = True) -> None:
-        self.model, self.config, self.encoders = model, config, encoders
+    def __init__(self, encoders: SensorEncoders, config: DeploymentConfig,
+                 agent_box: np.ndarray) -> None:
+        self.encoders, self.config = encoders, config
         self.agent_box = np.asarray(agent_box, dtype=np.float64)
-        self.limits = limits
-        self.deterministic = deterministic
-        self.regularizer = HydroRegularizer(config.regularization, config.actions)
         self._prev: PedestrianSet | None = None
-
-    @classmethod
-    def load(cls, path: str | Path, agent_box: np.ndarray, device: str = 'cpu',
-             limits: tuple[np.ndarray, np.ndarray] | None = None,
-             fpv_encoder: str | None = None, bev_encoder: str | None = None,
-             deterministic: bool = True) -> DeployedPolicy:
-        """Load ``path`` (.zip + .json sidecar); encoder files: given, else the sidecar's,
-        else the shipped ones."""
-        model, meta = load_model(path, device=device)
-        config = DeploymentConfig.from_meta(meta, Path(path))
-        encoders = load_sensor_encoders(fpv_encoder or config.fpv_encoder,
-                                        bev_encoder or config.bev_encoder)
-        want = model.observation_space[OBS_KEY].shape
-        if want != (encoders.size,):
-            raise ValueError(f'{path}: the model expects an observation of shape {want}, the '
-                             f'encoders give ({encoders.size},)')
-        return cls(model, config, encoders, agent_box, limits, deterministic)
 
     def reset_history(self) -> None:
         """Forget the previous pedestrian frame (a new episode or a gap in the stream)."""
         self._prev = None
 
     def observe(self, frames: Frames) -> dict[str, np.ndarray]:
-        """The env's observation dict {obs: i^t, hydro: the regularizer's inputs}."""
+        """The observation of ``frames`` (pedestrian velocities against the previous frame)."""
         o = frames.odometry
         obs = build_observation(self.encoders, frames.fpv.labels[None], frames.bev.labels[None],
                                 o.position[None], np.array([o.yaw]), o.velocity[None],
@@ -142,6 +122,53 @@ class DeployedPolicy:
                                 reg.smoothing_length)
         self._prev = frames.pedestrians
         return {OBS_KEY: obs, HYDRO_KEY: hydro}
+
+
+def load_encoders_for(config: DeploymentConfig, observation_size: int, source: str | Path,
+                      fpv_encoder: str | None = None,
+                      bev_encoder: str | None = None) -> SensorEncoders:
+    """The encoders of a model: given files, else the sidecar's, else the shipped ones; their
+    output must be the model's observation size."""
+    encoders = load_sensor_encoders(fpv_encoder or config.fpv_encoder,
+                                    bev_encoder or config.bev_encoder)
+    if encoders.size != observation_size:
+        raise ValueError(f'{source}: the model expects an observation of size '
+                         f'{observation_size}, the encoders give {encoders.size}')
+    return encoders
+
+
+class DeployedPolicy:
+    """A loaded model and what it needs to act on contract frames (module docstring)."""
+
+    def __init__(self, model: Any, config: DeploymentConfig, encoders: SensorEncoders,
+                 agent_box: np.ndarray, limits: tuple[np.ndarray, np.ndarray] | None = None,
+                 deterministic: bool = True) -> None:
+        self.model, self.config, self.encoders = model, config, encoders
+        self.observer = ContractObserver(encoders, config, agent_box)
+        self.limits = limits
+        self.deterministic = deterministic
+        self.regularizer = HydroRegularizer(config.regularization, config.actions)
+
+    @classmethod
+    def load(cls, path: str | Path, agent_box: np.ndarray, device: str = 'cpu',
+             limits: tuple[np.ndarray, np.ndarray] | None = None,
+             fpv_encoder: str | None = None, bev_encoder: str | None = None,
+             deterministic: bool = True) -> DeployedPolicy:
+        """Load ``path`` (.zip + .json sidecar); encoder files: given, else the sidecar's,
+        else the shipped ones."""
+        model, meta = load_model(path, device=device)
+        config = DeploymentConfig.from_meta(meta, Path(path))
+        encoders = load_encoders_for(config, model.observation_space[OBS_KEY].shape[0], path,
+                                     fpv_encoder, bev_encoder)
+        return cls(model, config, encoders, agent_box, limits, deterministic)
+
+    def reset_history(self) -> None:
+        """Forget the previous pedestrian frame (a new episode or a gap in the stream)."""
+        self.observer.reset_history()
+
+    def observe(self, frames: Frames) -> dict[str, np.ndarray]:
+        """The env's observation dict {obs: i^t, hydro: the regularizer's inputs}."""
+        return self.observer.observe(frames)
 
     def command_of(self, action: np.ndarray) -> np.ndarray:
         """The body-frame command of an SB3 action (the env's ``command_of``)."""

@@ -21,7 +21,6 @@ from __future__ import annotations
 import sys
 import threading
 import time
-from collections import OrderedDict
 
 import numpy as np
 import torch as th
@@ -35,11 +34,10 @@ from hydro_msgs_py.backend import RclpyBackend
 from hydro_msgs_py.data import VelocityCommand
 from hydro_msgs_py.qos import qos_for
 from hydro_msgs_py.runtime import run_node
-from hydro_nav_policy.deployed_policy import DeployedPolicy, Frames
+from hydro_nav_policy.deployed_policy import DeployedPolicy
+from hydro_nav_policy.frame_sync import SENSOR_INPUTS, FrameSync
 
 MODES = ('event', 'timer')
-SENSOR_INPUTS = (topics.PEDESTRIANS, topics.BOXES, topics.CAMERA_SEMANTIC, topics.BEV_SEMANTIC,
-                 topics.ODOM)
 KEEP_STAMPS = 8  # messages kept per input while waiting for the rest of an observation
 #: checkpoint announcements: reliable and latched, so a policy started late gets the newest
 CHECKPOINT_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -100,8 +98,7 @@ class PolicyNode(Node):
         self.prediction_pub = self.create_publisher(
             RclpyBackend.message_class(topics.BY_NAME[topics.PREDICTION].type),
             topics.PREDICTION, qos_for(topics.PREDICTION))
-        self.buffers: dict[str, OrderedDict[int, object]] = {t: OrderedDict()
-                                                             for t in SENSOR_INPUTS}
+        self.sync = FrameSync(KEEP_STAMPS)
         self.received = dict.fromkeys(SENSOR_INPUTS, -np.inf)  # monotonic receive times
         for name in SENSOR_INPUTS:
             self.create_subscription(RclpyBackend.message_class(topics.BY_NAME[name].type),
@@ -150,16 +147,8 @@ class PolicyNode(Node):
     # -- inputs ----------------------------------------------------------------------------
 
     def on_input(self, name: str, msg: object) -> None:
-        header = header_of(msg)
-        if header is None:
+        if self.sync.add(name, msg) is None:
             return  # an empty MarkerArray carries no stamp; the simulator always sends one
-        stamp = convert.time_to_stamp(header.stamp)
-        buf = self.buffers[name]
-        if buf and stamp < next(reversed(buf)):
-            buf.clear()  # time went backwards on this input (a new simulator): start over
-        buf[stamp] = msg
-        while len(buf) > KEEP_STAMPS:
-            buf.popitem(last=False)
         self.received[name] = time.monotonic()
         if self.mode == 'event':
             self.decide()
@@ -192,17 +181,12 @@ class PolicyNode(Node):
 
     def complete_stamp(self) -> int | None:
         """The newest stamp all sensor inputs carry, if not decided on yet."""
-        common = set(self.buffers[topics.ODOM])
-        for name in SENSOR_INPUTS[:-1]:
-            common &= set(self.buffers[name])
-        if not common:
+        complete = self.sync.complete()
+        if not complete or complete[-1] == self.last_stamp:
             return None
-        stamp = max(common)
-        if self.last_stamp is not None and stamp == self.last_stamp:
-            return None
-        if self.last_stamp is not None and stamp < self.last_stamp:
+        if self.last_stamp is not None and complete[-1] < self.last_stamp:
             self.get_logger().info('time went backwards (a new simulator?): starting over')
-        return stamp
+        return complete[-1]
 
     def stale_inputs(self) -> list[str]:
         """Sensor inputs not received for more than ``input_timeout`` s (or never)."""
@@ -215,17 +199,8 @@ class PolicyNode(Node):
         stamp = self.complete_stamp()
         if stamp is None:
             return
-        b = self.buffers
         try:
-            frames = Frames(
-                pedestrians=convert.pedestrians_from_msgs(b[topics.PEDESTRIANS][stamp],
-                                                          b[topics.BOXES][stamp]),
-                odometry=convert.odometry_from_msg(b[topics.ODOM][stamp]),
-                goal=self.goal,
-                fpv=convert.image_from_msg(b[topics.CAMERA_SEMANTIC][stamp],
-                                           topic=topics.CAMERA_SEMANTIC),
-                bev=convert.image_from_msg(b[topics.BEV_SEMANTIC][stamp],
-                                           topic=topics.BEV_SEMANTIC))
+            frames = self.sync.frames(stamp, self.goal)
         except ValueError as err:
             self.get_logger().warning(f'observation {stamp} rejected: {err}: stopping')
             self.last_stamp = stamp
@@ -285,13 +260,6 @@ def input_qos(topic: str, reliable: bool) -> QoSProfile:
         return qos
     return QoSProfile(history=qos.history, depth=qos.depth, durability=qos.durability,
                       reliability=ReliabilityPolicy.RELIABLE)
-
-
-def header_of(msg: object) -> object | None:
-    """The header of an input (a MarkerArray's: its first marker's; None when empty)."""
-    if hasattr(msg, 'header'):
-        return msg.header
-    return msg.markers[0].header if msg.markers else None
 
 
 def main(args: list[str] | None = None) -> None:

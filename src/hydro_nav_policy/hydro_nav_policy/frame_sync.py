@@ -1,0 +1,79 @@
+"""Synchronising the contract's sensor inputs by stamp into ``Frames`` (no ROS import).
+
+The policy node and the trainer node receive ``/crowd/pedestrians``, ``/crowd/boxes``,
+``/camera/semantic``, ``/bev/semantic`` and ``/odom`` as separate messages; an observation is
+the set sharing one header stamp. ``FrameSync`` keeps the last few messages of each input by
+stamp, tells which stamps are complete, and decodes a complete set with ``hydro_msgs_py.convert``
+(rclpy or rosbags messages alike).
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from typing import Any
+
+from hydro_msgs_py import convert, topics
+from hydro_msgs_py.data import GoalPose
+from hydro_nav_policy.deployed_policy import Frames
+
+SENSOR_INPUTS = (topics.PEDESTRIANS, topics.BOXES, topics.CAMERA_SEMANTIC, topics.BEV_SEMANTIC,
+                 topics.ODOM)
+
+
+def header_of(msg: Any) -> Any | None:
+    """The header of an input (a MarkerArray's: its first marker's; None when empty)."""
+    if hasattr(msg, 'header'):
+        return msg.header
+    return msg.markers[0].header if msg.markers else None
+
+
+class FrameSync:
+    """The last ``keep`` messages of each sensor input, by stamp."""
+
+    def __init__(self, keep: int = 8) -> None:
+        if keep < 1:
+            raise ValueError(f'keep: must be >= 1, got {keep}')
+        self.keep = keep
+        self.buffers: dict[str, OrderedDict[int, Any]] = {t: OrderedDict()
+                                                          for t in SENSOR_INPUTS}
+
+    def add(self, topic: str, msg: Any) -> int | None:
+        """Store ``msg`` of input ``topic``; its stamp (None: no stamp, not stored). A stamp
+        older than the input's newest means a new time base: that input starts over."""
+        header = header_of(msg)
+        if header is None:
+            return None
+        stamp = convert.time_to_stamp(header.stamp)
+        buf = self.buffers[topic]
+        if buf and stamp < next(reversed(buf)):
+            buf.clear()
+        buf[stamp] = msg
+        while len(buf) > self.keep:
+            buf.popitem(last=False)
+        return stamp
+
+    def complete(self) -> list[int]:
+        """Stamps every input carries, ascending."""
+        common = set(self.buffers[SENSOR_INPUTS[0]])
+        for topic in SENSOR_INPUTS[1:]:
+            common &= set(self.buffers[topic])
+        return sorted(common)
+
+    def frames(self, stamp: int, goal: GoalPose) -> Frames:
+        """Decode the complete set at ``stamp``; a malformed message raises ValueError."""
+        b = self.buffers
+        return Frames(
+            pedestrians=convert.pedestrians_from_msgs(b[topics.PEDESTRIANS][stamp],
+                                                      b[topics.BOXES][stamp]),
+            odometry=convert.odometry_from_msg(b[topics.ODOM][stamp]),
+            goal=goal,
+            fpv=convert.image_from_msg(b[topics.CAMERA_SEMANTIC][stamp],
+                                       topic=topics.CAMERA_SEMANTIC),
+            bev=convert.image_from_msg(b[topics.BEV_SEMANTIC][stamp],
+                                       topic=topics.BEV_SEMANTIC))
+
+    def discard_through(self, stamp: int) -> None:
+        """Forget every message stamped ``stamp`` or earlier."""
+        for buf in self.buffers.values():
+            while buf and next(iter(buf)) <= stamp:
+                buf.popitem(last=False)
