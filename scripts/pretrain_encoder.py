@@ -169,7 +169,7 @@ def main() -> None:
                     'prisms': vars(cfg.prisms)},
         'scenarios': {'env': 1, 'path_types': list(TRAIN_PATH_TYPES),
                       'densities': list(TRAIN_DENSITIES)},
-        'torch': th.__version__,
+        'torch': str(th.__version__),
     }
     header = provenance(config)
     summary = {'images': {split: len(d['fpv']) for split, d in data.items()},

@@ -17,6 +17,7 @@ the caller expects and the weights' shapes, and names the file on any mismatch.
 from __future__ import annotations
 
 import dataclasses
+import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -137,6 +138,7 @@ def save_encoder(path: str | Path, encoder: SemanticEncoder, meta: dict[str, Any
     """Write the encoder's spec, weights and ``meta`` (JSON-like: metrics, config, git rev)."""
     spec = dataclasses.asdict(encoder.spec)
     spec['channels'] = list(spec['channels'])
+    meta = json.loads(json.dumps(meta))  # plain types only: the file loads with weights_only
     th.save({'format': FILE_FORMAT, 'spec': spec, 'meta': meta,
              'state_dict': {k: v.detach().cpu().clone() for k, v in
                             encoder.state_dict().items()}}, Path(path))  # fmt: skip

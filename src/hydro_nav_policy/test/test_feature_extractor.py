@@ -55,13 +55,13 @@ def test_saved_encoder_reloads_to_identical_outputs(tmp_path):
         enc(labels(16, seed=3))
     enc.eval()
     path = tmp_path / 'enc.pt'
-    save_encoder(path, enc, {'metrics': {'mean_iou': 0.5}})
+    save_encoder(path, enc, {'metrics': {'mean_iou': 0.5}, 'torch': th.__version__})
     loaded = load_encoder(path, 'fpv', (64, 64), 32)
     x = labels(5, seed=2)
     with th.no_grad():
         assert th.equal(enc(x), loaded(x))
     assert not loaded.training and not any(p.requires_grad for p in loaded.parameters())
-    assert loaded.meta == {'metrics': {'mean_iou': 0.5}}
+    assert loaded.meta == {'metrics': {'mean_iou': 0.5}, 'torch': str(th.__version__)}
 
 
 def test_load_errors_name_the_file_and_the_expectation(tmp_path):
