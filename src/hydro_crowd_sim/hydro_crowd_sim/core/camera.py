@@ -40,8 +40,6 @@ from hydro_msgs_py.classes import CLASS_ID
 UNKNOWN_ID = CLASS_ID['unknown']
 SKY_ID = CLASS_ID['sky']
 PEDESTRIAN_ID = CLASS_ID['pedestrian']
-#: Columns of a scene box row: centre x, y, yaw, half depth, half width, height, class id.
-BOX_COLUMNS = ('cx', 'cy', 'yaw', 'half_x', 'half_y', 'height', 'class_id')
 
 
 @dataclass(frozen=True)
@@ -87,7 +85,8 @@ def static_prisms(label_map: LabelMap, heights: PrismHeights,
 
 
 def scene_boxes(crowd: CrowdData | None, obstacles: DynamicObstacles | None) -> np.ndarray:
-    """(N, 7) rows ``BOX_COLUMNS`` of the active pedestrians and dynamic obstacles."""
+    """(N, 7) rows (centre x, y, yaw, half depth, half width, height, class id) of the
+    active pedestrians and dynamic obstacles."""
     rows = []
     if crowd is not None and crowd.n:
         a = crowd.active
@@ -277,7 +276,8 @@ class SemanticCamera:
         prisms: StaticPrisms,
         boxes: np.ndarray,
     ) -> np.ndarray:
-        """Image at ``pose`` = (x, y, yaw) of the scene: static prisms + ``boxes`` (N, 7)."""
+        """Image at ``pose`` = (x, y, yaw) of the scene: static prisms + ``boxes`` (N, 7 as
+        in ``scene_boxes``)."""
         cfg = self.config
         x, y, yaw = (float(v) for v in pose)
         out = np.empty((cfg.height, cfg.width), dtype=np.uint8)
