@@ -9,7 +9,8 @@ autoencoder is trained with class-weighted cross-entropy on the one-hot labels (
 frequency^-0.5 by default, so that small classes count), then pixel accuracy and
 mean IoU (over the classes present in the held-out labels or predictions) are measured on
 the held-out images. Writes the encoders (``models/encoder_<sensor>.pt`` + ``.json``) and
-``results/encoder/pretrain.json`` (command, config, git rev, metrics); the same seed gives
+``results/encoder/pretrain.json`` (command, config, git rev, metrics) and a picture of
+held-out images and their reconstructions (``--figure``); the same seed gives
 the same data and, on the same torch build and thread count, the same weights.
 """
 
@@ -21,13 +22,15 @@ import sys
 import time
 from pathlib import Path
 
+import matplotlib
 import numpy as np
 import torch as th
 from torch.nn import functional as F  # noqa: N812
 from tqdm import tqdm
 
+matplotlib.use('Agg')
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-
+import matplotlib.pyplot as plt
 from results_io import REPO, write_results
 from sensor_scenes import TRAIN_DENSITIES, TRAIN_PATH_TYPES, walk_episode
 
@@ -35,7 +38,7 @@ from hydro_crowd_sim.core.scenario import build_scenario
 from hydro_crowd_sim.core.sensors import SemanticSensors
 from hydro_crowd_sim.core.sensors_config import SensorsConfig
 from hydro_crowd_sim.core.sim import SimConfig, Simulator
-from hydro_msgs_py.classes import CLASS_NAME, NUM_CLASSES
+from hydro_msgs_py.classes import CLASS_NAME, NUM_CLASSES, colorize
 from hydro_msgs_py.provenance import provenance
 from hydro_nav_policy.feature_extractor import (
     MODELS_DIR,
@@ -133,6 +136,25 @@ def train_one(sensor: str, train: np.ndarray, heldout: np.ndarray, args: argpars
     return model, metrics
 
 
+def reconstruction_figure(path: Path, samples: dict[str, tuple[np.ndarray, np.ndarray]]) -> None:
+    """PNG: per sensor, held-out images (top) above their reconstructions (bottom)."""
+    n = max(len(v[0]) for v in samples.values())
+    fig, axes = plt.subplots(2 * len(samples), n, figsize=(1.6 * n, 3.4 * len(samples)),
+                             squeeze=False)  # fmt: skip
+    for k, (sensor, (truth, pred)) in enumerate(samples.items()):
+        for j in range(n):
+            for row, img, what in ((2 * k, truth, 'labels'), (2 * k + 1, pred, 'decoded')):
+                ax = axes[row, j]
+                ax.imshow(colorize(img[j]), interpolation='nearest')
+                ax.set_xticks([])
+                ax.set_yticks([])
+                if j == 0:
+                    ax.set_ylabel(f'{sensor} {what}', fontsize=8)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=80)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -152,6 +174,8 @@ def main() -> None:
     ap.add_argument('--config', type=Path, default=None, help='sensors.yaml (default config/)')
     ap.add_argument('--models-dir', type=Path, default=MODELS_DIR)
     ap.add_argument('--results', type=Path, default=REPO / 'results/encoder/pretrain.json')
+    ap.add_argument('--figure', type=Path, default=REPO / 'docs/sensors/encoder_reconstruction.png',
+                    help='held-out images and their reconstructions')
     args = ap.parse_args()
     if args.episodes < 2:
         ap.error('--episodes must be >= 2 (the last one of each scenario is held out)')
@@ -174,6 +198,7 @@ def main() -> None:
     header = provenance(config)
     summary = {'images': {split: len(d['fpv']) for split, d in data.items()},
                'collect_seconds': t_collect, 'sensors': {}}
+    samples = {}
     for sensor in SENSORS:
         t1 = time.perf_counter()
         model, metrics = train_one(sensor, data['train'][sensor], data['heldout'][sensor],
@@ -184,9 +209,13 @@ def main() -> None:
         save_encoder(pt, model.encoder, meta)
         pt.with_suffix('.json').write_text(json.dumps(meta, indent=2) + '\n')
         summary['sensors'][sensor] = metrics
+        held = data['heldout'][sensor]
+        pick = held[np.linspace(0, len(held) - 1, 8).astype(int)]
+        samples[sensor] = (pick, predict(model, pick, 8))
         print(f'{sensor}: held-out pixel accuracy {metrics["pixel_accuracy"]:.4f}, '
               f'mIoU {metrics["mean_iou"]:.4f} -> {pt}')
-    print(f'wrote {write_results(args.results, config, **summary)}')
+    reconstruction_figure(args.figure, samples)
+    print(f'wrote {write_results(args.results, config, **summary)} and {args.figure}')
 
 if __name__ == '__main__':
     main()
