@@ -25,6 +25,7 @@ setup(
     entry_points={
         'console_scripts': [
             'policy_node = hydro_nav_policy.policy_node:main',
+            'trainer_node = hydro_nav_policy.trainer_node:main',
         ],
     },
 )
