@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import signal
+import time
 
 import pytest
 import torch as th
@@ -62,3 +63,34 @@ def test_an_on_policy_model_is_refused(nodes, tmp_path):
     trainer = nodes.start(*trainer_args(model, tmp_path / 'run'))
     assert trainer.wait(timeout=60) == 1
     assert 'ppo is on-policy' in nodes.output(trainer)
+
+
+def test_two_namespaced_pairs_feed_one_trainer(nodes, tmp_path, sac_model):
+    out = tmp_path / 'run'
+    trainer = nodes.start(*trainer_args(sac_model, out, '-p', 'reliable_inputs:=true',
+                                        '-p', "namespaces:=['/a', '/b']",
+                                        '-p', 'learning_starts:=30',
+                                        '-p', 'checkpoint_every:=10'))
+    for ns, seed in (('/a', 1), ('/b', 2)):
+        policy = nodes.start(*policy_args(sac_model, '-r', f'__ns:={ns}',
+                                          '-p', 'cmd_stamped:=true',
+                                          '-p', 'reliable_inputs:=true'))
+        wait_for_text(nodes, policy, f'{ns}/cmd_vel: 1 subscriber(s)')
+        nodes.start(*sim_args('-r', f'__ns:={ns}', '-p', 'timing:=lockstep',
+                              '-p', 'cmd_stamped:=true', '-p', f'seed:={seed}',
+                              '-p', 'wait_subscribers:=2', '-p', 'wait_step_subscribers:=1'))
+    text = wait_for_text(nodes, trainer, 'checkpoint 1 (', timeout=60)
+    assert "2 namespace(s) ['/a', '/b']" in text
+    deadline = time.monotonic() + 60
+    while not any(min(counts.values()) > 0 for counts in checkpoint_counts(text)):
+        assert time.monotonic() < deadline and trainer.poll() is None, text
+        time.sleep(0.1)
+        text = nodes.output(trainer)
+    assert all(set(counts) == {'/a', '/b'} for counts in checkpoint_counts(text))
+    load_model(out / 'checkpoint.zip')
+
+
+def checkpoint_counts(log: str) -> list[dict[str, int]]:
+    """The per-namespace transition counts of the trainer's checkpoint lines."""
+    return [json.loads(x.split('transitions ')[1].split(')')[0].replace("'", '"'))
+            for x in log.splitlines() if '] checkpoint ' in x or ']: checkpoint ' in x]

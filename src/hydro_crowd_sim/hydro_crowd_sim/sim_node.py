@@ -19,9 +19,11 @@ Timing (``timing``):
   s is published again (not ``/sim/step``), so a lost message cannot stall the run.
 
 The node starts once every observation topic has ``wait_subscribers`` subscribers (and
-``/sim/step`` has ``wait_step_subscribers``); after ``episodes`` episodes (0 = forever) it
-waits for its reliable messages to be acknowledged and exits 0. Its own timers run on the
-steady clock (it is the source of ``/clock``); everything else honours ``use_sim_time``.
+``/sim/step`` has ``wait_step_subscribers``). Topic names are relative: in a namespace
+(``-r __ns:=/a``) every topic, ``/clock`` included, moves under it. After ``episodes``
+episodes (0 = forever) it waits for its reliable messages to be acknowledged and exits 0.
+Its own timers run on the steady clock (it is the source of ``/clock``); everything else
+honours ``use_sim_time``.
 """
 
 from __future__ import annotations
@@ -54,6 +56,12 @@ TIMINGS = ('realtime', 'lockstep')
 OBSERVATION_TOPICS = (topics.PEDESTRIANS, topics.BOXES, topics.ODOM, topics.GOAL_POSE)
 IMAGE_TOPICS = (topics.CAMERA_SEMANTIC, topics.BEV_SEMANTIC)
 ACK_TIMEOUT_S = 5.0
+
+
+def relative(topic: str) -> str:
+    """The contract name without its leading '/': resolved in the node's namespace, so
+    ``-r __ns:=/a`` puts a simulator's topics under /a (the root namespace: the contract's)."""
+    return topic.lstrip('/')
 
 
 def parse_env(value: str) -> int | str:
@@ -107,14 +115,14 @@ class SimNode(Node):
         except (ValueError, TypeError, OSError, KeyError) as err:
             raise SystemExit(f'sim: {err}') from None
 
-        self.pubs = {t.name: self.create_publisher(RclpyBackend.message_class(t.type), t.name,
-                                                   self.publisher_qos(t.name))
+        self.pubs = {t.name: self.create_publisher(RclpyBackend.message_class(t.type),
+                                                   relative(t.name), self.publisher_qos(t.name))
                      for t in topics.CONTRACT
                      if t.name not in (topics.CMD_VEL, topics.PREDICTION)
                      and (images or t.name not in IMAGE_TOPICS)}
         cmd_type = 'geometry_msgs/msg/TwistStamped' if self.cmd_stamped else \
             'geometry_msgs/msg/Twist'
-        self.create_subscription(RclpyBackend.message_class(cmd_type), topics.CMD_VEL,
+        self.create_subscription(RclpyBackend.message_class(cmd_type), relative(topics.CMD_VEL),
                                  self.on_command, qos_for(topics.CMD_VEL))
         self.create_service(Trigger, '~/reset', self.on_reset)
         self.wait_topics = [t for t in (*OBSERVATION_TOPICS, *IMAGE_TOPICS) if t in self.pubs]

@@ -13,7 +13,8 @@ than ``input_timeout`` s ago (or never), it publishes a zero velocity and says s
 inputs are back. Ages are measured in wall time, so a stalled ``/clock`` cannot hide a stall.
 A ``std_msgs/String`` on ``checkpoint_topic`` naming a model file makes the node load it in
 a background thread and switch to it when loaded (a bad file is reported, the old model
-stays). It never imports the simulator.
+stays). Topic names are relative to the node's namespace (``-r __ns:=/a``; the checkpoint
+topic stays absolute: one trainer serves all). It never imports the simulator.
 """
 
 from __future__ import annotations
@@ -93,20 +94,23 @@ class PolicyNode(Node):
         self.dt_ns = round(self.policy.config.dt * 1e9)
 
         twist = 'geometry_msgs/msg/TwistStamped' if self.cmd_stamped else 'geometry_msgs/msg/Twist'
-        self.cmd_pub = self.create_publisher(RclpyBackend.message_class(twist), topics.CMD_VEL,
+        self.cmd_pub = self.create_publisher(RclpyBackend.message_class(twist),
+                                             relative(topics.CMD_VEL),
                                              qos_for(topics.CMD_VEL))
         self.prediction_pub = self.create_publisher(
             RclpyBackend.message_class(topics.BY_NAME[topics.PREDICTION].type),
-            topics.PREDICTION, qos_for(topics.PREDICTION))
+            relative(topics.PREDICTION), qos_for(topics.PREDICTION))
         self.sync = FrameSync(KEEP_STAMPS)
         self.received = dict.fromkeys(SENSOR_INPUTS, -np.inf)  # monotonic receive times
         for name in SENSOR_INPUTS:
             self.create_subscription(RclpyBackend.message_class(topics.BY_NAME[name].type),
-                                     name, lambda msg, name=name: self.on_input(name, msg),
+                                     relative(name),
+                                     lambda msg, name=name: self.on_input(name, msg),
                                      input_qos(name, reliable))
         self.goal = None
         self.create_subscription(RclpyBackend.message_class(topics.BY_NAME[topics.GOAL_POSE].type),
-                                 topics.GOAL_POSE, self.on_goal, qos_for(topics.GOAL_POSE))
+                                 relative(topics.GOAL_POSE), self.on_goal,
+                                 qos_for(topics.GOAL_POSE))
         self.create_subscription(RclpyBackend.message_class('std_msgs/msg/String'),
                                  checkpoint_topic, self.on_checkpoint, CHECKPOINT_QOS)
         self.last_stamp: int | None = None  # stamp of the last observation decided on
@@ -234,7 +238,7 @@ class PolicyNode(Node):
         """Watchdog, and the timer mode's decision."""
         matched = self.cmd_pub.get_subscription_count()
         if matched != self.cmd_matched:
-            self.get_logger().info(f'{topics.CMD_VEL}: {matched} subscriber(s)')
+            self.get_logger().info(f'{self.cmd_pub.topic_name}: {matched} subscriber(s)')
             self.cmd_matched = matched
         stale = self.stale_inputs()
         if stale:
@@ -251,6 +255,12 @@ class PolicyNode(Node):
             self.stalled = False
         if self.mode == 'timer':
             self.decide()
+
+
+def relative(topic: str) -> str:
+    """The contract name without its leading '/': resolved in the node's namespace, so
+    ``-r __ns:=/a`` serves the simulator of namespace /a."""
+    return topic.lstrip('/')
 
 
 def input_qos(topic: str, reliable: bool) -> QoSProfile:

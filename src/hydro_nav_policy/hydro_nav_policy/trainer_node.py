@@ -58,7 +58,7 @@ class Stream:
         self.observer = observer
         self.goal = None
         self.steps: dict[int, int] = {}  # stamp -> step index (0 = reset) from /sim/step
-        self.last_observed: int | None = None
+        self.transitions = 0
 
     def observe_ready(self) -> list[Transition]:
         """Build the observations whose sensor set and step signal are both in."""
@@ -189,6 +189,7 @@ class TrainerNode(Node):
             self.get_logger().warning(f'input skipped: {err}', throttle_duration_sec=1.0)
             return
         for transition in transitions:
+            stream.transitions += 1
             self.add(transition)
 
     def add(self, t: Transition) -> None:
@@ -229,8 +230,9 @@ class TrainerNode(Node):
             if path is not None:
                 self.announce_pub.publish(
                     RclpyBackend.message_class('std_msgs/msg/String')(data=str(path)))
+                by_ns = {ns or '/': s.transitions for ns, s in self.streams.items()}
                 self.get_logger().info(f'checkpoint {self.saved} ({self.updates} gradient '
-                                       f'steps, {self.added} transitions): {path}')
+                                       f'steps, {self.added} transitions {by_ns}): {path}')
 
     def destroy_node(self) -> None:
         with self.wake:
