@@ -148,3 +148,15 @@ def test_the_robot_profile_drives_the_policy_from_remapped_topics(nodes, python,
                         '--set', f'model={model}')
     wait_for_text(nodes, stack, 'first decision')
     assert sim.poll() is None
+
+
+def test_the_realtime_launch_file_closes_the_loop(nodes, python, tmp_path, model):
+    nodes.env['HYDRO_RUN_DIR'] = str(tmp_path)
+    stack = nodes.start(python, LAUNCH, str(REPO / 'config' / 'launch' / 'sim_policy.yaml'),
+                        '--set', f'model={model}', '--set', 'seed=4', '--until', 'sim',
+                        '--ros-args',
+                        *SIM_SCENARIO, '-p', 'real_time_factor:=4.0', '-p', 'episodes:=1')
+    assert stack.wait(timeout=90) == 0, nodes.output(stack)
+    out = nodes.output(stack)
+    assert 'graph connected after' in out and 'first decision' in out
+    assert ']: episode 0 ended: ' in out and '[launch] sim finished with 0' in out
