@@ -44,6 +44,7 @@ from hydro_nav_policy.model_io import load_model, save_model
 from hydro_nav_policy.policy_node import CHECKPOINT_QOS, input_qos
 
 CHECKPOINT = 'checkpoint'
+STEP_MEMORY = 256  # /sim/step signals kept waiting for their observation
 #: sidecar keys save_model writes itself
 OWN_KEYS = ('format', 'algorithm', 'observation_space', 'action_space', 'num_timesteps',
             'versions')
@@ -179,6 +180,8 @@ class TrainerNode(Node):
     def on_step(self, stream: Stream, msg: object) -> None:
         signal = convert.step_from_msg(msg)
         stream.steps[signal.stamp_ns] = signal.step
+        while len(stream.steps) > STEP_MEMORY:  # steps whose sensor set never completed
+            del stream.steps[min(stream.steps)]
         self.guarded(stream, lambda: stream.aligner.add_signal(signal) + stream.observe_ready())
 
     def guarded(self, stream: Stream, produce) -> None:
