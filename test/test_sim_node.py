@@ -49,6 +49,9 @@ def test_bad_parameters_fail_at_start_naming_them(nodes):
     unstamped = nodes.start(*sim_args('-p', 'timing:=lockstep'))
     assert unstamped.wait(timeout=30) == 1
     assert 'lockstep needs cmd_stamped:=true' in nodes.output(unstamped)
+    typed = nodes.start(*sim_args('-p', 'seed:=1.5'))
+    assert typed.wait(timeout=30) == 1
+    assert 'parameter seed:' in nodes.output(typed) and 'Traceback' not in nodes.output(typed)
     world = nodes.start(*sim_args('-p', 'path_type:=ZIGZAG'))
     assert world.wait(timeout=30) == 1
     assert 'ZIGZAG' in nodes.output(world)

@@ -36,6 +36,7 @@ import yaml
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
+from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_srvs.srv import Trigger
@@ -75,7 +76,8 @@ class SimNode(Node):
     def __init__(self, **node_kwargs: object) -> None:
         super().__init__('sim', **node_kwargs)
         p = self._declare
-        env = parse_env(p('env', '1', 'road world 1, 2, 3, open, or an ETH/UCY file'))
+        env = parse_env(str(p('env', '1', 'road world 1, 2, 3, open, or an ETH/UCY file',
+                              dynamic=True)))
         path_type = p('path_type', 'SI', 'SI, USI, RAB, LANE, EOA, circle, square, ethucy')
         density = p('density', 1.0, 'rho per m^2 (open space: pedestrian count), [0, 1000]')
         self.seed = p('seed', 0, 'seed of episode 0; episode k uses seed + k, >= 0')
@@ -144,12 +146,17 @@ class SimNode(Node):
 
     # -- parameters ------------------------------------------------------------------------
 
-    def _declare(self, name: str, default: object, description: str) -> object:
-        """Declare a parameter; a float one also accepts an integer value (density:=1)."""
+    def _declare(self, name: str, default: object, description: str,
+                 dynamic: bool = False) -> object:
+        """Declare a parameter; a float one also accepts an integer value (density:=1), a
+        ``dynamic`` one any type; a value of the wrong type fails naming the parameter."""
         is_float = isinstance(default, float)
-        value = self.declare_parameter(
-            name, default,
-            ParameterDescriptor(description=description, dynamic_typing=is_float)).value
+        try:
+            value = self.declare_parameter(
+                name, default, ParameterDescriptor(description=description,
+                                                   dynamic_typing=is_float or dynamic)).value
+        except InvalidParameterTypeException as err:
+            raise SystemExit(f'sim: parameter {name}: {err} ({description})') from None
         if is_float:
             self._check(isinstance(value, int | float) and not isinstance(value, bool),
                         f'{name} must be a number, got {value!r}')

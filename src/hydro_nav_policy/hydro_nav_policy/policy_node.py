@@ -27,6 +27,7 @@ import numpy as np
 import torch as th
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
@@ -128,11 +129,15 @@ class PolicyNode(Node):
     # -- parameters ------------------------------------------------------------------------
 
     def _declare(self, name: str, default: object, description: str) -> object:
-        """Declare a parameter; a float one also accepts an integer value."""
+        """Declare a parameter; a float one also accepts an integer value; a value of the
+        wrong type fails naming the parameter."""
         is_float = isinstance(default, float)
-        value = self.declare_parameter(
-            name, default,
-            ParameterDescriptor(description=description, dynamic_typing=is_float)).value
+        try:
+            value = self.declare_parameter(
+                name, default,
+                ParameterDescriptor(description=description, dynamic_typing=is_float)).value
+        except InvalidParameterTypeException as err:
+            raise SystemExit(f'policy: parameter {name}: {err} ({description})') from None
         if is_float:
             self._check(isinstance(value, int | float) and not isinstance(value, bool),
                         f'{name} must be a number, got {value!r}')

@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 import torch as th
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.node import Node
 from stable_baselines3.common.logger import configure
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
@@ -138,8 +139,12 @@ class TrainerNode(Node):
     # -- parameters ------------------------------------------------------------------------
 
     def _declare(self, name: str, default: object, description: str) -> object:
-        return self.declare_parameter(name, default,
-                                      ParameterDescriptor(description=description)).value
+        """Declare a parameter; a value of the wrong type fails naming it."""
+        try:
+            return self.declare_parameter(name, default,
+                                          ParameterDescriptor(description=description)).value
+        except InvalidParameterTypeException as err:
+            raise SystemExit(f'trainer: parameter {name}: {err} ({description})') from None
 
     @staticmethod
     def _check(ok: bool, message: str) -> None:
