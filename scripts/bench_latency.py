@@ -197,6 +197,8 @@ def main() -> int:
     parser.add_argument('--path-type', default='circle')
     parser.add_argument('--density', type=float, default=12.0)
     parser.add_argument('--seed', type=int, default=0)
+    parser.add_argument('--pedestrian-range', type=float, default=0.0,
+                        help='publish only the pedestrians within this many m (0 = everyone)')
     parser.add_argument('--rate', type=float, default=10.0, help='control rate, Hz')
     parser.add_argument('--samples', type=int, default=300)
     parser.add_argument('--warmup', type=int, default=20)
@@ -208,12 +210,14 @@ def main() -> int:
     env = int(args.env) if args.env.isdigit() else args.env
     scenario, density = scenario_for(env, args.path_type, args.density, 0.1, args.seed)
     session = SimSession(scenario, SimConfig(dt=0.1, density=density), RewardConfig(),
-                         SemanticSensors(scenario, SensorsConfig.load()))
+                         SemanticSensors(scenario, SensorsConfig.load()),
+                         pedestrian_range=args.pedestrian_range or None)
     snaps = [session.reset(args.seed)]
     for _ in range(49):
         snaps.append(session.step(np.array([0.5, 0.0, 0.1])))
     scenario_args = ['-p', f'env:={args.env}', '-p', f'path_type:={args.path_type}',
-                     '-p', f'density:={args.density}']
+                     '-p', f'density:={args.density}',
+                     '-p', f'pedestrian_range:={args.pedestrian_range}']
     policy_cmd = [shutil.which('policy_node') or 'policy_node', '--ros-args',
                   '-p', f'model:={model}', '-p', 'cmd_stamped:=true', '-p', 'mode:=event']
     lockstep_policy = [*policy_cmd, '-p', 'reliable_inputs:=true']

@@ -91,6 +91,8 @@ class SimNode(Node):
         self.resend_period = p('resend_period', 1.0,
                                'lockstep: republish an unanswered observation after (s), > 0')
         images = p('publish_images', True, 'render and publish the semantic images')
+        ped_range = p('pedestrian_range', 0.0, 'publish only the pedestrians within this many '
+                      'm of the agent (a tracker\'s range), 0 = everyone')
         self.episodes = p('episodes', 0, 'episodes to run before exiting, 0 = forever')
         self.cmd_stamped = p('cmd_stamped', False, '/cmd_vel is TwistStamped (else Twist)')
         self.wait_subscribers = p('wait_subscribers', 1,
@@ -105,6 +107,7 @@ class SimNode(Node):
         self._check(self.resend_period > 0.0, 'resend_period must be > 0')
         self._check(self.episodes >= 0, 'episodes must be >= 0')
         self._check(self.seed >= 0, 'seed must be >= 0')
+        self._check(ped_range >= 0.0, 'pedestrian_range must be >= 0 (0 = everyone)')
         self._check(self.timing != 'lockstep' or self.cmd_stamped,
                     'lockstep needs cmd_stamped:=true (a command names the observation it '
                     'answers by its stamp)')
@@ -113,7 +116,8 @@ class SimNode(Node):
             sim_config = SimConfig(dt=dt, mode=mode, react_to_agent=react, density=spawn_density)
             sensors = SemanticSensors(scenario, SensorsConfig.load()) if images else None
             reward = load_reward(env_config or None)
-            self.session = SimSession(scenario, sim_config, reward, sensors, RobotParams.load())
+            self.session = SimSession(scenario, sim_config, reward, sensors, RobotParams.load(),
+                                      ped_range or None)
         except (ValueError, TypeError, OSError, KeyError) as err:
             raise SystemExit(f'sim: {err}') from None
 

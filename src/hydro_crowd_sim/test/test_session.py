@@ -87,3 +87,16 @@ def test_commands_at_the_limits_pass():
     for cmd in ([p.max_forward_speed, p.max_lateral_speed, p.max_yaw_rate],
                 [-p.max_backward_speed, -p.max_lateral_speed, -p.max_yaw_rate], [0, 0, 0]):
         assert command_violation(np.array(cmd, dtype=float), p) is None
+
+
+def test_pedestrian_range_reports_only_the_near_pedestrians():
+    scenario, density = scenario_for(1, 'SI', 1.0, 0.1, 3)
+    near = SimSession(scenario, SimConfig(dt=0.1, density=density), RewardConfig(),
+                      pedestrian_range=6.0)
+    everyone = session()
+    a, b = near.reset(3), everyone.reset(3)
+    dist = np.hypot(*(b.pedestrians.position - b.odometry.position).T)
+    assert 0 < len(a.pedestrians) == int(np.sum(dist <= 6.0)) < len(b.pedestrians)
+    np.testing.assert_array_equal(a.pedestrians.track_id, b.pedestrians.track_id[dist <= 6.0])
+    with pytest.raises(ValueError, match='pedestrian_range'):
+        SimSession(scenario, SimConfig(), RewardConfig(), pedestrian_range=0.0)

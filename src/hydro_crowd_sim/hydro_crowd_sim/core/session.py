@@ -3,8 +3,10 @@
 A ``SimSession`` owns a ``Simulator`` and (optionally) its semantic sensors; ``reset(seed)``
 and ``step(command)`` return a ``Snapshot``: the contract's frames of the new state (stamped
 with the sim time, monotonic across episodes) and the ``/sim/step`` signal of the step, whose
-reward is Eq. 2 (``core.reward.step_reward``). Stepping, reward and outcome follow the
-Gymnasium env's ``step`` exactly, so a lockstep run over ROS reproduces an in-process episode.
+reward is Eq. 2 (``core.reward.step_reward``); ``pedestrian_range`` limits the reported
+pedestrians to those near the agent (a tracker's range; the images show everyone). Stepping,
+reward and outcome follow the Gymnasium env's ``step`` exactly, so a lockstep run over ROS
+reproduces an in-process episode.
 """
 
 from __future__ import annotations
@@ -97,8 +99,13 @@ class SimSession:
 
     def __init__(self, scenario: Scenario, sim_config: SimConfig, reward: RewardConfig,
                  sensors: SemanticSensors | None = None,
-                 robot_params: RobotParams | None = None) -> None:
+                 robot_params: RobotParams | None = None,
+                 pedestrian_range: float | None = None) -> None:
+        if pedestrian_range is not None and not pedestrian_range > 0:
+            raise ValueError(f'pedestrian_range: must be > 0 m (or None: everyone), got '
+                             f'{pedestrian_range}')
         self.sim = Simulator(scenario, sim_config, robot_params=robot_params)
+        self.pedestrian_range = pedestrian_range
         self.reward_config = reward
         self.sensors = sensors
         self.episode = -1
@@ -135,6 +142,18 @@ class SimSession:
                              before, after)
         return self._snapshot(reward, outcome_of(result), result.terminated, result.truncated)
 
+    def _pedestrians(self, stamp: int) -> PedestrianSet:
+        """The active pedestrians, within ``pedestrian_range`` of the agent when set (what a
+        tracker of that range reports)."""
+        peds = pedestrian_set(self.sim, stamp)
+        if self.pedestrian_range is None:
+            return peds
+        near = np.hypot(*(peds.position - self.sim.agent.data.position).T) <= \
+            self.pedestrian_range
+        return PedestrianSet(stamp_ns=stamp, track_id=peds.track_id[near],
+                             position=peds.position[near], yaw=peds.yaw[near],
+                             box=peds.box[near])
+
     def _snapshot(self, reward: float, outcome: Outcome, terminated: bool,
                   truncated: bool) -> Snapshot:
         sim = self.sim
@@ -148,6 +167,6 @@ class SimSession:
             bev = SemanticImage(stamp, bev_labels, frames.BEV)
         signal = StepSignal(episode=self.episode, step=sim.steps, stamp_ns=stamp, reward=reward,
                             terminated=terminated, truncated=truncated, outcome=outcome)
-        return Snapshot(signal=signal, pedestrians=pedestrian_set(sim, stamp),
+        return Snapshot(signal=signal, pedestrians=self._pedestrians(stamp),
                         odometry=agent_odometry(sim, stamp), goal=goal_pose(sim, stamp),
                         fpv=fpv, bev=bev)
