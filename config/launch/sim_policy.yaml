@@ -7,7 +7,10 @@ description: >
 nodes:
   - name: sim
     cmd: [sim_node]
-    ros_args: [-p, timing:=realtime, -p, "seed:=${seed}", -p, real_time_factor:=1.0]
+    # pedestrian_range: only the pedestrians a 15 m tracker reports (a road world has
+    # hundreds; converting them all to messages costs ~0.2 s a step on 2 cores)
+    ros_args: [-p, timing:=realtime, -p, "seed:=${seed}", -p, real_time_factor:=1.0,
+               -p, pedestrian_range:=15.0]
   - name: policy
     cmd: [policy_node]
     ros_args: [-p, "model:=${model}", -p, mode:=event]

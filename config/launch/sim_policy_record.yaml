@@ -16,9 +16,11 @@ nodes:
                -p, reliable_inputs:=true]
   - name: sim
     cmd: [sim_node]
+    # pedestrian_range: only the pedestrians within 15 m go on the topics (and into the
+    # bag's clearance metrics: the nearest pedestrian is what they measure)
     ros_args: [-p, timing:=lockstep, -p, cmd_stamped:=true, -p, "seed:=${seed}",
                -p, "episodes:=${episodes}", -p, wait_subscribers:=2,
-               -p, wait_step_subscribers:=1]
+               -p, wait_step_subscribers:=1, -p, pedestrian_range:=15.0]
 connected:
   - {topic: /sim/step, publishers: 1, subscribers: 1}
   - {topic: /cmd_vel, publishers: 1, subscribers: 2}
