@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 import torch as th
@@ -83,3 +85,14 @@ def test_encoder_paths_relative_to_the_model_folder_are_resolved(model_path):
     assert config.bev_encoder == str(model_path.parent / 'encoders' / 'bev.pt')
     absolute = DeploymentConfig.from_meta(meta, model_path)
     assert absolute.fpv_encoder == meta['env']['fpv_encoder']
+
+
+def test_discrete_actions_map_like_the_env(model_path):
+    meta = read_meta(model_path)
+    config = DeploymentConfig.from_meta(dict(meta, env=dict(meta['env'],
+                                                            action_space='discrete')), 'm')
+    policy = DeployedPolicy(None, config, None, BOX)
+    env = HydroCrowdNavEnv(dataclasses.replace(CONFIG, action_space='discrete'),
+                           encoders=DeployedPolicy.load(model_path, BOX).encoders)
+    for index in (0, 11, config.actions.n_discrete - 1):
+        np.testing.assert_array_equal(policy.command_of(np.int64(index)), env.command_of(index))
