@@ -30,11 +30,10 @@ import numpy as np
 import yaml
 
 from hydro_crowd_sim.core.collision import boxes_from_arrays, first_contact, segments_as_boxes
-from hydro_crowd_sim.core.frames import agent_odometry, pedestrian_set
-from hydro_crowd_sim.core.replay import build_replay_scenario
-from hydro_crowd_sim.core.scenario import PATH_TYPES, Scenario, build_scenario
+from hydro_crowd_sim.core.scenario import PATH_TYPES
 from hydro_crowd_sim.core.sensors import SemanticSensors
 from hydro_crowd_sim.core.sensors_config import SensorsConfig
+from hydro_crowd_sim.core.session import SimSession, Snapshot, scenario_for
 from hydro_crowd_sim.core.sim import MODES, SimConfig, Simulator
 from hydro_msgs_py.data import Outcome
 from hydro_nav_policy.actions import ActionMap
@@ -43,7 +42,7 @@ from hydro_nav_policy.metrics import EpisodeTrace
 from hydro_nav_policy.observation import SensorEncoders, build_observation, load_sensor_encoders
 from hydro_nav_policy.perception import perception_from_frames
 from hydro_nav_policy.regularization import HydroRegConfig
-from hydro_nav_policy.reward import RewardConfig, step_reward
+from hydro_nav_policy.reward import RewardConfig
 from hydro_nav_policy.splits import SPLIT_NAMES, ScenarioSpec, split
 
 OBS_KEY = 'obs'
@@ -161,11 +160,10 @@ class HydroCrowdNavEnv(gym.Env):
         self.specs = (split(self.config.scenario_set, self.config.per_cell)
                       if self.config.scenario_set else None)
         self._next_spec = 0
-        self._scenarios: dict[tuple, tuple[Scenario, SemanticSensors]] = {}
-        self.sim: Simulator | None = None
-        self.sensors: SemanticSensors | None = None
+        self._sessions: dict[tuple, SimSession] = {}
+        self.session: SimSession | None = None
         self.spec_now: ScenarioSpec | None = None
-        self._last_images: tuple[np.ndarray, np.ndarray] | None = None
+        self._snapshot: Snapshot | None = None
 
     # -- scenarios -----------------------------------------------------------------------
 
@@ -182,71 +180,59 @@ class HydroCrowdNavEnv(gym.Env):
         return ScenarioSpec('custom', c.env, c.path_type, float(c.density),
                             int(self.np_random.integers(2**31 - 1)))
 
-    def _scenario(self, spec: ScenarioSpec) -> tuple[Scenario, SemanticSensors, float | None]:
-        """The (cached) scenario and sensors of ``spec`` and the density to spawn."""
-        if spec.path_type == 'ethucy':
-            key: tuple = ('ethucy', spec.env, spec.seed)
-            density = None
-        elif spec.env == 'open':
-            key, density = ('open', spec.path_type, int(spec.density)), None
-        else:
-            key, density = (spec.env, spec.path_type), float(spec.density)
-        if key not in self._scenarios:
-            if len(self._scenarios) > 64:
-                self._scenarios.clear()
-            if spec.path_type == 'ethucy':
-                scenario = build_replay_scenario(spec.env, dt=self.config.dt, seed=spec.seed)
-            elif spec.env == 'open':
-                scenario = build_scenario('open', spec.path_type, n_pedestrians=int(spec.density))
-            else:
-                scenario = build_scenario(spec.env, spec.path_type)
-            self._scenarios[key] = (scenario, SemanticSensors(scenario, self.sensors_config))
-        scenario, sensors = self._scenarios[key]
-        return scenario, sensors, density
+    def _session(self, spec: ScenarioSpec) -> SimSession:
+        """The (cached) simulator session of ``spec``'s scenario, built like sim_node's."""
+        replay = spec.path_type == 'ethucy'
+        key = ('ethucy', spec.env, spec.seed) if replay else (spec.env, spec.path_type,
+                                                              float(spec.density))
+        if key not in self._sessions:
+            if len(self._sessions) > 32:
+                self._sessions.clear()
+            c = self.config
+            scenario, density = scenario_for(spec.env, spec.path_type, spec.density, c.dt,
+                                             spec.seed)
+            sim_config = SimConfig(dt=c.dt, mode=c.mode, react_to_agent=c.react_to_agent,
+                                   density=density)
+            self._sessions[key] = SimSession(scenario, sim_config, c.reward,
+                                             SemanticSensors(scenario, self.sensors_config))
+        return self._sessions[key]
+
+    @property
+    def sim(self) -> Simulator | None:
+        """The simulator of the current episode (baselines read it)."""
+        return None if self.session is None else self.session.sim
 
     # -- gymnasium API ----------------------------------------------------------------
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         spec = self._spec_for_reset(options)
-        scenario, sensors, density = self._scenario(spec)
-        c = self.config
-        sim_config = SimConfig(dt=c.dt, mode=c.mode, react_to_agent=c.react_to_agent,
-                               density=density)
-        if self.sim is None or self.sim.scenario is not scenario or self.sim.config != sim_config:
-            self.sim = Simulator(scenario, sim_config)
-            self._walls = segments_as_boxes(scenario.geometry.walls)
-        self.sensors, self.spec_now = sensors, spec
-        self.sim.reset(spec.seed)
+        session = self._session(spec)
+        if session is not self.session:
+            self._walls = segments_as_boxes(session.sim.scenario.geometry.walls)
+        self.session, self.spec_now = session, spec
         self._prev_peds = None
-        self._prev_box = self.sim.agent.data.box.copy()
+        self._prev_box = session.sim.agent.params.rest_box
         self._trace = {'xy': [], 'ped_xy': [], 'ped_half': [], 'rewards': []}
-        obs = self._observe()
+        obs = self._observe(session.reset(spec.seed))
         return obs, {'scenario': spec.cell, 'seed': spec.seed}
 
     def step(self, action):
-        sim = self.sim
-        if sim is None:
+        if self.session is None:
             raise RuntimeError('call reset() before step()')
         command = self.command_of(action)
-        goal = sim.scenario.agent_goal
-        before = float(np.hypot(*(sim.agent.data.position - goal)))
-        self._prev_box = sim.agent.data.box.copy()
-        result = sim.step(command)
-        after = float(np.hypot(*(sim.agent.data.position - goal)))
-        speed = float(np.hypot(*sim.agent.data.velocity))
-        reward = step_reward(self.config.reward, result.collision, result.success, speed,
-                             before, after)
-        self._trace['rewards'].append(reward)
-        obs = self._observe()
-        outcome = self.outcome_of(result)
-        info: dict[str, Any] = {'outcome': outcome.name.lower(), 'collision': result.collision,
-                                'is_success': result.success, 'command': command,
-                                't': result.t, 'scenario': self.spec_now.cell}
-        done = result.terminated or result.truncated
-        if done and self.config.record_trace:
-            info['trace'] = self._episode_trace(outcome)
-        return obs, reward, result.terminated, result.truncated, info
+        self._prev_box = self.sim.agent.data.box.copy()
+        snap = self.session.step(command)
+        signal = snap.signal
+        self._trace['rewards'].append(signal.reward)
+        obs = self._observe(snap)
+        info: dict[str, Any] = {'outcome': signal.outcome.name.lower(),
+                                'is_success': signal.outcome == Outcome.SUCCESS,
+                                'command': command, 't': self.sim.t,
+                                'scenario': self.spec_now.cell}
+        if snap.done and self.config.record_trace:
+            info['trace'] = self._episode_trace(signal.outcome)
+        return obs, signal.reward, signal.terminated, signal.truncated, info
 
     def action_masks(self) -> np.ndarray:
         """Discrete moves whose swept body stays clear of walls and obstacles for
@@ -283,9 +269,9 @@ class HydroCrowdNavEnv(gym.Env):
         """An RGB strip of the current FPV and BEV images (``render_mode='rgb_array'``)."""
         from hydro_msgs_py.classes import colorize
 
-        if self._last_images is None:
+        if self._snapshot is None:
             return None
-        fpv, bev = (colorize(im) for im in self._last_images)
+        fpv, bev = (colorize(im.labels) for im in (self._snapshot.fpv, self._snapshot.bev))
         height = max(fpv.shape[0], bev.shape[0])
         pad = [np.zeros((height - im.shape[0], im.shape[1], 3), np.uint8) for im in (fpv, bev)]
         return np.concatenate([np.concatenate([fpv, pad[0]]), np.concatenate([bev, pad[1]])],
@@ -300,29 +286,17 @@ class HydroCrowdNavEnv(gym.Env):
             return amap.discrete_to_velocity(int(np.asarray(action).reshape(())))
         return amap.box_to_velocity(np.asarray(action, dtype=np.float64).reshape(3))
 
-    @staticmethod
-    def outcome_of(result) -> Outcome:
-        """The contract's outcome code of a StepResult."""
-        if result.collision == 'pedestrian':
-            return Outcome.COLLISION_PEDESTRIAN
-        if result.collision is not None:
-            return Outcome.COLLISION_OTHER
-        if result.success:
-            return Outcome.SUCCESS
-        return Outcome.TIMEOUT if result.timeout else Outcome.RUNNING
-
-    def _observe(self) -> dict[str, np.ndarray]:
-        sim, reg = self.sim, self.config.regularization
-        stamp = sim.steps * round(sim.config.dt * 1e9)
-        peds = pedestrian_set(sim, stamp)
-        odom = agent_odometry(sim, stamp)
-        fpv, bev = self.sensors.render(sim.agent.data, sim.crowd, sim.obstacles)
-        self._last_images = (fpv, bev)
-        obs = build_observation(self.encoders, fpv[None], bev[None], odom.position[None],
-                                np.array([odom.yaw]), odom.velocity[None],
-                                np.array([odom.yaw_rate]), sim.scenario.agent_goal[None])[0]
+    def _observe(self, snap: Snapshot) -> dict[str, np.ndarray]:
+        """Eq. 1's observation and the hydro key, from the contract frames of ``snap``."""
+        reg = self.config.regularization
+        self._snapshot = snap
+        peds, odom = snap.pedestrians, snap.odometry
+        obs = build_observation(self.encoders, snap.fpv.labels[None], snap.bev.labels[None],
+                                odom.position[None], np.array([odom.yaw]),
+                                odom.velocity[None], np.array([odom.yaw_rate]),
+                                snap.goal.position[None])[0]
         perception = perception_from_frames(self._prev_peds, peds, odom, self._prev_box,
-                                            sim.agent.data.box, sim.config.dt,
+                                            self.sim.agent.data.box, self.sim.config.dt,
                                             self.config.perception_range)
         hydro = build_hydro_obs(perception, self.layout, reg.strategy, reg.rotate_sign,
                                 reg.smoothing_length)
