@@ -96,6 +96,13 @@ class ActionMap:
         v = np.clip(np.asarray(velocity, dtype=np.float64), self.low, self.high)
         return 2.0 * (v - self.low) / (self.high - self.low) - 1.0
 
+    def command_of(self, action: Any, action_space: str) -> np.ndarray:
+        """The (3,) body-frame command of one SB3 action of the 'discrete' or 'continuous'
+        action space (what the env and the policy node both execute)."""
+        if action_space == "discrete":
+            return self.discrete_to_velocity(int(np.asarray(action).reshape(())))
+        return self.box_to_velocity(np.asarray(action, dtype=np.float64).reshape(3))
+
     def discrete_to_velocity(self, index: np.ndarray | int) -> np.ndarray:
         """Grid index (...) -> (..., 3) command."""
         idx = np.asarray(index, dtype=np.int64)

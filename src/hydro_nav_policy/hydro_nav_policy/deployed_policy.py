@@ -108,16 +108,20 @@ class ContractObserver:
         """Forget the previous pedestrian frame (a new episode or a gap in the stream)."""
         self._prev = None
 
-    def observe(self, frames: Frames) -> dict[str, np.ndarray]:
-        """The observation of ``frames`` (pedestrian velocities against the previous frame)."""
+    def observe(self, frames: Frames, boxes: tuple[np.ndarray, np.ndarray] | None = None
+                ) -> dict[str, np.ndarray]:
+        """The observation of ``frames`` (pedestrian velocities against the previous frame).
+
+        ``boxes`` = (b, b') of Eq. 4, the agent's box at the previous and this frame, where
+        known (the simulator); else the configured ``agent_box`` for both."""
         o = frames.odometry
         obs = build_observation(self.encoders, frames.fpv.labels[None], frames.bev.labels[None],
                                 o.position[None], np.array([o.yaw]), o.velocity[None],
                                 np.array([o.yaw_rate]), frames.goal.position[None])[0]
         reg = self.config.regularization
-        perception = perception_from_frames(self._prev, frames.pedestrians, o, self.agent_box,
-                                            self.agent_box, self.config.dt,
-                                            self.config.perception_range)
+        box_prev, box = boxes if boxes is not None else (self.agent_box, self.agent_box)
+        perception = perception_from_frames(self._prev, frames.pedestrians, o, box_prev, box,
+                                            self.config.dt, self.config.perception_range)
         hydro = build_hydro_obs(perception, reg.layout, reg.strategy, reg.rotate_sign,
                                 reg.smoothing_length)
         self._prev = frames.pedestrians
@@ -172,10 +176,7 @@ class DeployedPolicy:
 
     def command_of(self, action: np.ndarray) -> np.ndarray:
         """The body-frame command of an SB3 action (the env's ``command_of``)."""
-        amap = self.config.actions
-        if self.config.action_space == 'discrete':
-            return amap.discrete_to_velocity(int(np.asarray(action).reshape(())))
-        return amap.box_to_velocity(np.asarray(action, dtype=np.float64).reshape(3))
+        return self.config.actions.command_of(action, self.config.action_space)
 
     def act(self, frames: Frames) -> PolicyOutput:
         """One decision: observation, action, command (clipped to ``limits``), v_hat."""

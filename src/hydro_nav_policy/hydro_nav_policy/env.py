@@ -37,16 +37,20 @@ from hydro_crowd_sim.core.session import SimSession, Snapshot, scenario_for
 from hydro_crowd_sim.core.sim import MODES, SimConfig, Simulator
 from hydro_msgs_py.data import Outcome
 from hydro_nav_policy.actions import ActionMap
-from hydro_nav_policy.hydro_obs import HYDRO_KEY, build_hydro_obs
+from hydro_nav_policy.deployed_policy import (
+    ACTION_SPACES,
+    OBS_KEY,
+    ContractObserver,
+    DeploymentConfig,
+    Frames,
+)
+from hydro_nav_policy.hydro_obs import HYDRO_KEY
 from hydro_nav_policy.metrics import EpisodeTrace
-from hydro_nav_policy.observation import SensorEncoders, build_observation, load_sensor_encoders
-from hydro_nav_policy.perception import perception_from_frames
+from hydro_nav_policy.observation import SensorEncoders, load_sensor_encoders
 from hydro_nav_policy.regularization import HydroRegConfig
 from hydro_nav_policy.reward import RewardConfig
 from hydro_nav_policy.splits import SPLIT_NAMES, ScenarioSpec, split
 
-OBS_KEY = 'obs'
-ACTION_SPACES = ('discrete', 'continuous')
 CONFIG_DIR = Path(__file__).resolve().parents[3] / 'config'
 
 
@@ -160,6 +164,10 @@ class HydroCrowdNavEnv(gym.Env):
         self.specs = (split(self.config.scenario_set, self.config.per_cell)
                       if self.config.scenario_set else None)
         self._next_spec = 0
+        self.observer = ContractObserver(self.encoders, DeploymentConfig(
+            action_space=self.config.action_space, actions=amap, dt=self.config.dt,
+            perception_range=self.config.perception_range, regularization=reg),
+            agent_box=np.zeros(3))  # the simulator's true boxes are passed to observe()
         self._sessions: dict[tuple, SimSession] = {}
         self.session: SimSession | None = None
         self.spec_now: ScenarioSpec | None = None
@@ -211,7 +219,7 @@ class HydroCrowdNavEnv(gym.Env):
         if session is not self.session:
             self._walls = segments_as_boxes(session.sim.scenario.geometry.walls)
         self.session, self.spec_now = session, spec
-        self._prev_peds = None
+        self.observer.reset_history()
         self._prev_box = session.sim.agent.params.rest_box
         self._trace = {'xy': [], 'ped_xy': [], 'ped_half': [], 'rewards': []}
         obs = self._observe(session.reset(spec.seed))
@@ -281,31 +289,21 @@ class HydroCrowdNavEnv(gym.Env):
 
     def command_of(self, action) -> np.ndarray:
         """The body-frame command of an SB3 action."""
-        amap = self.config.actions
-        if self.config.action_space == 'discrete':
-            return amap.discrete_to_velocity(int(np.asarray(action).reshape(())))
-        return amap.box_to_velocity(np.asarray(action, dtype=np.float64).reshape(3))
+        return self.config.actions.command_of(action, self.config.action_space)
 
     def _observe(self, snap: Snapshot) -> dict[str, np.ndarray]:
-        """Eq. 1's observation and the hydro key, from the contract frames of ``snap``."""
-        reg = self.config.regularization
+        """Eq. 1's observation and the hydro key, from the contract frames of ``snap``, by
+        the policy node's code (``deployed_policy.ContractObserver``)."""
         self._snapshot = snap
-        peds, odom = snap.pedestrians, snap.odometry
-        obs = build_observation(self.encoders, snap.fpv.labels[None], snap.bev.labels[None],
-                                odom.position[None], np.array([odom.yaw]),
-                                odom.velocity[None], np.array([odom.yaw_rate]),
-                                snap.goal.position[None])[0]
-        perception = perception_from_frames(self._prev_peds, peds, odom, self._prev_box,
-                                            self.sim.agent.data.box, self.sim.config.dt,
-                                            self.config.perception_range)
-        hydro = build_hydro_obs(perception, self.layout, reg.strategy, reg.rotate_sign,
-                                reg.smoothing_length)
-        self._prev_peds = peds
+        peds = snap.pedestrians
+        frames = Frames(pedestrians=peds, odometry=snap.odometry, goal=snap.goal,
+                        fpv=snap.fpv, bev=snap.bev)
+        obs = self.observer.observe(frames, (self._prev_box, self.sim.agent.data.box))
         if self.config.record_trace:
-            self._trace['xy'].append(odom.position)
+            self._trace['xy'].append(snap.odometry.position)
             self._trace['ped_xy'].append(peds.position)
             self._trace['ped_half'].append(peds.box[:, 1] / 2.0)
-        return {OBS_KEY: obs, HYDRO_KEY: hydro}
+        return obs
 
     def _episode_trace(self, outcome: Outcome) -> EpisodeTrace:
         t = self._trace
