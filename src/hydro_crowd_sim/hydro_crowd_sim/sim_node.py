@@ -52,17 +52,13 @@ from hydro_msgs_py import convert, topics
 from hydro_msgs_py.backend import RclpyBackend
 from hydro_msgs_py.qos import qos_for
 from hydro_msgs_py.runtime import run_node
+from hydro_msgs_py.topics import relative
 
 TIMINGS = ('realtime', 'lockstep')
 OBSERVATION_TOPICS = (topics.PEDESTRIANS, topics.BOXES, topics.ODOM, topics.GOAL_POSE)
 IMAGE_TOPICS = (topics.CAMERA_SEMANTIC, topics.BEV_SEMANTIC)
 ACK_TIMEOUT_S = 5.0
 
-
-def relative(topic: str) -> str:
-    """The contract name without its leading '/': resolved in the node's namespace, so
-    ``-r __ns:=/a`` puts a simulator's topics under /a (the root namespace: the contract's)."""
-    return topic.lstrip('/')
 
 
 def parse_env(value: str) -> int | str:

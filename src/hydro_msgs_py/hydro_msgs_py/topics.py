@@ -47,3 +47,10 @@ CONTRACT: tuple[TopicSpec, ...] = (
 )
 
 BY_NAME: dict[str, TopicSpec] = {t.name: t for t in CONTRACT}
+
+
+def relative(topic: str) -> str:
+    """The contract name without its leading '/', for creating publishers and subscriptions:
+    resolved in the node's namespace, so ``-r __ns:=/a`` moves a node's topics under /a
+    (in the root namespace they are the contract's names)."""
+    return topic.lstrip('/')

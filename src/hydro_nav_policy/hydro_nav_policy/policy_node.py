@@ -36,6 +36,7 @@ from hydro_msgs_py.backend import RclpyBackend
 from hydro_msgs_py.data import VelocityCommand
 from hydro_msgs_py.qos import qos_for
 from hydro_msgs_py.runtime import run_node
+from hydro_msgs_py.topics import relative
 from hydro_nav_policy.deployed_policy import DeployedPolicy
 from hydro_nav_policy.frame_sync import SENSOR_INPUTS, FrameSync
 
@@ -261,11 +262,6 @@ class PolicyNode(Node):
         if self.mode == 'timer':
             self.decide()
 
-
-def relative(topic: str) -> str:
-    """The contract name without its leading '/': resolved in the node's namespace, so
-    ``-r __ns:=/a`` serves the simulator of namespace /a."""
-    return topic.lstrip('/')
 
 
 def input_qos(topic: str, reliable: bool) -> QoSProfile:
