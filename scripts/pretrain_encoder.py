@@ -165,7 +165,7 @@ def main() -> None:
     ap.add_argument('--look-around', type=float, default=0.8, help='heading bias spread, rad')
     ap.add_argument('--features', type=int, default=64, help='r, features per sensor')
     ap.add_argument('--channels', type=int, nargs='+', default=[16, 32, 32, 32])
-    ap.add_argument('--epochs', type=int, default=12)
+    ap.add_argument('--epochs', type=int, default=20)
     ap.add_argument('--batch', type=int, default=64)
     ap.add_argument('--lr', type=float, default=3e-3)
     ap.add_argument('--weight-power', type=float, default=0.5,
