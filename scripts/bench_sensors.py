@@ -52,7 +52,7 @@ def snapshot_states(sc, density: float, n: int, seed: int) -> list[dict]:
     """``n`` scene states of a walk: agent copy, crowd copy, obstacles and boxes."""
     sim = Simulator(sc, SimConfig(density=density))
     states = []
-    for s in walk_episode(sim, seed, steps=4 * n, every=2, look_around=0.8):
+    for s in walk_episode(sim, seed, steps=4 * n, every=2, look_around=0.8, restart_on_end=True):
         states.append({'agent': s.agent.data.copy(), 'crowd': s.crowd.copy(),
                        'obstacles': s.obstacles,
                        'boxes': scene_boxes(s.crowd, s.obstacles)})  # fmt: skip

@@ -35,17 +35,24 @@ def walk_episode(
     steps: int,
     every: int,
     look_around: float = 0.0,
+    restart_on_end: bool = False,
 ) -> Iterator[Simulator]:
     """Reset ``sim`` from ``seed`` and yield it every ``every`` steps of a ``steps``-step walk
-    along the route (steps whose agent collided are skipped). ``look_around`` (rad) is the
-    spread of a slowly varying heading bias drawn from the episode's seed."""
-    sim.reset(seed)
+    along the route. ``look_around`` (rad) is the spread of a slowly varying heading bias
+    drawn from the episode's seed. By default the walk goes on after a collision (the
+    simulator does not stop the agent) and only the colliding steps are skipped, so an agent
+    that walked into a building keeps rendering from inside it; ``restart_on_end`` instead
+    restarts an ended episode (collision or goal) from a seed derived from ``seed``."""
     rng = np.random.default_rng(seed)
+    sim.reset(seed)
+    restarts = 0
     bias = 0.0
     for k in range(1, steps + 1):
         if look_around > 0 and k % 20 == 1:
             bias = float(rng.uniform(-look_around, look_around))
         result = sim.step(route_command(sim, speed=float(rng.uniform(0.6, 1.4)), yaw_bias=bias))
-        if k % every == 0 and result.collision is None:
+        if restart_on_end and result.terminated:
+            restarts += 1
+            sim.reset(seed + 1_000_003 * restarts)
+        elif k % every == 0 and result.collision is None:
             yield sim
-

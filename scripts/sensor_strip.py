@@ -86,7 +86,7 @@ def main() -> None:
         env, path_type = item.split(':')
         sc = build_scenario(int(env), path_type)
         sim = Simulator(sc, SimConfig(density=args.density))
-        for _ in walk_episode(sim, args.seed, args.steps, args.steps):
+        for _ in walk_episode(sim, args.seed, args.steps, args.steps, restart_on_end=True):
             pass
         sensors = SemanticSensors(sc, cfg)
         fpv, bev = sensors.render(sim.agent.data, sim.crowd, sim.obstacles)
