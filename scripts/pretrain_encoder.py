@@ -61,7 +61,8 @@ def collect(args: argparse.Namespace, cfg: SensorsConfig) -> dict[str, dict[str,
         for ep in range(args.episodes):
             split = 'heldout' if ep == args.episodes - 1 else 'train'
             seed = args.seed * 100_000 + ci * 100 + ep
-            for s in walk_episode(sim, seed, args.steps, args.every, args.look_around):
+            for s in walk_episode(sim, seed, args.steps, args.every, args.look_around,
+                                  restart_on_end=args.restart_episodes):
                 fpv, bev = sensors.render(s.agent.data, s.crowd, s.obstacles)
                 data[split]['fpv'].append(fpv)
                 data[split]['bev'].append(bev)
@@ -163,6 +164,8 @@ def main() -> None:
     ap.add_argument('--steps', type=int, default=300, help='simulator steps per episode')
     ap.add_argument('--every', type=int, default=5, help='render every N steps')
     ap.add_argument('--look-around', type=float, default=0.8, help='heading bias spread, rad')
+    ap.add_argument('--restart-episodes', action='store_true',
+                    help='restart an episode that ended (collision, goal) instead of walking on')
     ap.add_argument('--features', type=int, default=64, help='r, features per sensor')
     ap.add_argument('--channels', type=int, nargs='+', default=[16, 32, 32, 32])
     ap.add_argument('--epochs', type=int, default=20)
