@@ -132,6 +132,7 @@ class SimNode(Node):
         self.snapshot: Snapshot | None = None
         self.command = np.zeros(3)
         self.command_time = -np.inf
+        self.last_rejection: str | None = None
         self.awaiting: int | None = None  # lockstep: stamp of the observation to be answered
         self.published_at = 0.0
         self.finished = 0
@@ -266,10 +267,12 @@ class SimNode(Node):
         except ValueError as err:
             command, reason = None, str(err)
         if reason is not None:
-            self.get_logger().warning(f'/cmd_vel rejected ({reason}): the robot stops',
-                                      throttle_duration_sec=1.0)
+            if reason != self.last_rejection:  # each new reason once, not every message
+                self.get_logger().warning(f'/cmd_vel rejected ({reason}): the robot stops')
+            self.last_rejection = reason
             self.command, self.command_time = np.zeros(3), -np.inf
             return
+        self.last_rejection = None
         if self.timing == 'realtime':
             self.command, self.command_time = command, time.monotonic()
             return
