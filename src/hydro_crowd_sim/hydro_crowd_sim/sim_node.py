@@ -33,10 +33,8 @@ import time
 
 import numpy as np
 import yaml
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
-from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_srvs.srv import Trigger
@@ -51,7 +49,7 @@ from hydro_crowd_sim.core.sim import SimConfig
 from hydro_msgs_py import convert, topics
 from hydro_msgs_py.backend import RclpyBackend
 from hydro_msgs_py.qos import qos_for
-from hydro_msgs_py.runtime import run_node
+from hydro_msgs_py.runtime import check, declare, run_node
 from hydro_msgs_py.topics import relative
 
 TIMINGS = ('realtime', 'lockstep')
@@ -149,25 +147,11 @@ class SimNode(Node):
 
     def _declare(self, name: str, default: object, description: str,
                  dynamic: bool = False) -> object:
-        """Declare a parameter; a float one also accepts an integer value (density:=1), a
-        ``dynamic`` one any type; a value of the wrong type fails naming the parameter."""
-        is_float = isinstance(default, float)
-        try:
-            value = self.declare_parameter(
-                name, default, ParameterDescriptor(description=description,
-                                                   dynamic_typing=is_float or dynamic)).value
-        except InvalidParameterTypeException as err:
-            raise SystemExit(f'sim: parameter {name}: {err} ({description})') from None
-        if is_float:
-            self._check(isinstance(value, int | float) and not isinstance(value, bool),
-                        f'{name} must be a number, got {value!r}')
-            return float(value)
-        return value
+        return declare(self, 'sim', name, default, description, dynamic)
 
     @staticmethod
     def _check(ok: bool, message: str) -> None:
-        if not ok:
-            raise SystemExit(f'sim: {message}')
+        check(ok, 'sim', message)
 
     def publisher_qos(self, topic: str) -> QoSProfile:
         """The contract's QoS; in lockstep the sensor streams are reliable (a reliable writer

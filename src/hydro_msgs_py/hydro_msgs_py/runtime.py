@@ -11,6 +11,8 @@ import sys
 from collections.abc import Callable
 
 import rclpy
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
@@ -43,3 +45,28 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None) -> in
             node.destroy_node()
         rclpy.try_shutdown()
     return code
+
+
+def check(ok: bool, who: str, message: str) -> None:
+    """End the node's start-up with ``who: message`` (exit code 1) unless ``ok``."""
+    if not ok:
+        raise SystemExit(f'{who}: {message}')
+
+
+def declare(node: Node, who: str, name: str, default: object, description: str,
+            dynamic: bool = False) -> object:
+    """Declare a parameter with a descriptor and return its value. A float parameter also
+    accepts an integer value (density:=1), a ``dynamic`` one any type; a value of the wrong
+    type ends the start-up with a message naming the parameter (no traceback)."""
+    is_float = isinstance(default, float)
+    try:
+        value = node.declare_parameter(
+            name, default, ParameterDescriptor(description=description,
+                                               dynamic_typing=is_float or dynamic)).value
+    except InvalidParameterTypeException as err:
+        raise SystemExit(f'{who}: parameter {name}: {err} ({description})') from None
+    if is_float:
+        check(isinstance(value, int | float) and not isinstance(value, bool), who,
+              f'{name} must be a number, got {value!r}')
+        return float(value)
+    return value

@@ -25,9 +25,7 @@ import time
 
 import numpy as np
 import torch as th
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
-from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
@@ -35,7 +33,7 @@ from hydro_msgs_py import convert, topics
 from hydro_msgs_py.backend import RclpyBackend
 from hydro_msgs_py.data import VelocityCommand
 from hydro_msgs_py.qos import qos_for
-from hydro_msgs_py.runtime import run_node
+from hydro_msgs_py.runtime import check, declare, run_node
 from hydro_msgs_py.topics import relative
 from hydro_nav_policy.deployed_policy import DeployedPolicy
 from hydro_nav_policy.frame_sync import SENSOR_INPUTS, FrameSync
@@ -130,25 +128,11 @@ class PolicyNode(Node):
     # -- parameters ------------------------------------------------------------------------
 
     def _declare(self, name: str, default: object, description: str) -> object:
-        """Declare a parameter; a float one also accepts an integer value; a value of the
-        wrong type fails naming the parameter."""
-        is_float = isinstance(default, float)
-        try:
-            value = self.declare_parameter(
-                name, default,
-                ParameterDescriptor(description=description, dynamic_typing=is_float)).value
-        except InvalidParameterTypeException as err:
-            raise SystemExit(f'policy: parameter {name}: {err} ({description})') from None
-        if is_float:
-            self._check(isinstance(value, int | float) and not isinstance(value, bool),
-                        f'{name} must be a number, got {value!r}')
-            return float(value)
-        return value
+        return declare(self, 'policy', name, default, description)
 
     @staticmethod
     def _check(ok: bool, message: str) -> None:
-        if not ok:
-            raise SystemExit(f'policy: {message}')
+        check(ok, 'policy', message)
 
     def load_policy(self, path: str) -> DeployedPolicy:
         return DeployedPolicy.load(path, self.agent_box, self.device, self.limits,
