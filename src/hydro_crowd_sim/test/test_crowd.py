@@ -226,3 +226,27 @@ def test_posture_box_hand_worked():
     assert twist_of(0.0, 0.0, 1.3, 1.3) == pytest.approx(1.0)
     assert twist_of(0.0, -1.3, 0.0, 1.3) == pytest.approx(0.0, abs=1e-12)  # walking backwards
     assert advance_gait(0.0, 1.4, 1.4, 0.5) == pytest.approx(math.pi)  # half a stride
+
+
+
+def _head_on(params):
+    """Two walkers meeting head-on on one line in a 3 m wide corridor, for 20 s: (final x,
+    how far each went to its right at most, the smallest box gap between them)."""
+    c = make_crowd([[-5, 0], [5, 0]], [[50, 0], [-50, 0]], yaw=0.0)
+    c.yaw[1] = math.pi
+    walls = segments_as_boxes(np.array([[[-60, 1.5], [60, 1.5]], [[-60, -1.5], [60, -1.5]]]))
+    right, gap = np.zeros(2), np.inf
+    for _ in range(200):
+        step_crowd(c, params, 0.1, walls)
+        b = body_boxes(c)
+        gap = min(gap, obb_gap(b[0], b[1])[0])
+        right = np.maximum(right, [-c.position[0, 1], c.position[1, 1]])
+    return c.position[:, 0], right, gap
+
+
+def test_opposing_walkers_step_aside_to_pass():
+    x, right, gap = _head_on(P)
+    assert x[0] > 10 and x[1] < -10  # both walked on past each other
+    assert np.all(right > 0.3) and gap > 0.1  # each stepped to its right, with room to spare
+    x, right, gap = _head_on(dataclasses.replace(P, evasion=0.0))  # no side preference
+    assert np.all(right < 0.05) and gap < 0.02  # they squeeze past on the line, touching
