@@ -1,15 +1,18 @@
 #!/usr/bin/env python3
 """Time the README's two commands on a fresh clone of HEAD: from nothing and warm.
 
-Clones the repository into a temporary folder (no .venv, no build), runs the test command
-there (cold: it creates the venv, installs and builds), runs it again (warm), then the main
-job (warm), and writes the wall-clock times to results/command_times.json. pip's download
-cache and the local wheel folders of this machine are used as they are.
+Clones the repository into a temporary folder (no .venv, no build) with the workspace's
+``shared/`` linked beside it (as CI lays it out), runs the test command there in a clean
+environment (no venv, ROS or hydro-nav variables of the calling shell) — cold: it creates
+the venv, installs and builds — runs it again (warm), then the main job (warm), and writes
+the wall-clock times to results/command_times.json. pip's download cache and the local wheel
+folders of this machine are used as they are.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import subprocess
 import sys
 import tempfile
@@ -21,12 +24,24 @@ from results_io import REPO, write_results
 COMMANDS = {'test': 'bash scripts/test.sh', 'main': 'bash scripts/main.sh'}
 
 
+DROPPED_PREFIXES = ('VIRTUAL_ENV', 'AMENT_', 'COLCON_', 'ROS_', 'RMW_', 'HYDRO_', 'PYTHON',
+                    'LD_LIBRARY_PATH', 'CMAKE_PREFIX_PATH', 'OMP_NUM_THREADS')
+
+
+def clean_environment() -> dict[str, str]:
+    """This process's environment without the venv, workspace, ROS and hydro-nav settings."""
+    env = {k: v for k, v in os.environ.items() if not k.startswith(DROPPED_PREFIXES)}
+    env['PATH'] = os.pathsep.join(p for p in env.get('PATH', '').split(os.pathsep)
+                                  if str(REPO) not in p)
+    return env
+
+
 def timed(cmd: str, cwd: Path, log: Path) -> tuple[float, int]:
-    """Run ``cmd`` in ``cwd`` with output to ``log``; (seconds, exit code)."""
+    """Run ``cmd`` in ``cwd`` (clean environment) with output to ``log``; (seconds, code)."""
     start = time.monotonic()
     with log.open('w') as out:
         code = subprocess.run(cmd, shell=True, cwd=cwd, stdout=out, stderr=subprocess.STDOUT,
-                              check=False).returncode
+                              env=clean_environment(), check=False).returncode
     return time.monotonic() - start, code
 
 
@@ -38,6 +53,9 @@ def main() -> int:
     with tempfile.TemporaryDirectory(prefix='hydro-nav-clone-') as tmp:
         clone = Path(tmp) / 'hydro-nav'
         subprocess.run(['git', 'clone', '--quiet', str(REPO), str(clone)], check=True)
+        shared = REPO.parent / 'shared'
+        if shared.is_dir():
+            (Path(tmp) / 'shared').symlink_to(shared)
         for label, name in [('from nothing', 'test'), ('warm', 'test'), ('warm', 'main')]:
             log = Path(tmp) / f'{name}-{label.replace(" ", "_")}.log'
             seconds, code = timed(COMMANDS[name], clone, log)
