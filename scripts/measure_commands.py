@@ -25,6 +25,7 @@ COMMANDS = {'test': 'bash scripts/test.sh', 'main': 'bash scripts/main.sh'}
 
 
 DROPPED_PREFIXES = ('VIRTUAL_ENV', 'AMENT_', 'COLCON_', 'ROS_', 'RMW_', 'HYDRO_', 'PYTHON',
+                    '_ROS_WHEELS',  # the ROS wheels' re-exec marker goes with LD_LIBRARY_PATH
                     'LD_LIBRARY_PATH', 'CMAKE_PREFIX_PATH', 'OMP_NUM_THREADS')
 
 
