@@ -60,9 +60,11 @@ def main() -> int:
         for label, name in [('from nothing', 'test'), ('warm', 'test'), ('warm', 'main')]:
             log = Path(tmp) / f'{name}-{label.replace(" ", "_")}.log'
             seconds, code = timed(COMMANDS[name], clone, log)
-            tail = log.read_text().strip().splitlines()[-1:] or ['']
+            text = log.read_text()
+            tail = text.strip().splitlines()[-1:] or ['']
+            failed = [line for line in text.splitlines() if line.startswith('FAILED ')]
             rows.append({'command': COMMANDS[name], 'state': label, 'wall_s': round(seconds, 1),
-                         'exit_code': code, 'last_line': tail[0]})
+                         'exit_code': code, 'last_line': tail[0], 'failed_tests': failed})
             print(f'{COMMANDS[name]:22s} {label:13s} {seconds:7.1f} s  exit {code}  {tail[0]}')
     write_results(args.out, {'clone': 'git clone of HEAD into a temporary folder'},
                   timings=rows)
