@@ -25,7 +25,6 @@ import argparse  # noqa: E402
 import json  # noqa: E402
 import logging  # noqa: E402
 import platform  # noqa: E402
-import subprocess  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
@@ -36,6 +35,7 @@ from tqdm import tqdm  # noqa: E402
 from hydro_crowd_sim.core.collision import crowd_contacts, segments_as_boxes  # noqa: E402
 from hydro_crowd_sim.core.crowd import CrowdParams, body_boxes, step_crowd  # noqa: E402
 from hydro_crowd_sim.core.state import CrowdData  # noqa: E402
+from hydro_msgs_py.provenance import git_revision  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -104,12 +104,6 @@ def time_pysocialforce(crowd: CrowdData, side: float, dt: float, budget_s: float
     return n / (time.perf_counter() - t0)
 
 
-def git_rev() -> str:
-    try:
-        return subprocess.check_output(['git', 'rev-parse', 'HEAD'], cwd=ROOT, text=True).strip()
-    except (OSError, subprocess.CalledProcessError):
-        return 'unknown'
-
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
@@ -177,7 +171,7 @@ def main() -> None:
 
     result = {
         'command': ' '.join([Path(sys.argv[0]).name, *sys.argv[1:]]),
-        'git_rev': git_rev(),
+        'git_rev': git_revision(),
         'machine': {
             'platform': platform.platform(),
             'processor': platform.processor(),

@@ -15,7 +15,6 @@ import argparse
 import json
 import os
 import platform
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -24,6 +23,7 @@ from statistics import median
 import torch as th
 from tqdm import tqdm
 
+from hydro_msgs_py.provenance import git_revision
 from hydro_nav_policy.algorithms import ALGORITHMS, UPSTREAM
 from hydro_nav_policy.hydro_obs import HydroCombinedExtractor, HydroObsLayout
 from hydro_nav_policy.regularization import HydroRegConfig
@@ -84,13 +84,6 @@ def train_calls(model, name: str, args: argparse.Namespace, calls: int) -> float
             model.train()
     return (time.perf_counter() - t0) / calls
 
-
-def git_revision() -> str:
-    try:
-        return subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True,
-                              text=True, check=True).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
 
 
 def main() -> None:

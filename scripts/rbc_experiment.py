@@ -25,7 +25,6 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-import subprocess
 import sys
 from pathlib import Path
 
@@ -34,6 +33,7 @@ from tqdm import tqdm
 
 from hydro_crowd_sim.core.scenario import PATH_TYPES_ROAD, build_scenario, spawn_crowd
 from hydro_crowd_sim.core.sim import SimConfig, Simulator
+from hydro_msgs_py.provenance import git_revision
 
 ROOT = Path(__file__).resolve().parents[1]
 FIELDS = ['env', 'density', 'repeat', 'path_type', 'seed', 'n_ped', 'n_free', 'n_rigid']
@@ -133,12 +133,6 @@ def plot(rows: list[dict], path: Path) -> None:
     plt.close(fig)
 
 
-def git_rev() -> str:
-    try:
-        return subprocess.check_output(['git', 'rev-parse', 'HEAD'], cwd=ROOT, text=True).strip()
-    except (OSError, subprocess.CalledProcessError):
-        return 'unknown'
-
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
@@ -162,7 +156,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
 
 def main(argv: list[str] | None = None) -> list[dict]:
     args = parse_args(argv)
-    rev = git_rev()  # the code that runs the pairs of this call
+    rev = git_revision()  # the code that runs the pairs of this call
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
     run_cfg = {k: getattr(args, k) for k in RUN_KEYS}

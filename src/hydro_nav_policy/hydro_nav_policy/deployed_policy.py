@@ -25,7 +25,7 @@ import torch as th
 from hydro_msgs_py.data import AgentOdometry, GoalPose, PedestrianSet, SemanticImage
 from hydro_nav_policy.actions import ActionMap
 from hydro_nav_policy.hydro_obs import HYDRO_KEY, build_hydro_obs
-from hydro_nav_policy.model_io import load_model
+from hydro_nav_policy.model_io import beside_model, load_model
 from hydro_nav_policy.observation import SensorEncoders, build_observation, load_sensor_encoders
 from hydro_nav_policy.perception import perception_from_frames
 from hydro_nav_policy.regularization import HydroRegConfig, HydroRegularizer
@@ -78,8 +78,7 @@ class DeploymentConfig:
         folder = Path(source).parent
 
         def encoder(key: str) -> str | None:
-            value = env.get(key)
-            return str(folder / value) if value and not Path(value).is_absolute() else value
+            return beside_model(env.get(key), folder)
 
         try:
             space = env['action_space']

@@ -29,6 +29,14 @@ def sidecar_path(path: Path | str) -> Path:
     return Path(path).with_suffix('.json')
 
 
+def beside_model(value: str | None, model_dir: Path | str) -> str | None:
+    """A path of a sidecar (e.g. a bundled encoder), made absolute against the model's folder
+    when it is relative (how ``training.bundle_encoders`` stores them); None stays None."""
+    if value and not Path(value).is_absolute():
+        return str(Path(model_dir) / value)
+    return value
+
+
 def space_layout(space: gym.Space) -> Any:
     """A JSON description of a (Dict of) Box/Discrete space, for comparing layouts."""
     if isinstance(space, gym.spaces.Dict):

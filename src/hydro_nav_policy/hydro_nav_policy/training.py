@@ -28,7 +28,7 @@ from hydro_msgs_py.provenance import provenance
 from hydro_nav_policy.algorithms import ALGORITHMS
 from hydro_nav_policy.env import ACTION_SPACES, EnvConfig, HydroCrowdNavEnv
 from hydro_nav_policy.feature_extractor import default_encoder_path
-from hydro_nav_policy.model_io import load_model, read_meta, save_model
+from hydro_nav_policy.model_io import beside_model, load_model, read_meta, save_model
 from hydro_nav_policy.regularization import HydroRegConfig, load_regularization_yaml
 
 REPO = Path(__file__).resolve().parents[3]
@@ -179,12 +179,8 @@ def bundle_encoders(env: EnvConfig, out: Path) -> EnvConfig:
 
 def resolve_encoders(env: EnvConfig, model_dir: Path) -> EnvConfig:
     """Encoder paths of a saved run's env config, made absolute against its folder."""
-    paths = {}
-    for key in ('fpv_encoder', 'bev_encoder'):
-        value = getattr(env, key)
-        if value and not Path(value).is_absolute():
-            paths[key] = str(model_dir / value)
-    return replace(env, **paths)
+    return replace(env, **{key: beside_model(getattr(env, key), model_dir)
+                           for key in ('fpv_encoder', 'bev_encoder')})
 
 
 class AtomicCheckpoint(BaseCallback):
