@@ -21,9 +21,11 @@ wall_strength: 20.0       # m/s^2                                     [0, 1000]
 wall_range: 0.2           # m                                         [0.01, 5]
 wall_cutoff: 1.5          # m, centre-to-wall distance                [0.1, 10]
 
-# the agent, when pedestrians react to it (SimConfig.react_to_agent)
-agent_strength: 7.0       # m/s^2                                     [0, 1000]
-agent_range: 0.3          # m                                         [0.01, 5]
+# the agent, when pedestrians react to it (SimConfig.react_to_agent): people give a robot a
+# wider berth than each other (about 1 m of passing distance; with A, B of a person a standing
+# robot at rho 1.5 is walked into within seconds)
+agent_strength: 30.0      # m/s^2                                     [0, 1000]
+agent_range: 0.6          # m                                         [0.01, 5]
 
 # posture (free mode only; the rigid mode locks yaw to heading and box to rest_box)
 shoulder_turn_max: 1.3    # rad, torso turn to pass a close neighbour [0, pi/2]

@@ -246,7 +246,7 @@ def emergency_obstacle(p: dict) -> dict:
         'walk_graph': {'nodes': nodes, 'edges': edges, 'portals': ['h0', 'v3']},
         'agent': {'start': start, 'goal': goal, 'route': route, 'goal_radius': 0.5,
                   'time_limit': r2(round(1.5 * _length([start[:2], *route, goal]) + 10))},
-        'eoa': {'appear_time': [3.0, 15.0], 'route_fraction': [0.25, 0.75],
+        'eoa': {'appear_time': [3.0, 15.0], 'ahead': [4.0, 10.0],
                 'size': [r2(min(0.6 * s, 2.0)), 0.6, 1.0]},
     }
 

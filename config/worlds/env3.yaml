@@ -386,5 +386,5 @@ sites:
       time_limit: 76.0
     eoa:
       appear_time: [3.0, 15.0]
-      route_fraction: [0.25, 0.75]
+      ahead: [4.0, 10.0]
       size: [2.0, 0.6, 1.0]

@@ -12,6 +12,7 @@ from hydro_crowd_sim.core.scenario import (
     closed_crosswalk_walls,
     crossing_allowed,
     obstacles_at,
+    place_eoa,
     start_episode,
 )
 from hydro_crowd_sim.core.traffic import TRAFFIC_STEP
@@ -159,6 +160,9 @@ def test_eoa_obstacle_appears_on_the_route():
         r = sc.agent_route
         d = min(_point_segment(after.center[-1], r[i], r[i + 1]) for i in range(len(r) - 1))
         assert d < 1e-6  # centred on the agent's route
+        # placed from the route start (no agent yet): ``ahead`` metres along it
+        along = np.linalg.norm(after.center[-1] - r[0])
+        assert sc.eoa.ahead[0] - 1e-6 <= along <= sc.eoa.ahead[1] + 1e-6
         # across the route: the agent cannot pass straight through
         probe = obb_overlap(after.center[-1], after.yaw[-1], after.half_extent[-1],
                             after.center[-1], 0.0, np.array([0.01, 0.01]))
@@ -174,3 +178,21 @@ def _point_segment(p, a, b) -> float:
 def test_no_eoa_obstacle_elsewhere(si):
     obs = obstacles_at(start_episode(si, 0), 50.0)
     assert (obs.semantic == CLASS_ID['vehicle']).all()
+
+
+def test_eoa_obstacle_appears_ahead_of_the_agent():
+    """Wherever the agent is when the obstacle appears, it appears ``ahead`` metres in front
+    of it on the route, never on it; near the goal it does not appear at all."""
+    sc = build_scenario(1, 'EOA')
+    ep = start_episode(sc, 3)
+    r = sc.agent_route
+    cum = polyline_arclength(r)
+    for s_agent in (0.0, 7.5, 0.5 * cum[-1]):
+        k = int(np.searchsorted(cum, s_agent, side='right')) - 1
+        pos = r[k] + (s_agent - cum[k]) / (cum[k + 1] - cum[k]) * (r[k + 1] - r[k])
+        placed = place_eoa(ep, pos + np.array([0.2, -0.1]))  # near the route, not on it
+        obs = obstacles_at(placed, placed.eoa_time)
+        assert obs.active[-1]
+        gap = np.linalg.norm(obs.center[-1] - pos)
+        assert gap >= ep.eoa_ahead - 0.5  # about eoa_ahead along a straight stretch
+    assert not np.isfinite(place_eoa(ep, r[-1]).eoa_time)  # at the goal: no obstacle

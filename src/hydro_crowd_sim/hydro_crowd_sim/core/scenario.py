@@ -19,6 +19,7 @@ Public API::
         In place: slots that finished their route (route_index >= route_len), left the
         bounds, or are inactive (among the first n) get a new spawn, route and track id.
     start_episode(scenario, seed) -> Episode       seeded vehicle offsets and EOA appearance
+    place_eoa(episode, position) -> Episode        the EOA obstacle ahead of the agent
     obstacles_at(episode, t) -> DynamicObstacles   vehicles (stop on red) + the EOA obstacle
     crossing_allowed(scenario, t) -> (C,) bool     pedestrian signal per crosswalk (walk phase)
     closed_crosswalk_walls(scenario, t) -> (G, 2, 2) gate segments of crosswalks closed at t
@@ -46,6 +47,7 @@ from .traffic import (
     closed_crosswalk_walls,
     crossing_allowed,
     obstacles_at,
+    place_eoa,
     start_episode,
 )
 from .world import Crosswalk, EoaSpec, LabelMap, PedestrianSpec, WalkGraph, eroded_walkable
@@ -148,6 +150,7 @@ __all__ = [
     'closed_crosswalk_walls',
     'crossing_allowed',
     'obstacles_at',
+    'place_eoa',
     'respawn',
     'spawn_crowd',
     'start_episode',

@@ -133,6 +133,7 @@ class Simulator:
         self._contacts = np.zeros(0, dtype=np.int64)
         self._rng = np.random.default_rng(0)
         self.episode: world.Episode | None = None
+        self._eoa_pending = False  # the EOA obstacle still has to be placed ahead of the agent
 
     @property
     def crowd_contact_keys(self) -> np.ndarray:
@@ -155,6 +156,7 @@ class Simulator:
             crowd = crowd.copy()
         self.crowd = crowd
         self.episode = world.start_episode(sc, seed)
+        self._eoa_pending = self.config.with_agent and np.isfinite(self.episode.eoa_time)
         self.t = 0.0
         self.steps = 0
         self.crowd_contact_total = 0
@@ -190,10 +192,17 @@ class Simulator:
             self.agent.step(np.zeros(3) if command is None else command, dt)
         a1 = self.agent.box_row()
         obs0 = self._obstacle_boxes()
+        obs_was_active = self.obstacles.active
         self.t = (self.steps + 1) * dt
         self.steps += 1
+        if self._eoa_pending and self.t >= self.episode.eoa_time:
+            self._eoa_pending = False  # it appears ahead of wherever the agent is now
+            self.episode = world.place_eoa(self.episode, self.agent.data.position)
         self.obstacles = world.obstacles_at(self.episode, self.t)
         obs1 = self._obstacle_boxes()
+        # a vehicle entering the map (or the EOA obstacle appearing) has no sweep
+        obs_appeared = self.obstacles.active & ~obs_was_active
+        obs0[obs_appeared] = obs1[obs_appeared]
 
         prev = body_boxes(self.crowd)
         was_active = self.crowd.active.copy()

@@ -14,7 +14,7 @@ false``) carry vehicles in from the map edge and out again over a virtual off-ma
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -33,6 +33,8 @@ TRAFFIC_STEP = 0.05  # s, grid of the pre-computed vehicle motion
 OFF_MAP = 25.0  # m of virtual road after the end of an open lane
 ARC_STEP_DEG = 5.0
 START_TRIES = 100  # draws of a lane's vehicle offsets to start clear of crosswalks
+EOA_END_MARGIN = 2.0  # m, the EOA obstacle never blocks the last metres before the goal
+EOA_MIN_AHEAD = 1.5  # m, nor appears closer than this in front of the agent
 
 
 @dataclass(frozen=True, eq=False)
@@ -168,8 +170,9 @@ class Episode:
     scenario: Scenario
     seed: int
     lane_s: tuple[np.ndarray, ...]  # per lane (T, count) arc length of each vehicle's centre
-    eoa_time: float  # s (inf when the scenario has no EOA obstacle)
-    eoa_center: np.ndarray  # (2,)
+    eoa_time: float  # s (inf when the scenario has no EOA obstacle, or it will not appear)
+    eoa_ahead: float  # m along the agent route beyond the agent when the obstacle appears
+    eoa_center: np.ndarray  # (2,), set by ``place_eoa``
     eoa_yaw: float
 
 
@@ -240,15 +243,29 @@ def start_episode(scenario: Scenario, seed: int) -> Episode:
             if not _on_crosswalk(scenario, lane, s0):
                 break
         lane_s.append(_simulate_lane(lane, scenario.signals, s0, horizon))
-    eoa_time, center, yaw = np.inf, np.zeros(2), 0.0
-    if scenario.eoa is not None:
-        eoa_time = float(rng.uniform(*scenario.eoa.appear_time))
-        route = scenario.agent_route
-        cum = polyline_arclength(route)
-        s = rng.uniform(*scenario.eoa.route_fraction) * cum[-1]
-        p, tan = point_at_arclength(route, cum, np.array([s]))
-        center, yaw = p[0], float(np.arctan2(tan[0, 1], tan[0, 0]) + np.pi / 2)
-    return Episode(scenario, int(seed), tuple(lane_s), eoa_time, center, yaw)
+    episode = Episode(scenario, int(seed), tuple(lane_s), np.inf, 0.0, np.zeros(2), 0.0)
+    if scenario.eoa is None:
+        return episode
+    eoa_time = float(rng.uniform(*scenario.eoa.appear_time))
+    ahead = float(rng.uniform(*scenario.eoa.ahead))
+    episode = replace(episode, eoa_time=eoa_time, eoa_ahead=ahead)
+    return place_eoa(episode, scenario.agent_route[0])
+
+
+def place_eoa(episode: Episode, position: np.ndarray) -> Episode:
+    """The episode with its EOA obstacle across the agent route, ``eoa_ahead`` metres beyond
+    the route point nearest ``position`` (the agent's place when the obstacle appears), at
+    most EOA_END_MARGIN before the goal; no obstacle if that leaves less than EOA_MIN_AHEAD
+    in front of the agent (it is past every place the obstacle could block)."""
+    route = episode.scenario.agent_route
+    cum = polyline_arclength(route)
+    s_agent = project_on_polyline(route, cum, np.asarray(position, dtype=np.float64))
+    s = min(s_agent + episode.eoa_ahead, cum[-1] - EOA_END_MARGIN)
+    if s < s_agent + EOA_MIN_AHEAD:
+        return replace(episode, eoa_time=np.inf)
+    p, tan = point_at_arclength(route, cum, np.array([s]))
+    yaw = float(np.arctan2(tan[0, 1], tan[0, 0]) + np.pi / 2)
+    return replace(episode, eoa_center=p[0], eoa_yaw=yaw)
 
 
 def obstacles_at(episode: Episode, t: float) -> DynamicObstacles:

@@ -22,7 +22,7 @@ pedestrian signals and the agent's task. Schema (every key is checked; see
                      portals: [name, ...]}
         agent: {start: [x, y, yaw], goal: [x, y], route: [[x, y], ...], goal_radius: 0.5,
                 time_limit: 60}
-        eoa: {appear_time: [t0, t1], route_fraction: [f0, f1], size: [l, w, h]}  (EOA)
+        eoa: {appear_time: [t0, t1], ahead: [d0, d1], size: [l, w, h]}  (EOA)
 
 S_ped (sidewalk + crosswalk cells not covered by buildings, obstacles or vegetation) is
 measured on a raster at ``resolution`` (default 5 cm): a cell belongs to a shape when its
@@ -145,10 +145,11 @@ class PedestrianSpec:
 
 @dataclass(frozen=True, eq=False)
 class EoaSpec:
-    """The Emergency Obstacle Avoidance obstacle: when and where on the agent route it appears."""
+    """The Emergency Obstacle Avoidance obstacle: when it appears, and how far ahead of the
+    agent on its route."""
 
     appear_time: tuple[float, float]  # s, uniform
-    route_fraction: tuple[float, float]  # of the agent route's length, uniform
+    ahead: tuple[float, float]  # m along the route beyond the agent when it appears, uniform
     size: np.ndarray  # (3,) length (across the route), width (along), height
 
 
@@ -395,13 +396,13 @@ def _clear_sight(label_map: LabelMap, nodes: np.ndarray, jitter: np.ndarray) -> 
 
 
 def parse_eoa(node: Node) -> EoaSpec:
-    node.mapping(['appear_time', 'route_fraction', 'size'])
+    node.mapping(['appear_time', 'ahead', 'size'])
     size = node.get('size', [1.2, 0.6, 1.0]).vector(3)
     if (size <= 0).any():
         raise node.error(f'sizes must be > 0, got {size.tolist()}', 'size')
     return EoaSpec(
         appear_time=node.get('appear_time').interval(0.0),
-        route_fraction=node.get('route_fraction').interval(0.0, 1.0),
+        ahead=node.get('ahead').interval(0.5, 100.0),
         size=size,
     )
 
