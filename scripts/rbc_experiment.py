@@ -54,7 +54,8 @@ def run_pair(scenario, density: float, seed: int, steps: int, dt: float, max_way
     counts = {}
     for mode in ('free', 'rigid'):
         cfg = SimConfig(dt=dt, mode=mode, with_agent=False, react_to_agent=False,
-                        density=density, max_waypoints=max_waypoints)  # fmt: skip
+                        density=density, max_waypoints=max_waypoints,
+                        count_crowd_contacts=True)  # fmt: skip
         sim = Simulator(scenario, cfg)
         sim.reset(seed, crowd=crowd)
         for _ in range(steps):

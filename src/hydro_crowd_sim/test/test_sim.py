@@ -182,7 +182,8 @@ def test_crowd_contacts_are_counted_as_onsets():
     c.desired_speed[:] = 1.0
     c.active[:] = True
     ghost = dataclasses.replace(CrowdParams.load(), ped_strength=0.0, contact_stiffness=0.0)
-    sim = Simulator(sc, SimConfig(with_agent=False, respawn=False), crowd_params=ghost)
+    sim = Simulator(sc, SimConfig(with_agent=False, respawn=False, count_crowd_contacts=True),
+                    crowd_params=ghost)
     sim.reset(0, crowd=c)
     overlapping, onsets = 0, []
     for _ in range(60):
@@ -191,6 +192,9 @@ def test_crowd_contacts_are_counted_as_onsets():
         overlapping += len(sim.crowd_contact_keys) > 0
     assert sum(onsets) == 1 == sim.crowd_contact_total
     assert overlapping > 3
+    off = Simulator(sc, SimConfig(with_agent=False, respawn=False), crowd_params=ghost)
+    off.reset(0, crowd=c)
+    assert sum(off.step().new_crowd_contacts for _ in range(60)) == 0  # off by default
 
 
 def test_bad_config_fails_naming_the_key():

@@ -59,7 +59,7 @@ class SimConfig:
     density: float | None = 1.0  # rho per m^2 of S_ped, [0, 10]; None: scenario's default N
     max_waypoints: int = bounded(8, 2, 64)
     respawn: bool = True  # finished pedestrians get a new route (density held)
-    count_crowd_contacts: bool = True  # pedestrian-pedestrian contact statistics
+    count_crowd_contacts: bool = False  # pedestrian-pedestrian contact statistics (RBC)
 
     def __post_init__(self) -> None:
         check_ranges(self, 'SimConfig.')
