@@ -3,17 +3,34 @@
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 
 def points_in_polygon(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
     """(N,) bool: even-odd rule point-in-polygon test of ``points`` (N, 2) in ``poly`` (V, 2)."""
-    x, y = points[:, 0:1], points[:, 1:2]
-    x1, y1 = poly[:, 0], poly[:, 1]
-    x2, y2 = np.roll(x1, -1), np.roll(y1, -1)
-    crosses = (y1 > y) != (y2 > y)
-    with np.errstate(divide='ignore', invalid='ignore'):
-        xint = x1 + (y - y1) * (x2 - x1) / (y2 - y1)
-    return np.count_nonzero(crosses & (x < xint), axis=1) % 2 == 1
+    return _points_in_polygon(np.ascontiguousarray(points, dtype=np.float64),
+                              np.ascontiguousarray(poly, dtype=np.float64))
+
+
+@njit(cache=True)
+def _points_in_polygon(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
+    """Even-odd rule: count the polygon edges crossed by a ray towards +x (bounding box first)."""
+    n, v = points.shape[0], poly.shape[0]
+    out = np.zeros(n, dtype=np.bool_)
+    x_lo, x_hi = poly[:, 0].min(), poly[:, 0].max()
+    y_lo, y_hi = poly[:, 1].min(), poly[:, 1].max()
+    for i in range(n):
+        x, y = points[i, 0], points[i, 1]
+        if x < x_lo or x > x_hi or y < y_lo or y > y_hi:
+            continue
+        inside = False
+        for k in range(v):
+            x1, y1 = poly[k, 0], poly[k, 1]
+            x2, y2 = poly[(k + 1) % v, 0], poly[(k + 1) % v, 1]
+            if (y1 > y) != (y2 > y) and x < x1 + (y - y1) * (x2 - x1) / (y2 - y1):
+                inside = not inside
+        out[i] = inside
+    return out
 
 
 def polyline_arclength(points: np.ndarray) -> np.ndarray:

@@ -363,21 +363,13 @@ def _renew_one(scenario, crowd, i, rng, t, keep_clear) -> None:
         cand, goals = _open_candidates(scenario, CANDIDATES, rng)
         ok = np.ones(len(cand), bool)
     others = np.nonzero(crowd.active & (np.arange(crowd.n) != i))[0]
-    if len(others):
-        r_o = 0.5 * np.hypot(crowd.box[others, 0], crowd.box[others, 1])
-        d = np.linalg.norm(cand[:, None] - crowd.position[others][None], axis=2)
-        ci, oi = np.nonzero(d <= np.hypot(*half) + r_o[None])  # close enough to test boxes
-        yaw_c = np.zeros(len(cand))
-        hit = obb_overlap(cand[ci], yaw_c[ci], half[None], crowd.position[others[oi]],
-                          crowd.yaw[others[oi]], 0.5 * crowd.box[others[oi], :2])
-        ok[ci[hit]] = False
     if keep_clear is not None and len(keep_clear):
         kc = np.asarray(keep_clear, dtype=np.float64).reshape(-1, 2)
         ok &= (np.linalg.norm(cand[:, None] - kc[None], axis=2) > KEEP_CLEAR_RADIUS).all(1)
     crowd.active[i] = False
-    if not ok.any():
+    k = _first_free(cand, ok, half, crowd, others)
+    if k < 0:
         return
-    k = int(np.argmax(ok))
     pos = cand[k : k + 1]
     if goals is None:
         wps, lens = graph_routes(scenario, pos, rng, k_max)
@@ -396,6 +388,20 @@ def _renew_one(scenario, crowd, i, rng, t, keep_clear) -> None:
     crowd.waypoints[i], crowd.route_len[i], crowd.route_index[i] = wps[0], lens[0], 0
     crowd.track_id[i] = int(crowd.track_id.max()) + 1
     crowd.active[i] = True
+
+
+def _first_free(cand, ok, half, crowd, others) -> int:
+    """Index of the first candidate with ``ok`` where a box ``half`` at yaw 0 overlaps none of
+    the ``others`` pedestrians, or -1 (candidates are tested in order, only until one fits)."""
+    if not len(others):
+        return int(np.argmax(ok)) if ok.any() else -1
+    pos_o = crowd.position[others]
+    reach = np.hypot(*half) + 0.5 * np.hypot(crowd.box[others, 0], crowd.box[others, 1])
+    for k in np.nonzero(ok)[0]:
+        near = np.nonzero(np.hypot(*(pos_o - cand[k]).T) <= reach)[0]  # close enough to test
+        if not len(near) or _fits(cand[k], 0.0, half, crowd, others[near]):
+            return int(k)
+    return -1
 
 
 def _fits(pos, yaw, half, crowd, others) -> bool:

@@ -1,0 +1,35 @@
+"""The 2-D helpers against hand-worked cases and a brute-force reference."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hydro_crowd_sim.core.geometry2d import points_in_polygon
+
+
+def _ray_crossings(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
+    """Reference: the even-odd rule with numpy, one row of edge tests per point."""
+    x, y = points[:, 0:1], points[:, 1:2]
+    x1, y1 = poly[:, 0], poly[:, 1]
+    x2, y2 = np.roll(x1, -1), np.roll(y1, -1)
+    crosses = (y1 > y) != (y2 > y)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        xint = x1 + (y - y1) * (x2 - x1) / (y2 - y1)
+    return np.count_nonzero(crosses & (x < xint), axis=1) % 2 == 1
+
+
+def test_points_in_a_concave_polygon_by_hand():
+    ell = np.array([[0, 0], [2, 0], [2, 1], [1, 1], [1, 2], [0, 2]], dtype=float)  # an L
+    pts = np.array([[0.5, 0.5], [1.5, 0.5], [0.5, 1.5], [1.5, 1.5], [3, 0.5], [-0.1, 1]])
+    assert points_in_polygon(pts, ell).tolist() == [True, True, True, False, False, False]
+    assert points_in_polygon(np.zeros((0, 2)), ell).shape == (0,)
+
+
+def test_points_in_random_polygons_match_the_reference():
+    rng = np.random.default_rng(0)
+    for trial in range(100):
+        poly = rng.uniform(-5, 5, (int(rng.integers(3, 9)), 2))
+        if trial % 3 == 0:
+            poly = np.round(poly)  # horizontal edges and repeated vertices
+        pts = np.round(rng.uniform(-6, 6, (400, 2)), 1)  # points on edges and vertices too
+        assert np.array_equal(points_in_polygon(pts, poly), _ray_crossings(pts, poly)), trial
