@@ -223,3 +223,81 @@ def test_config_yaml(tmp_path):
     bad.write_text("regularisation: {}\n")
     with pytest.raises(ValueError, match="unknown top-level keys"):
         load_regularization_yaml(bad)
+
+
+def _random_hydro(n: int, seed: int = 0) -> th.Tensor:
+    """(n + 1, size) float64 keys of random perceptions (0 to 3 pedestrians, random terms and
+    dt) and one all-zero row (a recurrent batch's padding)."""
+    rng = np.random.default_rng(seed)
+    box = np.array([0.4, 0.6, 1.7])
+    rows = []
+    for _ in range(n):
+        k = int(rng.integers(0, 4))
+        p = Perception(
+            agent_box_prev=box, agent_box=box, agent_velocity=np.zeros(3), agent_yaw_rate=0.0,
+            dt=float(rng.uniform(0.05, 0.5)), ped_position=rng.uniform(-3, 3, (k, 2)),
+            ped_velocity=np.zeros((k, 2)), ped_box=np.tile(box, (k, 1)),
+            ped_rel_yaw=rng.uniform(-3, 3, k), ped_mask=np.ones(k, bool),
+        )
+        h = build_hydro_obs(p, LAYOUT).astype(np.float64)
+        h[LAYOUT.terms] = rng.normal(size=9)
+        rows.append(h)
+    rows.append(np.zeros(LAYOUT.size))
+    return th.tensor(np.stack(rows))
+
+
+def _reference(cfg: HydroRegConfig, command: th.Tensor, h: th.Tensor,
+               valid: th.Tensor | None) -> th.Tensor:
+    """Eq. 11-13 written out with the public per-term functions (per-pedestrian sums)."""
+    switches = [cfg.use_trans, cfg.use_deform, cfg.use_rotate]
+    v_hat = sum(h[:, 3 * i:3 * i + 3] for i in range(3) if switches[i])
+    linear = th.cat([command[:, :2], th.zeros_like(command[:, 2:])], 1)
+    total = cfg.speed_weight * speed_loss(linear, v_hat, valid)
+    if cfg.use_posture:
+        weight = h[:, LAYOUT.w_centrality if cfg.posture_weights == "centrality"
+                   else LAYOUT.w_inverse]
+        total = total + cfg.gamma * posture_loss(command[:, 2], h[:, LAYOUT.dt],
+                                                 h[:, LAYOUT.rel_yaw], weight,
+                                                 cfg.posture_mode, valid)
+    return total
+
+
+@pytest.mark.parametrize("kind", ["command", "box", "probs"])
+@pytest.mark.parametrize("mode", ["abs", "squared", "sum_abs"])
+@pytest.mark.parametrize("masked", [False, True])
+def test_fused_loss_and_gradient_equal_the_equations(kind, mode, masked):
+    am = ActionMap(yaw_rate=(-0.8, 1.2))  # a yaw range off centre
+    h = _random_hydro(11, seed=len(kind) + len(mode))
+    g = th.Generator().manual_seed(1)
+    n = {"command": 3, "box": 3, "probs": am.n_discrete}[kind]
+    x = th.randn(len(h), n, generator=g, dtype=th.float64)
+    if kind == "probs":
+        x = th.softmax(x, -1)
+    x.requires_grad_(True)
+    valid = th.arange(len(h)) < len(h) - 1 if masked else None
+    to_command = {"command": lambda a: a, "box": am.box_to_velocity_torch,
+                  "probs": am.expected_velocity_torch}[kind]
+    for cfg in (replace(CFG, posture_mode=mode, speed_weight=1.7, gamma=0.3),
+                replace(CFG, posture_mode=mode, posture_weights="centrality", use_deform=False),
+                replace(CFG, posture_mode=mode, use_posture=False, use_trans=False),
+                replace(CFG, posture_mode=mode, speed_weight=0.0)):
+        reg = HydroRegularizer(cfg, am)
+        got = reg.losses(x, h, kind, valid)
+        want = _reference(cfg, to_command(x), h, valid)
+        th.testing.assert_close(got, want)
+        (grad_got,) = th.autograd.grad(got, x)
+        (grad_want,) = th.autograd.grad(want, x)
+        th.testing.assert_close(grad_got, grad_want)
+        if masked:
+            assert (grad_got[-1] == 0).all()
+        with th.no_grad():  # TRPO's line search: the value alone
+            th.testing.assert_close(reg.losses(x, h, kind, valid, log=False), want)
+
+
+def test_fused_loss_in_float32_matches_float64():
+    h = _random_hydro(64)
+    a = th.rand(len(h), 3, generator=th.Generator().manual_seed(2), dtype=th.float64) * 2 - 1
+    reg = HydroRegularizer(CFG, ActionMap())
+    obs64, obs32 = {HYDRO_KEY: h}, {HYDRO_KEY: h.float()}
+    th.testing.assert_close(reg.from_box_action(a.float(), obs32).double(),
+                            reg.from_box_action(a, obs64), rtol=1e-5, atol=1e-6)
