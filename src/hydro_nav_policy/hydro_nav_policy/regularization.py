@@ -269,13 +269,13 @@ class HydroRegularizer:
         """(loss, the (2,) means of L_speed and L_posture, d loss / d output or None)."""
         batch = output.shape[0]
         k = self._const(kind, output, 1 if valid is not None else batch)
-        p = th.addmm(k.prep_bias, k.prep, hydro.T)
+        p = th.addmm(k.prep_bias, k.prep, hydro.t())
         if valid is not None:
             keep = valid.to(p.dtype)
             p.mul_(keep)
             inv_n = 1.0 / keep.sum()
         offset, factor, amplitude = p.split_with_sizes((4, 4, 1))
-        d = th.addcmul(offset, k.to_d @ output.T, factor)
+        d = th.addcmul(offset, th.mm(k.to_d, output.t()), factor)
         diff, angle = d.view(-1).split_with_sizes((3 * batch, batch))
         speed = th.dot(diff, diff)
         if self._posture:
@@ -283,7 +283,8 @@ class HydroRegularizer:
                 w, rel = self._per_pedestrian
                 amplitude = hydro[:, w].T if valid is None else hydro[:, w].T * keep
                 angle = th.add(hydro[:, rel].T, angle)
-            signed = amplitude * th.sin(angle)
+            # R (cos, sin) of phi - theta: the signed term s and d s / d (phi - theta)
+            ds_dangle, signed = th.view_as_real(th.polar(amplitude, angle)).unbind(-1)
             slope = signed if self._squared else signed.sign()
             posture = th.sum(slope * signed)  # sum s^2 or sum |s|
         else:
@@ -291,16 +292,15 @@ class HydroRegularizer:
         terms = th.stack((speed, posture)).mul_(k.term_scale)
         if valid is not None:
             terms.mul_(inv_n)
-        loss = terms @ k.weights
+        loss = th.dot(terms, k.weights)
         if not with_grad:
             return loss, terms, None
         if self._posture:  # d posture / d (phi - theta) per sample, into D's last row
-            slope = slope * amplitude
             if self._per_pedestrian is None:
-                th.mul(slope, th.cos(angle), out=d[3:])
+                th.mul(slope, ds_dangle, out=d[3:])
             else:
-                th.sum(slope.mul_(th.cos(angle)), 0, keepdim=True, out=d[3:])
-        grad = d.mul_(factor).T @ k.backward
+                th.sum(slope * ds_dangle, 0, keepdim=True, out=d[3:])
+        grad = th.mm(d.mul_(factor).t(), k.backward)
         return loss, terms, grad if valid is None else grad.mul_(inv_n)
 
     def losses(self, output: th.Tensor, hydro: th.Tensor, kind: str = "command",
@@ -351,7 +351,8 @@ class HydroRegularizer:
         """Record the mean of each term since the last flush to the SB3 logger."""
         if not self._log:
             return
-        speed, posture = th.stack(self._log).mean(0).tolist()
+        log = self._log
+        speed, posture = (log[0] if len(log) == 1 else th.stack(log).mean(0)).tolist()
         self._log.clear()
         logger.record("train/hydro_speed_loss", speed)
         logger.record("train/hydro_posture_loss", posture)
