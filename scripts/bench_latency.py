@@ -1,21 +1,30 @@
 #!/usr/bin/env python3
-"""Closed-loop latency of the policy node against a raw rclpy ping-pong, and lockstep steps/s.
+"""Closed-loop latency of the policy node against rclpy peers, lockstep steps/s, a large crowd.
 
 Latency: this process plays the simulator. At ``--rate`` Hz it publishes one observation (the
-contract's sensor topics, frames of a real ``SimSession`` with the configured image sizes)
-and times until the policy node's TwistStamped ``/cmd_vel`` for that stamp arrives. After each
-answer it sends a ping (a ``sensor_msgs/Image`` of the camera's size) to a plain rclpy echo
-process and times the pong: the same machine, the same moment, the same transport. Reported:
-median and p99 of both, and their ratio (issue 7's target: median <= 2x the ping-pong).
+contract's sensor topics, frames of a real ``SimSession`` with the configured image sizes, the
+pedestrian topics as CDR bytes as ``sim_node`` sends them) and times until the policy node's
+TwistStamped ``/cmd_vel`` for that stamp arrives. Interleaved with each one, on the same
+machine at the same moment over the same transport, two peers (processes of this script):
+
+- ``ping``: a raw rclpy ping-pong of a small message (a TwistStamped, the command's size);
+  issue 7's target is a closed-loop median <= 2x its median;
+- ``observation``: the same five observation messages (same sizes, types and QoS, under
+  ``/bench_echo``) to a node that subscribes as the policy node does and answers a
+  TwistStamped once all five of a stamp are in: the transport floor of the loop, no decoding
+  and no network.
 
 Throughput: ``sim_node`` in lockstep + ``policy_node`` run ``--episodes`` episodes; steps/s
-from the ``/sim/step`` arrival times seen here. Run inside the workspace environment
-(``source scripts/env.sh``); writes ``results/bench_latency.json`` (command, config, git rev).
+from the ``/sim/step`` arrival times seen here. Large crowd: the same pair on ``--crowd-env``
+/ ``--crowd-path`` at ``--crowd-density`` with every pedestrian reported, steps/s over
+``--crowd-steps`` steps. Run inside the workspace environment (``source scripts/env.sh``);
+writes ``results/bench_latency.json`` (command, config, git rev, load average).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import shutil
 import subprocess
@@ -37,28 +46,48 @@ from hydro_crowd_sim.core.sensors import SemanticSensors
 from hydro_crowd_sim.core.sensors_config import SensorsConfig
 from hydro_crowd_sim.core.session import SimSession, scenario_for
 from hydro_crowd_sim.core.sim import SimConfig
-from hydro_msgs_py import convert, topics
+from hydro_msgs_py import cdr, convert, topics
 from hydro_msgs_py.backend import RclpyBackend
 from hydro_msgs_py.qos import qos_for
+from hydro_msgs_py.topics import relative
 
 PING, PONG = '/bench/ping', '/bench/pong'
 PING_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-ECHO = f'''
-import rclpy
-from rclpy.node import Node
-from hydro_msgs_py.backend import RclpyBackend
-from rclpy.qos import QoSProfile, ReliabilityPolicy
-qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-Image = RclpyBackend.message_class('sensor_msgs/msg/Image')
-rclpy.init()
-node = Node('bench_echo')
-pub = node.create_publisher(Image, {PONG!r}, qos)
-node.create_subscription(Image, {PING!r}, pub.publish, qos)
-try:
-    rclpy.spin(node)
-except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-    pass
-'''
+ECHO_NS = 'bench_echo'  # the observation peer's namespace
+OBS_PONG = 'obs_pong'
+STAMPED = 'geometry_msgs/msg/TwistStamped'
+PEERS = ('ping', 'observation')
+
+
+def run_peer(kind: str) -> None:
+    """A peer process: ``ping`` echoes each ping; ``observation`` answers each complete
+    observation (all five sensor topics of a stamp, subscribed as the policy node does)."""
+    from hydro_nav_policy.frame_sync import RAW_KINDS, SENSOR_INPUTS, stamp_of
+
+    rclpy.init()
+    stamped = RclpyBackend.message_class(STAMPED)
+    if kind == 'ping':
+        node = Node('bench_ping')
+        pub = node.create_publisher(stamped, PONG, PING_QOS)
+        node.create_subscription(stamped, PING, pub.publish, PING_QOS)
+    else:
+        node = Node('bench_observation', namespace=ECHO_NS)
+        pub = node.create_publisher(stamped, OBS_PONG, qos_for(topics.CMD_VEL))
+        seen: dict[int, int] = {}
+
+        def on_input(topic: str, msg: object) -> None:
+            stamp = stamp_of(topic, msg)
+            seen[stamp] = seen.get(stamp, 0) + 1
+            if seen[stamp] == len(SENSOR_INPUTS):
+                del seen[stamp]
+                pub.publish(stamped(header=convert.make_header(stamp, '', convert.RCLPY)))
+
+        for name in SENSOR_INPUTS:
+            node.create_subscription(RclpyBackend.message_class(topics.BY_NAME[name].type),
+                                     relative(name), lambda m, n=name: on_input(n, m),
+                                     qos_for(name), raw=name in RAW_KINDS)
+    with contextlib.suppress(KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        rclpy.spin(node)
 
 
 def percentiles(values: list[float]) -> dict[str, float]:
@@ -98,86 +127,124 @@ def stop(proc: subprocess.Popen) -> None:
             proc.wait()
 
 
+SENSOR_TOPICS = (topics.PEDESTRIANS, topics.BOXES, topics.CAMERA_SEMANTIC, topics.BEV_SEMANTIC,
+                 topics.ODOM)
+
+
 class Bench(Node):
     """Publishes observations and pings, times the answers."""
 
     def __init__(self) -> None:
         super().__init__('bench_latency')
-        self.pubs = {t: self.create_publisher(RclpyBackend.message_class(topics.BY_NAME[t].type),
-                                              t, qos_for(t))
-                     for t in (topics.PEDESTRIANS, topics.BOXES, topics.CAMERA_SEMANTIC,
-                               topics.BEV_SEMANTIC, topics.ODOM, topics.GOAL_POSE)}
-        image = RclpyBackend.message_class('sensor_msgs/msg/Image')
-        self.ping = self.create_publisher(image, PING, PING_QOS)
-        self.answers: dict[int, float] = {}
-        self.pong_at: float | None = None
+        stamped = RclpyBackend.message_class(STAMPED)
+
+        def publishers(prefix: str, names: tuple[str, ...]) -> dict[str, object]:
+            return {t: self.create_publisher(RclpyBackend.message_class(topics.BY_NAME[t].type),
+                                             prefix + t, qos_for(t)) for t in names}
+
+        self.pubs = publishers('', (*SENSOR_TOPICS, topics.GOAL_POSE))
+        self.echo_pubs = publishers('/' + ECHO_NS, SENSOR_TOPICS)
+        self.ping = self.create_publisher(stamped, PING, PING_QOS)
+        self.answers: dict[str, dict[int, float]] = {'policy': {}, 'ping': {}, 'observation': {}}
         self.steps: list[float] = []
-        self.create_subscription(RclpyBackend.message_class('geometry_msgs/msg/TwistStamped'),
-                                 topics.CMD_VEL, self.on_command, qos_for(topics.CMD_VEL))
-        self.create_subscription(image, PONG, self.on_pong, PING_QOS)
+        self.crowd_size: int | None = None
+
+        def answer(kind: str):
+            return lambda msg: self.answers[kind].__setitem__(
+                convert.time_to_stamp(msg.header.stamp), time.perf_counter())
+
+        self.create_subscription(stamped, topics.CMD_VEL, answer('policy'),
+                                 qos_for(topics.CMD_VEL))
+        self.create_subscription(stamped, PONG, answer('ping'), PING_QOS)
+        self.create_subscription(stamped, f'/{ECHO_NS}/{OBS_PONG}', answer('observation'),
+                                 qos_for(topics.CMD_VEL))
         self.create_subscription(RclpyBackend.message_class(topics.BY_NAME[topics.SIM_STEP].type),
                                  topics.SIM_STEP, lambda _: self.steps.append(time.perf_counter()),
                                  qos_for(topics.SIM_STEP))
+        self.create_subscription(RclpyBackend.message_class(topics.BY_NAME[topics.PEDESTRIANS].type),
+                                 topics.PEDESTRIANS, self.on_pedestrians,
+                                 qos_for(topics.PEDESTRIANS), raw=True)
 
-    def on_command(self, msg) -> None:
-        self.answers[convert.time_to_stamp(msg.header.stamp)] = time.perf_counter()
+    def on_pedestrians(self, data: bytes) -> None:
+        """The crowd's size, from the simulator's first message of a lockstep run."""
+        if self.crowd_size is None:
+            self.crowd_size = len(cdr.read_pose_array(data)[2])
 
-    def on_pong(self, _msg) -> None:
-        self.pong_at = time.perf_counter()
+    def connected(self) -> bool:
+        """The policy node and both peers are matched."""
+        return (all(p.get_subscription_count() > 0
+                    for p in (*self.pubs.values(), *self.echo_pubs.values(), self.ping))
+                and self.count_publishers(topics.CMD_VEL) > 0
+                and self.count_publishers(PONG) > 0
+                and self.count_publishers(f'/{ECHO_NS}/{OBS_PONG}') > 0)
 
-    def observation_messages(self, snap, stamp: int) -> list[tuple[object, object]]:
-        """(publisher, message) of the sensor topics of ``snap`` restamped with ``stamp``,
-        odometry last (built before the clock starts: the simulator's own cost is not the
-        loop's latency)."""
-        p, peds = self.pubs, replace(snap.pedestrians, stamp_ns=stamp)
-        fpv, bev = replace(snap.fpv, stamp_ns=stamp), replace(snap.bev, stamp_ns=stamp)
-        return [(p[topics.PEDESTRIANS], convert.pedestrians_to_pose_array(peds)),
-                (p[topics.BOXES], convert.pedestrians_to_markers(peds)),
-                (p[topics.CAMERA_SEMANTIC], convert.image_to_msg(fpv)),
-                (p[topics.BEV_SEMANTIC], convert.image_to_msg(bev)),
-                (p[topics.ODOM], convert.odometry_to_msg(replace(snap.odometry, stamp_ns=stamp)))]
+    def observation_messages(self, snap, stamp: int) -> list[object]:
+        """The sensor messages of ``snap`` restamped with ``stamp`` in ``SENSOR_TOPICS``
+        order, odometry last (built before the clock starts: the simulator's own cost is
+        not the loop's latency)."""
+        peds = replace(snap.pedestrians, stamp_ns=stamp)
+        return [convert.pedestrians_to_pose_array_cdr(peds),
+                convert.pedestrians_to_markers_cdr(peds),
+                convert.image_to_msg(replace(snap.fpv, stamp_ns=stamp)),
+                convert.image_to_msg(replace(snap.bev, stamp_ns=stamp)),
+                convert.odometry_to_msg(replace(snap.odometry, stamp_ns=stamp))]
+
+    def round_trip(self, kind: str, send, stamp: int, timeout: float) -> float | None:
+        """Seconds from ``send()`` to the ``kind`` answer stamped ``stamp`` (None: none
+        within ``timeout`` s)."""
+        sent = time.perf_counter()
+        send()
+        if not wait(self, lambda: stamp in self.answers[kind], timeout):
+            return None
+        return self.answers[kind][stamp] - sent
 
     def drop_sensor_publishers(self) -> None:
         """End the latency phase (the lockstep simulator publishes these topics next)."""
-        for pub in self.pubs.values():
+        for pub in (*self.pubs.values(), *self.echo_pubs.values()):
             self.destroy_publisher(pub)
-        self.pubs = {}
+        self.pubs, self.echo_pubs = {}, {}
 
 
 def measure_latency(node: Bench, snaps: list, rate: float, samples: int, warmup: int
-                    ) -> tuple[list[float], list[float], int]:
-    """(policy round trips, ping-pong round trips) in seconds, interleaved one by one, and
-    the number of observations that got no answer within a second (best-effort losses)."""
-    ping_msg = convert.image_to_msg(snaps[0].fpv)
-    policy, pingpong, lost = [], [], 0
+                    ) -> tuple[dict[str, list[float]], int]:
+    """Round trips in seconds of the policy and the two peers, interleaved one by one at
+    ``rate`` Hz, and the number of observations the policy did not answer within a second
+    (best-effort losses)."""
+    times: dict[str, list[float]] = {'policy': [], 'ping': [], 'observation': []}
+    lost = 0
     period = 1.0 / rate
     next_at = time.perf_counter()
     k = 0
     bar = tqdm(total=samples + warmup, desc='latency', unit='obs')
-    while len(policy) < samples:
+    stamped = RclpyBackend.message_class(STAMPED)
+    while len(times['policy']) < samples:
         while time.perf_counter() < next_at:
             rclpy.spin_once(node, timeout_sec=max(0.0, next_at - time.perf_counter()))
         next_at += period
         k += 1
         stamp = k * 1_000_000
         messages = node.observation_messages(snaps[k % len(snaps)], stamp)
-        sent = time.perf_counter()
-        for pub, msg in messages:
-            pub.publish(msg)
-        if not wait(node, lambda s=stamp: s in node.answers, 1.0):
+        ping = stamped(header=convert.make_header(stamp, '', convert.RCLPY))
+
+        def send(pubs: dict[str, object], msgs: list[object] = messages) -> None:
+            for topic, msg in zip(SENSOR_TOPICS, msgs):
+                pubs[topic].publish(msg)
+
+        policy = node.round_trip('policy', lambda: send(node.pubs), stamp, 1.0)
+        if policy is None:
             lost += bar.n >= warmup  # before the first answers: discovery, not a loss
             next_at = time.perf_counter()
             continue
-        node.pong_at = None
-        ping_sent = time.perf_counter()
-        node.ping.publish(ping_msg)
-        spin_until(node, lambda: node.pong_at is not None, 10.0, 'the pong')
+        pong = node.round_trip('ping', lambda m=ping: node.ping.publish(m), stamp, 10.0)
+        echo = node.round_trip('observation', lambda: send(node.echo_pubs), stamp, 10.0)
+        if pong is None or echo is None:
+            raise SystemExit('bench_latency: a peer did not answer within 10 s')
         bar.update()
         if bar.n > warmup:
-            policy.append(node.answers[stamp] - sent)
-            pingpong.append(node.pong_at - ping_sent)
+            for kind, value in (('policy', policy), ('ping', pong), ('observation', echo)):
+                times[kind].append(value)
     bar.close()
-    return policy, pingpong, lost
+    return times, lost
 
 
 def tiny_model_path(folder: Path) -> Path:
@@ -186,6 +253,33 @@ def tiny_model_path(folder: Path) -> Path:
 
     return make_tiny_model(folder, EnvConfig(scenario_set=None, env='open', path_type='circle',
                                              density=12, action_space='continuous'))
+
+
+def lockstep_run(node: Bench, policy_cmd: list[str], scenario: list[str], work: Path,
+                 name: str, episodes: int, steps: int | None) -> dict[str, float]:
+    """``sim_node`` in lockstep + ``policy_node`` for ``episodes`` episodes or, given
+    ``steps``, until that many steps; steps/s from the /sim/step arrivals."""
+    node.steps.clear()
+    node.crowd_size = None
+    procs = [start(policy_cmd, work / f'policy_{name}.log')]
+    sim = start([shutil.which('sim_node') or 'sim_node', '--ros-args', *scenario,
+                 '-p', 'timing:=lockstep', '-p', 'cmd_stamped:=true',
+                 '-p', f'episodes:={episodes}', '-p', 'wait_step_subscribers:=1'],
+                work / f'sim_{name}.log')
+    procs.append(sim)
+    try:
+        if steps is None:
+            spin_until(node, lambda: sim.poll() is not None, 600.0, f'the {name} episodes')
+            if sim.returncode != 0:
+                raise SystemExit(f'bench_latency: sim_node failed, see {work / f"sim_{name}.log"}')
+        else:
+            spin_until(node, lambda: len(node.steps) > steps or sim.poll() is not None, 600.0,
+                       f'{steps} {name} steps')
+    finally:
+        for proc in procs:
+            stop(proc)
+    span = node.steps[-1] - node.steps[0]
+    return {'steps': len(node.steps), 'seconds': span, 'steps_per_s': (len(node.steps) - 1) / span}
 
 
 def main() -> int:
@@ -203,8 +297,17 @@ def main() -> int:
     parser.add_argument('--samples', type=int, default=300)
     parser.add_argument('--warmup', type=int, default=20)
     parser.add_argument('--episodes', type=int, default=3, help='lockstep episodes')
+    parser.add_argument('--crowd-env', default='2', help='large-crowd scenario env')
+    parser.add_argument('--crowd-path', default='SI')
+    parser.add_argument('--crowd-density', type=float, default=1.5)
+    parser.add_argument('--crowd-steps', type=int, default=60,
+                        help='large-crowd lockstep steps (0: skip)')
+    parser.add_argument('--peer', choices=PEERS, help=argparse.SUPPRESS)  # a peer process
     parser.add_argument('--out', type=Path, default=REPO / 'results' / 'bench_latency.json')
     args = parser.parse_args()
+    if args.peer:
+        run_peer(args.peer)
+        return 0
     work = Path(tempfile.mkdtemp(prefix='bench_latency_'))
     model = args.model or tiny_model_path(work / 'model')
     env = int(args.env) if args.env.isdigit() else args.env
@@ -216,60 +319,61 @@ def main() -> int:
     for _ in range(49):
         snaps.append(session.step(np.array([0.5, 0.0, 0.1])))
     scenario_args = ['-p', f'env:={args.env}', '-p', f'path_type:={args.path_type}',
-                     '-p', f'density:={args.density}',
+                     '-p', f'density:={args.density}', '-p', f'seed:={args.seed}',
                      '-p', f'pedestrian_range:={args.pedestrian_range}']
+    crowd_args = ['-p', f'env:={args.crowd_env}', '-p', f'path_type:={args.crowd_path}',
+                  '-p', f'density:={args.crowd_density}', '-p', f'seed:={args.seed}']
     policy_cmd = [shutil.which('policy_node') or 'policy_node', '--ros-args',
                   '-p', f'model:={model}', '-p', 'cmd_stamped:=true', '-p', 'mode:=event']
     lockstep_policy = [*policy_cmd, '-p', 'reliable_inputs:=true']
     rclpy.init()
     node = Bench()
-    procs = []
+    procs = [start([sys.executable, __file__, '--peer', peer], work / f'{peer}.log')
+             for peer in PEERS]
+    crowd = None
     try:
-        procs.append(start([sys.executable, '-c', ECHO], work / 'echo.log'))
         procs.append(start(policy_cmd, work / 'policy.log'))
-        spin_until(node, lambda: all(p.get_subscription_count() > 0 for p in node.pubs.values())
-                   and node.ping.get_subscription_count() > 0
-                   and node.count_publishers(topics.CMD_VEL) > 0
-                   and node.count_publishers(PONG) > 0, 120.0, 'the policy and echo nodes')
+        spin_until(node, node.connected, 120.0, 'the policy node and the peers')
         node.pubs[topics.GOAL_POSE].publish(convert.goal_to_msg(snaps[0].goal))
-        policy, pingpong, lost = measure_latency(node, snaps, args.rate, args.samples,
-                                                 args.warmup)
+        times, lost = measure_latency(node, snaps, args.rate, args.samples, args.warmup)
+        load = os.getloadavg()
         stop(procs.pop())
         node.drop_sensor_publishers()
-        procs.append(start(lockstep_policy, work / 'policy_lockstep.log'))
-        node.steps.clear()
-        sim = start([shutil.which('sim_node') or 'sim_node', '--ros-args', *scenario_args,
-                     '-p', 'timing:=lockstep', '-p', 'cmd_stamped:=true',
-                     '-p', f'seed:={args.seed}', '-p', f'episodes:={args.episodes}',
-                     '-p', 'wait_step_subscribers:=1'], work / 'sim.log')
-        procs.append(sim)
-        spin_until(node, lambda: sim.poll() is not None, 600.0, 'the lockstep episodes')
-        if sim.returncode != 0:
-            raise SystemExit(f'bench_latency: sim_node failed, see {work / "sim.log"}')
+        throughput = lockstep_run(node, lockstep_policy, scenario_args, work, 'lockstep',
+                                  args.episodes, None)
+        if args.crowd_steps:
+            crowd = {**lockstep_run(node, lockstep_policy, crowd_args, work, 'crowd', 0,
+                                    args.crowd_steps), 'pedestrians': node.crowd_size}
     finally:
         for proc in procs:
             stop(proc)
         node.destroy_node()
         rclpy.try_shutdown()
-    lat, ping = percentiles(policy), percentiles(pingpong)
-    span = node.steps[-1] - node.steps[0]
-    throughput = {'steps': len(node.steps), 'seconds': span,
-                  'steps_per_s': (len(node.steps) - 1) / span}
+    stats = {kind: percentiles(values) for kind, values in times.items()}
+    lat, ping, echo = stats['policy'], stats['ping'], stats['observation']
     ratio = lat['median_ms'] / ping['median_ms']
     config = {**vars(args), 'model': str(model), 'out': str(args.out),
               'image_sizes': {'fpv': list(snaps[0].fpv.labels.shape),
                               'bev': list(snaps[0].bev.labels.shape)},
               'pedestrians': len(snaps[0].pedestrians), 'cpu_count': os.cpu_count(),
-              'load_average': os.getloadavg()}
+              'load_average': load, 'load_average_end': os.getloadavg()}
     write_results(args.out, config, closed_loop_latency={**lat, 'unanswered': lost},
-                  ping_pong=ping,
-                  median_ratio=ratio, target_met=bool(ratio <= 2.0), lockstep=throughput)
-    print(f'closed loop  median {lat["median_ms"]:.2f} ms  p99 {lat["p99_ms"]:.2f} ms  '
+                  ping_pong=ping, observation_echo=echo, median_ratio=ratio,
+                  median_ratio_observation_echo=lat['median_ms'] / echo['median_ms'],
+                  target_met=bool(ratio <= 2.0), lockstep=throughput, large_crowd=crowd)
+    print(f'closed loop       median {lat["median_ms"]:.2f} ms  p99 {lat["p99_ms"]:.2f} ms  '
           f'({lost} observations unanswered)')
-    print(f'ping-pong    median {ping["median_ms"]:.2f} ms  p99 {ping["p99_ms"]:.2f} ms')
-    print(f'ratio of medians {ratio:.1f} (target <= 2: {"met" if ratio <= 2 else "NOT met"})')
-    print(f'lockstep     {throughput["steps_per_s"]:.1f} steps/s over {len(node.steps)} steps')
-    print(f'load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores; results: {args.out}')
+    print(f'ping-pong         median {ping["median_ms"]:.2f} ms  p99 {ping["p99_ms"]:.2f} ms')
+    print(f'observation echo  median {echo["median_ms"]:.2f} ms  p99 {echo["p99_ms"]:.2f} ms')
+    print(f'ratio of medians {ratio:.1f} vs ping-pong (target <= 2: '
+          f'{"met" if ratio <= 2 else "NOT met"}), '
+          f'{lat["median_ms"] / echo["median_ms"]:.1f} vs the observation echo')
+    print(f'lockstep          {throughput["steps_per_s"]:.1f} steps/s over {throughput["steps"]} '
+          'steps')
+    if crowd:
+        print(f'large crowd       {crowd["steps_per_s"]:.1f} steps/s over {crowd["steps"]} steps '
+              f'({crowd["pedestrians"]} pedestrians)')
+    print(f'load average {load[0]:.2f} on {os.cpu_count()} cores; results: {args.out}')
     return 0
 
 

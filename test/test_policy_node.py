@@ -71,6 +71,57 @@ def test_the_policy_never_imports_the_simulator(model, ros_env):
     assert out.stdout.strip() == '[]'
 
 
+#: a robot's tracker: ordinary rclpy messages (the policy subscribes to the pedestrian topics
+#: raw and decodes the bytes with numpy), markers labelled so no two share a layout
+TRACKER = """
+import time, numpy as np, rclpy
+from rclpy.node import Node
+from hydro_msgs_py import convert, topics
+from hydro_msgs_py.backend import RclpyBackend
+from hydro_msgs_py.data import AgentOdometry, GoalPose, PedestrianSet, SemanticImage
+from hydro_msgs_py.qos import qos_for
+STAMP = 1_000_000_000
+rclpy.init()
+node = Node('tracker')
+pubs = {t.name: node.create_publisher(RclpyBackend.message_class(t.type), t.name, qos_for(t.name))
+        for t in topics.CONTRACT if t.name in (topics.PEDESTRIANS, topics.BOXES, topics.ODOM,
+        topics.CAMERA_SEMANTIC, topics.BEV_SEMANTIC, topics.GOAL_POSE)}
+answers = set()
+node.create_subscription(RclpyBackend.message_class('geometry_msgs/msg/TwistStamped'),
+                         topics.CMD_VEL,
+                         lambda m: answers.add(convert.time_to_stamp(m.header.stamp)),
+                         qos_for(topics.CMD_VEL))
+peds = PedestrianSet(stamp_ns=STAMP, track_id=np.array([3, 8, 11, 20]),
+                     position=np.array([[1.0, 0.5], [2.0, -1.0], [4.0, 0.0], [0.5, 3.0]]),
+                     yaw=np.array([0.1, 3.0, -1.5, 0.7]), box=np.full((4, 3), [0.4, 0.6, 1.7]))
+markers = convert.pedestrians_to_markers(peds)
+for i, m in enumerate(markers.markers[1:]):
+    m.text = 'person' * i
+image = convert.image_to_msg(SemanticImage(STAMP, np.zeros((64, 64), np.uint8)))
+msgs = {topics.PEDESTRIANS: convert.pedestrians_to_pose_array(peds), topics.BOXES: markers,
+        topics.CAMERA_SEMANTIC: image, topics.BEV_SEMANTIC: image,
+        topics.ODOM: convert.odometry_to_msg(AgentOdometry(STAMP, np.zeros(2), 0.0, np.zeros(2),
+                                                           0.0))}
+pubs[topics.GOAL_POSE].publish(convert.goal_to_msg(GoalPose(0, np.array([10.0, 0.0]), 0.0)))
+deadline = time.monotonic() + 60
+while STAMP not in answers and time.monotonic() < deadline:
+    for topic, msg in msgs.items():
+        pubs[topic].publish(msg)
+    end = time.monotonic() + 0.2
+    while time.monotonic() < end:
+        rclpy.spin_once(node, timeout_sec=0.05)
+raise SystemExit(0 if STAMP in answers else 'no answer')
+"""
+
+
+def test_a_trackers_ordinary_messages_are_decoded(nodes, python, model):
+    policy = nodes.start(*policy_args(model, '-p', 'cmd_stamped:=true'))
+    tracker = nodes.start(python, '-c', TRACKER)
+    assert tracker.wait(timeout=90) == 0, nodes.output(tracker) + nodes.output(policy)
+    assert 'first decision, on the observation stamped 1000000000' in nodes.output(policy)
+    assert 'rejected' not in nodes.output(policy)
+
+
 def test_bad_parameters_fail_at_start_naming_them(nodes, model):
     missing = nodes.start(executable('policy_node'))
     assert missing.wait(timeout=60) == 1

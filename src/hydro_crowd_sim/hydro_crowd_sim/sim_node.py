@@ -232,8 +232,9 @@ class SimNode(Node):
     def publish_observation(self, snap: Snapshot) -> None:
         """The sensor topics of ``snap`` (odometry last: a complete set ends with it)."""
         p = self.pubs
-        p[topics.PEDESTRIANS].publish(convert.pedestrians_to_pose_array(snap.pedestrians))
-        p[topics.BOXES].publish(convert.pedestrians_to_markers(snap.pedestrians))
+        # serialised with numpy (hydro_msgs_py.cdr): no Python message a pedestrian
+        p[topics.PEDESTRIANS].publish(convert.pedestrians_to_pose_array_cdr(snap.pedestrians))
+        p[topics.BOXES].publish(convert.pedestrians_to_markers_cdr(snap.pedestrians))
         if snap.fpv is not None:
             p[topics.CAMERA_SEMANTIC].publish(convert.image_to_msg(snap.fpv))
             p[topics.BEV_SEMANTIC].publish(convert.image_to_msg(snap.bev))

@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from hydro_msgs_py import frames
+from hydro_msgs_py import cdr, frames
 from hydro_msgs_py.backend import MessageBackend, RclpyBackend
 from hydro_msgs_py.classes import CLASS_ID, PALETTE
 from hydro_msgs_py.data import (
@@ -56,23 +56,58 @@ def make_header(stamp_ns: int, frame_id: str, backend: MessageBackend) -> Any:
     )
 
 
-def make_pose(x: float, y: float, z: float, yaw: float, backend: MessageBackend) -> Any:
-    """geometry_msgs/Pose at (x, y, z) rotated by ``yaw`` about z."""
-    qx, qy, qz, qw = (float(v) for v in yaw_to_quaternion(yaw))
+def pose_rows(position: np.ndarray, z: np.ndarray | float, yaw: np.ndarray) -> np.ndarray:
+    """(N, 7) poses (position x, y, z, quaternion x, y, z, w) of (N, 2) positions, heights and
+    (N,) yaws: the layout of ``geometry_msgs/Pose`` on the wire."""
+    position = np.asarray(position, dtype=np.float64).reshape(-1, 2)
+    rows = np.empty((len(position), cdr.POSE_FIELDS))
+    rows[:, :2] = position
+    rows[:, 2] = z
+    rows[:, 3:] = yaw_to_quaternion(np.asarray(yaw, dtype=np.float64).reshape(-1))
+    return rows
+
+
+def pose_msg(row: list[float], backend: MessageBackend) -> Any:
+    """geometry_msgs/Pose of a ``pose_rows`` row (floats)."""
+    x, y, z, qx, qy, qz, qw = row
     return backend.make(
         'geometry_msgs/msg/Pose',
-        position=backend.make('geometry_msgs/msg/Point', x=float(x), y=float(y), z=float(z)),
+        position=backend.make('geometry_msgs/msg/Point', x=x, y=y, z=z),
         orientation=backend.make('geometry_msgs/msg/Quaternion', x=qx, y=qy, z=qz, w=qw),
     )
 
 
+def make_pose(x: float, y: float, z: float, yaw: float, backend: MessageBackend) -> Any:
+    """geometry_msgs/Pose at (x, y, z) with heading ``yaw`` about z."""
+    return pose_msg(pose_rows(np.array([[x, y]]), z, np.array([yaw])).tolist()[0], backend)
+
+
+def pose_row(pose: Any) -> tuple[float, ...]:
+    """The ``pose_rows`` row of a geometry_msgs/Pose message."""
+    p, o = pose.position, pose.orientation
+    return p.x, p.y, p.z, o.x, o.y, o.z, o.w
+
+
+def rows_xy_yaw(rows: np.ndarray, what: str, labels: np.ndarray | None = None
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """((N, 2) positions, (N,) yaws) of (N, 7) ``pose_rows``, validated; an error names
+    ``what``, with ``[label]`` of the offending row when ``labels`` are given."""
+    rows = np.asarray(rows, dtype=np.float64).reshape(-1, cdr.POSE_FIELDS)
+    q = rows[:, 3:]
+    bad = ~np.isfinite(rows[:, :2]).all(axis=1) | ~np.isfinite(q).all(axis=1) \
+        | (np.abs(np.linalg.norm(q, axis=1) - 1.0) > 1e-6)
+    if bad.any():  # the checks of one pose, for the message naming it
+        i = int(np.argmax(bad))
+        name = what if labels is None else f'{what}[{labels[i]}]'
+        check_finite(f'{name}.position', rows[i, :2])
+        quaternion_to_yaw(q[i], f'{name}.orientation')
+    return rows[:, :2].copy(), quaternion_to_yaw(q, f'{what}.orientation')
+
+
 def pose_xy_yaw(pose: Any, what: str) -> tuple[float, float, float]:
     """(x, y, yaw) of a geometry_msgs/Pose, validated."""
-    xy = np.array([pose.position.x, pose.position.y], dtype=np.float64)
-    check_finite(f'{what}.position', xy)
-    o = pose.orientation
-    yaw = quaternion_to_yaw(np.array([o.x, o.y, o.z, o.w]), f'{what}.orientation')
-    return float(xy[0]), float(xy[1]), float(yaw)
+    xy, yaw = rows_xy_yaw(np.array([pose_row(pose)]), what)
+    return float(xy[0, 0]), float(xy[0, 1]), float(yaw[0])
 
 
 def make_vector3(v: np.ndarray, backend: MessageBackend) -> Any:
@@ -87,14 +122,29 @@ def vector3_array(v: Any) -> np.ndarray:
 
 
 # --- /crowd/pedestrians and /crowd/boxes -------------------------------------------------
+# Two forms each: message objects (any backend: bags, tests) and the CDR bytes the live nodes
+# publish and take (``hydro_msgs_py.cdr``: no Python object a pedestrian). The decoders take
+# either form and share one validation on arrays.
+
+#: the fields of the markers: the DELETEALL that clears old boxes, then the pedestrians' CUBEs
+_COLOR = dict(zip(('color.r', 'color.g', 'color.b'),
+                  (float(c) / 255.0 for c in PALETTE[CLASS_ID['pedestrian']])), **{'color.a': 0.8})
+_DELETE_ALL = {'ns': MARKER_NAMESPACE, 'action': MARKER_DELETEALL}
+_CUBE = {'ns': MARKER_NAMESPACE, 'type': MARKER_CUBE, 'action': MARKER_ADD, **_COLOR}
+
+
+def _marker_rows(peds: PedestrianSet) -> np.ndarray:
+    """(N, 7) poses of the boxes: at the box centre (z = b_z / 2)."""
+    return pose_rows(peds.position, peds.box[:, 2] / 2, peds.yaw)
+
 
 def pedestrians_to_pose_array(peds: PedestrianSet, backend: MessageBackend = RCLPY) -> Any:
     """geometry_msgs/PoseArray: one pose a pedestrian, body orientation in the pose."""
+    rows = pose_rows(peds.position, 0.0, peds.yaw).tolist()
     return backend.make(
         'geometry_msgs/msg/PoseArray',
         header=make_header(peds.stamp_ns, peds.frame_id, backend),
-        poses=[make_pose(x, y, 0.0, yaw, backend)
-               for (x, y), yaw in zip(peds.position.tolist(), peds.yaw.tolist())],
+        poses=[pose_msg(row, backend) for row in rows],
     )
 
 
@@ -104,65 +154,101 @@ def pedestrians_to_markers(peds: PedestrianSet, backend: MessageBackend = RCLPY)
     Marker id = track id, scale = (b_x, b_y, b_z), pose at the box centre (z = b_z / 2).
     """
     header = make_header(peds.stamp_ns, peds.frame_id, backend)
-    r, g, b = (float(c) / 255.0 for c in PALETTE[CLASS_ID['pedestrian']])
-    color = backend.make('std_msgs/msg/ColorRGBA', r=r, g=g, b=b, a=0.8)
-    markers = [backend.make('visualization_msgs/msg/Marker', header=header,
-                            ns=MARKER_NAMESPACE, id=0, action=MARKER_DELETEALL)]
-    for tid, (x, y), yaw, box in zip(peds.track_id.tolist(), peds.position.tolist(),
-                                     peds.yaw.tolist(), peds.box):
-        markers.append(backend.make(
-            'visualization_msgs/msg/Marker', header=header, ns=MARKER_NAMESPACE, id=int(tid),
-            type=MARKER_CUBE, action=MARKER_ADD, pose=make_pose(x, y, box[2] / 2, yaw, backend),
-            scale=make_vector3(box, backend), color=color,
-        ))
+    color = backend.make('std_msgs/msg/ColorRGBA', **{k[6:]: v for k, v in _COLOR.items()})
+    markers = [backend.make('visualization_msgs/msg/Marker', header=header, **_DELETE_ALL)]
+    cube = {k: v for k, v in _CUBE.items() if not k.startswith('color.')}
+    markers += [backend.make('visualization_msgs/msg/Marker', header=header, id=tid,
+                             pose=pose_msg(row, backend), scale=make_vector3(box, backend),
+                             color=color, **cube)
+                for tid, row, box in zip(peds.track_id.tolist(), _marker_rows(peds).tolist(),
+                                         peds.box.tolist())]
     return backend.make('visualization_msgs/msg/MarkerArray', markers=markers)
 
 
-def pedestrians_from_markers(markers: Any) -> PedestrianSet:
-    """Decode a MarkerArray of pedestrian CUBEs (DELETE/DELETEALL entries are skipped)."""
-    cubes = [m for m in markers.markers if m.action == MARKER_ADD]
-    for m in cubes:
-        if m.type != MARKER_CUBE:
-            raise ValueError(f'/crowd/boxes: marker id {m.id} has type {m.type}, expected CUBE (1)')
-    stamps = {time_to_stamp(m.header.stamp) for m in cubes}
+def pedestrians_to_pose_array_cdr(peds: PedestrianSet) -> bytes:
+    """``pedestrians_to_pose_array`` serialised (what a publisher takes as ``bytes``)."""
+    return cdr.pose_array(divmod(peds.stamp_ns, 1_000_000_000), peds.frame_id,
+                          pose_rows(peds.position, 0.0, peds.yaw))
+
+
+def pedestrians_to_markers_cdr(peds: PedestrianSet) -> bytes:
+    """``pedestrians_to_markers`` serialised (what a publisher takes as ``bytes``)."""
+    return cdr.marker_array(divmod(peds.stamp_ns, 1_000_000_000), peds.frame_id, _DELETE_ALL,
+                            _CUBE, peds.track_id, _marker_rows(peds), peds.box)
+
+
+def _marker_fields(markers: Any) -> cdr.MarkerFields:
+    """The per-marker arrays of a MarkerArray message or its CDR bytes."""
+    if isinstance(markers, bytes):
+        return cdr.read_marker_array(markers)
+    ms = markers.markers
+    frame_ids = sorted({m.header.frame_id for m in ms})
+    code = {f: i for i, f in enumerate(frame_ids)}
+    ints = np.array([(m.id, m.type, m.action, time_to_stamp(m.header.stamp),
+                      code[m.header.frame_id]) for m in ms], dtype=np.int64).reshape(-1, 5)
+    return cdr.MarkerFields(
+        id=ints[:, 0], type=ints[:, 1], action=ints[:, 2], stamp_ns=ints[:, 3],
+        frame_code=ints[:, 4], frame_ids=frame_ids,
+        pose=np.array([pose_row(m.pose) for m in ms], dtype=np.float64).reshape(-1, 7),
+        scale=np.array([(m.scale.x, m.scale.y, m.scale.z) for m in ms],
+                       dtype=np.float64).reshape(-1, 3))
+
+
+def _boxes(markers: Any) -> tuple[int, str, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(stamp, frame_id, track ids, positions, yaws, boxes) of the CUBEs of a MarkerArray,
+    validated."""
+    f = _marker_fields(markers)
+    cube = f.action == MARKER_ADD
+    wrong = np.flatnonzero(cube & (f.type != MARKER_CUBE))
+    if wrong.size:
+        i = wrong[0]
+        raise ValueError(f'/crowd/boxes: marker id {f.id[i]} has type {f.type[i]}, expected '
+                         'CUBE (1)')
+    stamps = np.unique(f.stamp_ns[cube]).tolist()
     if len(stamps) > 1:
-        raise ValueError(f'/crowd/boxes: markers carry different stamps {sorted(stamps)}')
-    frame_ids = {m.header.frame_id for m in cubes}
+        raise ValueError(f'/crowd/boxes: markers carry different stamps {stamps}')
+    frame_ids = sorted(f.frame_ids[c] for c in np.unique(f.frame_code[cube]).tolist())
     if len(frame_ids) > 1:
-        raise ValueError(f'/crowd/boxes: markers carry different frame ids {sorted(frame_ids)}')
-    poses = [pose_xy_yaw(m.pose, f'/crowd/boxes[{m.id}].pose') for m in cubes]
-    stamp = stamps.pop() if stamps else (
-        time_to_stamp(markers.markers[0].header.stamp) if markers.markers else 0)
-    frame_id = frame_ids.pop() if frame_ids else (
-        markers.markers[0].header.frame_id if markers.markers else frames.ODOM)
-    return PedestrianSet(
-        stamp_ns=stamp,
-        track_id=np.array([m.id for m in cubes], dtype=np.int64),
-        position=np.array([p[:2] for p in poses], dtype=np.float64).reshape(-1, 2),
-        yaw=np.array([p[2] for p in poses], dtype=np.float64),
-        box=np.array([vector3_array(m.scale) for m in cubes], dtype=np.float64).reshape(-1, 3),
-        frame_id=frame_id,
-    )
+        raise ValueError(f'/crowd/boxes: markers carry different frame ids {frame_ids}')
+    ids = f.id[cube]
+    position, yaw = rows_xy_yaw(f.pose[cube], '/crowd/boxes', ids)
+    anything = len(f.id) > 0
+    stamp = stamps[0] if stamps else (int(f.stamp_ns[0]) if anything else 0)
+    frame_id = frame_ids[0] if frame_ids else (
+        f.frame_ids[f.frame_code[0]] if anything else frames.ODOM)
+    return stamp, frame_id, ids, position, yaw, f.scale[cube]
+
+
+def pedestrians_from_markers(markers: Any) -> PedestrianSet:
+    """Decode a MarkerArray (message or CDR bytes) of pedestrian CUBEs (DELETE/DELETEALL
+    entries are skipped)."""
+    stamp, frame_id, ids, position, yaw, box = _boxes(markers)
+    return PedestrianSet(stamp_ns=stamp, track_id=ids, position=position, yaw=yaw, box=box,
+                         frame_id=frame_id)
+
+
+def _pose_array_fields(pose_array: Any) -> tuple[int, str, np.ndarray]:
+    """(stamp ns, frame_id, (N, 7) poses) of a PoseArray message or its CDR bytes."""
+    if isinstance(pose_array, bytes):
+        return cdr.read_pose_array(pose_array)
+    rows = np.array([pose_row(p) for p in pose_array.poses], dtype=np.float64)
+    return (time_to_stamp(pose_array.header.stamp), pose_array.header.frame_id,
+            rows.reshape(-1, cdr.POSE_FIELDS))
 
 
 def pedestrians_from_msgs(pose_array: Any, markers: Any) -> PedestrianSet:
-    """Decode the PoseArray + MarkerArray pair; they must describe the same pedestrians."""
-    from_boxes = pedestrians_from_markers(markers)
-    poses = [pose_xy_yaw(p, f'/crowd/pedestrians.poses[{i}]')
-             for i, p in enumerate(pose_array.poses)]
-    if len(poses) != len(from_boxes):
-        raise ValueError(f'/crowd/pedestrians has {len(poses)} poses but /crowd/boxes has '
-                         f'{len(from_boxes)} boxes')
-    stamp = time_to_stamp(pose_array.header.stamp)
-    if len(from_boxes) and stamp != from_boxes.stamp_ns:
-        raise ValueError(f'/crowd/pedestrians stamp {stamp} != /crowd/boxes stamp '
-                         f'{from_boxes.stamp_ns}')
-    return PedestrianSet(
-        stamp_ns=stamp, track_id=from_boxes.track_id,
-        position=np.array([p[:2] for p in poses], dtype=np.float64).reshape(-1, 2),
-        yaw=np.array([p[2] for p in poses], dtype=np.float64),
-        box=from_boxes.box, frame_id=pose_array.header.frame_id,
-    )
+    """Decode the PoseArray + MarkerArray pair (messages or CDR bytes); they must describe
+    the same pedestrians."""
+    box_stamp, _, ids, _, _, box = _boxes(markers)
+    stamp, frame_id, rows = _pose_array_fields(pose_array)
+    if len(rows) != len(ids):
+        raise ValueError(f'/crowd/pedestrians has {len(rows)} poses but /crowd/boxes has '
+                         f'{len(ids)} boxes')
+    if len(ids) and stamp != box_stamp:
+        raise ValueError(f'/crowd/pedestrians stamp {stamp} != /crowd/boxes stamp {box_stamp}')
+    position, yaw = rows_xy_yaw(rows, '/crowd/pedestrians.poses', np.arange(len(rows)))
+    return PedestrianSet(stamp_ns=stamp, track_id=ids, position=position, yaw=yaw, box=box,
+                         frame_id=frame_id)
 
 
 # --- /camera/semantic and /bev/semantic --------------------------------------------------

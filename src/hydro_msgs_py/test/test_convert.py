@@ -1,13 +1,16 @@
-"""Round trips numpy -> message -> CDR -> the other library -> numpy, and bad input."""
+"""Round trips numpy -> message -> CDR -> the other library -> numpy, the numpy CDR codec of
+the pedestrian messages against rclpy's serialiser, and bad input."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 import pytest
+from rclpy.serialization import deserialize_message, serialize_message
 
-from hydro_msgs_py import convert, frames
+from hydro_msgs_py import cdr, convert, frames
 from hydro_msgs_py.backend import RclpyBackend
 from hydro_msgs_py.classes import NUM_CLASSES
 from hydro_msgs_py.data import (
@@ -70,6 +73,104 @@ def test_pedestrian_mismatch_between_topics_is_rejected():
     with pytest.raises(ValueError, match='3 poses but /crowd/boxes has 4'):
         convert.pedestrians_from_msgs(convert.pedestrians_to_pose_array(a),
                                       convert.pedestrians_to_markers(b))
+
+
+POSE_ARRAY = RclpyBackend.message_class('geometry_msgs/msg/PoseArray')
+MARKER_ARRAY = RclpyBackend.message_class('visualization_msgs/msg/MarkerArray')
+MARKER = RclpyBackend.message_class('visualization_msgs/msg/Marker')
+
+
+@pytest.mark.parametrize('n', [0, 1, 2, 3, 4, 50])
+@pytest.mark.parametrize('frame_id', ['odom', 'a', 'map1', 'world_xy'])
+def test_pedestrian_cdr_is_rclpys_message(n, frame_id):
+    """The numpy-written bytes are the rclpy message (every phase of CDR alignment: frame
+    ids of each length mod 4, odd and even counts) and decode back to the set."""
+    peds = dataclasses.replace(make_pedestrians(n, seed=n), frame_id=frame_id)
+    for to_msg, to_cdr, cls in [
+            (convert.pedestrians_to_pose_array, convert.pedestrians_to_pose_array_cdr,
+             POSE_ARRAY),
+            (convert.pedestrians_to_markers, convert.pedestrians_to_markers_cdr, MARKER_ARRAY)]:
+        data, wire = to_cdr(peds), serialize_message(to_msg(peds))
+        assert len(data) == len(wire)  # the padding bytes may differ
+        assert deserialize_message(data, cls) == deserialize_message(wire, cls)
+    back = convert.pedestrians_from_msgs(convert.pedestrians_to_pose_array_cdr(peds),
+                                         convert.pedestrians_to_markers_cdr(peds))
+    assert_pedestrians_equal(back, peds)
+    assert cdr.header_stamp(convert.pedestrians_to_pose_array_cdr(peds), 'PoseArray') == STAMP
+
+
+def test_empty_pedestrian_cdr_round_trip():
+    peds = make_pedestrians(0)
+    markers = convert.pedestrians_to_markers_cdr(peds)
+    assert cdr.header_stamp(markers, 'MarkerArray') == STAMP  # the DELETEALL's
+    nothing = serialize_message(MARKER_ARRAY())
+    assert cdr.header_stamp(nothing, 'MarkerArray') is None  # no marker: no stamp
+    assert len(convert.pedestrians_from_markers(nothing)) == 0
+    assert_pedestrians_equal(convert.pedestrians_from_markers(markers), peds)
+    assert_pedestrians_equal(
+        convert.pedestrians_from_msgs(convert.pedestrians_to_pose_array_cdr(peds), markers), peds)
+
+
+def odd_markers(peds: PedestrianSet) -> object:
+    """The set's markers as a tracker might send them: a DELETE first, names and texts of
+    varying length, points on some, so no two markers share a layout."""
+    msg = convert.pedestrians_to_markers(peds)
+    msg.markers[0] = MARKER(header=msg.markers[0].header, ns='x', id=5, action=2)
+    for i, m in enumerate(msg.markers[1:]):
+        m.ns, m.text = 'p' * (i % 5), f'ped {i}' * (i % 3)
+        m.points = [m.pose.position] * (i % 2)
+    return msg
+
+
+@pytest.mark.parametrize('n', [1, 2, 5, 9])
+def test_any_marker_array_cdr_decodes_as_the_message(n):
+    """Markers with different layouts (walked one by one) decode as the message does."""
+    peds = make_pedestrians(n)
+    msg = odd_markers(peds)
+    assert_pedestrians_equal(convert.pedestrians_from_markers(serialize_message(msg)), peds)
+    assert_pedestrians_equal(convert.pedestrians_from_markers(msg), peds)
+
+
+def test_uniform_layout_needs_every_marker_to_match():
+    """One marker with a longer text among uniform ones: still decoded right."""
+    peds = make_pedestrians(9)
+    msg = convert.pedestrians_to_markers(peds)
+    msg.markers[7].text = 'late'
+    fields = cdr.read_marker_array(serialize_message(msg))
+    np.testing.assert_array_equal(fields.id[1:], peds.track_id)
+    assert_pedestrians_equal(convert.pedestrians_from_markers(serialize_message(msg)), peds)
+
+
+def test_bad_pedestrian_cdr_is_rejected():
+    peds = make_pedestrians(4)
+    markers = convert.pedestrians_to_markers(peds)
+    markers.markers[2].header = convert.make_header(STAMP + 1, frames.ODOM, convert.RCLPY)
+    with pytest.raises(ValueError, match='different stamps'):
+        convert.pedestrians_from_markers(serialize_message(markers))
+    markers = convert.pedestrians_to_markers(peds)
+    markers.markers[3].header = convert.make_header(STAMP, 'map', convert.RCLPY)
+    with pytest.raises(ValueError, match='different frame ids'):
+        convert.pedestrians_from_markers(serialize_message(markers))
+    markers = convert.pedestrians_to_markers(peds)
+    markers.markers[2].pose.orientation.w = 3.0
+    with pytest.raises(ValueError, match=rf'/crowd/boxes\[{peds.track_id[1]}\].orientation: '
+                                         'quaternion is not unit length'):
+        convert.pedestrians_from_markers(serialize_message(markers))
+    markers = convert.pedestrians_to_markers_cdr(peds)
+    with pytest.raises(ValueError, match='truncated'):
+        convert.pedestrians_from_markers(markers[:-40])
+    with pytest.raises(ValueError, match='cannot hold 4 poses'):
+        convert.pedestrians_from_msgs(convert.pedestrians_to_pose_array_cdr(peds)[:-8], markers)
+    for count in (6, 2**31):  # one marker more than sent (5), a corrupt count
+        bad = markers[:4] + count.to_bytes(4, 'little') + markers[8:]
+        with pytest.raises(ValueError, match=r'truncated|cannot hold'):
+            convert.pedestrians_from_markers(bad)
+    with pytest.raises(ValueError, match='not a little-endian CDR message'):
+        convert.pedestrians_from_markers(b'\x00\x00\x00\x00' + markers[4:])
+    with pytest.raises(ValueError, match='4 poses but /crowd/boxes has 3'):
+        convert.pedestrians_from_msgs(
+            convert.pedestrians_to_pose_array_cdr(peds),
+            convert.pedestrians_to_markers_cdr(make_pedestrians(3)))
 
 
 @pytest.mark.parametrize('shape', [(1, 1), (48, 64), (64, 64)])

@@ -177,14 +177,15 @@ class DeployedPolicy:
         """The body-frame command of an SB3 action (the env's ``command_of``)."""
         return self.config.actions.command_of(action, self.config.action_space)
 
+    @th.inference_mode()
     def act(self, frames: Frames) -> PolicyOutput:
-        """One decision: observation, action, command (clipped to ``limits``), v_hat."""
+        """One decision: observation, action, command (clipped to ``limits``), v_hat; no
+        autograd bookkeeping (``inference_mode``: the same numbers, less work)."""
         observation = self.observe(frames)
         action, _ = self.model.predict(observation, deterministic=self.deterministic)
         command = self.command_of(action)
         if self.limits is not None:
             command = np.clip(command, *self.limits)
-        with th.no_grad():
-            v_hat = self.regularizer.v_hat(th.as_tensor(observation[HYDRO_KEY][None]))[0]
+        v_hat = self.regularizer.v_hat(th.as_tensor(observation[HYDRO_KEY][None]))[0]
         return PolicyOutput(command=command, v_hat=v_hat.numpy().astype(np.float64),
                             observation=observation[OBS_KEY])

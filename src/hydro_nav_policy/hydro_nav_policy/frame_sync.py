@@ -4,7 +4,8 @@ The policy node and the trainer node receive ``/crowd/pedestrians``, ``/crowd/bo
 ``/camera/semantic``, ``/bev/semantic`` and ``/odom`` as separate messages; an observation is
 the set sharing one header stamp. ``FrameSync`` keeps the last few messages of each input by
 stamp, tells which stamps are complete, and decodes a complete set with ``hydro_msgs_py.convert``
-(rclpy or rosbags messages alike).
+(rclpy or rosbags messages alike; the two pedestrian inputs also as CDR bytes, what a raw
+subscription delivers, decoded with numpy).
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ from __future__ import annotations
 from collections import OrderedDict
 from typing import Any
 
-from hydro_msgs_py import convert, topics
+from hydro_msgs_py import cdr, convert, topics
 from hydro_msgs_py.data import GoalPose
 from hydro_nav_policy.deployed_policy import Frames
 
@@ -20,11 +21,17 @@ SENSOR_INPUTS = (topics.PEDESTRIANS, topics.BOXES, topics.CAMERA_SEMANTIC, topic
                  topics.ODOM)
 
 
-def header_of(msg: Any) -> Any | None:
-    """The header of an input (a MarkerArray's: its first marker's; None when empty)."""
+#: the message kind of the inputs that may arrive as CDR bytes
+RAW_KINDS = {topics.PEDESTRIANS: 'PoseArray', topics.BOXES: 'MarkerArray'}
+
+
+def stamp_of(topic: str, msg: Any) -> int | None:
+    """The header stamp of an input (a MarkerArray's: its first marker's; None when empty)."""
+    if isinstance(msg, bytes):
+        return cdr.header_stamp(msg, RAW_KINDS[topic])
     if hasattr(msg, 'header'):
-        return msg.header
-    return msg.markers[0].header if msg.markers else None
+        return convert.time_to_stamp(msg.header.stamp)
+    return convert.time_to_stamp(msg.markers[0].header.stamp) if msg.markers else None
 
 
 class FrameSync:
@@ -38,12 +45,12 @@ class FrameSync:
                                                           for t in SENSOR_INPUTS}
 
     def add(self, topic: str, msg: Any) -> int | None:
-        """Store ``msg`` of input ``topic``; its stamp (None: no stamp, not stored). A stamp
-        older than the input's newest means a new time base: that input starts over."""
-        header = header_of(msg)
-        if header is None:
+        """Store ``msg`` of input ``topic`` (a message, or CDR bytes of a ``RAW_KINDS``
+        input); its stamp (None: no stamp, not stored). A stamp older than the input's newest
+        means a new time base: that input starts over."""
+        stamp = stamp_of(topic, msg)
+        if stamp is None:
             return None
-        stamp = convert.time_to_stamp(header.stamp)
         buf = self.buffers[topic]
         if buf and stamp < next(reversed(buf)):
             buf.clear()

@@ -1,8 +1,10 @@
 """The policy node: contract inputs -> ``DeployedPolicy`` -> ``/cmd_vel`` and ``/hydro/prediction``.
 
 Subscribes to ``/crowd/pedestrians``, ``/crowd/boxes``, ``/camera/semantic``, ``/bev/semantic``,
-``/odom`` (sensor QoS) and ``/goal_pose`` (latched). A decision is made on a complete
-observation: the newest stamp that all five sensor topics carry. ``mode``:
+``/odom`` (sensor QoS; the two pedestrian topics raw, their CDR bytes decoded with numpy by
+``hydro_msgs_py.cdr`` instead of one rclpy object a pedestrian) and ``/goal_pose`` (latched).
+A decision is made on a complete observation: the newest stamp that all five sensor topics
+carry. ``mode``:
 
 - ``event``: decide as soon as a complete observation arrives, each stamp exactly once (what
   a lockstep simulator needs; the command is stamped with the observation's stamp);
@@ -36,7 +38,7 @@ from hydro_msgs_py.qos import qos_for
 from hydro_msgs_py.runtime import check, declare, run_node
 from hydro_msgs_py.topics import relative
 from hydro_nav_policy.deployed_policy import DeployedPolicy
-from hydro_nav_policy.frame_sync import SENSOR_INPUTS, FrameSync
+from hydro_nav_policy.frame_sync import RAW_KINDS, SENSOR_INPUTS, FrameSync
 
 MODES = ('event', 'timer')
 KEEP_STAMPS = 8  # messages kept per input while waiting for the rest of an observation
@@ -102,11 +104,11 @@ class PolicyNode(Node):
             relative(topics.PREDICTION), qos_for(topics.PREDICTION))
         self.sync = FrameSync(KEEP_STAMPS)
         self.received = dict.fromkeys(SENSOR_INPUTS, -np.inf)  # monotonic receive times
-        for name in SENSOR_INPUTS:
+        for name in SENSOR_INPUTS:  # the pedestrian inputs raw: decoded with numpy, not rclpy
             self.create_subscription(RclpyBackend.message_class(topics.BY_NAME[name].type),
                                      relative(name),
                                      lambda msg, name=name: self.on_input(name, msg),
-                                     input_qos(name, reliable))
+                                     input_qos(name, reliable), raw=name in RAW_KINDS)
         self.goal = None
         self.create_subscription(RclpyBackend.message_class(topics.BY_NAME[topics.GOAL_POSE].type),
                                  relative(topics.GOAL_POSE), self.on_goal,
@@ -141,8 +143,12 @@ class PolicyNode(Node):
     # -- inputs ----------------------------------------------------------------------------
 
     def on_input(self, name: str, msg: object) -> None:
-        if self.sync.add(name, msg) is None:
-            return  # an empty MarkerArray carries no stamp; the simulator always sends one
+        try:
+            if self.sync.add(name, msg) is None:
+                return  # an empty MarkerArray carries no stamp; the simulator always sends one
+        except ValueError as err:  # raw bytes that are not a valid message
+            self.get_logger().warning(f'{name} rejected: {err}')
+            return
         self.received[name] = time.monotonic()
         if self.mode == 'event':
             self.decide()
