@@ -250,3 +250,17 @@ def test_opposing_walkers_step_aside_to_pass():
     assert np.all(right > 0.3) and gap > 0.1  # each stepped to its right, with room to spare
     x, right, gap = _head_on(dataclasses.replace(P, evasion=0.0))  # no side preference
     assert np.all(right < 0.05) and gap < 0.02  # they squeeze past on the line, touching
+
+
+def test_no_sideways_push_among_people_walking_along_together():
+    """Evasion is for closing in on someone: a walker behind another who walks ahead at the
+    same velocity is not pushed to its right (waiting or following crowds do not spread
+    sideways into their neighbours); the same walker closing in on a standing one is."""
+    along = make_crowd([[0, 0], [0.9, 0]], [[50, 0], [51, 0]])
+    along.velocity[:] = [1.3, 0.0]
+    step_crowd(along, P, 0.1, np.zeros((0, 5)))
+    assert along.velocity[0, 1] == pytest.approx(0.0, abs=1e-12)
+    closing = make_crowd([[0, 0], [0.9, 0]], [[50, 0], [0.9, 0]])
+    closing.velocity[0] = [1.3, 0.0]
+    step_crowd(closing, P, 0.1, np.zeros((0, 5)))
+    assert closing.velocity[0, 1] < -0.01  # to its right (walking +x: right is -y)

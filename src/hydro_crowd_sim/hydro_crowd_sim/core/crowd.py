@@ -10,9 +10,11 @@ evaluated on the actual body shapes rather than on centre distances:
   unit normal between the closest points and ``w(phi) = lam + (1 - lam)(1 + cos phi)/2``
   the anisotropy of Helbing et al. (2000), phi the angle between the looking direction and
   the neighbour's centre; a linear body-contact term when boxes overlap;
-- evasion: a neighbour ahead also pushes sideways, to the right of the walking direction
-  (``evasion`` x the repulsion x cos phi), the side preference of Helbing & Molnar (1995)
-  that lets opposing streams pass instead of deadlocking head-on;
+- evasion: a neighbour ahead that one is closing in on also pushes sideways, to the right
+  of the walking direction (``evasion`` x the repulsion x cos phi x the closing speed over
+  v0, at most 1), the side preference of Helbing & Molnar (1995) that lets opposing streams
+  pass instead of deadlocking head-on; people waiting, or walking along together, do not
+  close in and are not pushed sideways into their neighbours;
 - the same repulsion from walls (segments), static and dynamic obstacles (boxes), and from
   the agent when ``react_to_agent`` (people do not walk through the robot);
 - posture: in the free (deformable) mode the torso faces the desired walking direction, so
@@ -55,7 +57,7 @@ class CrowdParams:
     ped_strength: float = bounded(7.0, 0.0, 1000.0)  # A, m/s^2 (H&M: V0/sigma = 2.1/0.3)
     ped_range: float = bounded(0.3, 0.01, 5.0)  # B, m
     anisotropy: float = bounded(0.5, 0.0, 1.0)  # lambda: weight of interactions behind
-    evasion: float = bounded(1.0, 0.0, 2.0)  # sideways share of the repulsion from people ahead
+    evasion: float = bounded(0.6, 0.0, 2.0)  # sideways share of the push from people closed in on
     contact_stiffness: float = bounded(50.0, 0.0, 200.0)  # 1/s^2 per metre of overlap
     neighbor_cutoff: float = bounded(2.0, 0.5, 10.0)  # m, centre distance
     exact_gap_below: float = bounded(1.0, 0.0, 10.0)  # m, exact box distance below this gap
@@ -218,16 +220,21 @@ def _step_kernel(
         fy[i] += mag * wi * ny
         fx[j] -= mag * wj * nx
         fy[j] -= mag * wj * ny
-        # evasion: someone ahead also pushes to the right of the walking direction (the
-        # side preference that lets counter-flows pass instead of deadlocking head-on)
+        # evasion: someone ahead whom one is closing in on also pushes to the right of the
+        # walking direction (the side preference that lets counter-flows pass instead of
+        # deadlocking head-on); people waiting or walking along together do not close in
         if cos_i > 0.0 and has_goal[i]:
-            e = p.evasion * mag * wi * cos_i
-            fx[i] += e * looky[i]
-            fy[i] -= e * lookx[i]
+            closing = v0[i] * cos_i + vel[j, 0] * ux + vel[j, 1] * uy
+            if closing > 0.0:
+                e = p.evasion * mag * wi * cos_i * min(closing / max(v0[i], 0.1), 1.0)
+                fx[i] += e * looky[i]
+                fy[i] -= e * lookx[i]
         if cos_j > 0.0 and has_goal[j]:
-            e = p.evasion * mag * wj * cos_j
-            fx[j] += e * looky[j]
-            fy[j] -= e * lookx[j]
+            closing = v0[j] * cos_j - vel[i, 0] * ux - vel[i, 1] * uy
+            if closing > 0.0:
+                e = p.evasion * mag * wj * cos_j * min(closing / max(v0[j], 0.1), 1.0)
+                fx[j] += e * looky[j]
+                fy[j] -= e * lookx[j]
         if cos_i > 0.0 and g < near_gap[i]:
             near_gap[i], near_x[i], near_y[i] = g, -ux, -uy
         if cos_j > 0.0 and g < near_gap[j]:
