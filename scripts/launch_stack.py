@@ -174,8 +174,10 @@ class Stack:
             self.log(f'{name} exited with {proc.returncode}')
 
 
-def wait_connected(stack: Stack, stop: threading.Event) -> bool:
-    """Poll the ROS graph until every ``connected`` entry holds; False on timeout or death."""
+def wait_connected(stack: Stack, stop: threading.Event, until: str | None = None) -> bool:
+    """Poll the ROS graph until every ``connected`` entry holds; False on timeout or death.
+    True as well when the ``until`` node has already finished (its job may be done before
+    this probe discovers everyone; its exit then ends the run as usual)."""
     if not stack.spec.connected:
         return True
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
@@ -188,6 +190,9 @@ def wait_connected(stack: Stack, stop: threading.Event) -> bool:
                        or node.count_subscribers(c.topic) < c.subscribers]
             if not missing:
                 stack.log(f'graph connected after {time.monotonic() - start:.2f} s')
+                return True
+            if until is not None and stack.procs[until].poll() is not None:
+                stack.log(f'{until} finished before the graph was seen connected')
                 return True
             if (dead := stack.dead_required()) is not None:
                 stack.log(f'required node {dead[0]} exited with {dead[1]} before the graph '
@@ -236,7 +241,7 @@ def main() -> int:
     stack = Stack(spec, ros_args)
     stack.start()
     code = 0
-    if not wait_connected(stack, stop):
+    if not wait_connected(stack, stop, opts.until):
         code = 0 if stop.is_set() else 1
         stop.set()
     deadline = time.monotonic() + opts.duration if opts.duration > 0 else None

@@ -39,11 +39,30 @@ def test_contract_demo_stack_runs_until_the_checker_ends(nodes, python, tmp_path
                   '--set', 'seed=2', '--until', 'check', run_dir=tmp_path)
     assert proc.wait(timeout=90) == 0, nodes.output(proc)
     out = nodes.output(proc)
-    assert 'graph connected after' in out
+    # on a loaded machine the checker can be done before the launcher's probe sees the graph
+    assert 'graph connected after' in out or 'check finished before the graph' in out
     assert '[check] ' in out and '[demo] ' not in out.replace('started demo', '')
     assert 'contract check passed' in out
     assert '[launch] recorder exited with 0' in out
     assert set(bag_topics(tmp_path / 'bag')) == {t.name for t in topics.CONTRACT}
+
+
+def test_an_until_node_done_before_the_graph_connects_ends_the_run(nodes, python, tmp_path):
+    """The job of the --until node can be over before the launcher's probe sees the graph:
+    its exit code ends the run then, not the connect timeout."""
+    path = write(tmp_path, f"""
+nodes:
+  - name: quick
+    cmd: [{sys.executable}, -c, "import sys; sys.exit(0)"]
+connected:
+  - {{topic: /nobody/publishes/this, publishers: 1, subscribers: 0}}
+connect_timeout: 60
+""")
+    start = time.monotonic()
+    proc = launch(nodes, python, path, '--until', 'quick')
+    assert proc.wait(timeout=50) == 0, nodes.output(proc)
+    assert time.monotonic() - start < 45
+    assert 'quick finished before the graph was seen connected' in nodes.output(proc)
 
 
 def test_a_dead_required_node_stops_the_stack(nodes, python, tmp_path):
