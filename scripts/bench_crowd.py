@@ -26,6 +26,7 @@ import json  # noqa: E402
 import logging  # noqa: E402
 import platform  # noqa: E402
 import sys  # noqa: E402
+import tempfile  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
@@ -87,10 +88,15 @@ def time_ours(crowd: CrowdData, walls: np.ndarray, params: CrowdParams, dt: floa
 def time_pysocialforce(crowd: CrowdData, side: float, dt: float, budget_s: float,
                        max_steps: int) -> float | None:  # fmt: skip
     """Steps per second of pysocialforce on the same starts, first goals and walls."""
-    try:
-        import pysocialforce as psf
-    except ImportError:
-        return None
+    cwd = os.getcwd()
+    with tempfile.TemporaryDirectory() as scratch:
+        os.chdir(scratch)  # on import pysocialforce opens ./file.log: not in the caller's folder
+        try:
+            import pysocialforce as psf
+        except ImportError:
+            return None
+        finally:
+            os.chdir(cwd)
     logging.getLogger().setLevel(logging.WARNING)
     state = np.column_stack([crowd.position, crowd.velocity, crowd.waypoints[:, 0]])
     obstacles = [[0, side, 0, 0], [side, side, 0, side], [0, side, side, side], [0, 0, 0, side]]
