@@ -14,8 +14,9 @@ frames (``hydro_crowd_sim.core.frames``), and the observation is built from thos
   (terminated) or at the scenario's time limit L (truncated); ``info['outcome']`` says which.
 
 A scenario comes from ``reset(options={'spec': ScenarioSpec})`` (evaluation), else from the
-configured scenario set (training: the next entry each reset, starting at an offset drawn
-from the reset seed) or from the fixed environment/path/density of the config.
+configured scenario set (training: passes over the whole set, each in a random order drawn
+from the reset seed, so consecutive episodes mix paths and densities) or from the fixed
+environment/path/density of the config.
 """
 
 from __future__ import annotations
@@ -163,7 +164,7 @@ class HydroCrowdNavEnv(gym.Env):
                              else amap.box_space())
         self.specs = (split(self.config.scenario_set, self.config.per_cell)
                       if self.config.scenario_set else None)
-        self._next_spec = 0
+        self._spec_order: list[int] = []  # what is left of this pass over ``specs``
         self.observer = ContractObserver(self.encoders, DeploymentConfig(
             action_space=self.config.action_space, actions=amap, dt=self.config.dt,
             perception_range=self.config.perception_range, regularization=reg),
@@ -179,11 +180,9 @@ class HydroCrowdNavEnv(gym.Env):
         if options and 'spec' in options:
             return options['spec']
         if self.specs is not None:
-            if self._next_spec == 0:
-                self._next_spec = int(self.np_random.integers(len(self.specs)))
-            spec = self.specs[self._next_spec % len(self.specs)]
-            self._next_spec += 1
-            return spec
+            if not self._spec_order:  # a new pass over the set, in a seeded random order
+                self._spec_order = self.np_random.permutation(len(self.specs)).tolist()
+            return self.specs[self._spec_order.pop()]
         c = self.config
         return ScenarioSpec('custom', c.env, c.path_type, float(c.density),
                             int(self.np_random.integers(2**31 - 1)))

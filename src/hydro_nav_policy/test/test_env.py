@@ -84,6 +84,24 @@ def test_scenario_set_and_explicit_spec(encoders):
     assert len(trace.rewards) + 1 == len(trace.agent_xy)
 
 
+def test_training_set_passes_are_shuffled_and_complete(encoders):
+    """Training draws the set in passes, each a seeded permutation: every scenario once per
+    pass, consecutive episodes from mixed cells (not 100 of one path and density in a row,
+    which trains on one cell at a time)."""
+    env = HydroCrowdNavEnv(EnvConfig(scenario_set='train', per_cell=2), encoders=encoders)
+    env.reset(seed=3)  # draws the first scenario of the first pass
+    n = len(env.specs)
+    drawn = [env.spec_now] + [env._spec_for_reset(None) for _ in range(2 * n - 1)]
+    first, second = drawn[:n], drawn[n:]
+    assert sorted(map(str, first)) == sorted(map(str, env.specs)) == sorted(map(str, second))
+    assert first != second  # a new order each pass
+    cells = [s.cell for s in first[:10]]
+    assert len(set(cells)) >= 5  # mixed, not one cell after another
+    again = HydroCrowdNavEnv(EnvConfig(scenario_set='train', per_cell=2), encoders=encoders)
+    again.reset(seed=3)
+    assert [again.spec_now] + [again._spec_for_reset(None) for _ in range(n - 1)] == first
+
+
 def test_mask_blocks_moves_into_a_wall(encoders):
     env = open_env(encoders)
     env.reset(seed=0)
