@@ -163,8 +163,11 @@ def figure_six(runs: list[dict], png: Path) -> bool:
         ax.set_title('training set (Env 1)' if s == 'density_train' else 'test set (Env 2, 3)')
         ax.set_xlabel('crowd density ρ [1/m²]')
         ax.grid(alpha=0.3)
+        if by_method:
+            ax.legend(fontsize=8)
+        else:
+            ax.text(0.5, 0.5, f'no {s} results', ha='center', transform=ax.transAxes)
     axes[0].set_ylabel('success rate')
-    axes[0].legend(fontsize=8)
     fig.tight_layout()
     png.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(png, dpi=110)
