@@ -393,8 +393,6 @@ def _renew_one(scenario, crowd, i, rng, t, keep_clear) -> None:
 def _first_free(cand, ok, half, crowd, others) -> int:
     """Index of the first candidate with ``ok`` where a box ``half`` at yaw 0 overlaps none of
     the ``others`` pedestrians, or -1 (candidates are tested in order, only until one fits)."""
-    if not len(others):
-        return int(np.argmax(ok)) if ok.any() else -1
     pos_o = crowd.position[others]
     reach = np.hypot(*half) + 0.5 * np.hypot(crowd.box[others, 0], crowd.box[others, 1])
     for k in np.nonzero(ok)[0]:
