@@ -115,6 +115,48 @@ def test_no_tunnelling_between_fast_pedestrians():
     assert pairs.tolist() == [[0, 1]]
 
 
+def _every_sample_hit(a0, a1, b0, b1):
+    """Reference for ``swept_hit``: the same sub-step grid, every sample tested."""
+    r = max(math.hypot(*a0[3:]), math.hypot(*a1[3:]))
+    r += max(math.hypot(*b0[3:]), math.hypot(*b1[3:]))
+    d0, m = a0[:2] - b0[:2], (a1[:2] - a0[:2]) - (b1[:2] - b0[:2])
+    mm = float(m @ m)
+    t_close = 0.0 if mm < 1e-12 else min(1.0, max(0.0, -float(d0 @ m) / mm))
+    if float(np.sum((d0 + t_close * m) ** 2)) >= r * r:
+        return -1.0
+    da = (a1[2] - a0[2] + math.pi) % (2 * math.pi) - math.pi
+    db = (b1[2] - b0[2] + math.pi) % (2 * math.pi) - math.pi
+    rel = math.sqrt(mm) + abs(da) * math.hypot(*a1[3:]) + abs(db) * math.hypot(*b1[3:])
+    ext = [v for v in (*a0[3:], *a1[3:], *b0[3:], *b1[3:]) if v > 1e-6]
+    n_sub = max(1, math.ceil(rel / (0.5 * (min(ext) if ext else 1e-3))))
+    for k in range(1, n_sub + 1):
+        t = k / n_sub
+        a, b = a0 + t * (a1 - a0), b0 + t * (b1 - b0)
+        a[2], b[2] = a0[2] + t * da, b0[2] + t * db  # yaw on the short arc
+        if sat_separation(a, b)[0] < 0.0:
+            return t
+    return -1.0
+
+
+def test_skipping_samples_the_gap_covers_gives_the_every_sample_result():
+    # close, turning, growing bodies (and walls) in crowd-like moves: the first hit sample
+    # must be exactly the one testing every sample would find
+    rng = np.random.default_rng(7)
+    hits = 0
+    for _ in range(3000):
+        a0 = box(0.0, 0.0, rng.uniform(-3, 3), rng.uniform(0.0, 0.4), rng.uniform(0.0, 0.4))
+        b0 = box(*rng.normal(0.0, 0.6, 2), rng.uniform(-3, 3), *rng.uniform(0.0, 0.4, 2))
+        if rng.random() < 0.2:
+            b0[4] = 0.0
+        a1, b1 = (p + np.r_[rng.normal(0.0, 0.3, 2), rng.normal(0.0, 1.0, 1),
+                            rng.normal(0.0, 0.03, 2)] for p in (a0, b0))  # fmt: skip
+        a1[3:], b1[3:] = np.abs(a1[3:]), np.abs(b1[3:])
+        t = swept_hit(a0, a1, b0, b1)
+        assert t == _every_sample_hit(a0, a1, b0, b1)
+        hits += t >= 0.0
+    assert 300 < hits < 2700  # both outcomes are well represented
+
+
 def test_first_contact_picks_the_earliest_and_skips_inactive():
     a0, a1 = box(0, 0, 0, 0.15, 0.25), box(4.0, 0, 0, 0.15, 0.25)
     others = np.array([box(3.0, 0, 0, 0.2, 0.2), box(1.5, 0, 0, 0.2, 0.2),

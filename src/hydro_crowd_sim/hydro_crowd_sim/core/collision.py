@@ -259,10 +259,14 @@ def swept_hit(a0: np.ndarray, a1: np.ndarray, b0: np.ndarray, b1: np.ndarray) ->
     motion, including the sweep of the corners by rotation, is cut into sub-steps no longer
     than ``SWEEP_FRACTION`` times the smallest non-zero half extent of the pair, so thin or
     fast bodies cannot pass through each other between samples. Pairs whose bounding circles
-    never meet on the straight relative path are rejected first.
+    never meet on the straight relative path are rejected first, and samples that cannot
+    overlap are skipped: the SAT gap at a sample is a lower bound on the distance, which
+    shrinks no faster than ``rate`` (relative translation, plus each box's corner speed from
+    rotation and change of extent), so the result equals testing every sample.
     """
-    r = max(math.hypot(a0[3], a0[4]), math.hypot(a1[3], a1[4]))
-    r += max(math.hypot(b0[3], b0[4]), math.hypot(b1[3], b1[4]))
+    ra = max(math.hypot(a0[3], a0[4]), math.hypot(a1[3], a1[4]))
+    rb = max(math.hypot(b0[3], b0[4]), math.hypot(b1[3], b1[4]))
+    r = ra + rb
     d0x, d0y = a0[0] - b0[0], a0[1] - b0[1]
     mx, my = (a1[0] - a0[0]) - (b1[0] - b0[0]), (a1[1] - a0[1]) - (b1[1] - b0[1])
     mm = mx * mx + my * my
@@ -279,7 +283,10 @@ def swept_hit(a0: np.ndarray, a1: np.ndarray, b0: np.ndarray, b1: np.ndarray) ->
     if small == 1e300:
         small = 1e-3
     n_sub = max(1, math.ceil(rel / (SWEEP_FRACTION * small)))
-    for k in range(1, n_sub + 1):
+    rate = math.sqrt(mm) + abs(da) * ra + abs(db) * rb
+    rate += math.hypot(a1[3] - a0[3], a1[4] - a0[4]) + math.hypot(b1[3] - b0[3], b1[4] - b0[4])
+    k = 1
+    while k <= n_sub:
         t = k / n_sub
         ya, yb = a0[2] + t * da, b0[2] + t * db
         sep = _sat(
@@ -290,6 +297,10 @@ def swept_hit(a0: np.ndarray, a1: np.ndarray, b0: np.ndarray, b1: np.ndarray) ->
         )[0]  # fmt: skip
         if sep < 0.0:
             return t
+        if rate <= 0.0:
+            return -1.0  # no relative motion: every sample equals this one
+        # the first sample the gap may not cover (rounded down, so never one too far)
+        k = max(k + 1, math.ceil((t + sep * (1.0 - 1e-9) / rate) * n_sub - 1e-9))
     return -1.0
 
 
