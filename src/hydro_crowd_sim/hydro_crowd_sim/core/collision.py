@@ -171,17 +171,16 @@ def obb_gap(a: np.ndarray, b: np.ndarray):
 
 
 @njit(cache=True)
-def candidate_pairs(pos: np.ndarray, active: np.ndarray, radius: float) -> np.ndarray:
-    """All pairs (i, j), i < j, of active bodies with centre distance < ``radius``.
+def point_grid(pos: np.ndarray, idx: np.ndarray, cell: float):
+    """Uniform grid of the points ``pos[idx]`` (``idx`` non-empty, ascending).
 
-    Uniform grid of cell size >= radius (grown if the occupied extent would need too many
-    cells), counting sort of the cell keys, then each cell against itself and half of its
-    neighbours: O(N) for a bounded density. Deterministic order.
+    Cell size >= ``cell``, doubled while the occupied extent would need more than 4 cells a
+    point; counting sort of the cell keys. Returns (xmin, ymin, cell, nx, ny, start,
+    members): the points of cell (gx, gy) are ``members[start[k]:start[k + 1]]``,
+    k = gx * ny + gy, in ascending index order; a point's cell is ``floor((x - xmin) /
+    cell)`` (and likewise in y), clipped to the grid.
     """
-    idx = np.nonzero(active)[0]
     m = idx.shape[0]
-    if m < 2 or radius <= 0.0:
-        return np.empty((0, 2), dtype=np.int64)
     xmin, ymin = pos[idx[0], 0], pos[idx[0], 1]
     xmax, ymax = xmin, ymin
     for a in idx:
@@ -189,7 +188,6 @@ def candidate_pairs(pos: np.ndarray, active: np.ndarray, radius: float) -> np.nd
         xmax = max(xmax, pos[a, 0])
         ymin = min(ymin, pos[a, 1])
         ymax = max(ymax, pos[a, 1])
-    cell = radius
     nx = int((xmax - xmin) / cell) + 1
     ny = int((ymax - ymin) / cell) + 1
     while nx * ny > 4 * m + 64:
@@ -213,6 +211,21 @@ def candidate_pairs(pos: np.ndarray, active: np.ndarray, radius: float) -> np.nd
         key = cx[k] * ny + cy[k]
         members[fill[key]] = idx[k]
         fill[key] += 1
+    return xmin, ymin, cell, nx, ny, start, members
+
+
+@njit(cache=True)
+def candidate_pairs(pos: np.ndarray, active: np.ndarray, radius: float) -> np.ndarray:
+    """All pairs (i, j), i < j, of active bodies with centre distance < ``radius``.
+
+    ``point_grid`` of cell size >= radius, then each cell against itself and half of its
+    neighbours: O(N) for a bounded density. Deterministic order.
+    """
+    idx = np.nonzero(active)[0]
+    if idx.shape[0] < 2 or radius <= 0.0:
+        return np.empty((0, 2), dtype=np.int64)
+    _, _, _, nx, ny, start, members = point_grid(pos, idx, radius)
+    m = idx.shape[0]
     r2 = radius * radius
     cap = 8 * m
     out = np.empty((cap, 2), dtype=np.int64)

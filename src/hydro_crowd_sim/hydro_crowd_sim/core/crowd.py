@@ -41,7 +41,13 @@ from pathlib import Path
 import numpy as np
 from numba import njit
 
-from hydro_crowd_sim.core.collision import box_gap, candidate_pairs, point_segment, support
+from hydro_crowd_sim.core.collision import (
+    box_gap,
+    candidate_pairs,
+    point_grid,
+    point_segment,
+    support,
+)
 from hydro_crowd_sim.core.params import bounded, check_ranges, config_dir, load_params
 from hydro_crowd_sim.core.posture import advance_gait, posture_box, twist_of
 from hydro_crowd_sim.core.state import CrowdData
@@ -146,6 +152,41 @@ def _trig_rows(boxes: np.ndarray) -> np.ndarray:
         out[k, 4] = boxes[k, 3]
         out[k, 5] = boxes[k, 4]
     return out
+
+
+@njit(cache=True)
+def _static_forces(pos, bodies, idx, statics, walls, n_always, gated, p, fx, fy):
+    """Add the static rows' repulsion to (fx, fy) of the live pedestrians ``idx``.
+
+    Each row visits only the grid cells its cutoff box touches; a row adds one term per
+    person, so the visiting order changes no sum.
+    """
+    gx0, gy0, h, gnx, gny, start, members = point_grid(pos, idx, p.wall_cutoff)
+    for w in range(statics.shape[0]):
+        c, s = math.cos(statics[w, 2]), math.sin(statics[w, 2])
+        ax = statics[w, 0] - c * statics[w, 3]
+        ay = statics[w, 1] - s * statics[w, 3]
+        bx = statics[w, 0] + c * statics[w, 3]
+        by = statics[w, 1] + s * statics[w, 3]
+        reach = p.wall_cutoff + statics[w, 4]
+        cx0 = max(0, math.floor((min(ax, bx) - reach - gx0) / h))
+        cx1 = min(gnx - 1, math.floor((max(ax, bx) + reach - gx0) / h))
+        cy0 = max(0, math.floor((min(ay, by) - reach - gy0) / h))
+        cy1 = min(gny - 1, math.floor((max(ay, by) + reach - gy0) / h))
+        for cx in range(cx0, cx1 + 1):
+            for cy in range(cy0, cy1 + 1):
+                key = cx * gny + cy
+                for u in range(start[key], start[key + 1]):
+                    i = members[u]
+                    if w >= n_always and not gated[i]:
+                        continue
+                    d2, _, _ = point_segment(pos[i, 0], pos[i, 1], ax, ay, bx, by)
+                    if d2 > reach**2:
+                        continue
+                    g, nx, ny = _pair_gap(bodies, i, walls, w, 1e300)  # always exact
+                    mag = _repulsion(g, p.wall_strength, p.wall_range, p.contact_stiffness)
+                    fx[i] += mag * nx
+                    fy[i] += mag * ny
 
 
 @njit(cache=True)
@@ -260,23 +301,9 @@ def _step_kernel(
 
     # walls (segments) and obstacles (boxes), isotropic; rows from n_always on
     # (gates of closed crosswalks) only for the pedestrians marked in ``gated``
-    for w in range(statics.shape[0]):
-        c, s = math.cos(statics[w, 2]), math.sin(statics[w, 2])
-        ax = statics[w, 0] - c * statics[w, 3]
-        ay = statics[w, 1] - s * statics[w, 3]
-        bx = statics[w, 0] + c * statics[w, 3]
-        by = statics[w, 1] + s * statics[w, 3]
-        slack = statics[w, 4]
-        for i in range(n):
-            if not live[i] or (w >= n_always and not gated[i]):
-                continue
-            d2, _, _ = point_segment(pos[i, 0], pos[i, 1], ax, ay, bx, by)
-            if d2 > (p.wall_cutoff + slack) ** 2:
-                continue
-            g, nx, ny = _pair_gap(bodies, i, walls, w, 1e300)  # always exact
-            mag = _repulsion(g, p.wall_strength, p.wall_range, p.contact_stiffness)
-            fx[i] += mag * nx
-            fy[i] += mag * ny
+    idx = np.nonzero(live)[0]
+    if idx.shape[0] and statics.shape[0]:
+        _static_forces(pos, bodies, idx, statics, walls, n_always, gated, p, fx, fy)
 
     # integrate, then posture
     for i in range(n):
