@@ -72,6 +72,16 @@ def _corner(cx, cy, c, s, hx, hy, k):
 
 
 @njit(cache=True)
+def _corners(cx, cy, c, s, hx, hy):
+    """The four corners of a box (``_corner`` order) as (xs, ys) tuples."""
+    x0, y0 = _corner(cx, cy, c, s, hx, hy, 0)
+    x1, y1 = _corner(cx, cy, c, s, hx, hy, 1)
+    x2, y2 = _corner(cx, cy, c, s, hx, hy, 2)
+    x3, y3 = _corner(cx, cy, c, s, hx, hy, 3)
+    return (x0, x1, x2, x3), (y0, y1, y2, y3)
+
+
+@njit(cache=True)
 def point_segment(px, py, ax, ay, bx, by):
     """Squared distance from a point to a segment, and the closest point on it."""
     dx, dy = bx - ax, by - ay
@@ -125,33 +135,36 @@ def obb_overlap(a: np.ndarray, b: np.ndarray) -> bool:
 
 
 @njit(cache=True)
+def _point_box(px, py, cx, cy, c, s, hx, hy):
+    """Squared distance from a point to a solid box, and the box's closest point."""
+    u = c * (px - cx) + s * (py - cy)  # the point in the box's frame
+    w = -s * (px - cx) + c * (py - cy)
+    qu, qw = min(hx, max(-hx, u)), min(hy, max(-hy, w))
+    return (u - qu) ** 2 + (w - qw) ** 2, cx + c * qu - s * qw, cy + s * qu + c * qw
+
+
+@njit(cache=True)
 def box_gap(ax, ay, ca, sa, ahx, ahy, bx, by, cb, sb, bhx, bhy):
-    """Scalar core of ``obb_gap``: boxes as (cx, cy, cos yaw, sin yaw, hx, hy) each."""
+    """Scalar core of ``obb_gap``: boxes as (cx, cy, cos yaw, sin yaw, hx, hy) each.
+
+    Apart, the closest points are a corner of one box and its nearest point on the other
+    (solid) box, so eight corner-to-box distances give the exact gap.
+    """
     sep, nx, ny = _sat(ax, ay, ca, sa, ahx, ahy, bx, by, cb, sb, bhx, bhy)
     if sep < 0.0:
         return sep, nx, ny
     best = 1e300
     px_, py_, qx_, qy_ = 0.0, 0.0, 0.0, 0.0
-    for side in range(2):
-        if side == 0:
-            p0, p1, cp, sp, ph0, ph1 = ax, ay, ca, sa, ahx, ahy
-            q0, q1, cq, sq, qh0, qh1 = bx, by, cb, sb, bhx, bhy
-        else:
-            p0, p1, cp, sp, ph0, ph1 = bx, by, cb, sb, bhx, bhy
-            q0, q1, cq, sq, qh0, qh1 = ax, ay, ca, sa, ahx, ahy
-        for i in range(4):
-            vx, vy = _corner(p0, p1, cp, sp, ph0, ph1, i)
-            ex, ey = _corner(q0, q1, cq, sq, qh0, qh1, 3)
-            for k in range(4):
-                fx, fy = _corner(q0, q1, cq, sq, qh0, qh1, k)
-                d2, cx, cy = point_segment(vx, vy, ex, ey, fx, fy)
-                ex, ey = fx, fy
-                if d2 < best:
-                    best = d2
-                    if side == 0:
-                        px_, py_, qx_, qy_ = vx, vy, cx, cy
-                    else:
-                        px_, py_, qx_, qy_ = cx, cy, vx, vy
+    a_x, a_y = _corners(ax, ay, ca, sa, ahx, ahy)
+    b_x, b_y = _corners(bx, by, cb, sb, bhx, bhy)
+    for i in range(4):
+        d2, cx, cy = _point_box(a_x[i], a_y[i], bx, by, cb, sb, bhx, bhy)
+        if d2 < best:
+            best, px_, py_, qx_, qy_ = d2, a_x[i], a_y[i], cx, cy
+    for i in range(4):
+        d2, cx, cy = _point_box(b_x[i], b_y[i], ax, ay, ca, sa, ahx, ahy)
+        if d2 < best:
+            best, px_, py_, qx_, qy_ = d2, cx, cy, b_x[i], b_y[i]
     dist = math.sqrt(best)
     if dist > _EPS:
         return dist, (px_ - qx_) / dist, (py_ - qy_) / dist
