@@ -30,7 +30,7 @@ import gymnasium as gym
 import numpy as np
 import yaml
 
-from hydro_crowd_sim.core.collision import boxes_from_arrays, first_contact, segments_as_boxes
+from hydro_crowd_sim.core.collision import boxes_from_arrays, segments_as_boxes, sweeps_clear
 from hydro_crowd_sim.core.scenario import PATH_TYPES
 from hydro_crowd_sim.core.sensors import SemanticSensors
 from hydro_crowd_sim.core.sensors_config import SensorsConfig
@@ -260,16 +260,14 @@ class HydroCrowdNavEnv(gym.Env):
         near = (np.hypot(statics[:, 0] - box[0], statics[:, 1] - box[1])
                 - np.hypot(statics[:, 3], statics[:, 4])) <= reach
         statics = statics[near]
-        mask = np.ones(amap.n_discrete, dtype=bool)
         if not len(statics):
-            return mask
-        active = np.ones(len(statics), dtype=bool)
-        for k, (vf, vl, w) in enumerate(amap.grid):
-            end = box.copy()
-            end[0] += (c * vf - s * vl) * horizon
-            end[1] += (s * vf + c * vl) * horizon
-            end[2] += w * horizon
-            mask[k] = first_contact(box, end, statics, statics, active)[0] < 0
+            return np.ones(amap.n_discrete, dtype=bool)
+        vf, vl, w = amap.grid[:, 0], amap.grid[:, 1], amap.grid[:, 2]
+        ends = np.tile(box, (amap.n_discrete, 1))
+        ends[:, 0] += (c * vf - s * vl) * horizon
+        ends[:, 1] += (s * vf + c * vl) * horizon
+        ends[:, 2] += w * horizon
+        mask = sweeps_clear(box, ends, np.ascontiguousarray(statics))
         return mask if mask.any() else np.ones_like(mask)
 
     def render(self):
