@@ -136,11 +136,10 @@ def obb_overlap(a: np.ndarray, b: np.ndarray) -> bool:
 
 @njit(cache=True)
 def _point_box(px, py, cx, cy, c, s, hx, hy):
-    """Squared distance from a point to a solid box, and the box's closest point."""
+    """Squared distance from a point to a solid box."""
     u = c * (px - cx) + s * (py - cy)  # the point in the box's frame
     w = -s * (px - cx) + c * (py - cy)
-    qu, qw = min(hx, max(-hx, u)), min(hy, max(-hy, w))
-    return (u - qu) ** 2 + (w - qw) ** 2, cx + c * qu - s * qw, cy + s * qu + c * qw
+    return max(abs(u) - hx, 0.0) ** 2 + max(abs(w) - hy, 0.0) ** 2
 
 
 @njit(cache=True)
@@ -148,26 +147,38 @@ def box_gap(ax, ay, ca, sa, ahx, ahy, bx, by, cb, sb, bhx, bhy):
     """Scalar core of ``obb_gap``: boxes as (cx, cy, cos yaw, sin yaw, hx, hy) each.
 
     Apart, the closest points are a corner of one box and its nearest point on the other
-    (solid) box, so eight corner-to-box distances give the exact gap.
+    (solid) box: eight corner-to-box distances find that corner, its four edge distances
+    on the other box give the gap and the normal.
     """
     sep, nx, ny = _sat(ax, ay, ca, sa, ahx, ahy, bx, by, cb, sb, bhx, bhy)
     if sep < 0.0:
         return sep, nx, ny
-    best = 1e300
-    px_, py_, qx_, qy_ = 0.0, 0.0, 0.0, 0.0
     a_x, a_y = _corners(ax, ay, ca, sa, ahx, ahy)
     b_x, b_y = _corners(bx, by, cb, sb, bhx, bhy)
+    best, corner, of_a = 1e300, 0, True
     for i in range(4):
-        d2, cx, cy = _point_box(a_x[i], a_y[i], bx, by, cb, sb, bhx, bhy)
+        d2 = _point_box(a_x[i], a_y[i], bx, by, cb, sb, bhx, bhy)
         if d2 < best:
-            best, px_, py_, qx_, qy_ = d2, a_x[i], a_y[i], cx, cy
+            best, corner, of_a = d2, i, True
     for i in range(4):
-        d2, cx, cy = _point_box(b_x[i], b_y[i], ax, ay, ca, sa, ahx, ahy)
+        d2 = _point_box(b_x[i], b_y[i], ax, ay, ca, sa, ahx, ahy)
         if d2 < best:
-            best, px_, py_, qx_, qy_ = d2, cx, cy, b_x[i], b_y[i]
+            best, corner, of_a = d2, i, False
+    # the closest points from that corner's nearest edge, in world coordinates (a face
+    # normal stays exact for parallel faces, whatever the rounding of the boxes' frames)
+    vx, vy = (a_x[corner], a_y[corner]) if of_a else (b_x[corner], b_y[corner])
+    exs, eys = (b_x, b_y) if of_a else (a_x, a_y)
+    best, qx, qy = 1e300, 0.0, 0.0
+    ex, ey = exs[3], eys[3]
+    for k in range(4):
+        d2, cx, cy = point_segment(vx, vy, ex, ey, exs[k], eys[k])
+        ex, ey = exs[k], eys[k]
+        if d2 < best:
+            best, qx, qy = d2, cx, cy
     dist = math.sqrt(best)
     if dist > _EPS:
-        return dist, (px_ - qx_) / dist, (py_ - qy_) / dist
+        sign = 1.0 if of_a else -1.0
+        return dist, sign * (vx - qx) / dist, sign * (vy - qy) / dist
     return 0.0, nx, ny
 
 
