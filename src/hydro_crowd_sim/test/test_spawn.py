@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from hydro_crowd_sim.core import spawn
 from hydro_crowd_sim.core.geometry2d import box_corners, obb_overlap
 from hydro_crowd_sim.core.scenario import build_scenario, respawn, spawn_crowd
 
@@ -197,3 +198,44 @@ def test_open_space_respawn():
     respawn(sc, crowd, rng, 0.0)
     assert crowd.active.all() and (crowd.track_id[:3] >= 8).all()
     assert np.allclose(crowd.waypoints[:3, 0], -crowd.position[:3])
+
+
+def test_free_spot_search_agrees_with_the_separating_axis_test():
+    rng = np.random.default_rng(3)
+    crowd = type('Crowd', (), {})()
+    half = np.array([0.14, 0.24])
+    for _ in range(400):
+        m = int(rng.integers(1, 30))
+        crowd.position, crowd.yaw = rng.uniform(0, 3, (m, 2)), rng.uniform(-3, 3, m)
+        crowd.box = np.column_stack([rng.uniform(0.2, 0.35, m), rng.uniform(0.4, 0.55, m),
+                                     np.ones(m)])  # fmt: skip
+        cand, ok, yaw = rng.uniform(0, 3, (12, 2)), rng.random(12) < 0.8, rng.uniform(-3, 3)
+        free = [not obb_overlap(c[None], np.array([yaw]), half[None], crowd.position,
+                                crowd.yaw, 0.5 * crowd.box[:, :2]).any() for c in cand]  # fmt: skip
+        assert spawn._fits(cand[0], yaw, half, crowd, np.arange(m)) == free[0]
+        free0 = [not obb_overlap(c[None], np.zeros(1), half[None], crowd.position, crowd.yaw,
+                                 0.5 * crowd.box[:, :2]).any() for c in cand]  # fmt: skip
+        first = next((k for k in range(12) if ok[k] and free0[k]), -1)
+        assert spawn._first_free(cand, ok, half, crowd, np.arange(m)) == first
+
+
+@pytest.mark.parametrize('path_type', ['LANE', 'EOA'])  # maps not symmetric in x and y
+def test_sight_test_equals_sampling_the_legs_with_numpy(path_type):
+    si = build_scenario(1, path_type)
+    lm, mask = si.label_map, si.sight_mask
+    rng = np.random.default_rng(4)
+    x0, y0, x1, y1 = si.bounds
+    a, b = rng.uniform([x0, y0], [x1, y1], (300, 2)), rng.uniform([x0, y0], [x1, y1], (300, 2))
+    b[:150] = a[:150] + rng.normal(0.0, 2.0, (150, 2))  # short legs, some of them clear
+    a[0], b[0] = [x0 - 1.0, y0], [x0 + 1.0, y0]  # leaves the map
+    # reference: the same float32 samples one cell apart, all at once
+    steps = int(np.ceil(np.linalg.norm(b - a, axis=1).max() / lm.resolution)) + 2
+    t = np.linspace(0.0, 1.0, steps, dtype=np.float32)[None, :, None]
+    pts = (a[:, None] - lm.origin).astype(np.float32) + t * (b - a)[:, None].astype(np.float32)
+    cell = np.floor(pts / np.float32(lm.resolution)).astype(np.int32)
+    h, w = mask.shape
+    inside = (cell[..., 0] >= 0) & (cell[..., 0] < w) & (cell[..., 1] >= 0) & (cell[..., 1] < h)
+    hit = mask[np.clip(cell[..., 1], 0, h - 1), np.clip(cell[..., 0], 0, w - 1)]
+    got = spawn._segments_walkable(si, a, b)
+    assert np.array_equal(got, (hit & inside).all(1))
+    assert not got[0] and 20 < got.sum() < 280

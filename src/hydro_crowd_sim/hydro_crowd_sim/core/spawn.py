@@ -17,9 +17,11 @@ draw starts and goals as CrowdNav does, rejecting overlapping candidates.
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING
 
 import numpy as np
+from numba import njit
 
 from .geometry2d import obb_overlap
 from .state import CrowdData
@@ -184,14 +186,24 @@ def _segments_walkable(scenario: Scenario, a: np.ndarray, b: np.ndarray) -> np.n
     all fall in ``sight_mask`` (S_ped eroded by a cell), so no corner is clipped between."""
     lm = scenario.label_map
     steps = int(np.ceil(np.linalg.norm(b - a, axis=1).max(initial=0.0) / lm.resolution)) + 2
-    t = np.linspace(0.0, 1.0, steps, dtype=np.float32)[None, :, None]
-    pts = (a[:, None] - lm.origin).astype(np.float32) + t * (b - a)[:, None].astype(np.float32)
-    cell = np.floor(pts / np.float32(lm.resolution)).astype(np.int32)
-    mask = scenario.sight_mask
+    t = np.linspace(0.0, 1.0, steps, dtype=np.float32)
+    return _samples_on_mask((a - lm.origin).astype(np.float32), (b - a).astype(np.float32), t,
+                            np.float32(lm.resolution), scenario.sight_mask)  # fmt: skip
+
+
+@njit(cache=True)
+def _samples_on_mask(start, leg, t, resolution, mask):
+    """(n,) bool: every point start + t_k leg (float32, map frame) lies on a True cell."""
     h, w = mask.shape
-    inside = (cell[..., 0] >= 0) & (cell[..., 0] < w) & (cell[..., 1] >= 0) & (cell[..., 1] < h)
-    hit = mask[np.clip(cell[..., 1], 0, h - 1), np.clip(cell[..., 0], 0, w - 1)]
-    return (hit & inside).all(1)
+    out = np.ones(start.shape[0], dtype=np.bool_)
+    for i in range(start.shape[0]):
+        for k in range(t.shape[0]):
+            cx = int(np.floor((start[i, 0] + t[k] * leg[i, 0]) / resolution))
+            cy = int(np.floor((start[i, 1] + t[k] * leg[i, 1]) / resolution))
+            if cx < 0 or cx >= w or cy < 0 or cy >= h or not mask[cy, cx]:
+                out[i] = False
+                break
+    return out
 
 
 def graph_routes(scenario: Scenario, starts: np.ndarray, rng: np.random.Generator,
@@ -393,17 +405,42 @@ def _renew_one(scenario, crowd, i, rng, t, keep_clear) -> None:
 def _first_free(cand, ok, half, crowd, others) -> int:
     """Index of the first candidate with ``ok`` where a box ``half`` at yaw 0 overlaps none of
     the ``others`` pedestrians, or -1 (candidates are tested in order, only until one fits)."""
-    pos_o = crowd.position[others]
-    reach = np.hypot(*half) + 0.5 * np.hypot(crowd.box[others, 0], crowd.box[others, 1])
-    for k in np.nonzero(ok)[0]:
-        near = np.nonzero(np.hypot(*(pos_o - cand[k]).T) <= reach)[0]  # close enough to test
-        if not len(near) or _fits(cand[k], 0.0, half, crowd, others[near]):
-            return int(k)
-    return -1
+    return _first_fitting(cand, ok, 0.0, half, crowd.position[others], crowd.yaw[others],
+                          0.5 * crowd.box[others, :2])  # fmt: skip
 
 
 def _fits(pos, yaw, half, crowd, others) -> bool:
     """The box (pos, yaw, half) overlaps none of the ``others`` pedestrians."""
-    hit = obb_overlap(pos[None], np.array([yaw]), half[None], crowd.position[others],
-                      crowd.yaw[others], 0.5 * crowd.box[others, :2])
-    return not bool(hit.any())
+    return _first_fitting(pos[None], np.ones(1, dtype=bool), yaw, half, crowd.position[others],
+                          crowd.yaw[others], 0.5 * crowd.box[others, :2]) == 0  # fmt: skip
+
+
+@njit(cache=True)
+def _first_fitting(cand, ok, yaw, half, pos_o, yaw_o, half_o) -> int:
+    """First k with ``ok[k]`` where the box (cand[k], yaw, half) overlaps none of the boxes
+    (pos_o, yaw_o, half_o), or -1; the separating-axis test of ``geometry2d.obb_overlap``
+    (touching counts as overlap), only for boxes whose circumcircles meet."""
+    c1, s1 = math.cos(yaw), math.sin(yaw)
+    r1 = math.hypot(half[0], half[1])
+    for k in range(cand.shape[0]):
+        if not ok[k]:
+            continue
+        free = True
+        for j in range(pos_o.shape[0]):
+            dx, dy = pos_o[j, 0] - cand[k, 0], pos_o[j, 1] - cand[k, 1]
+            if math.hypot(dx, dy) > r1 + math.hypot(half_o[j, 0], half_o[j, 1]):
+                continue
+            c2, s2 = math.cos(yaw_o[j]), math.sin(yaw_o[j])
+            separated = False
+            for ax, ay in ((c1, s1), (-s1, c1), (c2, s2), (-s2, c2)):
+                ra = half[0] * abs(ax * c1 + ay * s1) + half[1] * abs(ax * -s1 + ay * c1)
+                rb = half_o[j, 0] * abs(ax * c2 + ay * s2) + half_o[j, 1] * abs(ax * -s2 + ay * c2)
+                if abs(ax * dx + ay * dy) > ra + rb:
+                    separated = True
+                    break
+            if not separated:
+                free = False
+                break
+        if free:
+            return k
+    return -1
