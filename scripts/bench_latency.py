@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Closed-loop latency of the policy node against rclpy peers, lockstep steps/s, a large crowd.
 
-Latency: this process plays the simulator. At ``--rate`` Hz it publishes one observation (the
+Latency: the policy node runs ``--model`` (default: the shipped ``models/default_policy/``).
+This process plays the simulator. At ``--rate`` Hz it publishes one observation (the
 contract's sensor topics, frames of a real ``SimSession`` with the configured image sizes, the
 pedestrian topics as CDR bytes as ``sim_node`` sends them) and times until the policy node's
 TwistStamped ``/cmd_vel`` for that stamp arrives. Interleaved with each one, on the same
@@ -57,6 +58,7 @@ ECHO_NS = 'bench_echo'  # the observation peer's namespace
 OBS_PONG = 'obs_pong'
 STAMPED = 'geometry_msgs/msg/TwistStamped'
 PEERS = ('ping', 'observation')
+DEFAULT_MODEL = REPO / 'models' / 'default_policy' / 'model.zip'
 
 
 def run_peer(kind: str) -> None:
@@ -247,14 +249,6 @@ def measure_latency(node: Bench, snaps: list, rate: float, samples: int, warmup:
     return times, lost
 
 
-def tiny_model_path(folder: Path) -> Path:
-    from hydro_nav_policy.env import EnvConfig
-    from hydro_nav_policy.tiny_model import make_tiny_model
-
-    return make_tiny_model(folder, EnvConfig(scenario_set=None, env='open', path_type='circle',
-                                             density=12, action_space='continuous'))
-
-
 def lockstep_run(node: Bench, policy_cmd: list[str], scenario: list[str], work: Path,
                  name: str, episodes: int, steps: int | None) -> dict[str, float]:
     """``sim_node`` in lockstep + ``policy_node`` for ``episodes`` episodes or, given
@@ -285,8 +279,8 @@ def lockstep_run(node: Bench, policy_cmd: list[str], scenario: list[str], work: 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument('--model', type=Path, default=None,
-                        help='policy model (.zip + sidecar); default: a tiny one built here')
+    parser.add_argument('--model', type=Path, default=DEFAULT_MODEL,
+                        help='policy model (.zip + sidecar); default: the shipped default policy')
     parser.add_argument('--env', default='open', help='scenario env (1, 2, 3, open)')
     parser.add_argument('--path-type', default='circle')
     parser.add_argument('--density', type=float, default=12.0)
@@ -309,7 +303,7 @@ def main() -> int:
         run_peer(args.peer)
         return 0
     work = Path(tempfile.mkdtemp(prefix='bench_latency_'))
-    model = args.model or tiny_model_path(work / 'model')
+    model = args.model.resolve()
     env = int(args.env) if args.env.isdigit() else args.env
     scenario, density = scenario_for(env, args.path_type, args.density, 0.1, args.seed)
     session = SimSession(scenario, SimConfig(dt=0.1, density=density), RewardConfig(),

@@ -8,6 +8,13 @@ velocity ``perception.perception_from_frames`` + ``hydro_obs.build_hydro_obs``),
 model and maps its action through ``actions.ActionMap``. No simulator import: this is what
 the policy node runs on a robot.
 
+For latency the deployed form computes the same numbers in fewer operations: the encoders are
+``feature_extractor.FrozenEncoder`` (batch norm folded, the first convolution read off the
+label map; equal to the trained encoders to float rounding), a deterministic action is the
+policy's own ``_predict`` without ``model.predict``'s per-call conversions (the same action),
+and ``command`` needs no pedestrians (the network never sees the "hydro" key), so a node can
+publish the command before it decodes them for ``prediction``.
+
 The one difference from the env: the agent's own box (b at t and t+dt, Eq. 4) is not on the
 contract's topics, so the "agent" fluid element uses a fixed ``agent_box`` (a robot is
 rigid); the predicted velocity v_hat is published for inspection, the network never sees it.
@@ -21,9 +28,19 @@ from typing import Any
 
 import numpy as np
 import torch as th
+from sb3_contrib.common.maskable.distributions import MaskableCategoricalDistribution
+from sb3_contrib.common.maskable.policies import MaskableActorCriticPolicy
+from sb3_contrib.common.recurrent.policies import RecurrentActorCriticPolicy
+from stable_baselines3.common.distributions import (
+    CategoricalDistribution,
+    DiagGaussianDistribution,
+)
+from stable_baselines3.common.policies import ActorCriticPolicy
+from torch.nn import functional as F  # noqa: N812
 
 from hydro_msgs_py.data import AgentOdometry, GoalPose, PedestrianSet, SemanticImage
 from hydro_nav_policy.actions import ActionMap
+from hydro_nav_policy.feature_extractor import FrozenEncoder
 from hydro_nav_policy.hydro_obs import HYDRO_KEY, build_hydro_obs
 from hydro_nav_policy.model_io import beside_model, load_model
 from hydro_nav_policy.observation import SensorEncoders, build_observation, load_sensor_encoders
@@ -32,6 +49,20 @@ from hydro_nav_policy.regularization import HydroRegConfig, HydroRegularizer
 
 OBS_KEY = 'obs'  # the env's policy-input key (hydro_nav_policy.env.OBS_KEY)
 ACTION_SPACES = ('discrete', 'continuous')
+#: action distributions whose deterministic action ``DeployedPolicy.action`` computes itself
+CATEGORICAL = (CategoricalDistribution, MaskableCategoricalDistribution)
+DIRECT_DISTRIBUTIONS = (*CATEGORICAL, DiagGaussianDistribution)
+
+
+@dataclass(frozen=True)
+class AgentFrames:
+    """What the policy input i^t (Eq. 1) is built from: one observation without its
+    pedestrians, stamped ``odometry.stamp_ns``."""
+
+    odometry: AgentOdometry
+    goal: GoalPose
+    fpv: SemanticImage
+    bev: SemanticImage
 
 
 @dataclass(frozen=True)
@@ -113,18 +144,28 @@ class ContractObserver:
 
         ``boxes`` = (b, b') of Eq. 4, the agent's box at the previous and this frame, where
         known (the simulator); else the configured ``agent_box`` for both."""
+        obs = self.policy_input(frames)
+        return {OBS_KEY: obs, HYDRO_KEY: self.hydro(frames.pedestrians, frames.odometry, boxes)}
+
+    def policy_input(self, frames: AgentFrames | Frames) -> np.ndarray:
+        """i^t (Eq. 1) of one observation, (2 r + 8,) float32."""
         o = frames.odometry
-        obs = build_observation(self.encoders, frames.fpv.labels[None], frames.bev.labels[None],
-                                o.position[None], np.array([o.yaw]), o.velocity[None],
-                                np.array([o.yaw_rate]), frames.goal.position[None])[0]
+        return build_observation(self.encoders, frames.fpv.labels[None], frames.bev.labels[None],
+                                 o.position[None], np.array([o.yaw]), o.velocity[None],
+                                 np.array([o.yaw_rate]), frames.goal.position[None])[0]
+
+    def hydro(self, pedestrians: PedestrianSet, odometry: AgentOdometry,
+              boxes: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+        """The "hydro" key (the regularizer's inputs) of this pedestrian frame, which becomes
+        the previous one; ``boxes`` as in ``observe``."""
         reg = self.config.regularization
         box_prev, box = boxes if boxes is not None else (self.agent_box, self.agent_box)
-        perception = perception_from_frames(self._prev, frames.pedestrians, o, box_prev, box,
+        perception = perception_from_frames(self._prev, pedestrians, odometry, box_prev, box,
                                             self.config.dt, self.config.perception_range)
         hydro = build_hydro_obs(perception, reg.layout, reg.strategy, reg.rotate_sign,
                                 reg.smoothing_length)
-        self._prev = frames.pedestrians
-        return {OBS_KEY: obs, HYDRO_KEY: hydro}
+        self._prev = pedestrians
+        return hydro
 
 
 def load_encoders_for(config: DeploymentConfig, observation_size: int, source: str | Path,
@@ -151,6 +192,13 @@ class DeployedPolicy:
         self.limits = limits
         self.deterministic = deterministic
         self.regularizer = HydroRegularizer(config.regularization, config.actions)
+        policy = model.policy
+        policy.set_training_mode(False)  # once, not on every predict
+        # deterministic actor-critic policies (PPO, A2C, TRPO, MaskablePPO) without a state
+        self.direct = (deterministic
+                       and isinstance(policy, (ActorCriticPolicy, MaskableActorCriticPolicy))
+                       and not isinstance(policy, RecurrentActorCriticPolicy)
+                       and isinstance(policy.action_dist, DIRECT_DISTRIBUTIONS))
 
     @classmethod
     def load(cls, path: str | Path, agent_box: np.ndarray, device: str = 'cpu',
@@ -163,7 +211,8 @@ class DeployedPolicy:
         config = DeploymentConfig.from_meta(meta, Path(path))
         encoders = load_encoders_for(config, model.observation_space[OBS_KEY].shape[0], path,
                                      fpv_encoder, bev_encoder)
-        return cls(model, config, encoders, agent_box, limits, deterministic)
+        frozen = SensorEncoders(fpv=FrozenEncoder(encoders.fpv), bev=FrozenEncoder(encoders.bev))
+        return cls(model, config, frozen, agent_box, limits, deterministic)
 
     def reset_history(self) -> None:
         """Forget the previous pedestrian frame (a new episode or a gap in the stream)."""
@@ -178,14 +227,45 @@ class DeployedPolicy:
         return self.config.actions.command_of(action, self.config.action_space)
 
     @th.inference_mode()
-    def act(self, frames: Frames) -> PolicyOutput:
-        """One decision: observation, action, command (clipped to ``limits``), v_hat; no
-        autograd bookkeeping (``inference_mode``: the same numbers, less work)."""
-        observation = self.observe(frames)
-        action, _ = self.model.predict(observation, deterministic=self.deterministic)
-        command = self.command_of(action)
+    def action(self, observation: np.ndarray) -> np.ndarray:
+        """The model's action on i^t, what ``model.predict`` returns (the "hydro" key is not
+        needed: the network never sees it). For a deterministic actor-critic policy it is the
+        mode of its action distribution computed here as SB3 and torch compute it (a
+        categorical's argmax of softmax(logits - logsumexp(logits)), a Gaussian's mean clipped
+        to the action space), without ``predict``'s per-call mode switch, copies and
+        distribution objects; else ``model.predict`` itself."""
+        if not self.direct:
+            return self.model.predict({OBS_KEY: observation}, deterministic=self.deterministic)[0]
+        policy = self.model.policy
+        obs = {OBS_KEY: th.as_tensor(observation[None], device=policy.device)}
+        out = policy.action_net(policy.mlp_extractor.forward_actor(
+            policy.pi_features_extractor(obs)))
+        if isinstance(policy.action_dist, CATEGORICAL):
+            probs = F.softmax(out - out.logsumexp(-1, keepdim=True), dim=-1)
+            return probs.argmax(dim=1).cpu().numpy().reshape(())
+        space = policy.action_space
+        return np.clip(out.cpu().numpy().reshape(space.shape), space.low, space.high)
+
+    @th.inference_mode()
+    def command(self, frames: AgentFrames | Frames) -> tuple[np.ndarray, np.ndarray]:
+        """The command (clipped to ``limits``) and the policy input i^t it was decided on; no
+        pedestrians needed, no autograd bookkeeping (``inference_mode``)."""
+        observation = self.observer.policy_input(frames)
+        command = self.command_of(self.action(observation))
         if self.limits is not None:
             command = np.clip(command, *self.limits)
-        v_hat = self.regularizer.v_hat(th.as_tensor(observation[HYDRO_KEY][None]))[0]
-        return PolicyOutput(command=command, v_hat=v_hat.numpy().astype(np.float64),
-                            observation=observation[OBS_KEY])
+        return command, observation
+
+    @th.inference_mode()
+    def prediction(self, pedestrians: PedestrianSet, odometry: AgentOdometry) -> np.ndarray:
+        """v_hat (Eq. 10) of this pedestrian frame against the previous one (which it
+        becomes), float64 (3,)."""
+        hydro = self.observer.hydro(pedestrians, odometry)
+        return self.regularizer.v_hat(th.as_tensor(hydro[None]))[0].numpy().astype(np.float64)
+
+    def act(self, frames: Frames) -> PolicyOutput:
+        """One decision: command, then v_hat."""
+        command, observation = self.command(frames)
+        return PolicyOutput(command=command,
+                            v_hat=self.prediction(frames.pedestrians, frames.odometry),
+                            observation=observation)

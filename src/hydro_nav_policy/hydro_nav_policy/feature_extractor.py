@@ -99,6 +99,72 @@ class SemanticEncoder(nn.Module):
         return th.tanh(self.fc(x.flatten(1)))
 
 
+def fold_batch_norm(conv: nn.Conv2d, bn: nn.BatchNorm2d) -> tuple[th.Tensor, th.Tensor]:
+    """The weight and bias of ``bn(conv(x))`` as one convolution (eval-mode statistics):
+    W' = W g / sqrt(var + eps), b' = (b - mean) g / sqrt(var + eps) + beta."""
+    scale = bn.weight / th.sqrt(bn.running_var + bn.eps)
+    bias = conv.bias if conv.bias is not None else th.zeros_like(bn.running_mean)
+    return ((conv.weight * scale[:, None, None, None]).contiguous(),
+            ((bias - bn.running_mean) * scale + bn.bias).contiguous())
+
+
+class FrozenEncoder(nn.Module):
+    """Inference-only form of a frozen ``SemanticEncoder``: the same function (to float
+    rounding) in fewer, cheaper operations, for the policy node's per-decision latency.
+
+    - Batch norm is folded into each convolution (``fold_batch_norm``).
+    - The first convolution reads the label map instead of its one-hot: on a one-hot input,
+      output pixel (i, j) is the bias plus, for each kernel tap t, the weight column of the
+      class under that tap, i.e. one ``embedding_bag`` (sum) over a table of (tap, class)
+      rows. A tap in the zero padding reads C extra zero rows (whatever the class under
+      it); the bias is added to the rows of the centre tap, which never falls in the
+      padding.
+
+    Labels must be valid class ids (``build_observation`` validates them); an id >= C would
+    read another tap's row instead of failing.
+    """
+
+    def __init__(self, encoder: SemanticEncoder) -> None:
+        super().__init__()
+        self.spec, self.meta = encoder.spec, encoder.meta
+        layers = list(encoder.conv)
+        pairs = [(layers[k], layers[k + 1]) for k in range(0, len(layers), 3)]
+        first = pairs[0][0]
+        (kh, kw), (sh, sw), (ph, pw) = first.kernel_size, first.stride, first.padding
+        if ph >= kh or pw >= kw:
+            raise ValueError(f'FrozenEncoder: padding {first.padding} leaves no tap that is '
+                             f'always inside a {kh} x {kw} kernel')
+        height, width, classes = self.spec.height, self.spec.width, self.spec.num_classes
+        weight, bias = fold_batch_norm(*pairs[0])
+        table = weight.permute(2, 3, 1, 0).clone()  # (kh, kw, C, out): row (tap, class)
+        table[ph, pw] += bias  # the centre tap: at (i sh, j sw), inside the image
+        table = table.reshape(kh * kw * classes, -1)
+        self.table = th.cat([table, th.zeros(classes, table.shape[1])])  # + padding rows
+        self.out_shape = ((height + 2 * ph - kh) // sh + 1, (width + 2 * pw - kw) // sw + 1)
+        rows = th.arange(self.out_shape[0])[:, None, None, None] * sh + th.arange(kh)[:, None] - ph
+        cols = th.arange(self.out_shape[1])[None, :, None, None] * sw + th.arange(kw) - pw
+        inside = ((rows >= 0) & (rows < height) & (cols >= 0) & (cols < width)).reshape(
+            -1, kh * kw)
+        # (h' w', taps): the pixel under each tap of each output pixel (clamped into the
+        # image), and the table row of class 0 there: the tap's, or the padding rows
+        self.taps = (rows.clamp(0, height - 1) * width + cols.clamp(0, width - 1)).reshape(
+            -1, kh * kw)
+        self.tap_rows = th.where(inside, th.arange(kh * kw) * classes, kh * kw * classes)
+        self.convs = [(*fold_batch_norm(conv, bn), conv.stride, conv.padding)
+                      for conv, bn in pairs[1:]]
+        self.fc = encoder.fc
+
+    def forward(self, labels: th.Tensor) -> th.Tensor:
+        """(B, H, W) class ids -> (B, r), as ``SemanticEncoder.forward`` in eval mode."""
+        b = labels.shape[0]
+        index = labels.flatten(1)[:, self.taps] + self.tap_rows  # (B, h' w', taps)
+        x = F.embedding_bag(index.flatten(0, 1), self.table, mode='sum').relu_()
+        x = x.view(b, *self.out_shape, -1).permute(0, 3, 1, 2)
+        for weight, bias, stride, padding in self.convs:
+            x = F.conv2d(x, weight, bias, stride, padding).relu_()
+        return th.tanh(self.fc(x.flatten(1)))
+
+
 class SemanticDecoder(nn.Module):
     """(B, r) features -> (B, C, H, W) class logits (training only)."""
 

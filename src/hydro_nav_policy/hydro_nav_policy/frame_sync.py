@@ -14,8 +14,8 @@ from collections import OrderedDict
 from typing import Any
 
 from hydro_msgs_py import cdr, convert, topics
-from hydro_msgs_py.data import GoalPose
-from hydro_nav_policy.deployed_policy import Frames
+from hydro_msgs_py.data import GoalPose, PedestrianSet
+from hydro_nav_policy.deployed_policy import AgentFrames, Frames
 
 SENSOR_INPUTS = (topics.PEDESTRIANS, topics.BOXES, topics.CAMERA_SEMANTIC, topics.BEV_SEMANTIC,
                  topics.ODOM)
@@ -68,16 +68,25 @@ class FrameSync:
 
     def frames(self, stamp: int, goal: GoalPose) -> Frames:
         """Decode the complete set at ``stamp``; a malformed message raises ValueError."""
+        agent = self.agent_frames(stamp, goal)
+        return Frames(pedestrians=self.pedestrians(stamp), odometry=agent.odometry, goal=goal,
+                      fpv=agent.fpv, bev=agent.bev)
+
+    def agent_frames(self, stamp: int, goal: GoalPose) -> AgentFrames:
+        """Decode the set at ``stamp`` but the pedestrians (what the action needs)."""
         b = self.buffers
-        return Frames(
-            pedestrians=convert.pedestrians_from_msgs(b[topics.PEDESTRIANS][stamp],
-                                                      b[topics.BOXES][stamp]),
+        return AgentFrames(
             odometry=convert.odometry_from_msg(b[topics.ODOM][stamp]),
             goal=goal,
             fpv=convert.image_from_msg(b[topics.CAMERA_SEMANTIC][stamp],
                                        topic=topics.CAMERA_SEMANTIC),
             bev=convert.image_from_msg(b[topics.BEV_SEMANTIC][stamp],
                                        topic=topics.BEV_SEMANTIC))
+
+    def pedestrians(self, stamp: int) -> PedestrianSet:
+        """Decode the pedestrian pair at ``stamp`` (ValueError if malformed or mismatched)."""
+        return convert.pedestrians_from_msgs(self.buffers[topics.PEDESTRIANS][stamp],
+                                             self.buffers[topics.BOXES][stamp])
 
     def discard_through(self, stamp: int) -> None:
         """Forget every message stamped ``stamp`` or earlier."""

@@ -4,7 +4,9 @@ Subscribes to ``/crowd/pedestrians``, ``/crowd/boxes``, ``/camera/semantic``, ``
 ``/odom`` (sensor QoS; the two pedestrian topics raw, their CDR bytes decoded with numpy by
 ``hydro_msgs_py.cdr`` instead of one rclpy object a pedestrian) and ``/goal_pose`` (latched).
 A decision is made on a complete observation: the newest stamp that all five sensor topics
-carry. ``mode``:
+carry. The command is published first; the pedestrians (which the network never sees) are
+decoded after it, for the predicted velocity (a malformed pedestrian pair costs that
+prediction, not the command). ``mode``:
 
 - ``event``: decide as soon as a complete observation arrives, each stamp exactly once (what
   a lockstep simulator needs; the command is stamped with the observation's stamp);
@@ -200,7 +202,7 @@ class PolicyNode(Node):
         if stamp is None:
             return
         try:
-            frames = self.sync.frames(stamp, self.goal)
+            frames = self.sync.agent_frames(stamp, self.goal)
         except ValueError as err:
             self.get_logger().warning(f'observation {stamp} rejected: {err}: stopping')
             self.last_stamp = stamp
@@ -213,16 +215,22 @@ class PolicyNode(Node):
             self.policy.reset_history()
         self.last_stamp, self.last_goal = stamp, self.goal.position
         try:
-            out = self.policy.act(frames)
+            command, _ = self.policy.command(frames)
         except ValueError as err:
             self.get_logger().warning(f'observation {stamp} rejected: {err}: stopping')
             self.publish_command(ZERO, stamp)
             return
-        self.publish_command(VelocityCommand(*(float(v) for v in out.command)), stamp)
-        self.prediction_pub.publish(convert.prediction_to_msg(out.v_hat, stamp))
+        self.publish_command(VelocityCommand(*(float(v) for v in command)), stamp)
         if self.decisions == 0:
             self.get_logger().info(f'first decision, on the observation stamped {stamp}')
         self.decisions += 1
+        try:  # after the command: the action does not depend on the pedestrians
+            v_hat = self.policy.prediction(self.sync.pedestrians(stamp), frames.odometry)
+        except ValueError as err:
+            self.get_logger().warning(f'pedestrians {stamp} rejected: {err}: no prediction')
+            self.policy.reset_history()
+            return
+        self.prediction_pub.publish(convert.prediction_to_msg(v_hat, stamp))
 
     def publish_command(self, cmd: VelocityCommand, stamp_ns: int) -> None:
         if self.cmd_stamped:

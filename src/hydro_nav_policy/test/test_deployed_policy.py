@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,7 +13,15 @@ from hydro_crowd_sim.core.sensors import SemanticSensors
 from hydro_crowd_sim.core.sensors_config import SensorsConfig
 from hydro_crowd_sim.core.session import SimSession, scenario_for
 from hydro_crowd_sim.core.sim import SimConfig
-from hydro_nav_policy.deployed_policy import DeployedPolicy, DeploymentConfig, Frames
+from hydro_nav_policy.deployed_policy import (
+    HYDRO_KEY,
+    OBS_KEY,
+    ContractObserver,
+    DeployedPolicy,
+    DeploymentConfig,
+    Frames,
+    load_encoders_for,
+)
 from hydro_nav_policy.env import EnvConfig, HydroCrowdNavEnv
 from hydro_nav_policy.model_io import read_meta
 from hydro_nav_policy.splits import ScenarioSpec
@@ -21,6 +30,7 @@ from hydro_nav_policy.tiny_model import make_tiny_model
 CONFIG = EnvConfig(scenario_set=None, env=1, path_type='SI', density=1.0,
                    action_space='continuous')
 BOX = np.array([0.3, 0.5, 1.6])
+SHIPPED = Path(__file__).resolve().parents[3] / 'models' / 'default_policy' / 'model.zip'
 
 
 @pytest.fixture(scope='module')
@@ -91,8 +101,72 @@ def test_discrete_actions_map_like_the_env(model_path):
     meta = read_meta(model_path)
     config = DeploymentConfig.from_meta(dict(meta, env=dict(meta['env'],
                                                             action_space='discrete')), 'm')
-    policy = DeployedPolicy(None, config, None, BOX)
+    loaded = DeployedPolicy.load(model_path, BOX)
+    policy = DeployedPolicy(loaded.model, config, loaded.encoders, BOX)
     env = HydroCrowdNavEnv(dataclasses.replace(CONFIG, action_space='discrete'),
-                           encoders=DeployedPolicy.load(model_path, BOX).encoders)
+                           encoders=loaded.encoders)
     for index in (0, 11, config.actions.n_discrete - 1):
         np.testing.assert_array_equal(policy.command_of(np.int64(index)), env.command_of(index))
+
+
+def test_the_shipped_policy_decides_as_its_trained_encoders_and_predict_do():
+    """The deployed form (frozen encoders, direct action, command before the pedestrians)
+    gives the shipped policy's commands exactly: those of the trained encoders and
+    ``model.predict(deterministic=True)`` on the full observation dict, step for step along
+    an episode; the same v_hat; i^t to float rounding."""
+    policy = DeployedPolicy.load(SHIPPED, BOX)
+    assert policy.direct
+    trained = load_encoders_for(policy.config, policy.encoders.size, SHIPPED)
+    reference = ContractObserver(trained, policy.config, BOX)
+    scenario, density = scenario_for(1, 'SI', 1.5, 0.1, 3)
+    sim = SimSession(scenario, SimConfig(dt=0.1, density=density), CONFIG.reward,
+                     SemanticSensors(scenario, SensorsConfig.load()))
+    snap = sim.reset(3)
+    actions = set()
+    for step in range(60):
+        obs = reference.observe(frames_of(snap))
+        action, _ = policy.model.predict(obs, deterministic=True)
+        out = policy.act(frames_of(snap))
+        np.testing.assert_array_equal(out.command, policy.command_of(action), err_msg=f'{step}')
+        np.testing.assert_allclose(out.observation, obs[OBS_KEY], rtol=0, atol=1e-5)
+        v_hat = policy.regularizer.v_hat(th.as_tensor(obs[HYDRO_KEY][None]))[0].numpy()
+        np.testing.assert_array_equal(out.v_hat, v_hat)
+        actions.add(int(action))
+        snap = sim.step(out.command)
+        if snap.signal.terminated or snap.signal.truncated:
+            break
+    assert len(actions) > 1  # the episode exercised more than one action
+
+
+@pytest.mark.parametrize('which', ['shipped', 'tiny', 'tiny saturated'])
+def test_the_direct_action_is_what_predict_returns(which, model_path):
+    """Discrete (the shipped MaskablePPO) and continuous (the tiny PPO; saturated: its means
+    pushed past the action space, which predict clips) on random policy inputs, including
+    ones far outside the training range."""
+    policy = DeployedPolicy.load(SHIPPED if which == 'shipped' else model_path, BOX)
+    assert policy.direct
+    if which == 'tiny saturated':
+        with th.no_grad():
+            policy.model.policy.action_net.bias += th.tensor([3.0, -3.0, 0.0])
+    spaces = policy.model.observation_space
+    rng = np.random.default_rng(0)
+    hydro = np.zeros(spaces[HYDRO_KEY].shape, np.float32)
+    for scale in (0.5, 1.0, 5.0):
+        for obs in (scale * rng.standard_normal((100, *spaces[OBS_KEY].shape))).astype(np.float32):
+            expected, _ = policy.model.predict({OBS_KEY: obs, HYDRO_KEY: hydro},
+                                               deterministic=True)
+            got = policy.action(obs)
+            assert got.dtype == expected.dtype and got.shape == expected.shape
+            np.testing.assert_array_equal(got, expected)
+
+
+def test_stochastic_actions_are_the_models_own(model_path):
+    loaded = DeployedPolicy.load(model_path, BOX)
+    policy = DeployedPolicy(loaded.model, loaded.config, loaded.encoders, BOX,
+                            deterministic=False)
+    assert not policy.direct
+    obs = np.zeros(loaded.model.observation_space[OBS_KEY].shape, np.float32)
+    th.manual_seed(4)
+    first = policy.action(obs)
+    th.manual_seed(4)
+    np.testing.assert_array_equal(first, policy.model.predict({OBS_KEY: obs})[0])

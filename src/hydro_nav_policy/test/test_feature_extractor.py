@@ -7,6 +7,7 @@ import torch as th
 from hydro_msgs_py.classes import NUM_CLASSES
 from hydro_nav_policy.feature_extractor import (
     EncoderSpec,
+    FrozenEncoder,
     SemanticAutoencoder,
     SemanticEncoder,
     default_encoder_path,
@@ -100,3 +101,35 @@ def test_shipped_encoders_match_the_sensor_config():
         assert 0.0 < enc.meta['metrics']['mean_iou'] <= 1.0
         z = enc(th.from_numpy(np.zeros((2, *shape), np.uint8)))
         assert z.shape == (2, 64)
+
+
+@pytest.mark.parametrize(('h', 'w', 'r', 'channels'), [(64, 64, 64, (16, 32, 32, 32)),
+                                                       (32, 48, 16, (8, 8)), (8, 16, 4, (3,))])
+def test_the_frozen_encoder_computes_the_trained_one(h, w, r, channels):
+    """Folded batch norm and the label-lookup first layer: the eval-mode function, to float
+    rounding, on every class at every position (borders included) and every batch row."""
+    th.manual_seed(2)
+    enc = SemanticEncoder(EncoderSpec(sensor='bev', height=h, width=w, features=r,
+                                      channels=channels))
+    with th.no_grad():  # non-trivial batch-norm statistics and affine parameters
+        for layer in enc.conv:
+            if isinstance(layer, th.nn.BatchNorm2d):
+                layer.weight.uniform_(0.5, 2.0)
+                layer.bias.uniform_(-0.5, 0.5)
+        enc(labels(16, h, w, seed=3))
+    enc.eval()
+    frozen = FrozenEncoder(enc)
+    x = labels(6, h, w, seed=4)
+    x[0] = NUM_CLASSES - 1  # a constant image: the padding rows must stay zero
+    with th.no_grad():
+        ref = enc(x)
+    th.testing.assert_close(frozen(x), ref, rtol=0, atol=1e-5)
+    th.testing.assert_close(frozen(x[2:3]), ref[2:3], rtol=0, atol=1e-5)
+
+
+def test_the_frozen_shipped_encoders_compute_the_shipped_ones():
+    for sensor in ('fpv', 'bev'):
+        enc = load_encoder(default_encoder_path(sensor))
+        x = labels(8, enc.spec.height, enc.spec.width, seed=5)
+        with th.no_grad():
+            th.testing.assert_close(FrozenEncoder(enc)(x), enc(x), rtol=0, atol=1e-5)
