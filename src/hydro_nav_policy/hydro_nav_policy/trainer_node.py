@@ -2,7 +2,8 @@
 
 For each namespace in ``namespaces`` (a simulator + policy pair: ``/a`` listens to
 ``/a/odom``, ``/a/cmd_vel``, ``/a/sim/step``, ...; ``''`` is the root) it builds the env's
-observation from the sensor topics (``ContractObserver``, the policy's code path), takes the
+observation from the sensor topics (``ContractObserver``, the policy's code path; the two
+pedestrian topics raw, their CDR bytes decoded with numpy as the policy node does), takes the
 command the policy sent for each observation (TwistStamped ``/cmd_vel``, stamped with the
 observation's stamp: run the pair with ``cmd_stamped:=true``) and the reward and episode ends
 of ``/sim/step``, aligns them by step (``experience.StepAligner``) and adds each transition to
@@ -40,7 +41,7 @@ from hydro_nav_policy.deployed_policy import (
     load_encoders_for,
 )
 from hydro_nav_policy.experience import StepAligner, Transition, action_of
-from hydro_nav_policy.frame_sync import SENSOR_INPUTS, FrameSync
+from hydro_nav_policy.frame_sync import RAW_KINDS, SENSOR_INPUTS, FrameSync
 from hydro_nav_policy.model_io import load_model, save_model
 from hydro_nav_policy.policy_node import CHECKPOINT_QOS, input_qos
 
@@ -154,14 +155,14 @@ class TrainerNode(Node):
     # -- inputs ----------------------------------------------------------------------------
 
     def subscribe(self, prefix: str, stream: Stream, reliable: bool) -> None:
-        def sub(topic: str, type_name: str, callback, qos) -> None:
+        def sub(topic: str, type_name: str, callback, qos, raw: bool = False) -> None:
             self.create_subscription(RclpyBackend.message_class(type_name), prefix + topic,
-                                     callback, qos)
+                                     callback, qos, raw=raw)
 
-        for name in SENSOR_INPUTS:
+        for name in SENSOR_INPUTS:  # the pedestrian inputs raw, as the policy node takes them
             sub(name, topics.BY_NAME[name].type,
                 lambda msg, name=name: self.on_sensor(stream, name, msg),
-                input_qos(name, reliable))
+                input_qos(name, reliable), raw=name in RAW_KINDS)
         sub(topics.GOAL_POSE, topics.BY_NAME[topics.GOAL_POSE].type,
             lambda msg: self.on_goal(stream, msg), input_qos(topics.GOAL_POSE, False))
         sub(topics.CMD_VEL, 'geometry_msgs/msg/TwistStamped',
@@ -170,7 +171,12 @@ class TrainerNode(Node):
             lambda msg: self.on_step(stream, msg), input_qos(topics.SIM_STEP, False))
 
     def on_sensor(self, stream: Stream, name: str, msg: object) -> None:
-        if stream.sync.add(name, msg) is not None:
+        try:
+            stamp = stream.sync.add(name, msg)
+        except ValueError as err:  # raw bytes that are not a valid message
+            self.get_logger().warning(f'{name} rejected: {err}', throttle_duration_sec=1.0)
+            return
+        if stamp is not None:
             self.guarded(stream, stream.observe_ready)
 
     def on_goal(self, stream: Stream, msg: object) -> None:
