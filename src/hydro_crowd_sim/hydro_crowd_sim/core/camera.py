@@ -91,10 +91,11 @@ def scene_boxes(crowd: CrowdData | None, obstacles: DynamicObstacles | None) -> 
     if crowd is not None and crowd.n:
         a = crowd.active
         ped = np.empty((int(a.sum()), 7))
-        ped[:, 0:2] = crowd.position[a]
+        box = np.compress(a, crowd.box, axis=0)  # rows: faster than crowd.box[a]
+        ped[:, 0:2] = np.compress(a, crowd.position, axis=0)
         ped[:, 2] = crowd.yaw[a]
-        ped[:, 3:5] = 0.5 * crowd.box[a, 0:2]
-        ped[:, 5] = crowd.box[a, 2]
+        ped[:, 3:5] = 0.5 * box[:, 0:2]
+        ped[:, 5] = box[:, 2]
         ped[:, 6] = PEDESTRIAN_ID
         rows.append(ped)
     if obstacles is not None and len(obstacles.active):

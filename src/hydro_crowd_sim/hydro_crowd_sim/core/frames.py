@@ -15,9 +15,10 @@ from hydro_msgs_py.data import AgentOdometry, GoalPose, PedestrianSet
 def pedestrian_set(sim: Simulator, stamp_ns: int) -> PedestrianSet:
     """The active pedestrians (track id, position, body yaw, box)."""
     c = sim.crowd
-    act = c.active
+    act = c.active  # np.compress: rows of a 2-D array several times faster than a[mask]
     return PedestrianSet(stamp_ns=stamp_ns, track_id=c.track_id[act],
-                         position=c.position[act], yaw=c.yaw[act], box=c.box[act])
+                         position=np.compress(act, c.position, axis=0), yaw=c.yaw[act],
+                         box=np.compress(act, c.box, axis=0))  # fmt: skip
 
 
 def agent_odometry(sim: Simulator, stamp_ns: int) -> AgentOdometry:

@@ -151,8 +151,8 @@ class SimSession:
         near = np.hypot(*(peds.position - self.sim.agent.data.position).T) <= \
             self.pedestrian_range
         return PedestrianSet(stamp_ns=stamp, track_id=peds.track_id[near],
-                             position=peds.position[near], yaw=peds.yaw[near],
-                             box=peds.box[near])
+                             position=np.compress(near, peds.position, axis=0),
+                             yaw=peds.yaw[near], box=np.compress(near, peds.box, axis=0))
 
     def _snapshot(self, reward: float, outcome: Outcome, terminated: bool,
                   truncated: bool) -> Snapshot:
