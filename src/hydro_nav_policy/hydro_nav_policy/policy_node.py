@@ -23,6 +23,7 @@ topic stays absolute: one trainer serves all). It never imports the simulator.
 
 from __future__ import annotations
 
+import gc
 import sys
 import threading
 import time
@@ -139,8 +140,13 @@ class PolicyNode(Node):
         check(ok, 'policy', message)
 
     def load_policy(self, path: str) -> DeployedPolicy:
-        return DeployedPolicy.load(path, self.agent_box, self.device, self.limits,
-                                   *self.encoder_files, deterministic=self.deterministic)
+        """Load a model; then everything alive (torch, the model) leaves the cyclic garbage
+        collector's full passes (``gc.freeze``: ~0.2-0.3 s each on this heap of ~350k
+        objects, a stalled decision whenever one runs)."""
+        policy = DeployedPolicy.load(path, self.agent_box, self.device, self.limits,
+                                     *self.encoder_files, deterministic=self.deterministic)
+        gc.freeze()
+        return policy
 
     # -- inputs ----------------------------------------------------------------------------
 
