@@ -5,19 +5,22 @@ observation key (``hydro_obs.HydroObsLayout``); the commanded velocity comes fro
 output through ``actions.ActionMap`` (differentiable). Everything the algorithms add to their
 ``train()`` goes through ``HydroRegularizer``: the shared math lives here only.
 ``speed_loss``, ``posture_loss`` and ``posture_loss_phasor`` are the equations term by term;
-``HydroRegularizer`` evaluates the same sums fused, with their gradient, in a few tensor
-operations per update (the tests hold it to the term-by-term forms, value and gradient).
+``HydroRegularizer`` evaluates the same sums fused, with their gradient, in one compiled pass
+over the batch (``_fused_pass``, numba) and hands autograd one dot product per update (the
+tests hold it to the term-by-term forms, value and gradient).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any
 
+import numpy as np
 import torch as th
 import yaml
-from torch.autograd.function import once_differentiable
+from numba import njit
 from torch.nn import functional as F  # noqa: N812 (the torch convention)
 
 from hydro_nav_policy.actions import ActionMap
@@ -157,169 +160,174 @@ def posture_loss_phasor(yaw_rate: th.Tensor, dt: th.Tensor, amplitude: th.Tensor
     return _mean(_reduce_posture(signed_sum, mode), valid)
 
 
-class _Constants(NamedTuple):
-    """What ``HydroRegularizer._evaluate`` needs per (output kind, dtype, device, batch)."""
-
-    prep: th.Tensor  # (9, size): hydro -> P^T
-    prep_bias: th.Tensor  # (9, 1)
-    to_d: th.Tensor  # (4, n): output -> the part of D^T that depends on it
-    backward: th.Tensor  # (4, n): d loss / d D^T -> d loss / d output
-    term_scale: th.Tensor  # (2,): (speed, posture) sums -> batch means
-    weights: th.Tensor  # (2,): (speed_weight, gamma), gamma 0 without posture: terms -> loss
+#: ``_fused_pass`` posture modes: no posture term, then POSTURE_MODES in order
+_NO_POSTURE, _ABS, _SQUARED, _SUM_ABS = range(4)
+#: the logit of a forbidden action (the constant of sb3_contrib's MaskableCategorical)
+MASKED_LOGIT = -1e8
 
 
-class _FusedLoss(th.autograd.Function):
-    """The regularizer as one autograd node: ``forward`` evaluates the loss and its gradient
-    with respect to the policy output in one pass (``HydroRegularizer._evaluate``)."""
+@njit(cache=True)
+def _fused_pass(x: np.ndarray, a: np.ndarray, hydro: np.ndarray, valid: np.ndarray,
+                gain: np.ndarray, centre: np.ndarray, switches: np.ndarray,
+                columns: np.ndarray, weights: np.ndarray, with_grad: bool
+                ) -> tuple[float, float, float, np.ndarray, float]:
+    """L_speed (Eq. 12) and L_posture (Eq. 13) of a batch, and their gradient, in one loop.
 
-    @staticmethod
-    def forward(ctx: Any, output: th.Tensor, hydro: th.Tensor, valid: th.Tensor | None,
-                reg: HydroRegularizer, kind: str, log: bool) -> th.Tensor:
-        loss, terms, grad = reg._evaluate(output, hydro, kind, valid, with_grad=True)
-        if log:
-            reg._log.append(terms)
-        ctx.save_for_backward(grad)
-        return loss
-
-    @staticmethod
-    @once_differentiable
-    def backward(ctx: Any, grad_loss: th.Tensor) -> tuple[th.Tensor | None, ...]:
-        (grad,) = ctx.saved_tensors
-        return grad * grad_loss, None, None, None, None, None
+    ``x`` (B, n) is the policy output; ``a`` (B, n) is x, or with ``softmax`` set
+    softmax(x / tau); a commands u = centre + a gain (v_forward, v_lateral, yaw_rate).
+    ``valid`` (B,) bool keeps samples (empty: all). ``columns`` = (dt, R, phi, first w_i,
+    first rel_yaw_i) in the "hydro" key, K, the posture mode and ``softmax``; ``weights`` =
+    (speed_weight, gamma, 1 / tau). Returns (loss, mean L_speed, mean L_posture, d loss / d x
+    flattened (B n,), x . d loss / d x), summed in float64.
+    """
+    batch, n = x.shape
+    dt_col, amp_col, phase_col, w_col, rel_col, k, mode, softmax = columns
+    speed_weight, gamma, inv_temperature = weights
+    du = np.zeros((batch, 4))  # d (the summed terms) / d u and, softmax, sum_j a_j d / d a_j
+    speed, posture, kept = 0.0, 0.0, 0
+    for b in range(batch):
+        if len(valid) and not valid[b]:
+            continue
+        kept += 1
+        u0, u1, u2 = centre[0], centre[1], centre[2]
+        for j in range(n):
+            u0 += a[b, j] * gain[j, 0]
+            u1 += a[b, j] * gain[j, 1]
+            u2 += a[b, j] * gain[j, 2]
+        # (u_linear, 0) - v_hat, v_hat = the enabled Helmholtz terms (Eq. 10)
+        e0 = u0 - (switches[0] * hydro[b, 0] + switches[1] * hydro[b, 3]
+                   + switches[2] * hydro[b, 6])
+        e1 = u1 - (switches[0] * hydro[b, 1] + switches[1] * hydro[b, 4]
+                   + switches[2] * hydro[b, 7])
+        e2 = -(switches[0] * hydro[b, 2] + switches[1] * hydro[b, 5] + switches[2] * hydro[b, 8])
+        speed += e0 * e0 + e1 * e1 + e2 * e2
+        dt = hydro[b, dt_col]
+        theta = u2 * dt  # the agent's turn: o_a x o_i = sin(rel_yaw_i - theta)
+        ds_dtheta = 0.0
+        if mode == _SUM_ABS:
+            for i in range(k):
+                w = hydro[b, w_col + i]
+                angle = hydro[b, rel_col + i] - theta
+                s = w * math.sin(angle)
+                posture += abs(s)
+                ds_dtheta -= np.sign(s) * w * math.cos(angle)
+        elif mode != _NO_POSTURE:  # sum_i w_i sin(rel_yaw_i - theta) = R sin(phi - theta)
+            r = hydro[b, amp_col]
+            angle = hydro[b, phase_col] - theta
+            s = r * math.sin(angle)
+            if mode == _ABS:
+                posture += abs(s)
+                ds_dtheta = -np.sign(s) * r * math.cos(angle)
+            else:
+                posture += s * s
+                ds_dtheta = -2.0 * s * r * math.cos(angle)
+        du[b, 0] = 2.0 * speed_weight / 3.0 * e0
+        du[b, 1] = 2.0 * speed_weight / 3.0 * e1
+        du[b, 2] = gamma * ds_dtheta * dt
+        # softmax: sum_j a_j (G_j . du) = (u - centre) . du
+        du[b, 3] = ((u0 - centre[0]) * du[b, 0] + (u1 - centre[1]) * du[b, 1]
+                    + (u2 - centre[2]) * du[b, 2])
+    speed /= 3.0 * kept
+    posture /= kept
+    grad = np.zeros(batch * n, x.dtype)
+    x_dot_grad = 0.0
+    if with_grad:
+        du /= kept
+        for b in range(batch):
+            for j in range(n):
+                g = gain[j, 0] * du[b, 0] + gain[j, 1] * du[b, 1] + gain[j, 2] * du[b, 2]
+                if softmax:  # d a_j / d x_i = a_j (delta_ij - a_i) / tau
+                    g = a[b, j] * (g - du[b, 3]) * inv_temperature
+                grad[b * n + j] = g
+                x_dot_grad += x[b, j] * grad[b * n + j]
+    return speed_weight * speed + gamma * posture, speed, posture, grad, x_dot_grad
 
 
 class HydroRegularizer:
     """The regularizer of one model: the config, the action map and a log of its terms.
 
-    The policy output x (B, n) commands u = c + x G (v_forward, v_lateral, yaw_rate): the
+    The policy output a (B, n) commands u = c + a G (v_forward, v_lateral, yaw_rate): the
     Box action (G = diag(half range), c = centre), categorical probabilities (G = the grid,
-    c = 0) or the command itself. All that needs no gradient is one matrix product with the
-    "hydro" key, P = bias + M hydro^T (9, B), and D = P[:4] + (G' x^T) P[4:8] (4, B) is
-    (u_linear - v_hat, phi - theta) with theta = yaw_rate dt (-theta for ``sum_abs``), so
-    L_speed = |D[:3]|^2 / 3B and the posture term is R sin(phi - theta), R = P[8] (or the
-    per-pedestrian w_i sin(rel_yaw_i - theta)). The gradient with respect to x is formed in
-    the same pass, without recording a graph, and handed to autograd as one node: a handful
-    of tensor operations per update, on contiguous rows, whatever the mode. ``valid`` (B,)
-    bool keeps samples (recurrent padding): their columns of P are zeroed and the means are
-    over the kept ones.
+    c = 0; from logits or Q-values through a softmax) or the command itself.
+    ``_fused_pass`` forms L_speed and L_posture of the batch and their gradient with respect
+    to the output in one compiled loop over the samples: a batch is a few hundred numbers,
+    so a chain of small tensor operations costs its per-operation overhead many times over.
+    The result enters autograd as g . x + (loss - g . x), g that gradient, detached: one
+    native dot product whose value is the loss and whose gradient is g, no Python backward
+    (the term is first-order: its graph is linear in x). ``valid`` (B,) bool keeps samples
+    (recurrent padding): the means are over the kept ones.
     """
 
     def __init__(self, config: HydroRegConfig, action_map: ActionMap) -> None:
         self.config = config
         self.action_map = action_map
-        self.layout = config.layout
-        self._constants: dict[tuple[str, th.dtype, th.device, int], _Constants] = {}
-        self._log: list[th.Tensor] = []
-        c, lay = config, self.layout
-        self._posture = c.use_posture and c.gamma > 0.0
-        self._squared = c.posture_mode == "squared"
+        self.layout = lay = config.layout
+        self._log: list[tuple[float, float]] = []
+        c, am = config, action_map
+        self._switches = np.array([c.use_trans, c.use_deform, c.use_rotate], dtype=np.float64)
         centrality = c.posture_weights == "centrality"
-        self._amplitude, self._phase = lay.phasor("centrality" if centrality else "inverse")
-        #: per pedestrian (``sum_abs``): slices of w_i and rel_yaw_i; None: the phasor
-        self._per_pedestrian = ((lay.w_centrality if centrality else lay.w_inverse, lay.rel_yaw)
-                                if c.posture_mode == "sum_abs" else None)
-
-    def _const(self, kind: str, like: th.Tensor, n: int) -> _Constants:
-        """Constant tensors of an output ``kind`` and a batch of ``n`` (cached)."""
-        key = (kind, like.dtype, like.device, n)
-        if key not in self._constants:
-            self._constants[key] = self._build_constants(kind, like.dtype, like.device, n)
-        return self._constants[key]
-
-    def _build_constants(self, kind: str, dtype: th.dtype, device: th.device, n: int
-                         ) -> _Constants:
-        c, lay, am = self.config, self.layout, self.action_map
-        f64 = {"dtype": th.float64}
-        centre = th.zeros(3, **f64)
-        if kind == "command":
-            gain = th.eye(3, **f64)
-        elif kind == "box":  # the affine map of ActionMap.box_to_velocity_torch
-            centre = th.as_tensor(0.5 * (am.high + am.low))
-            gain = th.diag(th.as_tensor(0.5 * (am.high - am.low)))
-        else:  # "probs": ActionMap.expected_velocity_torch
-            gain = th.as_tensor(am.grid)
-        switches = th.tensor([float(c.use_trans), float(c.use_deform), float(c.use_rotate)],
-                             **f64)
-        prep = th.zeros(9, lay.size, **f64)
-        # rows 0-2: (c_x, c_y, 0) - v_hat, v_hat = the enabled terms (Eq. 10), v_z = 0
-        prep[:3, lay.terms] = -th.kron(switches[None], th.eye(3, **f64))
-        bias = th.tensor([centre[0], centre[1], 0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0], **f64)
-        # row 3: phi - c_yaw dt (phasor) or -c_yaw dt; row 7: -dt (times G'_yaw x); row 8: R
-        prep[3, lay.dt], prep[7, lay.dt] = -centre[2], -1.0
-        if self._per_pedestrian is None:
-            prep[3, self._phase], prep[8, self._amplitude] = 1.0, 1.0
-        to_d = th.stack([gain[:, 0], gain[:, 1], th.zeros_like(gain[:, 0]), gain[:, 2]])
-        gamma = c.gamma if self._posture else 0.0
-        slope = 2.0 if self._squared else 1.0  # d|s|/ds = sign s, d s^2/ds = 2 s
-        scale = th.tensor([2 * c.speed_weight / 3] * 3 + [slope * gamma], **f64) / n
-        as_t = {"dtype": dtype, "device": device}
-        return _Constants(
-            prep=prep.to(**as_t), prep_bias=bias[:, None].to(**as_t), to_d=to_d.to(**as_t),
-            backward=(scale[:, None] * to_d).to(**as_t),
-            term_scale=th.tensor([1.0 / (3 * n), 1.0 / n], **as_t),
-            weights=th.tensor([c.speed_weight, gamma], **as_t))
+        amplitude, phase = lay.phasor("centrality" if centrality else "inverse")
+        weights = lay.w_centrality if centrality else lay.w_inverse
+        posture = c.use_posture and c.gamma > 0.0
+        mode = POSTURE_MODES.index(c.posture_mode) + 1 if posture else _NO_POSTURE
+        gamma = c.gamma if posture else 0.0
+        grid, zero = np.ascontiguousarray(am.grid), np.zeros(3)
+        #: output kind -> (G, c, softmax, tau) of u = c + a G
+        maps = {"command": (np.eye(3), zero, False, 1.0),
+                "box": (np.diag(0.5 * (am.high - am.low)), 0.5 * (am.high + am.low), False, 1.0),
+                "probs": (grid, zero, False, 1.0), "logits": (grid, zero, True, 1.0),
+                "q_values": (grid, zero, True, c.softmax_temperature)}
+        #: output kind -> the arguments of ``_fused_pass`` after the tensors
+        self._kinds = {
+            kind: (gain, centre, self._switches,
+                   np.array([lay.dt, amplitude, phase, weights.start, lay.rel_yaw.start, lay.k,
+                             mode, softmax], dtype=np.int64),
+                   np.array([c.speed_weight, gamma, 1.0 / tau]))
+            for kind, (gain, centre, softmax, tau) in maps.items()}
+        #: output kind -> tau, for the kinds that are logits
+        self._temperature = {kind: tau for kind, (*_, softmax, tau) in maps.items() if softmax}
+        self._all = np.zeros(0, dtype=np.bool_)  # no valid selection
 
     def v_hat(self, hydro: th.Tensor) -> th.Tensor:
         """(B, 3) sum of the enabled Helmholtz terms (Eq. 10)."""
-        return -(hydro @ self._const("command", hydro, 1).prep[:3].T)
-
-    def _evaluate(self, output: th.Tensor, hydro: th.Tensor, kind: str,
-                  valid: th.Tensor | None, with_grad: bool
-                  ) -> tuple[th.Tensor, th.Tensor, th.Tensor | None]:
-        """(loss, the (2,) means of L_speed and L_posture, d loss / d output or None)."""
-        batch = output.shape[0]
-        k = self._const(kind, output, 1 if valid is not None else batch)
-        p = th.addmm(k.prep_bias, k.prep, hydro.t())
-        if valid is not None:
-            keep = valid.to(p.dtype)
-            p.mul_(keep)
-            inv_n = 1.0 / keep.sum()
-        offset, factor, amplitude = p.split_with_sizes((4, 4, 1))
-        d = th.addcmul(offset, th.mm(k.to_d, output.t()), factor)
-        diff, angle = d.view(-1).split_with_sizes((3 * batch, batch))
-        speed = th.dot(diff, diff)
-        if self._posture:
-            if self._per_pedestrian is not None:  # (K, B) weights and angles
-                w, rel = self._per_pedestrian
-                amplitude = hydro[:, w].T if valid is None else hydro[:, w].T * keep
-                angle = th.add(hydro[:, rel].T, angle)
-            # R (cos, sin) of phi - theta: the signed term s and d s / d (phi - theta)
-            ds_dangle, signed = th.view_as_real(th.polar(amplitude, angle)).unbind(-1)
-            slope = signed if self._squared else signed.sign()
-            posture = th.sum(slope * signed)  # sum s^2 or sum |s|
-        else:
-            posture = th.zeros((), dtype=p.dtype, device=p.device)
-        terms = th.stack((speed, posture)).mul_(k.term_scale)
-        if valid is not None:
-            terms.mul_(inv_n)
-        loss = th.dot(terms, k.weights)
-        if not with_grad:
-            return loss, terms, None
-        if self._posture:  # d posture / d (phi - theta) per sample, into D's last row
-            if self._per_pedestrian is None:
-                th.mul(slope, ds_dangle, out=d[3:])
-            else:
-                th.sum(slope * ds_dangle, 0, keepdim=True, out=d[3:])
-        grad = th.mm(d.mul_(factor).t(), k.backward)
-        return loss, terms, grad if valid is None else grad.mul_(inv_n)
+        terms = hydro[..., self.layout.terms].unflatten(-1, (3, 3))
+        return th.einsum("...tc,t->...c", terms, th.as_tensor(self._switches, dtype=hydro.dtype))
 
     def losses(self, output: th.Tensor, hydro: th.Tensor, kind: str = "command",
-               valid: th.Tensor | None = None, log: bool = True) -> th.Tensor:
+               valid: th.Tensor | None = None, log: bool = True,
+               action_masks: th.Tensor | None = None) -> th.Tensor:
         """speed_weight * L_speed + gamma * L_posture (Eq. 11 minus L_actor), a scalar.
 
         ``output`` (B, n) is what the policy produces, of ``kind`` "command" (v_forward,
-        v_lateral, yaw_rate), "box" (an action in [-1, 1]^3) or "probs" (categorical
-        probabilities over the action grid); ``hydro`` (B, size) the "hydro" key; ``valid``
-        (B,) bool selects samples (padding of recurrent batches); ``log`` adds the two terms
-        to what ``flush`` reports. Equal to ``speed_loss`` + ``posture_loss`` of the command
-        (tested), value and gradient.
+        v_lateral, yaw_rate), "box" (an action in [-1, 1]^3), "probs" (categorical
+        probabilities over the action grid), "logits" (their logits; ``action_masks`` (B, n),
+        0 where an action is forbidden) or "q_values" (the policy softmax(Q / tau));
+        ``hydro`` (B, size) the "hydro" key; ``valid`` (B,) bool selects samples (padding of
+        recurrent batches); ``log`` adds the two terms to what ``flush`` reports. Equal to
+        ``speed_loss`` + ``posture_loss`` of the command (tested), value and gradient.
         """
-        if output.requires_grad and th.is_grad_enabled():
-            return _FusedLoss.apply(output, hydro, valid, self, kind, log)
-        loss, terms, _ = self._evaluate(output, hydro, kind, valid, with_grad=False)
+        x = output.numpy(force=True)
+        tau = self._temperature.get(kind)
+        with_grad = output.requires_grad and th.is_grad_enabled()
+        loss, speed, posture, grad, x_dot_grad = _fused_pass(
+            x, x if tau is None else self._probs(output, tau, action_masks),
+            hydro.numpy(force=True), self._all if valid is None else valid.numpy(force=True),
+            *self._kinds[kind], with_grad)
         if log:
-            self._log.append(terms)
-        return loss
+            self._log.append((speed, posture))
+        if not with_grad:
+            return th.tensor(loss, dtype=output.dtype, device=output.device)
+        g = th.from_numpy(grad).to(output.device)
+        return th.dot(output.view(-1), g).add(loss - x_dot_grad)
+
+    @staticmethod
+    def _probs(logits: th.Tensor, tau: float, action_masks: th.Tensor | None) -> np.ndarray:
+        """softmax(logits / tau), the logits of forbidden actions (``action_masks`` 0) set to
+        MASKED_LOGIT; outside the graph (``_fused_pass`` forms the gradient)."""
+        z = logits.detach()
+        if action_masks is not None:
+            z = z.masked_fill(action_masks == 0, MASKED_LOGIT)
+        return th.softmax(z if tau == 1.0 else z / tau, -1).numpy()
 
     def command_losses(self, command: th.Tensor, hydro: th.Tensor,
                        valid: th.Tensor | None = None, log: bool = True) -> th.Tensor:
@@ -338,21 +346,22 @@ class HydroRegularizer:
         return self.losses(probs, obs[HYDRO_KEY], "probs", valid, log)
 
     def from_logits(self, logits: th.Tensor, obs: dict[str, th.Tensor],
-                    valid: th.Tensor | None = None, log: bool = True) -> th.Tensor:
-        """Loss for a categorical policy given by its logits (PPO-family, Discrete)."""
-        return self.from_probs(th.softmax(logits, -1), obs, valid, log)
+                    valid: th.Tensor | None = None, log: bool = True,
+                    action_masks: th.Tensor | None = None) -> th.Tensor:
+        """Loss for a categorical policy given by its logits (PPO-family, Discrete), the
+        actions where ``action_masks`` is 0 forbidden (MaskablePPO)."""
+        return self.losses(logits, obs[HYDRO_KEY], "logits", valid, log, action_masks)
 
     def from_q_values(self, q_values: th.Tensor, obs: dict[str, th.Tensor]) -> th.Tensor:
         """Loss for the DQN-family policy softmax(Q / tau) over all actions, (B, n) Q."""
-        tau = self.config.softmax_temperature
-        return self.from_logits(q_values if tau == 1.0 else q_values / tau, obs)
+        return self.losses(q_values, obs[HYDRO_KEY], "q_values")
 
     def flush(self, logger: Any) -> None:
         """Record the mean of each term since the last flush to the SB3 logger."""
         if not self._log:
             return
-        log = self._log
-        speed, posture = (log[0] if len(log) == 1 else th.stack(log).mean(0)).tolist()
+        n = len(self._log)
+        speed, posture = (sum(term) / n for term in zip(*self._log, strict=True))
         self._log.clear()
         logger.record("train/hydro_speed_loss", speed)
         logger.record("train/hydro_posture_loss", posture)

@@ -262,27 +262,41 @@ def _reference(cfg: HydroRegConfig, command: th.Tensor, h: th.Tensor,
     return total
 
 
-@pytest.mark.parametrize("kind", ["command", "box", "probs"])
+@pytest.mark.parametrize("kind", ["command", "box", "probs", "logits", "masked", "q_values"])
 @pytest.mark.parametrize("mode", ["abs", "squared", "sum_abs"])
 @pytest.mark.parametrize("masked", [False, True])
 def test_fused_loss_and_gradient_equal_the_equations(kind, mode, masked):
     am = ActionMap(yaw_rate=(-0.8, 1.2))  # a yaw range off centre
     h = _random_hydro(11, seed=len(kind) + len(mode))
     g = th.Generator().manual_seed(1)
-    n = {"command": 3, "box": 3, "probs": am.n_discrete}[kind]
+    n = 3 if kind in ("command", "box") else am.n_discrete
     x = th.randn(len(h), n, generator=g, dtype=th.float64)
     if kind == "probs":
         x = th.softmax(x, -1)
     x.requires_grad_(True)
     valid = th.arange(len(h)) < len(h) - 1 if masked else None
+    # MaskablePPO's masks: 0 forbids an action (about a third of them here; never all)
+    allowed = (th.rand(len(h), n, generator=g) > 0.3).float()
+    allowed[:, 0] = 1.0
+    forbidden = th.full_like(x, -1e8)
     to_command = {"command": lambda a: a, "box": am.box_to_velocity_torch,
-                  "probs": am.expected_velocity_torch}[kind]
+                  "probs": am.expected_velocity_torch,
+                  "logits": lambda z: am.expected_velocity_torch(th.softmax(z, -1)),
+                  "masked": lambda z: am.expected_velocity_torch(
+                      th.softmax(th.where(allowed.bool(), z, forbidden), -1)),
+                  "q_values": lambda q: am.expected_velocity_torch(th.softmax(q / 0.7, -1))}[kind]
     for cfg in (replace(CFG, posture_mode=mode, speed_weight=1.7, gamma=0.3),
                 replace(CFG, posture_mode=mode, posture_weights="centrality", use_deform=False),
                 replace(CFG, posture_mode=mode, use_posture=False, use_trans=False),
                 replace(CFG, posture_mode=mode, speed_weight=0.0)):
-        reg = HydroRegularizer(cfg, am)
-        got = reg.losses(x, h, kind, valid)
+        reg = HydroRegularizer(replace(cfg, softmax_temperature=0.7), am)
+
+        def got_loss(log=True, reg=reg):
+            if kind == "masked":
+                return reg.losses(x, h, "logits", valid, log, action_masks=allowed)
+            return reg.losses(x, h, kind, valid, log)
+
+        got = got_loss()
         want = _reference(cfg, to_command(x), h, valid)
         th.testing.assert_close(got, want)
         (grad_got,) = th.autograd.grad(got, x)
@@ -290,8 +304,10 @@ def test_fused_loss_and_gradient_equal_the_equations(kind, mode, masked):
         th.testing.assert_close(grad_got, grad_want)
         if masked:
             assert (grad_got[-1] == 0).all()
+        if kind == "masked":
+            assert (grad_got[allowed == 0] == 0).all()
         with th.no_grad():  # TRPO's line search: the value alone
-            th.testing.assert_close(reg.losses(x, h, kind, valid, log=False), want)
+            th.testing.assert_close(got_loss(log=False), want)
 
 
 def test_fused_loss_in_float32_matches_float64():

@@ -21,9 +21,6 @@ from hydro_nav_policy.actions import ActionMap
 from hydro_nav_policy.hydro_obs import HYDRO_KEY, HydroCombinedExtractor
 from hydro_nav_policy.regularization import HydroRegConfig, HydroRegularizer
 
-# Same constant as sb3_contrib's MaskableCategorical (logits of forbidden actions).
-MASKED_LOGIT = -1e8
-
 
 class HydroRegMixin:
     """Adds ``hydro_reg`` and ``action_map`` kwargs (saved with the model) to an SB3 algorithm."""
@@ -97,7 +94,4 @@ class HydroRegMixin:
         out = self._hydro_output
         if isinstance(self.action_space, spaces.Box):
             return self._hydro.from_box_action(out, obs, valid, log)
-        if action_masks is not None:
-            mask = th.as_tensor(action_masks, device=out.device).reshape(out.shape).bool()
-            out = th.where(mask, out, MASKED_LOGIT)
-        return self._hydro.from_logits(out, obs, valid, log)
+        return self._hydro.from_logits(out, obs, valid, log, action_masks)
