@@ -157,8 +157,10 @@ class FrozenEncoder(nn.Module):
     def forward(self, labels: th.Tensor) -> th.Tensor:
         """(B, H, W) class ids -> (B, r), as ``SemanticEncoder.forward`` in eval mode."""
         b = labels.shape[0]
-        index = labels.flatten(1)[:, self.taps] + self.tap_rows  # (B, h' w', taps)
-        x = F.embedding_bag(index.flatten(0, 1), self.table, mode='sum').relu_()
+        taps = self.taps if b == 1 else (  # flat positions in the whole batch
+            self.taps + labels[0].numel() * th.arange(b).view(-1, 1, 1))
+        index = th.take(labels, taps) + self.tap_rows  # (B h' w', taps) table rows
+        x = F.embedding_bag(index.view(-1, self.taps.shape[1]), self.table, mode='sum').relu_()
         x = x.view(b, *self.out_shape, -1).permute(0, 3, 1, 2)
         for weight, bias, stride, padding in self.convs:
             x = F.conv2d(x, weight, bias, stride, padding).relu_()
