@@ -110,12 +110,13 @@ def load_regularization_yaml(path: str | Path) -> tuple[HydroRegConfig, ActionMa
     unknown = set(data) - {"regularization", "actions"}
     if unknown:
         raise ValueError(f"{path}: unknown top-level keys {sorted(unknown)}")
-    return (HydroRegConfig.from_dict(data.get("regularization") or {}),
-            ActionMap.from_dict(data.get("actions") or {}))
+    return (
+        HydroRegConfig.from_dict(data.get("regularization") or {}),
+        ActionMap.from_dict(data.get("actions") or {}),
+    )
 
 
-def speed_loss(velocity: th.Tensor, v_hat: th.Tensor, valid: th.Tensor | None = None
-               ) -> th.Tensor:
+def speed_loss(velocity: th.Tensor, v_hat: th.Tensor, valid: th.Tensor | None = None) -> th.Tensor:
     """L_speed = MSE(v, v_hat) = ||v - v_hat||^2 / 3 (Eq. 12), averaged over the batch.
 
     ``velocity`` (B, 3) is the commanded linear velocity (v_x, v_y, v_z), ``v_hat`` (B, 3) the
@@ -138,8 +139,14 @@ def _mean(x: th.Tensor, valid: th.Tensor | None) -> th.Tensor:
     return x.mean() if valid is None else x[valid].mean()
 
 
-def posture_loss(yaw_rate: th.Tensor, dt: th.Tensor, rel_yaw: th.Tensor, weight: th.Tensor,
-                 mode: str = "abs", valid: th.Tensor | None = None) -> th.Tensor:
+def posture_loss(
+    yaw_rate: th.Tensor,
+    dt: th.Tensor,
+    rel_yaw: th.Tensor,
+    weight: th.Tensor,
+    mode: str = "abs",
+    valid: th.Tensor | None = None,
+) -> th.Tensor:
     """L_posture / gamma = sum_i w_i (o_a x o_i) (Eq. 13), magnitude per ``mode``, batch mean.
 
     o_a is the agent's orientation after turning theta = yaw_rate * dt, so
@@ -151,9 +158,14 @@ def posture_loss(yaw_rate: th.Tensor, dt: th.Tensor, rel_yaw: th.Tensor, weight:
     return _mean(_reduce_posture((weight * cross).sum(-1), mode), valid)
 
 
-def posture_loss_phasor(yaw_rate: th.Tensor, dt: th.Tensor, amplitude: th.Tensor,
-                        phase: th.Tensor, mode: str = "abs",
-                        valid: th.Tensor | None = None) -> th.Tensor:
+def posture_loss_phasor(
+    yaw_rate: th.Tensor,
+    dt: th.Tensor,
+    amplitude: th.Tensor,
+    phase: th.Tensor,
+    mode: str = "abs",
+    valid: th.Tensor | None = None,
+) -> th.Tensor:
     """``posture_loss`` for the signed-sum modes via sum_i w_i sin(rel_i - theta) =
     R sin(phi - theta) (R, phi precomputed in the "hydro" key): one sine per sample."""
     signed_sum = amplitude * th.sin(th.addcmul(phase, yaw_rate, dt, value=-1.0))
@@ -167,10 +179,18 @@ MASKED_LOGIT = -1e8
 
 
 @njit(cache=True)
-def _fused_pass(x: np.ndarray, a: np.ndarray, hydro: np.ndarray, valid: np.ndarray,
-                gain: np.ndarray, centre: np.ndarray, switches: np.ndarray,
-                columns: np.ndarray, weights: np.ndarray, with_grad: bool
-                ) -> tuple[float, float, float, np.ndarray, float]:
+def _fused_pass(
+    x: np.ndarray,
+    a: np.ndarray,
+    hydro: np.ndarray,
+    valid: np.ndarray,
+    gain: np.ndarray,
+    centre: np.ndarray,
+    switches: np.ndarray,
+    columns: np.ndarray,
+    weights: np.ndarray,
+    with_grad: bool,
+) -> tuple[float, float, float, np.ndarray, float]:
     """L_speed (Eq. 12) and L_posture (Eq. 13) of a batch, and their gradient, in one loop.
 
     ``x`` (B, n) is the policy output; ``a`` (B, n) is x, or with ``softmax`` set
@@ -195,10 +215,12 @@ def _fused_pass(x: np.ndarray, a: np.ndarray, hydro: np.ndarray, valid: np.ndarr
             u1 += a[b, j] * gain[j, 1]
             u2 += a[b, j] * gain[j, 2]
         # (u_linear, 0) - v_hat, v_hat = the enabled Helmholtz terms (Eq. 10)
-        e0 = u0 - (switches[0] * hydro[b, 0] + switches[1] * hydro[b, 3]
-                   + switches[2] * hydro[b, 6])
-        e1 = u1 - (switches[0] * hydro[b, 1] + switches[1] * hydro[b, 4]
-                   + switches[2] * hydro[b, 7])
+        e0 = u0 - (
+            switches[0] * hydro[b, 0] + switches[1] * hydro[b, 3] + switches[2] * hydro[b, 6]
+        )
+        e1 = u1 - (
+            switches[0] * hydro[b, 1] + switches[1] * hydro[b, 4] + switches[2] * hydro[b, 7]
+        )
         e2 = -(switches[0] * hydro[b, 2] + switches[1] * hydro[b, 5] + switches[2] * hydro[b, 8])
         speed += e0 * e0 + e1 * e1 + e2 * e2
         dt = hydro[b, dt_col]
@@ -225,8 +247,9 @@ def _fused_pass(x: np.ndarray, a: np.ndarray, hydro: np.ndarray, valid: np.ndarr
         du[b, 1] = 2.0 * speed_weight / 3.0 * e1
         du[b, 2] = gamma * ds_dtheta * dt
         # softmax: sum_j a_j (G_j . du) = (u - centre) . du
-        du[b, 3] = ((u0 - centre[0]) * du[b, 0] + (u1 - centre[1]) * du[b, 1]
-                    + (u2 - centre[2]) * du[b, 2])
+        du[b, 3] = (
+            (u0 - centre[0]) * du[b, 0] + (u1 - centre[1]) * du[b, 1] + (u2 - centre[2]) * du[b, 2]
+        )
     speed /= 3.0 * kept
     posture /= kept
     grad = np.zeros(batch * n, x.dtype)
@@ -273,17 +296,36 @@ class HydroRegularizer:
         gamma = c.gamma if posture else 0.0
         grid, zero = np.ascontiguousarray(am.grid), np.zeros(3)
         #: output kind -> (G, c, softmax, tau) of u = c + a G
-        maps = {"command": (np.eye(3), zero, False, 1.0),
-                "box": (np.diag(0.5 * (am.high - am.low)), 0.5 * (am.high + am.low), False, 1.0),
-                "probs": (grid, zero, False, 1.0), "logits": (grid, zero, True, 1.0),
-                "q_values": (grid, zero, True, c.softmax_temperature)}
+        maps = {
+            "command": (np.eye(3), zero, False, 1.0),
+            "box": (np.diag(0.5 * (am.high - am.low)), 0.5 * (am.high + am.low), False, 1.0),
+            "probs": (grid, zero, False, 1.0),
+            "logits": (grid, zero, True, 1.0),
+            "q_values": (grid, zero, True, c.softmax_temperature),
+        }
         #: output kind -> the arguments of ``_fused_pass`` after the tensors
         self._kinds = {
-            kind: (gain, centre, self._switches,
-                   np.array([lay.dt, amplitude, phase, weights.start, lay.rel_yaw.start, lay.k,
-                             mode, softmax], dtype=np.int64),
-                   np.array([c.speed_weight, gamma, 1.0 / tau]))
-            for kind, (gain, centre, softmax, tau) in maps.items()}
+            kind: (
+                gain,
+                centre,
+                self._switches,
+                np.array(
+                    [
+                        lay.dt,
+                        amplitude,
+                        phase,
+                        weights.start,
+                        lay.rel_yaw.start,
+                        lay.k,
+                        mode,
+                        softmax,
+                    ],
+                    dtype=np.int64,
+                ),
+                np.array([c.speed_weight, gamma, 1.0 / tau]),
+            )
+            for kind, (gain, centre, softmax, tau) in maps.items()
+        }
         #: output kind -> tau, for the kinds that are logits
         self._temperature = {kind: tau for kind, (*_, softmax, tau) in maps.items() if softmax}
         self._all = np.zeros(0, dtype=np.bool_)  # no valid selection
@@ -293,9 +335,15 @@ class HydroRegularizer:
         terms = hydro[..., self.layout.terms].unflatten(-1, (3, 3))
         return th.einsum("...tc,t->...c", terms, th.as_tensor(self._switches, dtype=hydro.dtype))
 
-    def losses(self, output: th.Tensor, hydro: th.Tensor, kind: str = "command",
-               valid: th.Tensor | None = None, log: bool = True,
-               action_masks: th.Tensor | None = None) -> th.Tensor:
+    def losses(
+        self,
+        output: th.Tensor,
+        hydro: th.Tensor,
+        kind: str = "command",
+        valid: th.Tensor | None = None,
+        log: bool = True,
+        action_masks: th.Tensor | None = None,
+    ) -> th.Tensor:
         """speed_weight * L_speed + gamma * L_posture (Eq. 11 minus L_actor), a scalar.
 
         ``output`` (B, n) is what the policy produces, of ``kind`` "command" (v_forward,
@@ -310,9 +358,13 @@ class HydroRegularizer:
         tau = self._temperature.get(kind)
         with_grad = output.requires_grad and th.is_grad_enabled()
         loss, speed, posture, grad, x_dot_grad = _fused_pass(
-            x, x if tau is None else self._probs(output, tau, action_masks),
-            hydro.numpy(force=True), self._all if valid is None else valid.numpy(force=True),
-            *self._kinds[kind], with_grad)
+            x,
+            x if tau is None else self._probs(output, tau, action_masks),
+            hydro.numpy(force=True),
+            self._all if valid is None else valid.numpy(force=True),
+            *self._kinds[kind],
+            with_grad,
+        )
         if log:
             self._log.append((speed, posture))
         if not with_grad:
@@ -329,25 +381,41 @@ class HydroRegularizer:
             z = z.masked_fill(action_masks == 0, MASKED_LOGIT)
         return th.softmax(z if tau == 1.0 else z / tau, -1).numpy()
 
-    def command_losses(self, command: th.Tensor, hydro: th.Tensor,
-                       valid: th.Tensor | None = None, log: bool = True) -> th.Tensor:
+    def command_losses(
+        self, command: th.Tensor, hydro: th.Tensor, valid: th.Tensor | None = None, log: bool = True
+    ) -> th.Tensor:
         """``losses`` for a (B, 3) command (v_forward, v_lateral, yaw_rate)."""
         return self.losses(command, hydro, "command", valid, log)
 
     # --- entry points for the algorithms ----------------------------------------------------
-    def from_box_action(self, action: th.Tensor, obs: dict[str, th.Tensor],
-                        valid: th.Tensor | None = None, log: bool = True) -> th.Tensor:
+    def from_box_action(
+        self,
+        action: th.Tensor,
+        obs: dict[str, th.Tensor],
+        valid: th.Tensor | None = None,
+        log: bool = True,
+    ) -> th.Tensor:
         """Loss for a continuous actor output in [-1, 1]^3 (SAC, TQC, TD3, DDPG, PPO mean)."""
         return self.losses(action, obs[HYDRO_KEY], "box", valid, log)
 
-    def from_probs(self, probs: th.Tensor, obs: dict[str, th.Tensor],
-                   valid: th.Tensor | None = None, log: bool = True) -> th.Tensor:
+    def from_probs(
+        self,
+        probs: th.Tensor,
+        obs: dict[str, th.Tensor],
+        valid: th.Tensor | None = None,
+        log: bool = True,
+    ) -> th.Tensor:
         """Loss for the expected command under categorical action probabilities."""
         return self.losses(probs, obs[HYDRO_KEY], "probs", valid, log)
 
-    def from_logits(self, logits: th.Tensor, obs: dict[str, th.Tensor],
-                    valid: th.Tensor | None = None, log: bool = True,
-                    action_masks: th.Tensor | None = None) -> th.Tensor:
+    def from_logits(
+        self,
+        logits: th.Tensor,
+        obs: dict[str, th.Tensor],
+        valid: th.Tensor | None = None,
+        log: bool = True,
+        action_masks: th.Tensor | None = None,
+    ) -> th.Tensor:
         """Loss for a categorical policy given by its logits (PPO-family, Discrete), the
         actions where ``action_masks`` is 0 forbidden (MaskablePPO)."""
         return self.losses(logits, obs[HYDRO_KEY], "logits", valid, log, action_masks)

@@ -28,9 +28,15 @@ def _hydro_key() -> th.Tensor:
     """Pedestrians at distance 2 (rel. yaw pi/2) and 1 (rel. yaw 0), dt = 0.5, given terms."""
     box = np.array([0.4, 0.6, 1.7])
     p = Perception(
-        agent_box_prev=box, agent_box=box, agent_velocity=np.zeros(3), agent_yaw_rate=0.0,
-        dt=0.5, ped_position=np.array([[0.0, 2.0], [1.0, 0.0]]), ped_velocity=np.zeros((2, 2)),
-        ped_box=np.tile(box, (2, 1)), ped_rel_yaw=np.array([math.pi / 2, 0.0]),
+        agent_box_prev=box,
+        agent_box=box,
+        agent_velocity=np.zeros(3),
+        agent_yaw_rate=0.0,
+        dt=0.5,
+        ped_position=np.array([[0.0, 2.0], [1.0, 0.0]]),
+        ped_velocity=np.zeros((2, 2)),
+        ped_box=np.tile(box, (2, 1)),
+        ped_rel_yaw=np.array([math.pi / 2, 0.0]),
         ped_mask=np.ones(2, bool),
     )
     h = build_hydro_obs(p, LAYOUT).astype(np.float64)
@@ -62,12 +68,13 @@ def test_posture_eq13_by_hand_all_modes():
     rel = th.tensor([[math.pi / 2, 0.0]])
     w = th.tensor([[0.5, 1.0]])
     c1, c2 = math.sin(math.pi / 2 - 0.5), math.sin(-0.5)  # o_a x o_i
-    assert posture_loss(yaw_rate, dt, rel, w, "abs").item() == pytest.approx(
-        abs(0.5 * c1 + c2))
+    assert posture_loss(yaw_rate, dt, rel, w, "abs").item() == pytest.approx(abs(0.5 * c1 + c2))
     assert posture_loss(yaw_rate, dt, rel, w, "squared").item() == pytest.approx(
-        (0.5 * c1 + c2) ** 2)
+        (0.5 * c1 + c2) ** 2
+    )
     assert posture_loss(yaw_rate, dt, rel, w, "sum_abs").item() == pytest.approx(
-        0.5 * abs(c1) + abs(c2))
+        0.5 * abs(c1) + abs(c2)
+    )
     with pytest.raises(ValueError, match="posture_mode"):
         posture_loss(yaw_rate, dt, rel, w, "signed")
 
@@ -80,8 +87,10 @@ def test_phasor_form_equals_the_sum_over_pedestrians():
     s, c = (w * rel.sin()).sum(-1), (w * rel.cos()).sum(-1)
     amp, phase = th.hypot(s, c), th.atan2(s, c)
     for mode in ("abs", "squared"):
-        th.testing.assert_close(posture_loss_phasor(yaw, dt.double(), amp, phase, mode),
-                                posture_loss(yaw, dt.double(), rel, w, mode))
+        th.testing.assert_close(
+            posture_loss_phasor(yaw, dt.double(), amp, phase, mode),
+            posture_loss(yaw, dt.double(), rel, w, mode),
+        )
 
 
 def test_posture_term_is_the_cross_product_of_orientations():
@@ -92,15 +101,21 @@ def test_posture_term_is_the_cross_product_of_orientations():
     o_i = np.stack([np.cos(yaw_i), np.sin(yaw_i), 0 * yaw_i], -1)
     cross_z = np.cross(o_a, o_i)[:, 2]
     for k in range(20):
-        got = posture_loss(th.tensor(yaw_a[k:k + 1]), th.ones(1), th.tensor([[yaw_i[k]]]),
-                           th.ones(1, 1), "abs")
+        got = posture_loss(
+            th.tensor(yaw_a[k : k + 1]), th.ones(1), th.tensor([[yaw_i[k]]]), th.ones(1, 1), "abs"
+        )
         assert got.item() == pytest.approx(abs(cross_z[k]), abs=1e-12)
 
 
 def test_aligned_or_opposite_orientation_costs_nothing():
     rel = th.tensor([[0.3, 0.3 + math.pi]], dtype=th.float64)
-    got = posture_loss(th.tensor([0.6], dtype=th.float64), th.tensor([0.5], dtype=th.float64),
-                       rel, th.ones(1, 2, dtype=th.float64), "sum_abs")
+    got = posture_loss(
+        th.tensor([0.6], dtype=th.float64),
+        th.tensor([0.5], dtype=th.float64),
+        rel,
+        th.ones(1, 2, dtype=th.float64),
+        "sum_abs",
+    )
     assert got.item() == pytest.approx(0.0, abs=1e-12)
 
 
@@ -128,10 +143,12 @@ def test_regularizer_total_by_hand(mode):
 
     reg = HydroRegularizer(cfg, ActionMap())
     assert reg.command_losses(command, H).item() == pytest.approx(
-        2.0 * speed + 0.1 * posture(1.0, 0.5))
+        2.0 * speed + 0.1 * posture(1.0, 0.5)
+    )
     reg_c = HydroRegularizer(replace(cfg, posture_weights="centrality"), ActionMap())
     assert reg_c.command_losses(command, H).item() == pytest.approx(
-        2.0 * speed + 0.1 * posture(C_NEAR, 0.5 * C_FAR))
+        2.0 * speed + 0.1 * posture(C_NEAR, 0.5 * C_FAR)
+    )
     reg_off = HydroRegularizer(replace(cfg, use_posture=False), ActionMap())
     assert reg_off.command_losses(command, H).item() == pytest.approx(2.0 * speed)
 
@@ -143,12 +160,14 @@ def test_entry_points_agree_with_the_action_map():
     a = th.tensor([[0.3, -0.2, 0.1]])
     v = am.box_to_velocity_torch(a)
     assert reg.from_box_action(a, obs).item() == pytest.approx(
-        reg.command_losses(v, obs[HYDRO_KEY]).item(), rel=1e-6)
+        reg.command_losses(v, obs[HYDRO_KEY]).item(), rel=1e-6
+    )
     logits = th.randn(1, am.n_discrete, generator=th.Generator().manual_seed(0))
     ev = am.expected_velocity_torch(th.softmax(logits / 2.0, -1))
     reg_q = HydroRegularizer(replace(CFG, softmax_temperature=2.0), am)
     assert reg_q.from_q_values(logits, obs).item() == pytest.approx(
-        reg_q.command_losses(ev, obs[HYDRO_KEY]).item(), rel=1e-6)
+        reg_q.command_losses(ev, obs[HYDRO_KEY]).item(), rel=1e-6
+    )
 
 
 @pytest.mark.parametrize("mode", ["abs", "sum_abs"])
@@ -234,10 +253,16 @@ def _random_hydro(n: int, seed: int = 0) -> th.Tensor:
     for _ in range(n):
         k = int(rng.integers(0, 4))
         p = Perception(
-            agent_box_prev=box, agent_box=box, agent_velocity=np.zeros(3), agent_yaw_rate=0.0,
-            dt=float(rng.uniform(0.05, 0.5)), ped_position=rng.uniform(-3, 3, (k, 2)),
-            ped_velocity=np.zeros((k, 2)), ped_box=np.tile(box, (k, 1)),
-            ped_rel_yaw=rng.uniform(-3, 3, k), ped_mask=np.ones(k, bool),
+            agent_box_prev=box,
+            agent_box=box,
+            agent_velocity=np.zeros(3),
+            agent_yaw_rate=0.0,
+            dt=float(rng.uniform(0.05, 0.5)),
+            ped_position=rng.uniform(-3, 3, (k, 2)),
+            ped_velocity=np.zeros((k, 2)),
+            ped_box=np.tile(box, (k, 1)),
+            ped_rel_yaw=rng.uniform(-3, 3, k),
+            ped_mask=np.ones(k, bool),
         )
         h = build_hydro_obs(p, LAYOUT).astype(np.float64)
         h[LAYOUT.terms] = rng.normal(size=9)
@@ -246,19 +271,21 @@ def _random_hydro(n: int, seed: int = 0) -> th.Tensor:
     return th.tensor(np.stack(rows))
 
 
-def _reference(cfg: HydroRegConfig, command: th.Tensor, h: th.Tensor,
-               valid: th.Tensor | None) -> th.Tensor:
+def _reference(
+    cfg: HydroRegConfig, command: th.Tensor, h: th.Tensor, valid: th.Tensor | None
+) -> th.Tensor:
     """Eq. 11-13 written out with the public per-term functions (per-pedestrian sums)."""
     switches = [cfg.use_trans, cfg.use_deform, cfg.use_rotate]
-    v_hat = sum(h[:, 3 * i:3 * i + 3] for i in range(3) if switches[i])
+    v_hat = sum(h[:, 3 * i : 3 * i + 3] for i in range(3) if switches[i])
     linear = th.cat([command[:, :2], th.zeros_like(command[:, 2:])], 1)
     total = cfg.speed_weight * speed_loss(linear, v_hat, valid)
     if cfg.use_posture:
-        weight = h[:, LAYOUT.w_centrality if cfg.posture_weights == "centrality"
-                   else LAYOUT.w_inverse]
-        total = total + cfg.gamma * posture_loss(command[:, 2], h[:, LAYOUT.dt],
-                                                 h[:, LAYOUT.rel_yaw], weight,
-                                                 cfg.posture_mode, valid)
+        weight = h[
+            :, LAYOUT.w_centrality if cfg.posture_weights == "centrality" else LAYOUT.w_inverse
+        ]
+        total = total + cfg.gamma * posture_loss(
+            command[:, 2], h[:, LAYOUT.dt], h[:, LAYOUT.rel_yaw], weight, cfg.posture_mode, valid
+        )
     return total
 
 
@@ -279,16 +306,22 @@ def test_fused_loss_and_gradient_equal_the_equations(kind, mode, masked):
     allowed = (th.rand(len(h), n, generator=g) > 0.3).float()
     allowed[:, 0] = 1.0
     forbidden = th.full_like(x, -1e8)
-    to_command = {"command": lambda a: a, "box": am.box_to_velocity_torch,
-                  "probs": am.expected_velocity_torch,
-                  "logits": lambda z: am.expected_velocity_torch(th.softmax(z, -1)),
-                  "masked": lambda z: am.expected_velocity_torch(
-                      th.softmax(th.where(allowed.bool(), z, forbidden), -1)),
-                  "q_values": lambda q: am.expected_velocity_torch(th.softmax(q / 0.7, -1))}[kind]
-    for cfg in (replace(CFG, posture_mode=mode, speed_weight=1.7, gamma=0.3),
-                replace(CFG, posture_mode=mode, posture_weights="centrality", use_deform=False),
-                replace(CFG, posture_mode=mode, use_posture=False, use_trans=False),
-                replace(CFG, posture_mode=mode, speed_weight=0.0)):
+    to_command = {
+        "command": lambda a: a,
+        "box": am.box_to_velocity_torch,
+        "probs": am.expected_velocity_torch,
+        "logits": lambda z: am.expected_velocity_torch(th.softmax(z, -1)),
+        "masked": lambda z: am.expected_velocity_torch(
+            th.softmax(th.where(allowed.bool(), z, forbidden), -1)
+        ),
+        "q_values": lambda q: am.expected_velocity_torch(th.softmax(q / 0.7, -1)),
+    }[kind]
+    for cfg in (
+        replace(CFG, posture_mode=mode, speed_weight=1.7, gamma=0.3),
+        replace(CFG, posture_mode=mode, posture_weights="centrality", use_deform=False),
+        replace(CFG, posture_mode=mode, use_posture=False, use_trans=False),
+        replace(CFG, posture_mode=mode, speed_weight=0.0),
+    ):
         reg = HydroRegularizer(replace(cfg, softmax_temperature=0.7), am)
 
         def got_loss(log=True, reg=reg):
@@ -315,5 +348,9 @@ def test_fused_loss_in_float32_matches_float64():
     a = th.rand(len(h), 3, generator=th.Generator().manual_seed(2), dtype=th.float64) * 2 - 1
     reg = HydroRegularizer(CFG, ActionMap())
     obs64, obs32 = {HYDRO_KEY: h}, {HYDRO_KEY: h.float()}
-    th.testing.assert_close(reg.from_box_action(a.float(), obs32).double(),
-                            reg.from_box_action(a, obs64), rtol=1e-5, atol=1e-6)
+    th.testing.assert_close(
+        reg.from_box_action(a.float(), obs32).double(),
+        reg.from_box_action(a, obs64),
+        rtol=1e-5,
+        atol=1e-6,
+    )

@@ -31,8 +31,13 @@ class HydroRegMixin:
     #: action spaces the algorithm's regularized train() supports
     hydro_action_spaces: ClassVar[tuple[type[spaces.Space], ...]] = (spaces.Box, spaces.Discrete)
 
-    def __init__(self, *args: Any, hydro_reg: HydroRegConfig | None = None,
-                 action_map: ActionMap | None = None, **kwargs: Any) -> None:
+    def __init__(
+        self,
+        *args: Any,
+        hydro_reg: HydroRegConfig | None = None,
+        action_map: ActionMap | None = None,
+        **kwargs: Any,
+    ) -> None:
         self.hydro_reg = hydro_reg if hydro_reg is not None else HydroRegConfig()
         self.action_map = action_map if action_map is not None else ActionMap()
         if not isinstance(self.hydro_reg, HydroRegConfig):
@@ -47,12 +52,15 @@ class HydroRegMixin:
     def _setup_model(self) -> None:
         obs_space = self.observation_space
         if isinstance(obs_space, spaces.Dict) and HYDRO_KEY in obs_space.spaces:
-            extractor = self.policy_kwargs.setdefault("features_extractor_class",
-                                                      HydroCombinedExtractor)
+            extractor = self.policy_kwargs.setdefault(
+                "features_extractor_class", HydroCombinedExtractor
+            )
             if not issubclass(extractor, HydroCombinedExtractor):
-                warnings.warn(f'{extractor.__name__} is not a HydroCombinedExtractor: make sure '
-                              f'it ignores the "{HYDRO_KEY}" key (the regularizer targets)',
-                              stacklevel=2)
+                warnings.warn(
+                    f"{extractor.__name__} is not a HydroCombinedExtractor: make sure "
+                    f'it ignores the "{HYDRO_KEY}" key (the regularizer targets)',
+                    stacklevel=2,
+                )
         super()._setup_model()
         self._hydro = HydroRegularizer(self.hydro_reg, self.action_map)
         self._hydro_output: th.Tensor | None = None
@@ -74,22 +82,33 @@ class HydroRegMixin:
         if not (isinstance(obs_space, spaces.Dict) and HYDRO_KEY in obs_space.spaces):
             raise ValueError(f'hydro_reg.enabled needs a Dict observation with a "{HYDRO_KEY}" key')
         if obs_space.spaces[HYDRO_KEY].shape != (size,):
-            raise ValueError(f'observation "{HYDRO_KEY}" must have shape ({size},) for '
-                             f"k_pedestrians={self.hydro_reg.k_pedestrians}, got "
-                             f"{obs_space.spaces[HYDRO_KEY].shape}")
+            raise ValueError(
+                f'observation "{HYDRO_KEY}" must have shape ({size},) for '
+                f"k_pedestrians={self.hydro_reg.k_pedestrians}, got "
+                f"{obs_space.spaces[HYDRO_KEY].shape}"
+            )
         if not isinstance(act_space, self.hydro_action_spaces):
-            raise ValueError(f"{type(self).__name__} regularizes only "
-                             f"{[s.__name__ for s in self.hydro_action_spaces]} action spaces")
+            raise ValueError(
+                f"{type(self).__name__} regularizes only "
+                f"{[s.__name__ for s in self.hydro_action_spaces]} action spaces"
+            )
         if isinstance(act_space, spaces.Box) and not (
             act_space.shape == (3,) and (act_space.low == -1).all() and (act_space.high == 1).all()
         ):
             raise ValueError("a continuous action space must be Box([-1, 1]^3) (ActionMap)")
         if isinstance(act_space, spaces.Discrete) and act_space.n != self.action_map.n_discrete:
-            raise ValueError(f"a discrete action space must have action_map.n_discrete="
-                             f"{self.action_map.n_discrete} actions, got {act_space.n}")
+            raise ValueError(
+                f"a discrete action space must have action_map.n_discrete="
+                f"{self.action_map.n_discrete} actions, got {act_space.n}"
+            )
 
-    def _hydro_policy_loss(self, obs: dict[str, th.Tensor], valid: th.Tensor | None = None,
-                           action_masks: th.Tensor | None = None, log: bool = True) -> th.Tensor:
+    def _hydro_policy_loss(
+        self,
+        obs: dict[str, th.Tensor],
+        valid: th.Tensor | None = None,
+        action_masks: th.Tensor | None = None,
+        log: bool = True,
+    ) -> th.Tensor:
         """Regularizer on the captured ``action_net`` output: Gaussian mean or logits."""
         out = self._hydro_output
         if isinstance(self.action_space, spaces.Box):
