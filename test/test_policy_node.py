@@ -97,6 +97,7 @@ peds = PedestrianSet(stamp_ns=STAMP, track_id=np.array([3, 8, 11, 20]),
 markers = convert.pedestrians_to_markers(peds)
 for i, m in enumerate(markers.markers[1:]):
     m.text = 'person' * i
+# the markers as they are
 image = convert.image_to_msg(SemanticImage(STAMP, np.zeros((64, 64), np.uint8)))
 msgs = {topics.PEDESTRIANS: convert.pedestrians_to_pose_array(peds), topics.BOXES: markers,
         topics.CAMERA_SEMANTIC: image, topics.BEV_SEMANTIC: image,
@@ -120,6 +121,19 @@ def test_a_trackers_ordinary_messages_are_decoded(nodes, python, model):
     assert tracker.wait(timeout=90) == 0, nodes.output(tracker) + nodes.output(policy)
     assert 'first decision, on the observation stamped 1000000000' in nodes.output(policy)
     assert 'rejected' not in nodes.output(policy)
+
+
+def test_a_mismatched_pedestrian_pair_costs_the_prediction_not_the_command(nodes, python, model):
+    """The command is decided and published before the pedestrians are decoded (the network
+    never sees them); a bad pair only loses v_hat."""
+    policy = nodes.start(*policy_args(model, '-p', 'cmd_stamped:=true'))
+    tracker = nodes.start(python, '-c', TRACKER.replace('# the markers as they are\n',
+                                                        'markers.markers.pop()\n'))
+    assert tracker.wait(timeout=90) == 0, nodes.output(tracker) + nodes.output(policy)
+    out = nodes.output(policy)
+    assert 'first decision, on the observation stamped 1000000000' in out
+    assert ('pedestrians 1000000000 rejected: /crowd/pedestrians has 4 poses but /crowd/boxes '
+            'has 3 boxes: no prediction') in out
 
 
 def test_bad_parameters_fail_at_start_naming_them(nodes, model):

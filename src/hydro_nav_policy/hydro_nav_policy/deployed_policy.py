@@ -10,10 +10,11 @@ the policy node runs on a robot.
 
 For latency the deployed form computes the same numbers in fewer operations: the encoders are
 ``feature_extractor.FrozenEncoder`` (batch norm folded, the first convolution read off the
-label map; equal to the trained encoders to float rounding), a deterministic action is the
-policy's own ``_predict`` without ``model.predict``'s per-call conversions (the same action),
-and ``command`` needs no pedestrians (the network never sees the "hydro" key), so a node can
-publish the command before it decodes them for ``prediction``.
+label map; equal to the trained encoders to float rounding), a deterministic actor-critic
+action is the mode of the policy's distribution computed as SB3 computes it, without
+``model.predict``'s per-call overhead (the same action), and ``command`` needs no pedestrians
+(the network never sees the "hydro" key), so a node can publish the command before it decodes
+them for ``prediction``.
 
 The one difference from the env: the agent's own box (b at t and t+dt, Eq. 4) is not on the
 contract's topics, so the "agent" fluid element uses a fixed ``agent_box`` (a robot is
