@@ -370,7 +370,7 @@ class HydroRegularizer:
         if not with_grad:
             return th.tensor(loss, dtype=output.dtype, device=output.device)
         g = th.from_numpy(grad).to(output.device)
-        return th.dot(output.view(-1), g).add(loss - x_dot_grad)
+        return th.dot(output.reshape(-1), g).add(loss - x_dot_grad)
 
     @staticmethod
     def _probs(logits: th.Tensor, tau: float, action_masks: th.Tensor | None) -> np.ndarray:

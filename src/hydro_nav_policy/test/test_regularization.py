@@ -354,3 +354,13 @@ def test_fused_loss_in_float32_matches_float64():
         rtol=1e-5,
         atol=1e-6,
     )
+
+
+def test_strided_output_gives_the_same_loss_and_gradient():
+    h = _random_hydro(6)
+    x = th.randn(3, len(h), generator=th.Generator().manual_seed(3), dtype=th.float64)
+    x.requires_grad_(True)
+    reg = HydroRegularizer(CFG, ActionMap())
+    strided, dense = reg.losses(x.t(), h, "box"), reg.losses(x.t().contiguous(), h, "box")
+    th.testing.assert_close(strided, dense)
+    th.testing.assert_close(th.autograd.grad(strided, x)[0], th.autograd.grad(dense, x)[0])
