@@ -77,19 +77,28 @@ def updates_per_call(model: BaseAlgorithm) -> int:
     return model.n_epochs * math.ceil(model.n_steps * model.n_envs / model.batch_size)
 
 
-def build(name: str, regularized: bool, config: TrainConfig, reg: HydroRegConfig,
-          args: argparse.Namespace) -> BaseAlgorithm:
+def build(
+    name: str, regularized: bool, config: TrainConfig, reg: HydroRegConfig, args: argparse.Namespace
+) -> BaseAlgorithm:
     """A model (n_envs toy envs) whose buffer is full and ready for ``train()``."""
     _, action_map = load_regularization_yaml(config.regularization)
     spec = config.algorithms[name]
-    env = make_vec_env(functools.partial(
-        ToyHydroEnv, n_features=args.features, discrete=spec.action_space == "discrete",
-        action_map=action_map, layout=reg.layout), n_envs=args.n_envs or config.n_envs,
-        seed=args.seed)
+    env = make_vec_env(
+        functools.partial(
+            ToyHydroEnv,
+            n_features=args.features,
+            discrete=spec.action_space == "discrete",
+            action_map=action_map,
+            layout=reg.layout,
+        ),
+        n_envs=args.n_envs or config.n_envs,
+        seed=args.seed,
+    )
     hp = hyperparams(name, config, args)
     if regularized:
-        model = ALGORITHMS[name](spec.policy, env, seed=args.seed, hydro_reg=reg,
-                                 action_map=action_map, **hp)
+        model = ALGORITHMS[name](
+            spec.policy, env, seed=args.seed, hydro_reg=reg, action_map=action_map, **hp
+        )
     else:
         model = UPSTREAM[name](spec.policy, env, seed=args.seed, **hp)
     steps = args.buffer if isinstance(model, OffPolicyAlgorithm) else model.n_steps * model.n_envs
@@ -108,11 +117,14 @@ def train_calls(model: BaseAlgorithm, calls: int) -> dict[str, float]:
     return {k: (clock() - start[k]) / calls for k, clock in CLOCKS.items()}
 
 
-def bench_one(name: str, config: TrainConfig, reg: HydroRegConfig,
-              args: argparse.Namespace) -> dict[str, Any]:
+def bench_one(
+    name: str, config: TrainConfig, reg: HydroRegConfig, args: argparse.Namespace
+) -> dict[str, Any]:
     """Interleaved timing of the plain and the regularized model of one algorithm."""
-    models = {"plain": build(name, False, config, reg, args),
-              "reg": build(name, True, config, reg, args)}
+    models = {
+        "plain": build(name, False, config, reg, args),
+        "reg": build(name, True, config, reg, args),
+    }
     updates = updates_per_call(models["plain"])
     first = [train_calls(m, args.warmup)["wall"] for m in models.values()]
     calls = max(1, round(args.min_sample_s / min(first)))  # calls per timed sample
@@ -122,19 +134,23 @@ def bench_one(name: str, config: TrainConfig, reg: HydroRegConfig,
             for clock, seconds in train_calls(models[label], calls).items():
                 times[clock][label].append(seconds / updates)
     row: dict[str, Any] = {
-        "algorithm": name, "upstream": UPSTREAM[name].__name__,
+        "algorithm": name,
+        "upstream": UPSTREAM[name].__name__,
         "action_space": config.algorithms[name].action_space,
         "net_arch": models["plain"].policy_kwargs.get("net_arch"),
         "batch_size": getattr(models["plain"], "batch_size", None),
-        "updates_per_call": updates, "calls_per_sample": calls,
+        "updates_per_call": updates,
+        "calls_per_sample": calls,
+        "load_average_1min_after": os.getloadavg()[0],
     }
     for clock, t in times.items():
         plain, regd = median(t["plain"]), median(t["reg"])
         row[clock] = {
-            "plain_ms": 1e3 * plain, "reg_ms": 1e3 * regd, "ratio": regd / plain,
+            "plain_ms": 1e3 * plain,
+            "reg_ms": 1e3 * regd,
+            "ratio": regd / plain,
             # robust to load that drifts during the run: median of the per-repeat ratios
-            "ratio_paired_median": median(
-                r / p for r, p in zip(t["reg"], t["plain"], strict=True)),
+            "ratio_paired_median": median(r / p for r, p in zip(t["reg"], t["plain"], strict=True)),
             "overhead_us": 1e6 * (regd - plain),
             "plain_all_ms": [1e3 * s for s in t["plain"]],
             "reg_all_ms": [1e3 * s for s in t["reg"]],
@@ -143,27 +159,46 @@ def bench_one(name: str, config: TrainConfig, reg: HydroRegConfig,
 
 
 def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     p.add_argument("--algorithms", nargs="+", default=list(ALGORITHMS), choices=list(ALGORITHMS))
-    p.add_argument("--config", type=Path, default=REPO / "config" / "train.yaml",
-                   help="training config whose sizes and regularizer are benchmarked")
+    p.add_argument(
+        "--config",
+        type=Path,
+        default=REPO / "config" / "train.yaml",
+        help="training config whose sizes and regularizer are benchmarked",
+    )
     p.add_argument("--repeats", type=int, default=21, help="interleaved timing repeats")
     p.add_argument("--warmup", type=int, default=2, help="untimed train() calls per model")
-    p.add_argument("--min-sample-s", type=float, default=0.05,
-                   help="each timed sample repeats train() for at least about this long")
-    p.add_argument("--features", type=int, default=None,
-                   help="visible feature size (default: what the env's encoders produce)")
-    p.add_argument("--net-arch", type=int, nargs="+", default=None,
-                   help="hidden layers of every algorithm (default: train.yaml's)")
-    p.add_argument("--batch-size", type=int, default=None, help="minibatch size (default: "
-                   "train.yaml's)")
+    p.add_argument(
+        "--min-sample-s",
+        type=float,
+        default=0.05,
+        help="each timed sample repeats train() for at least about this long",
+    )
+    p.add_argument(
+        "--features",
+        type=int,
+        default=None,
+        help="visible feature size (default: what the env's encoders produce)",
+    )
+    p.add_argument(
+        "--net-arch",
+        type=int,
+        nargs="+",
+        default=None,
+        help="hidden layers of every algorithm (default: train.yaml's)",
+    )
+    p.add_argument(
+        "--batch-size", type=int, default=None, help="minibatch size (default: train.yaml's)"
+    )
     p.add_argument("--n-steps", type=int, default=None, help="on-policy rollout length per env")
     p.add_argument("--n-epochs", type=int, default=None, help="PPO-family epochs per train()")
-    p.add_argument("--gradient-steps", type=int, default=None,
-                   help="off-policy updates per train()")
-    p.add_argument("--n-envs", type=int, default=None, help="parallel envs (default: "
-                   "train.yaml's)")
+    p.add_argument(
+        "--gradient-steps", type=int, default=None, help="off-policy updates per train()"
+    )
+    p.add_argument("--n-envs", type=int, default=None, help="parallel envs (default: train.yaml's)")
     p.add_argument("--buffer", type=int, default=1000, help="replay transitions collected")
     p.add_argument("--threads", type=int, default=1, help="torch.set_num_threads")
     p.add_argument("--seed", type=int, default=0)
@@ -174,35 +209,43 @@ def main() -> None:
     reg, _ = load_regularization_yaml(config.regularization)
     if args.features is None:
         env_config = EnvConfig.load(config.env)
-        args.features = load_sensor_encoders(env_config.fpv_encoder,
-                                             env_config.bev_encoder).size
+        args.features = load_sensor_encoders(env_config.fpv_encoder, env_config.bev_encoder).size
     load_before = os.getloadavg()
 
-    rows = [bench_one(name, config, reg, args) for name in tqdm(args.algorithms,
-                                                                 desc="algorithms")]
+    rows = [bench_one(name, config, reg, args) for name in tqdm(args.algorithms, desc="algorithms")]
 
-    print(f"\n{'algorithm':<14} {'plain ms':>9} {'reg ms':>8} {'ratio':>6} {'paired':>7} "
-          f"{'cpu ratio':>9} {'cpu paired':>10} {'overhead us':>11}")
+    print(
+        f"\n{'algorithm':<14} {'plain ms':>9} {'reg ms':>8} {'ratio':>6} {'paired':>7} "
+        f"{'cpu ratio':>9} {'cpu paired':>10} {'overhead us':>11} {'load':>5}"
+    )
     for row in rows:
         w, c = row["wall"], row["cpu"]
-        print(f"{row['algorithm']:<14} {w['plain_ms']:>9.3f} {w['reg_ms']:>8.3f} "
-              f"{w['ratio']:>6.3f} {w['ratio_paired_median']:>7.3f} {c['ratio']:>9.3f} "
-              f"{c['ratio_paired_median']:>10.3f} {w['overhead_us']:>11.1f}")
+        print(
+            f"{row['algorithm']:<14} {w['plain_ms']:>9.3f} {w['reg_ms']:>8.3f} "
+            f"{w['ratio']:>6.3f} {w['ratio_paired_median']:>7.3f} {c['ratio']:>9.3f} "
+            f"{c['ratio_paired_median']:>10.3f} {w['overhead_us']:>11.1f} "
+            f"{row['load_average_1min_after']:>5.2f}"
+        )
     load_after = os.getloadavg()
     print(f"load average (1, 5, 15 min): before {load_before}, after {load_after}")
     write_results(
-        args.out, {k: str(v) if isinstance(v, Path) else v for k, v in vars(args).items()},
+        args.out,
+        {k: str(v) if isinstance(v, Path) else v for k, v in vars(args).items()},
         hydro_reg=reg.to_dict(),
-        host={"platform": platform.platform(), "cpu_count": os.cpu_count(),
-              "torch": th.__version__, "torch_threads": th.get_num_threads(),
-              "load_average_1_5_15_before": load_before,
-              "load_average_1_5_15_after": load_after},
+        host={
+            "platform": platform.platform(),
+            "cpu_count": os.cpu_count(),
+            "torch": th.__version__,
+            "torch_threads": th.get_num_threads(),
+            "load_average_1_5_15_before": load_before,
+            "load_average_1_5_15_after": load_after,
+        },
         note="median seconds per gradient update over interleaved repeats (order alternates), "
-             "on two clocks: wall (perf_counter) and cpu (this thread's CPU time, which the "
-             "shared machine's other processes disturb less); reg = regularized class with "
-             "config/regularization.yaml, plain = upstream class, same train.yaml sizes and "
-             "seed; ratio = reg/plain medians, ratio_paired_median = median of per-repeat "
-             "ratios; the machine is shared (see the load averages)",
+        "on two clocks: wall (perf_counter) and cpu (this thread's CPU time, which the "
+        "shared machine's other processes disturb less); reg = regularized class with "
+        "config/regularization.yaml, plain = upstream class, same train.yaml sizes and "
+        "seed; ratio = reg/plain medians, ratio_paired_median = median of per-repeat "
+        "ratios; the machine is shared (see the load averages)",
         results=rows,
     )
     print(f"wrote {args.out}")
