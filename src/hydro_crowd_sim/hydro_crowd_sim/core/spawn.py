@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numba import njit
 
+from .collision import _sat
 from .geometry2d import obb_overlap
 from .state import CrowdData
 from .traffic import crossing_allowed
@@ -418,8 +419,8 @@ def _fits(pos, yaw, half, crowd, others) -> bool:
 @njit(cache=True)
 def _first_fitting(cand, ok, yaw, half, pos_o, yaw_o, half_o) -> int:
     """First k with ``ok[k]`` where the box (cand[k], yaw, half) overlaps none of the boxes
-    (pos_o, yaw_o, half_o), or -1; the separating-axis test of ``geometry2d.obb_overlap``
-    (touching counts as overlap), only for boxes whose circumcircles meet."""
+    (pos_o, yaw_o, half_o), or -1: the separating-axis test (touching counts as overlap, as
+    in ``geometry2d.obb_overlap``), only for boxes whose circumcircles meet."""
     c1, s1 = math.cos(yaw), math.sin(yaw)
     r1 = math.hypot(half[0], half[1])
     for k in range(cand.shape[0]):
@@ -430,15 +431,10 @@ def _first_fitting(cand, ok, yaw, half, pos_o, yaw_o, half_o) -> int:
             dx, dy = pos_o[j, 0] - cand[k, 0], pos_o[j, 1] - cand[k, 1]
             if math.hypot(dx, dy) > r1 + math.hypot(half_o[j, 0], half_o[j, 1]):
                 continue
-            c2, s2 = math.cos(yaw_o[j]), math.sin(yaw_o[j])
-            separated = False
-            for ax, ay in ((c1, s1), (-s1, c1), (c2, s2), (-s2, c2)):
-                ra = half[0] * abs(ax * c1 + ay * s1) + half[1] * abs(ax * -s1 + ay * c1)
-                rb = half_o[j, 0] * abs(ax * c2 + ay * s2) + half_o[j, 1] * abs(ax * -s2 + ay * c2)
-                if abs(ax * dx + ay * dy) > ra + rb:
-                    separated = True
-                    break
-            if not separated:
+            sep = _sat(cand[k, 0], cand[k, 1], c1, s1, half[0], half[1], pos_o[j, 0],
+                       pos_o[j, 1], math.cos(yaw_o[j]), math.sin(yaw_o[j]), half_o[j, 0],
+                       half_o[j, 1])[0]  # fmt: skip
+            if sep <= 0.0:  # touching counts
                 free = False
                 break
         if free:
