@@ -15,6 +15,9 @@ machine at the same moment over the same transport, two peers (processes of this
   TwistStamped once all five of a stamp are in: the transport floor of the loop, no decoding
   and no network.
 
+The peers start once the policy's ``/hydro/prediction`` for the stamp is in (it publishes
+v_hat after the command; at most ``SETTLE`` s): they never share the CPU with its work.
+
 Throughput: ``sim_node`` in lockstep + ``policy_node`` run ``--episodes`` episodes; steps/s
 from the ``/sim/step`` arrival times seen here. Large crowd: the same pair on ``--crowd-env``
 / ``--crowd-path`` at ``--crowd-density`` with every pedestrian reported, steps/s over
@@ -59,6 +62,7 @@ OBS_PONG = 'obs_pong'
 STAMPED = 'geometry_msgs/msg/TwistStamped'
 PEERS = ('ping', 'observation')
 DEFAULT_MODEL = REPO / 'models' / 'default_policy' / 'model.zip'
+SETTLE = 0.1  # s: the longest wait for the policy's /hydro/prediction before the peers run
 
 
 def run_peer(kind: str) -> None:
@@ -147,7 +151,8 @@ class Bench(Node):
         self.pubs = publishers('', (*SENSOR_TOPICS, topics.GOAL_POSE))
         self.echo_pubs = publishers('/' + ECHO_NS, SENSOR_TOPICS)
         self.ping = self.create_publisher(stamped, PING, PING_QOS)
-        self.answers: dict[str, dict[int, float]] = {'policy': {}, 'ping': {}, 'observation': {}}
+        self.answers: dict[str, dict[int, float]] = {'policy': {}, 'ping': {}, 'observation': {},
+                                                     'prediction': {}}
         self.steps: list[float] = []
         self.crowd_size: int | None = None
 
@@ -158,6 +163,8 @@ class Bench(Node):
         self.create_subscription(stamped, topics.CMD_VEL, answer('policy'),
                                  qos_for(topics.CMD_VEL))
         self.create_subscription(stamped, PONG, answer('ping'), PING_QOS)
+        self.create_subscription(stamped, topics.PREDICTION, answer('prediction'),
+                                 qos_for(topics.PREDICTION))
         self.create_subscription(stamped, f'/{ECHO_NS}/{OBS_PONG}', answer('observation'),
                                  qos_for(topics.CMD_VEL))
         self.create_subscription(RclpyBackend.message_class(topics.BY_NAME[topics.SIM_STEP].type),
@@ -237,6 +244,8 @@ def measure_latency(node: Bench, snaps: list, rate: float, samples: int, warmup:
             lost += bar.n >= warmup  # before the first answers: discovery, not a loss
             next_at = time.perf_counter()
             continue
+        # the policy publishes v_hat after the command: the peers run once it is done
+        wait(node, lambda s=stamp: s in node.answers['prediction'], SETTLE)
         pong = node.round_trip('ping', lambda m=ping: node.ping.publish(m), stamp, 10.0)
         echo = node.round_trip('observation', lambda: send(node.echo_pubs), stamp, 10.0)
         if pong is None or echo is None:
