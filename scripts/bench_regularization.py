@@ -7,10 +7,11 @@ regularizer of ``config/regularization.yaml`` and the observation size the env r
 (2 r + 8 from the shipped encoders, K pedestrians in the "hydro" key), on the toy env
 (hydro_nav_policy.toy_env, same spaces) so that only the update is timed: the upstream class
 ("plain") and the regularized class ("reg"). Flags override the sizes. Buffers are filled
-first; then ``train()`` is timed for both, interleaved (alternating which goes first) over
-``--repeats``, in wall-clock and in this thread's CPU time (robust to the shared machine's
-load), and the medians per gradient update are reported with the ratio reg / plain. Writes
-``results/bench_regularization.json`` (results_io: command, config, git revision).
+first; then ``train()`` is timed for both, interleaved call by call (alternating which goes
+first) over ``--repeats`` samples, in wall-clock and in this thread's CPU time (robust to the
+shared machine's load), and the medians per gradient update are reported with the ratio
+reg / plain. Writes ``results/bench_regularization.json`` (results_io: command, config, git
+revision).
 """
 
 from __future__ import annotations
@@ -126,13 +127,22 @@ def bench_one(
         "reg": build(name, True, config, reg, args),
     }
     updates = updates_per_call(models["plain"])
-    first = [train_calls(m, args.warmup)["wall"] for m in models.values()]
-    calls = max(1, round(args.min_sample_s / min(first)))  # calls per timed sample
+    for m in models.values():
+        train_calls(m, args.warmup)
+    one_call = min(train_calls(m, 1)["wall"] for m in models.values())  # warm, untimed
+    calls = max(1, round(args.min_sample_s / one_call))  # calls per arm and timed sample
     times: dict[str, dict[str, list[float]]] = {c: {"plain": [], "reg": []} for c in CLOCKS}
     for r in range(args.repeats):
-        for label in ("plain", "reg")[:: 1 if r % 2 == 0 else -1]:
-            for clock, seconds in train_calls(models[label], calls).items():
-                times[clock][label].append(seconds / updates)
+        # one sample per arm: ``calls`` train() calls each, alternating call by call, so that
+        # both arms meet the same load; which arm opens the sample alternates
+        total = {c: {"plain": 0.0, "reg": 0.0} for c in CLOCKS}
+        for _ in range(calls):
+            for label in ("plain", "reg")[:: 1 if r % 2 == 0 else -1]:
+                for clock, seconds in train_calls(models[label], 1).items():
+                    total[clock][label] += seconds
+        for clock, arms in total.items():
+            for label, seconds in arms.items():
+                times[clock][label].append(seconds / (calls * updates))
     row: dict[str, Any] = {
         "algorithm": name,
         "upstream": UPSTREAM[name].__name__,
@@ -169,12 +179,12 @@ def main() -> None:
         default=REPO / "config" / "train.yaml",
         help="training config whose sizes and regularizer are benchmarked",
     )
-    p.add_argument("--repeats", type=int, default=21, help="interleaved timing repeats")
+    p.add_argument("--repeats", type=int, default=31, help="interleaved timing repeats")
     p.add_argument("--warmup", type=int, default=2, help="untimed train() calls per model")
     p.add_argument(
         "--min-sample-s",
         type=float,
-        default=0.05,
+        default=0.1,
         help="each timed sample repeats train() for at least about this long",
     )
     p.add_argument(
@@ -240,7 +250,8 @@ def main() -> None:
             "load_average_1_5_15_before": load_before,
             "load_average_1_5_15_after": load_after,
         },
-        note="median seconds per gradient update over interleaved repeats (order alternates), "
+        note="median seconds per gradient update over repeats; in each repeat the two arms' "
+        "train() calls alternate call by call (which arm opens alternates), "
         "on two clocks: wall (perf_counter) and cpu (this thread's CPU time, which the "
         "shared machine's other processes disturb less); reg = regularized class with "
         "config/regularization.yaml, plain = upstream class, same train.yaml sizes and "
