@@ -174,8 +174,30 @@ def posture_loss_phasor(
 
 #: ``_fused_pass`` posture modes: no posture term, then POSTURE_MODES in order
 _NO_POSTURE, _ABS, _SQUARED, _SUM_ABS = range(4)
-#: the logit of a forbidden action (the constant of sb3_contrib's MaskableCategorical)
-MASKED_LOGIT = -1e8
+
+
+@njit(cache=True)
+def _masked_softmax(x: np.ndarray, masks: np.ndarray, inv_temperature: float) -> np.ndarray:
+    """softmax(x / tau) of each row (B, n), the actions where ``masks`` (B, n) is 0 forbidden
+    (probability 0, as sb3_contrib's MaskableCategorical makes them with a logit of -1e8;
+    an empty ``masks`` allows all)."""
+    batch, n = x.shape
+    out = np.zeros((batch, n))
+    for b in range(batch):
+        top = -np.inf
+        for j in range(n):
+            if masks.shape[0] == 0 or masks[b, j] != 0:
+                top = max(top, x[b, j] * inv_temperature)
+        if top == -np.inf:  # all forbidden: every logit is -1e8, so uniform
+            out[b] = 1.0 / n
+            continue
+        total = 0.0
+        for j in range(n):
+            if masks.shape[0] == 0 or masks[b, j] != 0:
+                out[b, j] = math.exp(x[b, j] * inv_temperature - top)
+                total += out[b, j]
+        out[b] /= total
+    return out
 
 
 @njit(cache=True)
@@ -250,9 +272,11 @@ def _fused_pass(
         du[b, 3] = (
             (u0 - centre[0]) * du[b, 0] + (u1 - centre[1]) * du[b, 1] + (u2 - centre[2]) * du[b, 2]
         )
+    grad = np.zeros(batch * n, x.dtype)
+    if kept == 0:  # nothing selected: no term, no gradient
+        return 0.0, 0.0, 0.0, grad, 0.0
     speed /= 3.0 * kept
     posture /= kept
-    grad = np.zeros(batch * n, x.dtype)
     x_dot_grad = 0.0
     if with_grad:
         du /= kept
@@ -329,6 +353,7 @@ class HydroRegularizer:
         #: output kind -> tau, for the kinds that are logits
         self._temperature = {kind: tau for kind, (*_, softmax, tau) in maps.items() if softmax}
         self._all = np.zeros(0, dtype=np.bool_)  # no valid selection
+        self._no_mask = np.zeros((0, 0), dtype=np.float32)  # every action allowed
 
     def v_hat(self, hydro: th.Tensor) -> th.Tensor:
         """(B, 3) sum of the enabled Helmholtz terms (Eq. 10)."""
@@ -359,7 +384,8 @@ class HydroRegularizer:
         with_grad = output.requires_grad and th.is_grad_enabled()
         loss, speed, posture, grad, x_dot_grad = _fused_pass(
             x,
-            x if tau is None else self._probs(output, tau, action_masks),
+            x if tau is None else _masked_softmax(x, self._no_mask if action_masks is None
+                                                  else action_masks.numpy(force=True), 1.0 / tau),
             hydro.numpy(force=True),
             self._all if valid is None else valid.numpy(force=True),
             *self._kinds[kind],
@@ -371,15 +397,6 @@ class HydroRegularizer:
             return th.tensor(loss, dtype=output.dtype, device=output.device)
         g = th.from_numpy(grad).to(output.device)
         return th.dot(output.reshape(-1), g).add(loss - x_dot_grad)
-
-    @staticmethod
-    def _probs(logits: th.Tensor, tau: float, action_masks: th.Tensor | None) -> np.ndarray:
-        """softmax(logits / tau), the logits of forbidden actions (``action_masks`` 0) set to
-        MASKED_LOGIT; outside the graph (``_fused_pass`` forms the gradient)."""
-        z = logits.detach()
-        if action_masks is not None:
-            z = z.masked_fill(action_masks == 0, MASKED_LOGIT)
-        return th.softmax(z if tau == 1.0 else z / tau, -1).numpy()
 
     def command_losses(
         self, command: th.Tensor, hydro: th.Tensor, valid: th.Tensor | None = None, log: bool = True

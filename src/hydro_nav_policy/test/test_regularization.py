@@ -181,6 +181,20 @@ def test_valid_mask_and_zero_padding_are_finite(mode):
     assert th.isfinite(v.grad).all() and (v.grad[1] == 0).all()
 
 
+def test_no_selected_sample_and_all_forbidden_actions():
+    reg = HydroRegularizer(CFG, ActionMap())
+    v = th.tensor([[1.0, 0.0, 1.0]], dtype=th.float64, requires_grad=True)
+    loss = reg.command_losses(v, H, valid=th.tensor([False]))  # all padding: no term
+    loss.backward()
+    assert loss.item() == 0.0 and (v.grad == 0).all()
+    am = ActionMap()
+    z = th.randn(1, am.n_discrete, dtype=th.float64)
+    none_allowed = th.zeros(1, am.n_discrete)  # every logit -1e8 upstream: a uniform policy
+    uniform = am.expected_velocity_torch(th.full((1, am.n_discrete), 1.0 / am.n_discrete))
+    got = reg.losses(z, H, "logits", action_masks=none_allowed, log=False).item()
+    assert got == pytest.approx(reg.command_losses(uniform.double(), H, log=False).item())
+
+
 def test_flush_logs_means():
     class Logger:
         def __init__(self):
