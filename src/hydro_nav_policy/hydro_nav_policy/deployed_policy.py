@@ -41,7 +41,6 @@ from torch.nn import functional as F  # noqa: N812
 
 from hydro_msgs_py.data import AgentOdometry, GoalPose, PedestrianSet, SemanticImage
 from hydro_nav_policy.actions import ActionMap
-from hydro_nav_policy.feature_extractor import FrozenEncoder
 from hydro_nav_policy.hydro_obs import HYDRO_KEY, build_hydro_obs
 from hydro_nav_policy.model_io import beside_model, load_model
 from hydro_nav_policy.observation import SensorEncoders, build_observation, load_sensor_encoders
@@ -212,8 +211,7 @@ class DeployedPolicy:
         config = DeploymentConfig.from_meta(meta, Path(path))
         encoders = load_encoders_for(config, model.observation_space[OBS_KEY].shape[0], path,
                                      fpv_encoder, bev_encoder)
-        frozen = SensorEncoders(fpv=FrozenEncoder(encoders.fpv), bev=FrozenEncoder(encoders.bev))
-        return cls(model, config, frozen, agent_box, limits, deterministic)
+        return cls(model, config, encoders.frozen(), agent_box, limits, deterministic)
 
     def reset_history(self) -> None:
         """Forget the previous pedestrian frame (a new episode or a gap in the stream)."""

@@ -148,9 +148,9 @@ class HydroCrowdNavEnv(gym.Env):
         self.config = replace(config or EnvConfig(), **overrides)
         self.sensors_config = sensors_config or SensorsConfig.load()
         cam, bev = self.sensors_config.camera, self.sensors_config.bev
-        self.encoders = encoders or load_sensor_encoders(
+        self.encoders = (encoders or load_sensor_encoders(  # run as the policy node runs them
             self.config.fpv_encoder, self.config.bev_encoder,
-            fpv_shape=(cam.height, cam.width), bev_shape=(bev.height, bev.width))
+            fpv_shape=(cam.height, cam.width), bev_shape=(bev.height, bev.width))).frozen()
         self.render_mode = render_mode
         reg = self.config.regularization
         self.layout = reg.layout

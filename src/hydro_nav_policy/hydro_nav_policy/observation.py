@@ -28,7 +28,12 @@ import numpy as np
 import torch as th
 
 from hydro_msgs_py.classes import validate_labels
-from hydro_nav_policy.feature_extractor import SemanticEncoder, default_encoder_path, load_encoder
+from hydro_nav_policy.feature_extractor import (
+    FrozenEncoder,
+    SemanticEncoder,
+    default_encoder_path,
+    load_encoder,
+)
 
 STATE_FIELDS: tuple[str, ...] = (
     'goal_x', 'goal_y', 'goal_distance', 'v_forward', 'v_lateral', 'yaw_rate', 'cos_yaw', 'sin_yaw'
@@ -40,8 +45,8 @@ STATE_SIZE = len(STATE_FIELDS)
 class SensorEncoders:
     """The two frozen encoders FE_r: first-person image and BEV map (set to eval, no grad)."""
 
-    fpv: SemanticEncoder
-    bev: SemanticEncoder
+    fpv: SemanticEncoder | FrozenEncoder
+    bev: SemanticEncoder | FrozenEncoder
 
     @property
     def features(self) -> int:
@@ -60,6 +65,12 @@ class SensorEncoders:
         for enc in (self.fpv, self.bev):  # frozen: running batch-norm statistics, no grad
             enc.eval()
             enc.requires_grad_(False)
+
+    def frozen(self) -> SensorEncoders:
+        """The pair in inference-only form (``FrozenEncoder``: the same outputs to float
+        rounding, in fewer operations), as the env and the policy node run them."""
+        return SensorEncoders(*(e if isinstance(e, FrozenEncoder) else FrozenEncoder(e)
+                                for e in (self.fpv, self.bev)))  # fmt: skip
 
     def slices(self) -> dict[str, slice]:
         """Where each part lies in the vector."""
@@ -156,7 +167,7 @@ def build_observation(
     state = agent_state_vector(position, yaw, velocity_body, yaw_rate, goal)
     if state.shape[0] != fpv.shape[0]:
         raise ValueError(f'batch sizes differ: images {fpv.shape[0]}, state {state.shape[0]}')
-    with th.no_grad():
+    with th.inference_mode():
         f = encoders.fpv(th.from_numpy(np.ascontiguousarray(fpv))).numpy()
         m = encoders.bev(th.from_numpy(np.ascontiguousarray(bev))).numpy()
     return np.concatenate([f, m, state], axis=1, dtype=np.float32)
