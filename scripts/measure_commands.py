@@ -3,10 +3,10 @@
 
 Clones the repository into a temporary folder (no .venv, no build) with the workspace's
 ``shared/`` linked beside it (as CI lays it out), runs the test command there in a clean
-environment (no venv, ROS or hydro-nav variables of the calling shell) — cold: it creates
-the venv, installs and builds — runs it again (warm), then the main job (warm), and writes
-the wall-clock times to results/command_times.json. pip's download cache and the local wheel
-folders of this machine are used as they are.
+environment (no venv, ROS or hydro-nav variables of the calling shell; a fresh numba cache)
+— cold: it creates the venv, installs and builds — runs it again (warm), then the main job
+(warm), and writes the wall-clock times to results/command_times.json. pip's download cache
+and the local wheel folders of this machine are used as they are.
 """
 
 from __future__ import annotations
@@ -54,6 +54,9 @@ def main() -> int:
     with tempfile.TemporaryDirectory(prefix='hydro-nav-clone-') as tmp:
         clone = Path(tmp) / 'hydro-nav'
         subprocess.run(['git', 'clone', '--quiet', str(REPO), str(clone)], check=True)
+        # the simulator's compiled kernels: a fresh cache, as on a new machine (the user-wide
+        # one already holds these sources' kernels)
+        os.environ['NUMBA_CACHE_DIR'] = str(Path(tmp) / 'numba-cache')
         shared = REPO.parent / 'shared'
         if shared.is_dir():
             (Path(tmp) / 'shared').symlink_to(shared)
