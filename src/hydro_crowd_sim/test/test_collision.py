@@ -84,6 +84,14 @@ def test_broad_phase_matches_brute_force():
     assert got == want
 
 
+def test_broad_phase_grows_its_output_for_a_dense_cluster():
+    # 300 points within 1 m: every pair is a candidate, far more than the initial 8 per point
+    pos = np.random.default_rng(4).uniform(0, 1, (300, 2))
+    pairs = candidate_pairs(pos, np.ones(300, dtype=bool), 2.0)
+    assert len(pairs) == 300 * 299 // 2
+    assert {tuple(p) for p in pairs} == {(a, b) for a in range(300) for b in range(a + 1, 300)}
+
+
 def test_crowd_contacts_match_pairwise_sat_when_static():
     rng = np.random.default_rng(5)
     n = 120

@@ -251,6 +251,11 @@ def candidate_pairs(pos: np.ndarray, active: np.ndarray, radius: float) -> np.nd
     _, _, _, nx, ny, start, members = point_grid(pos, idx, radius)
     m = idx.shape[0]
     r2 = radius * radius
+    xs = np.empty(m)  # the points in cell order: the inner loop reads them contiguously
+    ys = np.empty(m)
+    for u in range(m):
+        xs[u] = pos[members[u], 0]
+        ys[u] = pos[members[u], 1]
     cap = 8 * m
     out = np.empty((cap, 2), dtype=np.int64)
     n = 0
@@ -258,28 +263,30 @@ def candidate_pairs(pos: np.ndarray, active: np.ndarray, radius: float) -> np.nd
     for gx in range(nx):
         for gy in range(ny):
             key = gx * ny + gy
+            if start[key] == start[key + 1]:
+                continue
             for s in range(5):
                 hx, hy = gx + _HALF_DX[s], gy + _HALF_DY[s]
                 if hx < 0 or hx >= nx or hy >= ny:
                     continue
                 other = hx * ny + hy
+                end = start[other + 1]
                 for u in range(start[key], start[key + 1]):
-                    a = members[u]
                     first = u + 1 if s == 0 else start[other]
-                    for t in range(first, start[other + 1]):
+                    if n + end - first > cap:  # room for every candidate of this row
+                        cap = 2 * cap + end - first
+                        grown = np.empty((cap, 2), dtype=np.int64)
+                        grown[:n] = out[:n]
+                        out = grown
+                    a, ax, ay = members[u], xs[u], ys[u]
+                    for t in range(first, end):
+                        # branch-free: write the pair, keep it (advance n) only if close
                         b = members[t]
-                        dx = pos[a, 0] - pos[b, 0]
-                        dy = pos[a, 1] - pos[b, 1]
-                        if dx * dx + dy * dy >= r2:
-                            continue
-                        if n == cap:
-                            cap *= 2
-                            grown = np.empty((cap, 2), dtype=np.int64)
-                            grown[:n] = out[:n]
-                            out = grown
+                        dx = ax - xs[t]
+                        dy = ay - ys[t]
                         out[n, 0] = min(a, b)
                         out[n, 1] = max(a, b)
-                        n += 1
+                        n += dx * dx + dy * dy < r2
     return out[:n]
 
 

@@ -118,26 +118,34 @@ def _repulsion(gap: float, strength: float, rng: float, stiffness: float) -> flo
 
 
 @njit(cache=True)
-def _unit(x: float, y: float):
-    """(x, y) normalized; (1, 0) for a zero vector."""
-    d = math.hypot(x, y)
+def _unit(x: float, y: float, d: float):
+    """(x, y) of length ``d`` normalized; (1, 0) for a zero vector."""
     if d > 1e-9:
         return x / d, y / d
     return 1.0, 0.0
 
 
 @njit(cache=True)
+def _exact_gap(a: np.ndarray, i: int, b: np.ndarray, j: int):
+    """``box_gap`` of rows a[i] and b[j] [cx, cy, cos, sin, hx, hy]."""
+    return box_gap(a[i, 0], a[i, 1], a[i, 2], a[i, 3], a[i, 4], a[i, 5],
+                   b[j, 0], b[j, 1], b[j, 2], b[j, 3], b[j, 4], b[j, 5])  # fmt: skip
+
+
+@njit(cache=True)
 def _pair_gap(a: np.ndarray, i: int, b: np.ndarray, j: int, exact_below: float):
-    """Gap and normal (from body b[j] to a[i]) of rows [cx, cy, cos, sin, hx, hy]: exact
-    when close, along the centre line when far (where the two converge)."""
+    """Gap, normal and unit centre line (both from body b[j] to a[i]) of rows [cx, cy, cos,
+    sin, hx, hy]: the gap exact when close, along the centre line when far (where the two
+    converge)."""
     ax, ay, ca, sa, ahx, ahy = a[i, 0], a[i, 1], a[i, 2], a[i, 3], a[i, 4], a[i, 5]
     bx, by, cb, sb, bhx, bhy = b[j, 0], b[j, 1], b[j, 2], b[j, 3], b[j, 4], b[j, 5]
     d = math.hypot(ax - bx, ay - by)
-    nx, ny = _unit(ax - bx, ay - by)
-    g = d - support(ahx, ahy, ca, sa, nx, ny) - support(bhx, bhy, cb, sb, nx, ny)
+    ux, uy = _unit(ax - bx, ay - by, d)
+    g = d - support(ahx, ahy, ca, sa, ux, uy) - support(bhx, bhy, cb, sb, ux, uy)
     if g < exact_below:
-        return box_gap(ax, ay, ca, sa, ahx, ahy, bx, by, cb, sb, bhx, bhy)
-    return g, nx, ny
+        g, nx, ny = box_gap(ax, ay, ca, sa, ahx, ahy, bx, by, cb, sb, bhx, bhy)
+        return g, nx, ny, ux, uy
+    return g, ux, uy, ux, uy
 
 
 @njit(cache=True)
@@ -183,7 +191,7 @@ def _static_forces(pos, bodies, idx, statics, walls, n_always, gated, p, fx, fy)
                     d2, _, _ = point_segment(pos[i, 0], pos[i, 1], ax, ay, bx, by)
                     if d2 > reach**2:
                         continue
-                    g, nx, ny = _pair_gap(bodies, i, walls, w, 1e300)  # always exact
+                    g, nx, ny = _exact_gap(bodies, i, walls, w)
                     mag = _repulsion(g, p.wall_strength, p.wall_range, p.contact_stiffness)
                     fx[i] += mag * nx
                     fy[i] += mag * ny
@@ -250,9 +258,8 @@ def _step_kernel(
         i, j = pairs[k, 0], pairs[k, 1]
         if not (live[i] or live[j]):
             continue
-        g, nx, ny = _pair_gap(bodies, i, bodies, j, p.exact_gap_below)
+        g, nx, ny, ux, uy = _pair_gap(bodies, i, bodies, j, p.exact_gap_below)
         mag = _repulsion(g, p.ped_strength, p.ped_range, p.contact_stiffness)
-        ux, uy = _unit(pos[i, 0] - pos[j, 0], pos[i, 1] - pos[j, 1])
         cos_i = -(lookx[i] * ux + looky[i] * uy)  # where j is seen from i
         cos_j = lookx[j] * ux + looky[j] * uy
         wi = lam + (1.0 - lam) * 0.5 * (1.0 + cos_i)
@@ -289,9 +296,8 @@ def _step_kernel(
                 continue
             if math.hypot(pos[i, 0] - agent[0], pos[i, 1] - agent[1]) > p.neighbor_cutoff:
                 continue
-            g, nx, ny = _pair_gap(bodies, i, agent2, 0, p.exact_gap_below)
+            g, nx, ny, ux, uy = _pair_gap(bodies, i, agent2, 0, p.exact_gap_below)
             mag = _repulsion(g, p.agent_strength, p.agent_range, p.contact_stiffness)
-            ux, uy = _unit(pos[i, 0] - agent[0], pos[i, 1] - agent[1])
             cos_i = -(lookx[i] * ux + looky[i] * uy)
             wi = lam + (1.0 - lam) * 0.5 * (1.0 + cos_i)
             fx[i] += mag * wi * nx
