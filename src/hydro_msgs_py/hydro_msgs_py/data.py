@@ -65,7 +65,7 @@ class PedestrianSet:
             raise ValueError(f'track_id: expected ({n},) integers, got {ids.shape} {ids.dtype}')
         if n and (ids.min() < 0 or ids.max() > np.iinfo(np.int32).max):
             raise ValueError('track_id: must fit a Marker id (0 .. 2**31-1)')
-        if len(np.unique(ids)) != n:
+        if n > 1 and not np.all(np.diff(np.sort(ids))):  # a sort: several times np.unique's speed
             raise ValueError('track_id: ids must be unique')
         box = as_float_array('box', self.box, (n, 3))
         if n and box.min() <= 0.0:

@@ -131,7 +131,7 @@ def build_hydro_obs(
     out[layout.dt] = perception.dt
     out[layout.distance] = 1.0
     mask = np.asarray(perception.ped_mask, dtype=bool)
-    pos = np.asarray(perception.ped_position, dtype=np.float64)[mask]
+    pos = np.compress(mask, np.asarray(perception.ped_position, dtype=np.float64), axis=0)
     yaw = np.asarray(perception.ped_rel_yaw, dtype=np.float64)[mask]
     if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(yaw))):
         raise ValueError("pedestrian positions and yaws must be finite where ped_mask is set")

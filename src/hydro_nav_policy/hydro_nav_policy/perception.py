@@ -30,14 +30,17 @@ def perception_from_frames(prev: PedestrianSet | None, cur: PedestrianSet, odom:
         raise ValueError(f'dt: must be > 0, got {dt}')
     world_to_body = rotation(-odom.yaw)
     rel = (cur.position - odom.position) @ world_to_body.T
-    vel = np.zeros_like(cur.position)
-    if prev is not None and len(prev) and len(cur):
-        order = np.argsort(prev.track_id)
-        idx = np.searchsorted(prev.track_id[order], cur.track_id)
-        idx = np.minimum(idx, len(order) - 1)
-        found = prev.track_id[order][idx] == cur.track_id
-        src = order[idx[found]]
-        vel[found] = (cur.position[found] - prev.position[src]) / dt
+    if prev is not None and np.array_equal(prev.track_id, cur.track_id):
+        vel = (cur.position - prev.position) / dt  # the same people in the same rows
+    else:
+        vel = np.zeros_like(cur.position)
+        if prev is not None and len(prev) and len(cur):
+            order = np.argsort(prev.track_id)
+            idx = np.searchsorted(prev.track_id[order], cur.track_id)
+            idx = np.minimum(idx, len(order) - 1)
+            found = prev.track_id[order][idx] == cur.track_id
+            src = order[idx[found]]
+            vel[found] = (cur.position[found] - prev.position[src]) / dt
     mask = np.linalg.norm(rel, axis=1) <= max_range
     v_body = np.array([odom.velocity[0], odom.velocity[1], 0.0])
     return Perception(

@@ -73,6 +73,22 @@ def test_perception_from_two_frames_by_hand():
         perception_from_frames(None, cur, odom, p.agent_box_prev, p.agent_box, 0.0)
 
 
+def test_perception_of_the_same_people_in_the_same_rows_equals_matching_by_id():
+    rng = np.random.default_rng(1)
+    odom = AgentOdometry(stamp_ns=0, position=np.array([1.0, 1.0]), yaw=0.3,
+                         velocity=np.array([0.5, 0.0]), yaw_rate=0.2)
+    ids = [4, 2, 9, 7]
+    prev = peds(0, ids, rng.uniform(-5, 5, (4, 2)), [0.0] * 4)
+    cur = peds(1, ids, prev.position + rng.normal(0, 0.1, (4, 2)), [0.1] * 4)
+    same = perception_from_frames(prev, cur, odom, np.ones(3), np.ones(3), 0.1)
+    # the same frames with one row swapped: velocities found through the track ids
+    order = [1, 0, 2, 3]
+    swapped = peds(0, np.array(ids)[order], prev.position[order], [0.0] * 4)
+    matched = perception_from_frames(swapped, cur, odom, np.ones(3), np.ones(3), 0.1)
+    np.testing.assert_array_equal(same.ped_velocity, matched.ped_velocity)
+    assert np.abs(same.ped_velocity).max() > 0
+
+
 def test_the_paper_splits_have_the_paper_sizes_and_fixed_unique_seeds():
     assert len(split('train')) == 1 * 5 * 4 * 100
     assert len(split('test')) == 2 * 5 * 1 * 100
