@@ -31,10 +31,10 @@ import numpy as np
 import yaml
 
 from hydro_crowd_sim.core.collision import boxes_from_arrays, segments_as_boxes, sweeps_clear
-from hydro_crowd_sim.core.scenario import PATH_TYPES
+from hydro_crowd_sim.core.scenario import PATH_TYPES, Scenario
 from hydro_crowd_sim.core.sensors import SemanticSensors
 from hydro_crowd_sim.core.sensors_config import SensorsConfig
-from hydro_crowd_sim.core.session import SimSession, Snapshot, scenario_for
+from hydro_crowd_sim.core.session import SimSession, Snapshot, scenario_for, spawn_density
 from hydro_crowd_sim.core.sim import MODES, SimConfig, Simulator
 from hydro_msgs_py.data import Outcome
 from hydro_nav_policy.actions import ActionMap
@@ -170,6 +170,7 @@ class HydroCrowdNavEnv(gym.Env):
             perception_range=self.config.perception_range, regularization=reg),
             agent_box=np.zeros(3))  # the simulator's true boxes are passed to observe()
         self._sessions: dict[tuple, SimSession] = {}
+        self._worlds: dict[tuple, tuple[Scenario, SemanticSensors]] = {}  # shared by densities
         self.session: SimSession | None = None
         self.spec_now: ScenarioSpec | None = None
         self._snapshot: Snapshot | None = None
@@ -195,13 +196,19 @@ class HydroCrowdNavEnv(gym.Env):
         if key not in self._sessions:
             if len(self._sessions) > 32:
                 self._sessions.clear()
+                self._worlds.clear()
             c = self.config
-            scenario, density = scenario_for(spec.env, spec.path_type, spec.density, c.dt,
-                                             spec.seed)
+            density = spawn_density(spec.env, spec.path_type, spec.density)
+            # a road world's scenario and sensors serve all its densities (built once)
+            world = key if density is None else key[:2]
+            if world not in self._worlds:
+                scenario, _ = scenario_for(spec.env, spec.path_type, spec.density, c.dt,
+                                           spec.seed)
+                self._worlds[world] = scenario, SemanticSensors(scenario, self.sensors_config)
+            scenario, sensors = self._worlds[world]
             sim_config = SimConfig(dt=c.dt, mode=c.mode, react_to_agent=c.react_to_agent,
                                    density=density)
-            self._sessions[key] = SimSession(scenario, sim_config, c.reward,
-                                             SemanticSensors(scenario, self.sensors_config))
+            self._sessions[key] = SimSession(scenario, sim_config, c.reward, sensors)
         return self._sessions[key]
 
     @property

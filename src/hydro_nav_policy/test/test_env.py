@@ -45,8 +45,8 @@ def test_registered_id_makes_the_env(encoders):
     assert set(obs) == {'obs', HYDRO_KEY} and info['scenario'] == 'env2/LANE/rho0.3'
 
 
-def rollout(env, seed, steps=15):
-    obs, _ = env.reset(seed=seed)
+def rollout(env, seed, steps=15, options=None):
+    obs, _ = env.reset(seed=seed, options=options)
     out = [obs['obs'].copy(), obs[HYDRO_KEY].copy()]
     rng = np.random.default_rng(seed)
     for _ in range(steps):
@@ -100,6 +100,24 @@ def test_training_set_passes_are_shuffled_and_complete(encoders):
     again = HydroCrowdNavEnv(EnvConfig(scenario_set='train', per_cell=2), encoders=encoders)
     again.reset(seed=3)
     assert [again.spec_now] + [again._spec_for_reset(None) for _ in range(n - 1)] == first
+
+
+def test_densities_of_a_road_world_share_its_scenario_and_same_seed_same_episode(encoders):
+    """The sessions of one road world's densities share one scenario and its sensors (built
+    once); an episode is the same whether the world was built for it or reused."""
+    env = HydroCrowdNavEnv(EnvConfig(env=1, path_type='LANE', density=0.5), encoders=encoders)
+    spec = split('train', per_cell=1)[0]
+    dense = next(s for s in split('train', per_cell=1) if s.path_type == spec.path_type
+                 and s.density != spec.density)
+    fresh = rollout(env, seed=0, options={'spec': spec}, steps=15)
+    env.reset(seed=0, options={'spec': dense})
+    assert env.session.sim.scenario is env._session(spec).sim.scenario
+    assert env.session.sensors is env._session(spec).sensors
+    assert env.session.sim.config.density == dense.density != spec.density
+    other = HydroCrowdNavEnv(EnvConfig(env=1, path_type='LANE', density=0.5), encoders=encoders)
+    other.reset(seed=0, options={'spec': dense})  # builds the world for the other density
+    reused = rollout(other, seed=0, options={'spec': spec}, steps=15)
+    assert len(fresh) == len(reused) and all(np.array_equal(x, y) for x, y in zip(fresh, reused))
 
 
 def test_mask_blocks_moves_into_a_wall(encoders):

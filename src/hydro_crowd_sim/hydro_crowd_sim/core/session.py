@@ -54,10 +54,18 @@ def scenario_for(env: int | str, path_type: str, density: float, dt: float,
     ``env`` 1-3 at rho ``density``; ``'open'`` with ``density`` pedestrians; path type
     ``'ethucy'`` replays the ETH/UCY file ``env`` (its own people, seeded)."""
     if path_type == 'ethucy':
-        return build_replay_scenario(Path(str(env)), dt=dt, seed=seed), None
-    if env == 'open':
-        return build_scenario('open', path_type, n_pedestrians=int(density)), None
-    return build_scenario(env, path_type), float(density)
+        scenario = build_replay_scenario(Path(str(env)), dt=dt, seed=seed)
+    elif env == 'open':
+        scenario = build_scenario('open', path_type, n_pedestrians=int(density))
+    else:
+        scenario = build_scenario(env, path_type)
+    return scenario, spawn_density(env, path_type, density)
+
+
+def spawn_density(env: int | str, path_type: str, density: float) -> float | None:
+    """The density to spawn of ``scenario_for``: rho in a road world (whose scenario is the
+    same at every density and seed), None in open space and replays (their own people)."""
+    return None if path_type == 'ethucy' or env == 'open' else float(density)
 
 
 def command_violation(command: np.ndarray, params: RobotParams) -> str | None:
