@@ -115,6 +115,18 @@ def test_every_leg_of_every_route_stays_on_s_ped(env, path_type):
     assert (step[real] > 0.5).mean() > 0.95
 
 
+def test_pulled_paths_by_hand():
+    # a line 0 - 1 - 2 - 3 - 4; node 0 sees 2 (not 3 or 4), 2 sees 4
+    v = 5
+    next_hop = np.array([[j if j == i else i + np.sign(j - i) for j in range(v)]
+                         for i in range(v)])
+    visible = np.eye(v, k=1, dtype=bool) | np.eye(v, k=-1, dtype=bool)
+    visible[0, 2] = visible[2, 4] = True
+    nodes, counts = spawn.pulled_paths(np.array([0, 3, 1]), np.array([4, 4, 1]), next_hop, visible)
+    assert nodes.tolist() == [[0, 2, 4], [3, 4, 4], [1, 1, 1]]
+    assert counts.tolist() == [3, 2, 1]
+
+
 def test_lane_counter_flow_weights():
     sc = build_scenario(1, 'LANE')
     crowd = spawn_crowd(sc, 1.0, np.random.default_rng(5))

@@ -234,27 +234,8 @@ def graph_routes(scenario: Scenario, starts: np.ndarray, rng: np.random.Generato
         cum = np.cumsum(p_other, axis=1)
         u = rng.uniform(0, 1, same.sum()) * cum[:, -1]
         dest[same] = portals[np.minimum((cum < u[:, None]).sum(1), len(portals) - 1)]
-    path = [start_nodes]  # full shortest paths, node indices
-    lens = np.ones(n, dtype=np.int64)
-    while (path[-1] != dest).any():
-        moving = path[-1] != dest
-        path.append(np.where(moving, g.next_hop[path[-1], dest], path[-1]))
-        lens += moving
-    seq = np.stack(path, 1)
-    width = seq.shape[1]
-    idx = np.zeros(n, dtype=np.int64)
-    pulled, n_pulled = [seq[:, 0]], np.ones(n, dtype=np.int64)
-    cols = np.arange(width)[None]
-    while (idx < lens - 1).any():
-        live = idx < lens - 1
-        ok = g.visible[seq[rows, idx][:, None], seq] & (cols > idx[:, None]) & (cols < lens[:,
-                                                                                       None])
-        ok[rows, np.minimum(idx + 1, width - 1)] = True  # the next node is always allowed
-        far = width - 1 - np.argmax(ok[:, ::-1], axis=1)
-        idx = np.where(live, far, idx)
-        pulled.append(seq[rows, idx])
-        n_pulled += live
-    nodes = np.stack(pulled, 1)
+    nodes, n_pulled = pulled_paths(start_nodes.astype(np.int64), dest.astype(np.int64),
+                                   g.next_hop, g.visible)
     ang = rng.uniform(0, 2 * np.pi, n)
     offset = np.stack([np.cos(ang), np.sin(ang)], 1) * np.sqrt(rng.uniform(0, 1, n))[:, None]
     wps = g.nodes[nodes] + g.jitter[nodes][..., None] * offset[:, None, :]
@@ -266,6 +247,42 @@ def graph_routes(scenario: Scenario, starts: np.ndarray, rng: np.random.Generato
     lens = np.minimum(n_pulled, max_waypoints)
     k = np.minimum(np.arange(max_waypoints)[None], (lens - 1)[:, None])
     return wps[rows[:, None], np.minimum(k, wps.shape[1] - 1)], lens
+
+
+@njit(cache=True)
+def pulled_paths(start, dest, next_hop, visible):
+    """String-pulled shortest paths: node indices (n, P) and counts (n,) of the paths from
+    ``start`` to ``dest`` (n,) over ``next_hop`` (V, V), each node followed by the farthest
+    later node of its shortest path that it sees (``visible``; at least the next one); rows
+    shorter than the longest are padded with their last node."""
+    n = start.shape[0]
+    lens = np.ones(n, dtype=np.int64)  # nodes of each full shortest path
+    for r in range(n):
+        node = start[r]
+        while node != dest[r]:
+            node = next_hop[node, dest[r]]
+            lens[r] += 1
+    seq = np.empty((n, max(lens.max(), 1) if n else 1), dtype=np.int64)
+    n_pulled = np.ones(n, dtype=np.int64)
+    for r in range(n):
+        seq[r, 0] = start[r]
+        for k in range(1, lens[r]):
+            seq[r, k] = next_hop[seq[r, k - 1], dest[r]]
+        idx = 0  # pulled in place: seq[r, :n_pulled[r]] (never past idx) is the pulled path
+        while idx < lens[r] - 1:
+            far = idx + 1
+            for c in range(lens[r] - 1, idx + 1, -1):
+                if visible[seq[r, idx], seq[r, c]]:
+                    far = c
+                    break
+            idx = far
+            seq[r, n_pulled[r]] = seq[r, idx]
+            n_pulled[r] += 1
+    out = np.empty((n, max(n_pulled.max(), 1) if n else 1), dtype=np.int64)
+    for r in range(n):
+        for k in range(out.shape[1]):
+            out[r, k] = seq[r, min(k, n_pulled[r] - 1)]
+    return out, n_pulled
 
 
 def _open_candidates(scenario: Scenario, m: int, rng: np.random.Generator):
