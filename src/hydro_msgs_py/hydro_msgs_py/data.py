@@ -18,7 +18,7 @@ from hydro_msgs_py.classes import validate_labels
 
 def check_finite(name: str, value: float | np.ndarray) -> None:
     """Raise ValueError if ``value`` holds NaN or inf, naming it."""
-    if not np.all(np.isfinite(value)):
+    if not np.isfinite(value).all():
         raise ValueError(f'{name}: non-finite value (NaN or inf) in {value!r}')
 
 

@@ -150,6 +150,8 @@ class FrozenEncoder(nn.Module):
         self.taps = (rows.clamp(0, height - 1) * width + cols.clamp(0, width - 1)).reshape(
             -1, kh * kw)
         self.tap_rows = th.where(inside, th.arange(kh * kw) * classes, kh * kw * classes)
+        # the bags of one image as flat offsets (a 2-D input makes embedding_bag build them)
+        self.offsets = th.arange(0, self.taps.numel(), kh * kw)
         self.convs = [(*fold_batch_norm(conv, bn), conv.stride, conv.padding)
                       for conv, bn in pairs[1:]]
         self.fc = encoder.fc
@@ -160,7 +162,8 @@ class FrozenEncoder(nn.Module):
         taps = self.taps if b == 1 else (  # flat positions in the whole batch
             self.taps + labels[0].numel() * th.arange(b).view(-1, 1, 1))
         index = th.take(labels, taps) + self.tap_rows  # (B h' w', taps) table rows
-        x = F.embedding_bag(index.view(-1, self.taps.shape[1]), self.table, mode='sum').relu_()
+        offsets = self.offsets if b == 1 else th.arange(0, index.numel(), self.taps.shape[1])
+        x = F.embedding_bag(index.view(-1), self.table, offsets, mode='sum').relu_()
         x = x.view(b, *self.out_shape, -1).permute(0, 3, 1, 2)
         for weight, bias, stride, padding in self.convs:
             x = F.conv2d(x, weight, bias, stride, padding).relu_()

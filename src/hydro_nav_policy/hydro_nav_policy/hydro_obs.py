@@ -133,7 +133,7 @@ def build_hydro_obs(
     mask = np.asarray(perception.ped_mask, dtype=bool)
     pos = np.compress(mask, np.asarray(perception.ped_position, dtype=np.float64), axis=0)
     yaw = np.asarray(perception.ped_rel_yaw, dtype=np.float64)[mask]
-    if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(yaw))):
+    if not (np.isfinite(pos).all() and np.isfinite(yaw).all()):
         raise ValueError("pedestrian positions and yaws must be finite where ped_mask is set")
     dist = np.linalg.norm(pos, axis=-1)
     keep = np.argsort(dist, kind="stable")[: layout.k]

@@ -27,7 +27,7 @@ STRATEGIES: tuple[str, ...] = ("agent", "crowd")
 
 def _finite(name: str, x: np.ndarray) -> np.ndarray:
     x = np.asarray(x, dtype=np.float64)
-    if not np.all(np.isfinite(x)):
+    if not np.isfinite(x).all():
         raise ValueError(f"{name} contains non-finite values")
     return x
 

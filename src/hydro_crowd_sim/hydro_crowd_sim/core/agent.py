@@ -86,12 +86,13 @@ class HumanoidAgent:
         """The command (v_forward, v_lateral, yaw_rate) clipped to the speed limits."""
         p = self.params
         cmd = np.asarray(command, dtype=np.float64).reshape(3)
-        if not np.all(np.isfinite(cmd)):
+        if not np.isfinite(cmd).all():
             raise ValueError(f'command: non-finite value in {cmd!r}')
+        # min / max of floats: np.clip's values at a fraction of its cost on scalars
         return np.array([
-            np.clip(cmd[0], -p.max_backward_speed, p.max_forward_speed),
-            np.clip(cmd[1], -p.max_lateral_speed, p.max_lateral_speed),
-            np.clip(cmd[2], -p.max_yaw_rate, p.max_yaw_rate),
+            min(max(cmd[0], -p.max_backward_speed), p.max_forward_speed),
+            min(max(cmd[1], -p.max_lateral_speed), p.max_lateral_speed),
+            min(max(cmd[2], -p.max_yaw_rate), p.max_yaw_rate),
         ])  # fmt: skip
 
     def body_velocity(self) -> np.ndarray:
@@ -106,9 +107,9 @@ class HumanoidAgent:
         cmd = self.clip_command(command)
         vb = self.body_velocity()
         dv_max = np.array([p.max_forward_accel, p.max_lateral_accel]) * dt
-        vb = vb + np.clip(cmd[:2] - vb, -dv_max, dv_max)
-        w = s.yaw_rate + float(np.clip(cmd[2] - s.yaw_rate, -p.max_yaw_accel * dt,
-                                       p.max_yaw_accel * dt))  # fmt: skip
+        vb = vb + np.minimum(np.maximum(cmd[:2] - vb, -dv_max), dv_max)
+        w = s.yaw_rate + float(min(max(cmd[2] - s.yaw_rate, -p.max_yaw_accel * dt),
+                                   p.max_yaw_accel * dt))  # fmt: skip
         mid = s.yaw + 0.5 * w * dt
         s.position = s.position + (_rot(mid) @ vb) * dt
         s.yaw = float((s.yaw + w * dt + np.pi) % (2 * np.pi) - np.pi)

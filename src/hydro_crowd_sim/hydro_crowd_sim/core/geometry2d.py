@@ -41,8 +41,9 @@ def polyline_arclength(points: np.ndarray) -> np.ndarray:
 
 def point_at_arclength(points: np.ndarray, cum: np.ndarray, s: np.ndarray):
     """Points (M, 2) and unit tangents (M, 2) at arc lengths ``s`` (M,) along a polyline."""
-    s = np.clip(np.asarray(s, dtype=np.float64), 0.0, cum[-1])
-    k = np.clip(np.searchsorted(cum, s, side='right') - 1, 0, len(points) - 2)
+    # np.minimum / np.maximum: np.clip's values at half its cost on these short arrays
+    s = np.minimum(np.maximum(np.asarray(s, dtype=np.float64), 0.0), cum[-1])
+    k = np.minimum(np.maximum(np.searchsorted(cum, s, side='right') - 1, 0), len(points) - 2)
     seg = points[k + 1] - points[k]
     length = np.maximum(cum[k + 1] - cum[k], 1e-12)
     u = ((s - cum[k]) / length)[:, None]

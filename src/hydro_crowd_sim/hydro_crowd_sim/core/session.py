@@ -71,7 +71,7 @@ def spawn_density(env: int | str, path_type: str, density: float) -> float | Non
 def command_violation(command: np.ndarray, params: RobotParams) -> str | None:
     """Why ``command`` (v_forward, v_lateral, yaw_rate) must be rejected, or None."""
     cmd = np.asarray(command, dtype=np.float64)
-    if cmd.shape != (3,) or not np.all(np.isfinite(cmd)):
+    if cmd.shape != (3,) or not np.isfinite(cmd).all():
         return f'non-finite or malformed command {cmd.tolist()}'
     low = np.array([-params.max_backward_speed, -params.max_lateral_speed, -params.max_yaw_rate])
     high = np.array([params.max_forward_speed, params.max_lateral_speed, params.max_yaw_rate])
