@@ -136,6 +136,30 @@ def test_a_mismatched_pedestrian_pair_costs_the_prediction_not_the_command(nodes
             'has 3 boxes: no prediction') in out
 
 
+def test_an_invalid_image_stops_the_robot_naming_it(nodes, python, model):
+    """Images are encoded on arrival; a bad one is reported when its observation is due."""
+    policy = nodes.start(*policy_args(model, '-p', 'cmd_stamped:=true'))
+    tracker = nodes.start(python, '-c', TRACKER.replace(
+        'topics.CAMERA_SEMANTIC: image,',
+        'topics.CAMERA_SEMANTIC: convert.image_to_msg(SemanticImage(STAMP, '
+        'np.zeros((32, 64), np.uint8))),'))
+    assert tracker.wait(timeout=90) == 0, nodes.output(tracker) + nodes.output(policy)
+    out = nodes.output(policy)
+    assert ('observation 1000000000 rejected: fpv image: expected shape (B, 64, 64) uint8 '
+            'class ids, got (1, 32, 64): stopping') in out, out
+    assert 'first decision' not in out
+
+
+def test_the_watchdog_names_publishers_whose_qos_does_not_match(nodes, model):
+    """The sensor subscriptions carry no QoS event handlers (latency): the watchdog says
+    instead why a publisher that is there does not match."""
+    nodes.start(*sim_args('-p', 'real_time_factor:=2.0'))  # best effort sensor topics
+    policy = nodes.start(*policy_args(model, '-p', 'reliable_inputs:=true'))
+    out = wait_for_text(nodes, policy, 'incompatible QoS: /odom from /sim')
+    assert 'watchdog: no /crowd/pedestrians, /crowd/boxes' in out, out
+    assert 'Best effort publisher and reliable subscription' in out, out
+
+
 def test_bad_parameters_fail_at_start_naming_them(nodes, model):
     missing = nodes.start(executable('policy_node'))
     assert missing.wait(timeout=60) == 1

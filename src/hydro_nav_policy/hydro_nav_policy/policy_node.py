@@ -4,7 +4,9 @@ Subscribes to ``/crowd/pedestrians``, ``/crowd/boxes``, ``/camera/semantic``, ``
 ``/odom`` (sensor QoS; the two pedestrian topics raw, their CDR bytes decoded with numpy by
 ``hydro_msgs_py.cdr`` instead of one rclpy object a pedestrian) and ``/goal_pose`` (latched).
 A decision is made on a complete observation: the newest stamp that all five sensor topics
-carry. The command is published first; the pedestrians (which the network never sees) are
+carry. Each image is encoded (FE_r, Eq. 1) as it arrives, so a decision waits only for its
+last input (the simulator sends the images first, odometry last). The command is published
+first; the pedestrians (which the network never sees) are
 decoded after it, for the predicted velocity (a malformed pedestrian pair costs that
 prediction, not the command). ``mode``:
 
@@ -23,16 +25,25 @@ topic stays absolute: one trainer serves all). It never imports the simulator.
 
 from __future__ import annotations
 
+import contextlib
 import gc
 import sys
 import threading
 import time
+from collections import OrderedDict
 
 import numpy as np
 import torch as th
 from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import (
+    DurabilityPolicy,
+    QoSCompatibility,
+    QoSProfile,
+    ReliabilityPolicy,
+    qos_check_compatible,
+)
 
 from hydro_msgs_py import convert, topics
 from hydro_msgs_py.backend import RclpyBackend
@@ -43,12 +54,17 @@ from hydro_msgs_py.topics import relative
 from hydro_nav_policy.deployed_policy import DeployedPolicy
 from hydro_nav_policy.frame_sync import RAW_KINDS, SENSOR_INPUTS, FrameSync
 
+#: the image inputs, encoded on arrival, and their sensor names
+IMAGE_SENSORS = {topics.CAMERA_SEMANTIC: 'fpv', topics.BEV_SEMANTIC: 'bev'}
+
 MODES = ('event', 'timer')
 KEEP_STAMPS = 8  # messages kept per input while waiting for the rest of an observation
 #: checkpoint announcements: reliable and latched, so a policy started late gets the newest
 CHECKPOINT_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
 ZERO = VelocityCommand(0.0, 0.0, 0.0)
+NO_SUBSCRIPTION_EVENTS = SubscriptionEventCallbacks(use_default_callbacks=False)
+NO_PUBLISHER_EVENTS = PublisherEventCallbacks(use_default_callbacks=False)
 
 
 class PolicyNode(Node):
@@ -99,19 +115,28 @@ class PolicyNode(Node):
         self.dt_ns = round(self.policy.config.dt * 1e9)
 
         twist = 'geometry_msgs/msg/TwistStamped' if self.cmd_stamped else 'geometry_msgs/msg/Twist'
+        # no QoS event handlers on the decision's topics: each is one more entity in every
+        # executor wait (the watchdog and the subscriber count log name QoS mismatches)
         self.cmd_pub = self.create_publisher(RclpyBackend.message_class(twist),
-                                             relative(topics.CMD_VEL),
-                                             qos_for(topics.CMD_VEL))
+                                             relative(topics.CMD_VEL), qos_for(topics.CMD_VEL),
+                                             event_callbacks=NO_PUBLISHER_EVENTS)
         self.prediction_pub = self.create_publisher(
             RclpyBackend.message_class(topics.BY_NAME[topics.PREDICTION].type),
-            relative(topics.PREDICTION), qos_for(topics.PREDICTION))
+            relative(topics.PREDICTION), qos_for(topics.PREDICTION),
+            event_callbacks=NO_PUBLISHER_EVENTS)
         self.sync = FrameSync(KEEP_STAMPS)
+        # per image input, stamp -> (the policy that encoded it, its features or the error)
+        self.features: dict[str, OrderedDict[int, tuple[DeployedPolicy, object]]] = {
+            t: OrderedDict() for t in IMAGE_SENSORS}
         self.received = dict.fromkeys(SENSOR_INPUTS, -np.inf)  # monotonic receive times
-        for name in SENSOR_INPUTS:  # the pedestrian inputs raw: decoded with numpy, not rclpy
+        # the pedestrian inputs raw: decoded with numpy, not rclpy; no QoS event handlers
+        self.input_qos = {name: input_qos(name, reliable) for name in SENSOR_INPUTS}
+        for name in SENSOR_INPUTS:
             self.create_subscription(RclpyBackend.message_class(topics.BY_NAME[name].type),
                                      relative(name),
                                      lambda msg, name=name: self.on_input(name, msg),
-                                     input_qos(name, reliable), raw=name in RAW_KINDS)
+                                     self.input_qos[name], raw=name in RAW_KINDS,
+                                     event_callbacks=NO_SUBSCRIPTION_EVENTS)
         self.goal = None
         self.create_subscription(RclpyBackend.message_class(topics.BY_NAME[topics.GOAL_POSE].type),
                                  relative(topics.GOAL_POSE), self.on_goal,
@@ -121,6 +146,7 @@ class PolicyNode(Node):
         self.last_stamp: int | None = None  # stamp of the last observation decided on
         self.last_goal: np.ndarray | None = None
         self.stalled = False
+        self.stall_note = ''  # the QoS mismatches the last watchdog warning named
         self.cmd_matched = 0
         self.decisions = 0
         self.loading: threading.Thread | None = None
@@ -152,14 +178,37 @@ class PolicyNode(Node):
 
     def on_input(self, name: str, msg: object) -> None:
         try:
-            if self.sync.add(name, msg) is None:
-                return  # an empty MarkerArray carries no stamp; the simulator always sends one
+            stamp = self.sync.add(name, msg)
         except ValueError as err:  # raw bytes that are not a valid message
             self.get_logger().warning(f'{name} rejected: {err}')
             return
+        if stamp is None:
+            return  # an empty MarkerArray carries no stamp; the simulator always sends one
         self.received[name] = time.monotonic()
+        if name in IMAGE_SENSORS:
+            with contextlib.suppress(ValueError):  # kept; the decision on it reports it
+                self.encoded(name, stamp)
         if self.mode == 'event':
             self.decide()
+
+    def encoded(self, topic: str, stamp: int) -> np.ndarray:
+        """FE_r of the ``topic`` image at ``stamp`` by the current model, encoded once (on
+        arrival; again after a checkpoint switch); ValueError if the image is invalid."""
+        policy, cache = self.policy, self.features[topic]
+        entry = cache.get(stamp)
+        if entry is None or entry[0] is not policy:
+            try:
+                image = convert.image_from_msg(self.sync.buffers[topic][stamp], topic=topic)
+                entry = (policy, policy.observer.encode(IMAGE_SENSORS[topic], image))
+            except ValueError as err:
+                entry = (policy, err)
+            cache.pop(stamp, None)
+            cache[stamp] = entry
+            while len(cache) > KEEP_STAMPS:
+                cache.popitem(last=False)
+        if isinstance(entry[1], ValueError):
+            raise entry[1]
+        return entry[1]
 
     def on_goal(self, msg: object) -> None:
         try:
@@ -208,7 +257,8 @@ class PolicyNode(Node):
         if stamp is None:
             return
         try:
-            frames = self.sync.agent_frames(stamp, self.goal)
+            odometry = self.sync.odometry(stamp)
+            features = [self.encoded(topic, stamp) for topic in IMAGE_SENSORS]
         except ValueError as err:
             self.get_logger().warning(f'observation {stamp} rejected: {err}: stopping')
             self.last_stamp = stamp
@@ -221,7 +271,9 @@ class PolicyNode(Node):
             self.policy.reset_history()
         self.last_stamp, self.last_goal = stamp, self.goal.position
         try:
-            command, _ = self.policy.command(frames)
+            policy = self.policy
+            command = policy.decide(policy.observer.policy_input_from(*features, odometry,
+                                                                      self.goal))
         except ValueError as err:
             self.get_logger().warning(f'observation {stamp} rejected: {err}: stopping')
             self.publish_command(ZERO, stamp)
@@ -231,7 +283,7 @@ class PolicyNode(Node):
             self.get_logger().info(f'first decision, on the observation stamped {stamp}')
         self.decisions += 1
         try:  # after the command: the action does not depend on the pedestrians
-            v_hat = self.policy.prediction(self.sync.pedestrians(stamp), frames.odometry)
+            v_hat = self.policy.prediction(self.sync.pedestrians(stamp), odometry)
         except ValueError as err:
             self.get_logger().warning(f'pedestrians {stamp} rejected: {err}: no prediction')
             self.policy.reset_history()
@@ -244,19 +296,35 @@ class PolicyNode(Node):
         else:
             self.cmd_pub.publish(convert.command_to_twist(cmd))
 
+    def qos_mismatches(self, names: list[str]) -> str:
+        """The publishers of the inputs ``names`` whose QoS these subscriptions cannot match,
+        as rclpy's default incompatible-QoS handlers would report them ('' if none)."""
+        notes = []
+        for name in names:
+            topic = self.resolve_topic_name(relative(name))
+            notes += [f'{topic} from {peer}: {reason}' for peer, reason in incompatible(
+                self.get_publishers_info_by_topic(topic),
+                lambda qos, n=name: qos_check_compatible(qos, self.input_qos[n]))]
+        return ''.join(f'; incompatible QoS: {note}' for note in notes)
+
     def tick(self) -> None:
         """Watchdog, and the timer mode's decision."""
         matched = self.cmd_pub.get_subscription_count()
         if matched != self.cmd_matched:
-            self.get_logger().info(f'{self.cmd_pub.topic_name}: {matched} subscriber(s)')
+            topic, qos = self.cmd_pub.topic_name, self.cmd_pub.qos_profile
+            unmatched = ''.join(f'; incompatible QoS: {peer}: {reason}' for peer, reason in
+                                incompatible(self.get_subscriptions_info_by_topic(topic),
+                                             lambda other: qos_check_compatible(qos, other)))
+            self.get_logger().info(f'{topic}: {matched} subscriber(s){unmatched}')
             self.cmd_matched = matched
         stale = self.stale_inputs()
         if stale:
-            if not self.stalled:
+            mismatches = self.qos_mismatches(stale)  # said again when discovery finds more
+            if not self.stalled or mismatches != self.stall_note:
                 self.get_logger().warning(
                     f'watchdog: no {", ".join(stale)} for more than {self.input_timeout:g} s: '
-                    'publishing zero velocity')
-            self.stalled = True
+                    f'publishing zero velocity{mismatches}')
+            self.stalled, self.stall_note = True, mismatches
             # stamped with wall time: never mistaken for the answer to a sim-time observation
             self.publish_command(ZERO, self.wall_clock.now().nanoseconds)
             return
@@ -266,6 +334,17 @@ class PolicyNode(Node):
         if self.mode == 'timer':
             self.decide()
 
+
+
+def incompatible(endpoints: list, check_qos) -> list[tuple[str, str]]:
+    """(node, reason) of the ``endpoints`` (rclpy TopicEndpointInfo) whose QoS profile
+    ``check_qos`` finds incompatible (``qos_check_compatible``'s ERROR)."""
+    found = []
+    for info in endpoints:
+        compatibility, reason = check_qos(info.qos_profile)
+        if compatibility == QoSCompatibility.ERROR:
+            found.append((f'{info.node_namespace.rstrip("/")}/{info.node_name}', reason))
+    return found
 
 
 def input_qos(topic: str, reliable: bool) -> QoSProfile:
