@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hydro_crowd_sim.core.geometry2d import obb_overlap, polyline_arclength
+from hydro_crowd_sim.core.geometry2d import obb_overlap, point_at_arclength, polyline_arclength
 from hydro_crowd_sim.core.scenario import (
     PATH_TYPES_ROAD,
     build_scenario,
@@ -91,6 +91,30 @@ def test_vehicles_stop_at_the_line_on_red(si):
             waited += int((before & (np.abs(front[k] - s_stop) < 1e-3)).sum())
     assert moved_on_red == 0
     assert waited > 0  # someone actually queued at a line
+
+
+@pytest.mark.parametrize('path_type', ['SI', 'RAB', 'EOA'])
+def test_vehicles_are_placed_lane_by_lane_on_their_polylines(path_type):
+    """All lanes in one pass of array operations: each vehicle where its own lane's
+    polyline puts it, bit for bit, between grid instants and past the horizon."""
+    sc = build_scenario(3, path_type)
+    ep = start_episode(sc, 2)
+    for t in (0.0, 7.33, 31.05, 1e4):
+        obs, k = obstacles_at(ep, t), 0
+        tau = t / TRAFFIC_STEP
+        for lane, traj in zip(sc.lanes, ep.lane_s, strict=True):
+            i = min(int(tau), len(traj) - 2)
+            ds = (traj[i + 1] - traj[i]) % lane.period
+            s = (traj[i] + min(tau - i, 1.0) * ds) % lane.period
+            pos, tan = point_at_arclength(lane.points, lane.cum, s)
+            rows = slice(k, k + lane.count)
+            np.testing.assert_array_equal(obs.center[rows], pos)
+            np.testing.assert_array_equal(obs.velocity[rows], tan * (ds / TRAFFIC_STEP)[:, None])
+            np.testing.assert_array_equal(obs.active[rows], s <= lane.cum[-1])
+            np.testing.assert_array_equal(obs.half_extent[rows], np.tile(0.5 * lane.vehicle[:2],
+                                                                         (lane.count, 1)))
+            k += lane.count
+        assert k == len(obs.active) - (sc.eoa is not None)
 
 
 def test_vehicles_keep_their_gap_and_move(si):

@@ -41,9 +41,20 @@ def polyline_arclength(points: np.ndarray) -> np.ndarray:
 
 def point_at_arclength(points: np.ndarray, cum: np.ndarray, s: np.ndarray):
     """Points (M, 2) and unit tangents (M, 2) at arc lengths ``s`` (M,) along a polyline."""
+    return point_on_segment(points, cum, *arclength_segment(cum, s))
+
+
+def arclength_segment(cum: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Arc lengths ``s`` (M,) clipped to a polyline of cumulative lengths ``cum`` (K,), and
+    the index (M,) of the segment each lies on."""
     # np.minimum / np.maximum: np.clip's values at half its cost on these short arrays
     s = np.minimum(np.maximum(np.asarray(s, dtype=np.float64), 0.0), cum[-1])
-    k = np.minimum(np.maximum(np.searchsorted(cum, s, side='right') - 1, 0), len(points) - 2)
+    return s, np.minimum(np.maximum(np.searchsorted(cum, s, side='right') - 1, 0), len(cum) - 2)
+
+
+def point_on_segment(points: np.ndarray, cum: np.ndarray, s: np.ndarray, k: np.ndarray):
+    """Points (M, 2) and unit tangents (M, 2) at arc lengths ``s`` (M,) on the segments
+    ``k`` (M,) (points[k] to points[k + 1], at arc lengths cum[k] to cum[k + 1])."""
     seg = points[k + 1] - points[k]
     length = np.maximum(cum[k + 1] - cum[k], 1e-12)
     u = ((s - cum[k]) / length)[:, None]

@@ -23,7 +23,13 @@ from numba import njit
 from hydro_msgs_py.classes import CLASS_ID
 
 from .config_check import Node
-from .geometry2d import point_at_arclength, polyline_arclength, project_on_polyline
+from .geometry2d import (
+    arclength_segment,
+    point_at_arclength,
+    point_on_segment,
+    polyline_arclength,
+    project_on_polyline,
+)
 from .state import DynamicObstacles
 
 if TYPE_CHECKING:
@@ -164,6 +170,43 @@ def check_signal_conflicts(node: Node, lanes: tuple[Lane, ...], crosswalks, sign
 
 
 @dataclass(frozen=True, eq=False)
+class Vehicles:
+    """Every vehicle of an episode in one set of arrays (lane after lane), so that
+    ``obstacles_at`` places them all with one pass of array operations."""
+
+    s: np.ndarray  # (T, V) arc length of each vehicle's centre on the TRAFFIC_STEP grid
+    period: np.ndarray  # (V,) its lane's period
+    end: np.ndarray  # (V,) its lane's on-map length
+    first: np.ndarray  # (V,) index of its lane's first point in ``points``
+    lanes: tuple[tuple[slice, np.ndarray], ...]  # the vehicles and cumulative lengths of a lane
+    points: np.ndarray  # (P, 2) every lane's polyline, one after the other
+    cum: np.ndarray  # (P,) each lane's own cumulative arc lengths
+    half_extent: np.ndarray  # (V, 2)
+    height: np.ndarray  # (V,)
+
+
+def pack_vehicles(lanes: tuple[Lane, ...], lane_s: tuple[np.ndarray, ...]) -> Vehicles:
+    """``Vehicles`` of the lanes with vehicles, their arc lengths ``lane_s``."""
+    used = [(lane, s) for lane, s in zip(lanes, lane_s, strict=True) if lane.count]
+    counts = [lane.count for lane, _ in used]
+    starts = np.cumsum([0] + [len(lane.points) for lane, _ in used])[:-1]
+    cuts = np.cumsum([0, *counts])
+    return Vehicles(
+        s=np.hstack([s for _, s in used]) if used else np.zeros((2, 0)),
+        period=np.repeat([lane.period for lane, _ in used], counts),
+        end=np.repeat([float(lane.cum[-1]) for lane, _ in used], counts),
+        first=np.repeat(starts, counts).astype(np.int64),
+        lanes=tuple((slice(cuts[j], cuts[j + 1]), lane.cum) for j, (lane, _) in
+                    enumerate(used)),
+        points=np.concatenate([lane.points for lane, _ in used]) if used else np.zeros((0, 2)),
+        cum=np.concatenate([lane.cum for lane, _ in used]) if used else np.zeros(0),
+        half_extent=np.repeat([0.5 * lane.vehicle[:2] for lane, _ in used], counts, axis=0)
+        if used else np.zeros((0, 2)),
+        height=np.repeat([lane.vehicle[2] for lane, _ in used], counts),
+    )
+
+
+@dataclass(frozen=True, eq=False)
 class Episode:
     """Seeded dynamic-obstacle plan of one episode (see ``start_episode``)."""
 
@@ -174,6 +217,7 @@ class Episode:
     eoa_ahead: float  # m along the agent route beyond the agent when the obstacle appears
     eoa_center: np.ndarray  # (2,), set by ``place_eoa``
     eoa_yaw: float
+    vehicles: Vehicles  # lane_s and the lanes packed (``pack_vehicles``)
 
 
 def _simulate_lane(lane: Lane, signals: SignalPlan | None, s0: np.ndarray, horizon: float):
@@ -243,7 +287,8 @@ def start_episode(scenario: Scenario, seed: int) -> Episode:
             if not _on_crosswalk(scenario, lane, s0):
                 break
         lane_s.append(_simulate_lane(lane, scenario.signals, s0, horizon))
-    episode = Episode(scenario, int(seed), tuple(lane_s), np.inf, 0.0, np.zeros(2), 0.0)
+    episode = Episode(scenario, int(seed), tuple(lane_s), np.inf, 0.0, np.zeros(2), 0.0,
+                      pack_vehicles(scenario.lanes, tuple(lane_s)))
     if scenario.eoa is None:
         return episode
     eoa_time = float(rng.uniform(*scenario.eoa.appear_time))
@@ -270,30 +315,27 @@ def place_eoa(episode: Episode, position: np.ndarray) -> Episode:
 
 def obstacles_at(episode: Episode, t: float) -> DynamicObstacles:
     """Vehicles (M slots, inactive when off the map) and the EOA obstacle (last slot) at t."""
-    sc = episode.scenario
-    n_veh = sum(lane.count for lane in sc.lanes)
+    sc, v = episode.scenario, episode.vehicles
+    k = v.period.shape[0]  # vehicles, lane after lane
     has_eoa = sc.eoa is not None
-    obs = DynamicObstacles.empty(n_veh + int(has_eoa))
-    k = 0
-    tau = max(float(t), 0.0) / TRAFFIC_STEP
-    for lane, traj in zip(sc.lanes, episode.lane_s, strict=True):
-        if lane.count == 0:
-            continue
-        i = min(int(tau), len(traj) - 2)
+    obs = DynamicObstacles.empty(k + int(has_eoa))
+    if k:
+        tau = max(float(t), 0.0) / TRAFFIC_STEP
+        i = min(int(tau), len(v.s) - 2)
         frac = min(tau - i, 1.0)
-        period = lane.period
-        ds = (traj[i + 1] - traj[i]) % period
-        s = (traj[i] + frac * ds) % period
-        pos, tan = point_at_arclength(lane.points, lane.cum, s)
-        sl = slice(k, k + lane.count)
-        obs.center[sl] = pos
-        obs.yaw[sl] = np.arctan2(tan[:, 1], tan[:, 0])
-        obs.half_extent[sl] = 0.5 * lane.vehicle[:2]
-        obs.height[sl] = lane.vehicle[2]
-        obs.velocity[sl] = tan * (ds / TRAFFIC_STEP)[:, None]
-        obs.semantic[sl] = CLASS_ID['vehicle']
-        obs.active[sl] = s <= lane.cum[-1]
-        k += lane.count
+        ds = (v.s[i + 1] - v.s[i]) % v.period
+        s = (v.s[i] + frac * ds) % v.period
+        on, seg = np.empty(k), np.empty(k, dtype=np.int64)
+        for lane, cum in v.lanes:
+            on[lane], seg[lane] = arclength_segment(cum, s[lane])
+        pos, tan = point_on_segment(v.points, v.cum, on, seg + v.first)
+        obs.center[:k] = pos
+        obs.yaw[:k] = np.arctan2(tan[:, 1], tan[:, 0])
+        obs.half_extent[:k] = v.half_extent
+        obs.height[:k] = v.height
+        obs.velocity[:k] = tan * (ds / TRAFFIC_STEP)[:, None]
+        obs.semantic[:k] = CLASS_ID['vehicle']
+        obs.active[:k] = s <= v.end
     if has_eoa:
         obs.center[k] = episode.eoa_center
         obs.yaw[k] = episode.eoa_yaw
