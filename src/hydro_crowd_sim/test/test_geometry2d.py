@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from hydro_crowd_sim.core.geometry2d import points_in_polygon
+from hydro_crowd_sim.core.geometry2d import first_polygon, points_in_polygon
 
 
 def _ray_crossings(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
@@ -33,3 +33,14 @@ def test_points_in_random_polygons_match_the_reference():
             poly = np.round(poly)  # horizontal edges and repeated vertices
         pts = np.round(rng.uniform(-6, 6, (400, 2)), 1)  # points on edges and vertices too
         assert np.array_equal(points_in_polygon(pts, poly), _ray_crossings(pts, poly)), trial
+
+
+def test_first_polygon_is_the_first_containing_one():
+    square = np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 2.0], [0.0, 2.0]])
+    tri = np.array([[1.0, 1.0], [4.0, 1.0], [1.0, 4.0]])
+    vertices, starts = np.concatenate([square, tri]), np.array([0, 4, 7])
+    pts = np.array([[0.5, 0.5], [1.5, 1.5], [3.0, 1.2], [5.0, 5.0], [-1.0, 1.0]])
+    assert first_polygon(pts, vertices, starts).tolist() == [0, 0, 1, -1, -1]
+    for poly in (square, tri):  # each polygon alone: points_in_polygon's test
+        alone = first_polygon(pts, poly, np.array([0, len(poly)]))
+        assert ((alone == 0) == points_in_polygon(pts, poly)).all()

@@ -15,21 +15,50 @@ def points_in_polygon(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
 @njit(cache=True)
 def _points_in_polygon(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
     """Even-odd rule: count the polygon edges crossed by a ray towards +x (bounding box first)."""
-    n, v = points.shape[0], poly.shape[0]
-    out = np.zeros(n, dtype=np.bool_)
-    x_lo, x_hi = poly[:, 0].min(), poly[:, 0].max()
-    y_lo, y_hi = poly[:, 1].min(), poly[:, 1].max()
-    for i in range(n):
-        x, y = points[i, 0], points[i, 1]
-        if x < x_lo or x > x_hi or y < y_lo or y > y_hi:
-            continue
-        inside = False
-        for k in range(v):
-            x1, y1 = poly[k, 0], poly[k, 1]
-            x2, y2 = poly[(k + 1) % v, 0], poly[(k + 1) % v, 1]
-            if (y1 > y) != (y2 > y) and x < x1 + (y - y1) * (x2 - x1) / (y2 - y1):
-                inside = not inside
-        out[i] = inside
+    out = np.zeros(points.shape[0], dtype=np.bool_)
+    box = _bounds(poly)
+    for i in range(points.shape[0]):
+        out[i] = _in_polygon(points[i, 0], points[i, 1], poly, box)
+    return out
+
+
+@njit(cache=True)
+def _bounds(poly: np.ndarray):
+    """(x_lo, x_hi, y_lo, y_hi) of a polygon's vertices."""
+    return poly[:, 0].min(), poly[:, 0].max(), poly[:, 1].min(), poly[:, 1].max()
+
+
+@njit(cache=True)
+def _in_polygon(x: float, y: float, poly: np.ndarray, box) -> bool:
+    """``_points_in_polygon`` of one point, the polygon's ``_bounds`` given."""
+    if x < box[0] or x > box[1] or y < box[2] or y > box[3]:
+        return False
+    v = poly.shape[0]
+    inside = False
+    for k in range(v):
+        x1, y1 = poly[k, 0], poly[k, 1]
+        x2, y2 = poly[(k + 1) % v, 0], poly[(k + 1) % v, 1]
+        if (y1 > y) != (y2 > y) and x < x1 + (y - y1) * (x2 - x1) / (y2 - y1):
+            inside = not inside
+    return inside
+
+
+def first_polygon(points: np.ndarray, vertices: np.ndarray, starts: np.ndarray) -> np.ndarray:
+    """(N,) index of the first polygon containing each of ``points`` (N, 2), -1 for none;
+    polygon k is ``vertices[starts[k]:starts[k + 1]]`` (``points_in_polygon``'s test)."""
+    return _first_polygon(np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 2),
+                          vertices, starts)
+
+
+@njit(cache=True)
+def _first_polygon(points: np.ndarray, vertices: np.ndarray, starts: np.ndarray) -> np.ndarray:
+    out = np.full(points.shape[0], -1, dtype=np.int64)
+    for k in range(starts.shape[0] - 1):
+        poly = vertices[starts[k]:starts[k + 1]]
+        box = _bounds(poly)
+        for i in range(points.shape[0]):
+            if out[i] < 0 and _in_polygon(points[i, 0], points[i, 1], poly, box):
+                out[i] = k
     return out
 
 

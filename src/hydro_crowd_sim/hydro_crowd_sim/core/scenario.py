@@ -39,6 +39,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .geometry2d import first_polygon
 from .state import StaticGeometry
 from .traffic import (
     Episode,
@@ -103,12 +104,16 @@ class Scenario:
             raise ValueError(f'{self.name}: S_ped has no room for a single pedestrian box')
         return cells
 
+    @cached_property
+    def _crosswalk_polygons(self) -> tuple[np.ndarray, np.ndarray]:
+        """The crosswalks' polygons as (vertices, starts) for ``first_polygon``."""
+        polys = [np.asarray(cw.polygon, dtype=np.float64) for cw in self.crosswalks]
+        starts = np.cumsum([0] + [len(p) for p in polys]).astype(np.int64)
+        return (np.concatenate(polys) if polys else np.zeros((0, 2))), starts
+
     def on_crosswalk(self, points: np.ndarray) -> np.ndarray:
-        """(N,) index of the crosswalk containing each point, -1 when on none."""
-        out = np.full(len(points), -1, dtype=np.int64)
-        for k, cw in enumerate(self.crosswalks):
-            out[(out < 0) & cw.contains(points)] = k
-        return out
+        """(N,) index of the (first) crosswalk containing each point, -1 when on none."""
+        return first_polygon(points, *self._crosswalk_polygons)
 
 
 def default_config_dir() -> Path:

@@ -51,8 +51,10 @@ class SignalPlan:
     groups: dict[str, np.ndarray]  # name -> (I, 2) [start, end) seconds
 
     def green(self, group: str, t: float) -> bool:
-        """Whether ``group`` shows green at time t."""
-        return bool(self.green_at(group, np.array([float(t)]))[0])
+        """Whether ``group`` shows green at time t (``green_at`` of one time, on floats)."""
+        tau = float(t) % self.cycle  # Python's float modulo: np.remainder's value
+        iv = self.groups[group]
+        return bool(((iv[:, 0] <= tau) & (tau < iv[:, 1])).any())
 
     def green_at(self, group: str, times: np.ndarray) -> np.ndarray:
         """(T,) bool: ``group`` green at each of ``times``."""
