@@ -162,6 +162,9 @@ class HydroCrowdNavEnv(gym.Env):
         amap = self.config.actions
         self.action_space = (amap.discrete_space() if self.config.action_space == 'discrete'
                              else amap.box_space())
+        # how far a discrete move carries the body's centre within the mask's horizon
+        self._move_reach = self.config.mask_horizon * float(np.max(np.hypot(amap.grid[:, 0],
+                                                                            amap.grid[:, 1])))
         self.specs = (split(self.config.scenario_set, self.config.per_cell)
                       if self.config.scenario_set else None)
         self._spec_order: list[int] = []  # what is left of this pass over ``specs``
@@ -259,14 +262,13 @@ class HydroCrowdNavEnv(gym.Env):
         horizon = self.config.mask_horizon
         c, s = math.cos(a.yaw), math.sin(a.yaw)
         o = self.sim.obstacles
-        statics = np.concatenate([self._walls,
-                                  boxes_from_arrays(o.center, o.yaw, o.half_extent)[o.active]])
+        statics = np.concatenate([self._walls, np.compress(
+            o.active, boxes_from_arrays(o.center, o.yaw, o.half_extent), axis=0)])
         # only what the body can reach within the horizon can block a move
-        reach = horizon * float(np.max(np.hypot(amap.grid[:, 0], amap.grid[:, 1])))
-        reach += float(np.hypot(box[3], box[4]))
+        reach = self._move_reach + float(np.hypot(box[3], box[4]))
         near = (np.hypot(statics[:, 0] - box[0], statics[:, 1] - box[1])
                 - np.hypot(statics[:, 3], statics[:, 4])) <= reach
-        statics = statics[near]
+        statics = np.compress(near, statics, axis=0)
         if not len(statics):
             return np.ones(amap.n_discrete, dtype=bool)
         vf, vl, w = amap.grid[:, 0], amap.grid[:, 1], amap.grid[:, 2]
