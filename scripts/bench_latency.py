@@ -133,8 +133,7 @@ def stop(proc: subprocess.Popen) -> None:
             proc.wait()
 
 
-#: the order ``sim_node`` publishes them in: images first, odometry last
-SENSOR_TOPICS = (topics.CAMERA_SEMANTIC, topics.BEV_SEMANTIC, topics.PEDESTRIANS, topics.BOXES,
+SENSOR_TOPICS = (topics.PEDESTRIANS, topics.BOXES, topics.CAMERA_SEMANTIC, topics.BEV_SEMANTIC,
                  topics.ODOM)
 
 
@@ -190,13 +189,13 @@ class Bench(Node):
 
     def observation_messages(self, snap, stamp: int) -> list[object]:
         """The sensor messages of ``snap`` restamped with ``stamp`` in ``SENSOR_TOPICS``
-        order (built before the clock starts: the simulator's own cost is not the loop's
-        latency)."""
+        order, odometry last (built before the clock starts: the simulator's own cost is
+        not the loop's latency)."""
         peds = replace(snap.pedestrians, stamp_ns=stamp)
-        return [convert.image_to_msg(replace(snap.fpv, stamp_ns=stamp)),
-                convert.image_to_msg(replace(snap.bev, stamp_ns=stamp)),
-                convert.pedestrians_to_pose_array_cdr(peds),
+        return [convert.pedestrians_to_pose_array_cdr(peds),
                 convert.pedestrians_to_markers_cdr(peds),
+                convert.image_to_msg(replace(snap.fpv, stamp_ns=stamp)),
+                convert.image_to_msg(replace(snap.bev, stamp_ns=stamp)),
                 convert.odometry_to_msg(replace(snap.odometry, stamp_ns=stamp))]
 
     def round_trip(self, kind: str, send, stamp: int, timeout: float) -> float | None:

@@ -137,7 +137,7 @@ def test_a_mismatched_pedestrian_pair_costs_the_prediction_not_the_command(nodes
 
 
 def test_an_invalid_image_stops_the_robot_naming_it(nodes, python, model):
-    """Images are encoded on arrival; a bad one is reported when its observation is due."""
+    """A bad image costs its observation (a zero command), not the node."""
     policy = nodes.start(*policy_args(model, '-p', 'cmd_stamped:=true'))
     tracker = nodes.start(python, '-c', TRACKER.replace(
         'topics.CAMERA_SEMANTIC: image,',
@@ -157,7 +157,7 @@ def test_the_watchdog_names_publishers_whose_qos_does_not_match(nodes, model):
     policy = nodes.start(*policy_args(model, '-p', 'reliable_inputs:=true'))
     out = wait_for_text(nodes, policy, 'incompatible QoS: /odom from /sim')
     assert 'watchdog: no /crowd/pedestrians, /crowd/boxes' in out, out
-    assert 'Best effort publisher and reliable subscription' in out, out
+    assert 'best effort publisher, reliable subscription' in out, out
 
 
 def test_bad_parameters_fail_at_start_naming_them(nodes, model):

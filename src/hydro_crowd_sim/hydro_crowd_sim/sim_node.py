@@ -230,15 +230,14 @@ class SimNode(Node):
         self.pubs[topics.SIM_STEP].publish(convert.step_to_msg(snap.signal))
 
     def publish_observation(self, snap: Snapshot) -> None:
-        """The sensor topics of ``snap``: the images first (a policy encodes each as it
-        arrives, while the rest come), odometry last (a complete set ends with it)."""
+        """The sensor topics of ``snap`` (odometry last: a complete set ends with it)."""
         p = self.pubs
-        if snap.fpv is not None:
-            p[topics.CAMERA_SEMANTIC].publish(convert.image_to_msg(snap.fpv))
-            p[topics.BEV_SEMANTIC].publish(convert.image_to_msg(snap.bev))
         # serialised with numpy (hydro_msgs_py.cdr): no Python message a pedestrian
         p[topics.PEDESTRIANS].publish(convert.pedestrians_to_pose_array_cdr(snap.pedestrians))
         p[topics.BOXES].publish(convert.pedestrians_to_markers_cdr(snap.pedestrians))
+        if snap.fpv is not None:
+            p[topics.CAMERA_SEMANTIC].publish(convert.image_to_msg(snap.fpv))
+            p[topics.BEV_SEMANTIC].publish(convert.image_to_msg(snap.bev))
         p[topics.ODOM].publish(convert.odometry_to_msg(snap.odometry))
         if self.timing == 'lockstep':
             self.awaiting = snap.signal.stamp_ns

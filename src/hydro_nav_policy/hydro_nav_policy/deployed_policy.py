@@ -43,13 +43,7 @@ from hydro_msgs_py.data import AgentOdometry, GoalPose, PedestrianSet, SemanticI
 from hydro_nav_policy.actions import ActionMap
 from hydro_nav_policy.hydro_obs import HYDRO_KEY, build_hydro_obs
 from hydro_nav_policy.model_io import beside_model, load_model
-from hydro_nav_policy.observation import (
-    SensorEncoders,
-    agent_state_vector,
-    encode_images,
-    load_sensor_encoders,
-    observation_from_features,
-)
+from hydro_nav_policy.observation import SensorEncoders, build_observation, load_sensor_encoders
 from hydro_nav_policy.perception import perception_from_frames
 from hydro_nav_policy.regularization import HydroRegConfig, HydroRegularizer
 
@@ -154,23 +148,11 @@ class ContractObserver:
         return {OBS_KEY: obs, HYDRO_KEY: self.hydro(frames.pedestrians, frames.odometry, boxes)}
 
     def policy_input(self, frames: AgentFrames | Frames) -> np.ndarray:
-        """i^t (Eq. 1) of one observation, (2 r + 8,) float32 (``build_observation``'s row)."""
-        return self.policy_input_from(self.encode('fpv', frames.fpv),
-                                      self.encode('bev', frames.bev), frames.odometry,
-                                      frames.goal)
-
-    def encode(self, sensor: str, image: SemanticImage) -> np.ndarray:
-        """FE_r (Eq. 1) of one image of ``sensor`` ('fpv' or 'bev'), (r,) float32: a node
-        can encode each image as it arrives, before the rest of its observation."""
-        return encode_images(self.encoders, sensor, image.labels[None])[0]
-
-    def policy_input_from(self, fpv: np.ndarray, bev: np.ndarray, odometry: AgentOdometry,
-                          goal: GoalPose) -> np.ndarray:
-        """i^t (Eq. 1) of the two images' features (``encode``) and the agent's state."""
-        o = odometry
-        state = agent_state_vector(o.position[None], np.array([o.yaw]), o.velocity[None],
-                                   np.array([o.yaw_rate]), goal.position[None])
-        return observation_from_features(fpv[None], bev[None], state)[0]
+        """i^t (Eq. 1) of one observation, (2 r + 8,) float32."""
+        o = frames.odometry
+        return build_observation(self.encoders, frames.fpv.labels[None], frames.bev.labels[None],
+                                 o.position[None], np.array([o.yaw]), o.velocity[None],
+                                 np.array([o.yaw_rate]), frames.goal.position[None])[0]
 
     def hydro(self, pedestrians: PedestrianSet, odometry: AgentOdometry,
               boxes: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
@@ -263,20 +245,15 @@ class DeployedPolicy:
         space = policy.action_space
         return np.clip(out.cpu().numpy().reshape(space.shape), space.low, space.high)
 
+    @th.inference_mode()
     def command(self, frames: AgentFrames | Frames) -> tuple[np.ndarray, np.ndarray]:
         """The command (clipped to ``limits``) and the policy input i^t it was decided on; no
-        pedestrians needed."""
+        pedestrians needed, no autograd bookkeeping (``inference_mode``)."""
         observation = self.observer.policy_input(frames)
-        return self.decide(observation), observation
-
-    @th.inference_mode()
-    def decide(self, observation: np.ndarray) -> np.ndarray:
-        """The command (clipped to ``limits``) for the policy input i^t, without autograd
-        bookkeeping (``inference_mode``)."""
         command = self.command_of(self.action(observation))
         if self.limits is not None:
             command = np.clip(command, *self.limits)
-        return command
+        return command, observation
 
     @th.inference_mode()
     def prediction(self, pedestrians: PedestrianSet, odometry: AgentOdometry) -> np.ndarray:

@@ -14,7 +14,7 @@ from collections import OrderedDict
 from typing import Any
 
 from hydro_msgs_py import cdr, convert, topics
-from hydro_msgs_py.data import AgentOdometry, GoalPose, PedestrianSet
+from hydro_msgs_py.data import GoalPose, PedestrianSet
 from hydro_nav_policy.deployed_policy import AgentFrames, Frames
 
 SENSOR_INPUTS = (topics.PEDESTRIANS, topics.BOXES, topics.CAMERA_SEMANTIC, topics.BEV_SEMANTIC,
@@ -76,16 +76,12 @@ class FrameSync:
         """Decode the set at ``stamp`` but the pedestrians (what the action needs)."""
         b = self.buffers
         return AgentFrames(
-            odometry=self.odometry(stamp),
+            odometry=convert.odometry_from_msg(b[topics.ODOM][stamp]),
             goal=goal,
             fpv=convert.image_from_msg(b[topics.CAMERA_SEMANTIC][stamp],
                                        topic=topics.CAMERA_SEMANTIC),
             bev=convert.image_from_msg(b[topics.BEV_SEMANTIC][stamp],
                                        topic=topics.BEV_SEMANTIC))
-
-    def odometry(self, stamp: int) -> AgentOdometry:
-        """Decode the odometry at ``stamp`` (ValueError if malformed)."""
-        return convert.odometry_from_msg(self.buffers[topics.ODOM][stamp])
 
     def pedestrians(self, stamp: int) -> PedestrianSet:
         """Decode the pedestrian pair at ``stamp`` (ValueError if malformed or mismatched)."""

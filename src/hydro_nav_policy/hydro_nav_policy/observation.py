@@ -29,7 +29,6 @@ import torch as th
 
 from hydro_msgs_py.classes import validate_labels
 from hydro_nav_policy.feature_extractor import (
-    SENSORS,
     FrozenEncoder,
     SemanticEncoder,
     default_encoder_path,
@@ -168,24 +167,7 @@ def build_observation(
     state = agent_state_vector(position, yaw, velocity_body, yaw_rate, goal)
     if state.shape[0] != fpv.shape[0]:
         raise ValueError(f'batch sizes differ: images {fpv.shape[0]}, state {state.shape[0]}')
-    return observation_from_features(_encode(encoders.fpv, fpv), _encode(encoders.bev, bev),
-                                     state)
-
-
-def encode_images(encoders: SensorEncoders, sensor: str, images: np.ndarray) -> np.ndarray:
-    """FE_r (Eq. 1) of B images of ``sensor`` ('fpv' or 'bev'), validated: (B, r) float32,
-    the rows ``build_observation`` puts in i^t (a node can encode each image on arrival)."""
-    if sensor not in SENSORS:
-        raise ValueError(f'sensor: {sensor!r} is not one of {list(SENSORS)}')
-    encoder = getattr(encoders, sensor)
-    return _encode(encoder, _images(images, encoder, f'{sensor} image'))
-
-
-def _encode(encoder: SemanticEncoder | FrozenEncoder, images: np.ndarray) -> np.ndarray:
     with th.inference_mode():
-        return encoder(th.from_numpy(np.ascontiguousarray(images))).numpy()
-
-
-def observation_from_features(fpv: np.ndarray, bev: np.ndarray, state: np.ndarray) -> np.ndarray:
-    """i^t (Eq. 1): the concatenation of the (B, r) features of both sensors and p^t (B, 8)."""
-    return np.concatenate([fpv, bev, state], axis=1, dtype=np.float32)
+        f = encoders.fpv(th.from_numpy(np.ascontiguousarray(fpv))).numpy()
+        m = encoders.bev(th.from_numpy(np.ascontiguousarray(bev))).numpy()
+    return np.concatenate([f, m, state], axis=1, dtype=np.float32)

@@ -4,9 +4,7 @@ Subscribes to ``/crowd/pedestrians``, ``/crowd/boxes``, ``/camera/semantic``, ``
 ``/odom`` (sensor QoS; the two pedestrian topics raw, their CDR bytes decoded with numpy by
 ``hydro_msgs_py.cdr`` instead of one rclpy object a pedestrian) and ``/goal_pose`` (latched).
 A decision is made on a complete observation: the newest stamp that all five sensor topics
-carry. Each image is encoded (FE_r, Eq. 1) as it arrives, so a decision waits only for its
-last input (the simulator sends the images first, odometry last). The command is published
-first; the pedestrians (which the network never sees) are
+carry. The command is published first; the pedestrians (which the network never sees) are
 decoded after it, for the predicted velocity (a malformed pedestrian pair costs that
 prediction, not the command). ``mode``:
 
@@ -25,25 +23,18 @@ topic stays absolute: one trainer serves all). It never imports the simulator.
 
 from __future__ import annotations
 
-import contextlib
 import gc
 import sys
 import threading
 import time
-from collections import OrderedDict
+from collections.abc import Callable
 
 import numpy as np
 import torch as th
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.node import Node
-from rclpy.qos import (
-    DurabilityPolicy,
-    QoSCompatibility,
-    QoSProfile,
-    ReliabilityPolicy,
-    qos_check_compatible,
-)
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from hydro_msgs_py import convert, topics
 from hydro_msgs_py.backend import RclpyBackend
@@ -53,9 +44,6 @@ from hydro_msgs_py.runtime import check, declare, run_node
 from hydro_msgs_py.topics import relative
 from hydro_nav_policy.deployed_policy import DeployedPolicy
 from hydro_nav_policy.frame_sync import RAW_KINDS, SENSOR_INPUTS, FrameSync
-
-#: the image inputs, encoded on arrival, and their sensor names
-IMAGE_SENSORS = {topics.CAMERA_SEMANTIC: 'fpv', topics.BEV_SEMANTIC: 'bev'}
 
 MODES = ('event', 'timer')
 KEEP_STAMPS = 8  # messages kept per input while waiting for the rest of an observation
@@ -125,9 +113,6 @@ class PolicyNode(Node):
             relative(topics.PREDICTION), qos_for(topics.PREDICTION),
             event_callbacks=NO_PUBLISHER_EVENTS)
         self.sync = FrameSync(KEEP_STAMPS)
-        # per image input, stamp -> (the policy that encoded it, its features or the error)
-        self.features: dict[str, OrderedDict[int, tuple[DeployedPolicy, object]]] = {
-            t: OrderedDict() for t in IMAGE_SENSORS}
         self.received = dict.fromkeys(SENSOR_INPUTS, -np.inf)  # monotonic receive times
         # the pedestrian inputs raw: decoded with numpy, not rclpy; no QoS event handlers
         self.input_qos = {name: input_qos(name, reliable) for name in SENSOR_INPUTS}
@@ -178,37 +163,14 @@ class PolicyNode(Node):
 
     def on_input(self, name: str, msg: object) -> None:
         try:
-            stamp = self.sync.add(name, msg)
+            if self.sync.add(name, msg) is None:
+                return  # an empty MarkerArray carries no stamp; the simulator always sends one
         except ValueError as err:  # raw bytes that are not a valid message
             self.get_logger().warning(f'{name} rejected: {err}')
             return
-        if stamp is None:
-            return  # an empty MarkerArray carries no stamp; the simulator always sends one
         self.received[name] = time.monotonic()
-        if name in IMAGE_SENSORS:
-            with contextlib.suppress(ValueError):  # kept; the decision on it reports it
-                self.encoded(name, stamp)
         if self.mode == 'event':
             self.decide()
-
-    def encoded(self, topic: str, stamp: int) -> np.ndarray:
-        """FE_r of the ``topic`` image at ``stamp`` by the current model, encoded once (on
-        arrival; again after a checkpoint switch); ValueError if the image is invalid."""
-        policy, cache = self.policy, self.features[topic]
-        entry = cache.get(stamp)
-        if entry is None or entry[0] is not policy:
-            try:
-                image = convert.image_from_msg(self.sync.buffers[topic][stamp], topic=topic)
-                entry = (policy, policy.observer.encode(IMAGE_SENSORS[topic], image))
-            except ValueError as err:
-                entry = (policy, err)
-            cache.pop(stamp, None)
-            cache[stamp] = entry
-            while len(cache) > KEEP_STAMPS:
-                cache.popitem(last=False)
-        if isinstance(entry[1], ValueError):
-            raise entry[1]
-        return entry[1]
 
     def on_goal(self, msg: object) -> None:
         try:
@@ -257,8 +219,7 @@ class PolicyNode(Node):
         if stamp is None:
             return
         try:
-            odometry = self.sync.odometry(stamp)
-            features = [self.encoded(topic, stamp) for topic in IMAGE_SENSORS]
+            frames = self.sync.agent_frames(stamp, self.goal)
         except ValueError as err:
             self.get_logger().warning(f'observation {stamp} rejected: {err}: stopping')
             self.last_stamp = stamp
@@ -271,9 +232,7 @@ class PolicyNode(Node):
             self.policy.reset_history()
         self.last_stamp, self.last_goal = stamp, self.goal.position
         try:
-            policy = self.policy
-            command = policy.decide(policy.observer.policy_input_from(*features, odometry,
-                                                                      self.goal))
+            command, _ = self.policy.command(frames)
         except ValueError as err:
             self.get_logger().warning(f'observation {stamp} rejected: {err}: stopping')
             self.publish_command(ZERO, stamp)
@@ -283,7 +242,7 @@ class PolicyNode(Node):
             self.get_logger().info(f'first decision, on the observation stamped {stamp}')
         self.decisions += 1
         try:  # after the command: the action does not depend on the pedestrians
-            v_hat = self.policy.prediction(self.sync.pedestrians(stamp), odometry)
+            v_hat = self.policy.prediction(self.sync.pedestrians(stamp), frames.odometry)
         except ValueError as err:
             self.get_logger().warning(f'pedestrians {stamp} rejected: {err}: no prediction')
             self.policy.reset_history()
@@ -304,7 +263,7 @@ class PolicyNode(Node):
             topic = self.resolve_topic_name(relative(name))
             notes += [f'{topic} from {peer}: {reason}' for peer, reason in incompatible(
                 self.get_publishers_info_by_topic(topic),
-                lambda qos, n=name: qos_check_compatible(qos, self.input_qos[n]))]
+                lambda qos, n=name: mismatch(qos, self.input_qos[n]))]
         return ''.join(f'; incompatible QoS: {note}' for note in notes)
 
     def tick(self) -> None:
@@ -314,7 +273,7 @@ class PolicyNode(Node):
             topic, qos = self.cmd_pub.topic_name, self.cmd_pub.qos_profile
             unmatched = ''.join(f'; incompatible QoS: {peer}: {reason}' for peer, reason in
                                 incompatible(self.get_subscriptions_info_by_topic(topic),
-                                             lambda other: qos_check_compatible(qos, other)))
+                                             lambda other: mismatch(qos, other)))
             self.get_logger().info(f'{topic}: {matched} subscriber(s){unmatched}')
             self.cmd_matched = matched
         stale = self.stale_inputs()
@@ -336,13 +295,26 @@ class PolicyNode(Node):
 
 
 
-def incompatible(endpoints: list, check_qos) -> list[tuple[str, str]]:
+def mismatch(publisher: QoSProfile, subscription: QoSProfile) -> str:
+    """Why a ``publisher`` cannot match a ``subscription`` by the reliability and durability
+    rules of DDS ('' if it can). (Not ``rclpy.qos.qos_check_compatible``: on profiles read off
+    the graph it reports deadlines and leases that neither side set.)"""
+    if (publisher.reliability == ReliabilityPolicy.BEST_EFFORT
+            and subscription.reliability == ReliabilityPolicy.RELIABLE):
+        return 'best effort publisher, reliable subscription'
+    if (publisher.durability == DurabilityPolicy.VOLATILE
+            and subscription.durability == DurabilityPolicy.TRANSIENT_LOCAL):
+        return 'volatile publisher, transient local subscription'
+    return ''
+
+
+def incompatible(endpoints: list, check: Callable[[QoSProfile], str]) -> list[tuple[str, str]]:
     """(node, reason) of the ``endpoints`` (rclpy TopicEndpointInfo) whose QoS profile
-    ``check_qos`` finds incompatible (``qos_check_compatible``'s ERROR)."""
+    ``check`` finds a reason not to match."""
     found = []
     for info in endpoints:
-        compatibility, reason = check_qos(info.qos_profile)
-        if compatibility == QoSCompatibility.ERROR:
+        reason = check(info.qos_profile)
+        if reason:
             found.append((f'{info.node_namespace.rstrip("/")}/{info.node_name}', reason))
     return found
 

@@ -16,8 +16,6 @@ from hydro_nav_policy.observation import (
     SensorEncoders,
     agent_state_vector,
     build_observation,
-    encode_images,
-    observation_from_features,
     world_to_body,
 )
 
@@ -66,23 +64,6 @@ def test_layout_and_batching(encoders):
     np.testing.assert_allclose(obs[:, sl['fpv']], feats, atol=1e-6)
     np.testing.assert_allclose(obs[:, sl['state']], agent_state_vector(
         x['position'], x['yaw'], x['velocity_body'], x['yaw_rate'], x['goal']))
-
-
-def test_images_encoded_one_by_one_give_the_same_observation(encoders):
-    """What a node does (each image encoded on arrival, the state at the decision) is
-    build_observation's row, bit for bit."""
-    x = inputs(3)
-    for k in range(3):
-        row = {n: v[k : k + 1] for n, v in x.items()}
-        state = agent_state_vector(row['position'], row['yaw'], row['velocity_body'],
-                                   row['yaw_rate'], row['goal'])
-        parts = observation_from_features(encode_images(encoders, 'fpv', row['fpv']),
-                                          encode_images(encoders, 'bev', row['bev']), state)
-        np.testing.assert_array_equal(parts, build_observation(encoders, **row))
-    with pytest.raises(ValueError, match="'rgb' is not one of"):
-        encode_images(encoders, 'rgb', x['fpv'])
-    with pytest.raises(ValueError, match='bev image: expected shape'):
-        encode_images(encoders, 'bev', x['fpv'])
 
 
 def test_state_vector_goal_in_the_body_frame():
