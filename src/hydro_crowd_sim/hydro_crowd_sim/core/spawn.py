@@ -17,6 +17,7 @@ draw starts and goals as CrowdNav does, rejecting overlapping candidates.
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import TYPE_CHECKING
 
@@ -187,9 +188,17 @@ def _segments_walkable(scenario: Scenario, a: np.ndarray, b: np.ndarray) -> np.n
     all fall in ``sight_mask`` (S_ped eroded by a cell), so no corner is clipped between."""
     lm = scenario.label_map
     steps = int(np.ceil(np.linalg.norm(b - a, axis=1).max(initial=0.0) / lm.resolution)) + 2
+    return _samples_on_mask((a - lm.origin).astype(np.float32), (b - a).astype(np.float32),
+                            _leg_fractions(steps), np.float32(lm.resolution),
+                            scenario.sight_mask)  # fmt: skip
+
+
+@functools.lru_cache(maxsize=256)
+def _leg_fractions(steps: int) -> np.ndarray:
+    """``steps`` fractions 0 .. 1 of a leg (float32, read-only: shared by the calls)."""
     t = np.linspace(0.0, 1.0, steps, dtype=np.float32)
-    return _samples_on_mask((a - lm.origin).astype(np.float32), (b - a).astype(np.float32), t,
-                            np.float32(lm.resolution), scenario.sight_mask)  # fmt: skip
+    t.flags.writeable = False
+    return t
 
 
 @njit(cache=True)
