@@ -18,6 +18,12 @@ machine at the same moment over the same transport, two peers (processes of this
 The peers start once the policy's ``/hydro/prediction`` for the stamp is in (it publishes
 v_hat after the command; at most ``SETTLE`` s): they never share the CPU with its work.
 
+Decision compute: the policy node's work on one observation (``DeployedPolicy``: the policy
+input i^t with both encoders, then the action), in this process on the same frames, timed
+back to back ("warm") and after an idle wait of one control period, as the node runs it
+("idle"): on this machine the same code is several times slower after an idle wait (caches
+refilled), and it is the idle figure the loop pays.
+
 Throughput: ``sim_node`` in lockstep + ``policy_node`` run ``--episodes`` episodes; steps/s
 from the ``/sim/step`` arrival times seen here. Large crowd: the same pair on ``--crowd-env``
 / ``--crowd-path`` at ``--crowd-density`` with every pedestrian reported, steps/s over
@@ -258,6 +264,33 @@ def measure_latency(node: Bench, snaps: list, rate: float, samples: int, warmup:
     return times, lost
 
 
+def decision_compute(model: Path, snaps: list, period: float, samples: int
+                     ) -> dict[str, dict[str, float]]:
+    """Medians (ms) of the policy input i^t and the action of one decision, warm (back to
+    back) and after ``period`` s idle, interleaved sample by sample."""
+    import torch as th
+
+    from hydro_nav_policy.deployed_policy import AgentFrames, DeployedPolicy
+
+    th.set_num_threads(1)  # as the policy node (torch_threads)
+    policy = DeployedPolicy.load(model, np.array([0.3, 0.5, 1.6]))
+    frames = [AgentFrames(s.odometry, s.goal, s.fpv, s.bev) for s in snaps]
+    times = {kind: {'policy_input': [], 'action': []} for kind in ('warm', 'idle')}
+    for k in tqdm(range(samples), desc='decision compute', unit='sample'):
+        for kind in ('idle', 'warm'):
+            if kind == 'idle':
+                time.sleep(period)
+            t0 = time.perf_counter()
+            observation = policy.observer.policy_input(frames[k % len(frames)])
+            t1 = time.perf_counter()
+            policy.command_of(policy.action(observation))
+            t2 = time.perf_counter()
+            times[kind]['policy_input'].append(t1 - t0)
+            times[kind]['action'].append(t2 - t1)
+    return {kind: {part: float(np.median(v) * 1e3) for part, v in parts.items()}
+            for kind, parts in times.items()}
+
+
 def lockstep_run(node: Bench, policy_cmd: list[str], scenario: list[str], work: Path,
                  name: str, episodes: int, steps: int | None) -> dict[str, float]:
     """``sim_node`` in lockstep + ``policy_node`` for ``episodes`` episodes or, given
@@ -305,6 +338,8 @@ def main() -> int:
     parser.add_argument('--crowd-density', type=float, default=1.5)
     parser.add_argument('--crowd-steps', type=int, default=60,
                         help='large-crowd lockstep steps (0: skip)')
+    parser.add_argument('--compute-samples', type=int, default=100,
+                        help='decision compute samples (each waits one control period)')
     parser.add_argument('--peer', choices=PEERS, help=argparse.SUPPRESS)  # a peer process
     parser.add_argument('--out', type=Path, default=REPO / 'results' / 'bench_latency.json')
     args = parser.parse_args()
@@ -333,7 +368,7 @@ def main() -> int:
     node = Bench()
     procs = [start([sys.executable, __file__, '--peer', peer], work / f'{peer}.log')
              for peer in PEERS]
-    crowd = None
+    crowd = compute = None
     try:
         procs.append(start(policy_cmd, work / 'policy.log'))
         spin_until(node, node.connected, 120.0, 'the policy node and the peers')
@@ -347,6 +382,7 @@ def main() -> int:
         if args.crowd_steps:
             crowd = {**lockstep_run(node, lockstep_policy, crowd_args, work, 'crowd', 0,
                                     args.crowd_steps), 'pedestrians': node.crowd_size}
+        compute = decision_compute(model, snaps, 1.0 / args.rate, args.compute_samples)
     finally:
         for proc in procs:
             stop(proc)
@@ -363,7 +399,8 @@ def main() -> int:
     write_results(args.out, config, closed_loop_latency={**lat, 'unanswered': lost},
                   ping_pong=ping, observation_echo=echo, median_ratio=ratio,
                   median_ratio_observation_echo=lat['median_ms'] / echo['median_ms'],
-                  target_met=bool(ratio <= 2.0), lockstep=throughput, large_crowd=crowd)
+                  target_met=bool(ratio <= 2.0), lockstep=throughput, large_crowd=crowd,
+                  decision_compute_ms=compute)
     print(f'closed loop       median {lat["median_ms"]:.2f} ms  p99 {lat["p99_ms"]:.2f} ms  '
           f'({lost} observations unanswered)')
     print(f'ping-pong         median {ping["median_ms"]:.2f} ms  p99 {ping["p99_ms"]:.2f} ms')
@@ -376,6 +413,9 @@ def main() -> int:
     if crowd:
         print(f'large crowd       {crowd["steps_per_s"]:.1f} steps/s over {crowd["steps"]} steps '
               f'({crowd["pedestrians"]} pedestrians)')
+    for kind, parts in compute.items():
+        print(f'decision compute  {kind}: policy input {parts["policy_input"]:.2f} ms, '
+              f'action {parts["action"]:.2f} ms')
     print(f'load average {load[0]:.2f} on {os.cpu_count()} cores; results: {args.out}')
     return 0
 
