@@ -243,9 +243,10 @@ def _lane_kernel(s0, period, length, min_gap, step, stop_s, red):  # pragma: no 
     out = np.empty((n_t, m))
     s = s0.copy()
     adv = np.empty(m)
+    order = np.empty(m, dtype=np.int64)
     for k in range(n_t):
         out[k] = s
-        order = np.argsort(s)
+        order = _argsort_into(s, order)
         for a in range(m):
             adv[a] = step
         if m > 1:
@@ -262,6 +263,24 @@ def _lane_kernel(s0, period, length, min_gap, step, stop_s, red):  # pragma: no 
         for i in range(m):
             s[i] = (s[i] + adv[i]) % period
     return out
+
+
+@njit(cache=True)
+def _argsort_into(a, order):  # pragma: no cover - numba
+    """``np.argsort(a)`` in numba, in ``order`` up to 15 items: numba sorts so few by an
+    insertion sort from the identity (no partition), here without its allocations."""
+    m = a.shape[0]
+    if m > 15:
+        return np.argsort(a)
+    for i in range(m):
+        order[i] = i
+    for i in range(1, m):
+        k, j = order[i], i
+        while j > 0 and a[k] < a[order[j - 1]]:
+            order[j] = order[j - 1]
+            j -= 1
+        order[j] = k
+    return order
 
 
 def _on_crosswalk(scenario: Scenario, lane: Lane, s: np.ndarray) -> bool:
