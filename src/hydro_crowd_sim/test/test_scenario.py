@@ -15,7 +15,7 @@ from hydro_crowd_sim.core.scenario import (
     place_eoa,
     start_episode,
 )
-from hydro_crowd_sim.core.traffic import TRAFFIC_STEP
+from hydro_crowd_sim.core.traffic import TRAFFIC_STEP, _argsort_into
 from hydro_msgs_py.classes import CLASS_ID
 
 
@@ -115,6 +115,16 @@ def test_vehicles_are_placed_lane_by_lane_on_their_polylines(path_type):
                                                                          (lane.count, 1)))
             k += lane.count
         assert k == len(obs.active) - (sc.eoa is not None)
+
+
+def test_the_lanes_sort_their_vehicles_as_a_stable_argsort():
+    rng = np.random.default_rng(0)
+    for m in (0, 1, 2, 3, 15, 16, 40):
+        for a in (rng.normal(size=m), rng.integers(0, 3, m).astype(float)):  # ties too
+            order = _argsort_into(a, np.empty(m, dtype=np.int64))
+            assert np.array_equal(a[order], np.sort(a))
+            if m <= 15:  # numba's argsort of so few: an insertion sort, stable
+                assert np.array_equal(order, np.argsort(a, kind='stable'))
 
 
 def test_vehicles_keep_their_gap_and_move(si):
