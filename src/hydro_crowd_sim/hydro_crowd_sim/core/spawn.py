@@ -455,6 +455,11 @@ def _first_fitting(cand, ok, yaw, half, pos_o, yaw_o, half_o) -> int:
         free = True
         for j in range(pos_o.shape[0]):
             dx, dy = pos_o[j, 0] - cand[k, 0], pos_o[j, 1] - cand[k, 1]
+            # r1 + hx + hy bounds the circumradii's sum: a coordinate beyond it puts the
+            # circles apart without a hypot (the test below would skip the pair too)
+            bound = r1 + half_o[j, 0] + half_o[j, 1]
+            if abs(dx) > bound or abs(dy) > bound:
+                continue
             if math.hypot(dx, dy) > r1 + math.hypot(half_o[j, 0], half_o[j, 1]):
                 continue
             sep = _sat(cand[k, 0], cand[k, 1], c1, s1, half[0], half[1], pos_o[j, 0],
