@@ -139,17 +139,20 @@ def build_hydro_obs(
     keep = np.argsort(dist, kind="stable")[: layout.k]
     n = len(keep)
     if n:
-        out[layout.rel_yaw][:n] = np.angle(np.exp(1j * yaw[keep]))
-        out[layout.distance][:n] = dist[keep]
+        yaw, dist = yaw[keep], dist[keep]
+        out[layout.rel_yaw][:n] = np.angle(np.exp(1j * yaw))
+        out[layout.distance][:n] = dist
         out[layout.mask][:n] = 1.0
         centrality = eigenvector_centrality(pos[keep])[1:]
-        inverse = 1.0 / np.maximum(dist[keep], MIN_GRAPH_DISTANCE)
+        inverse = 1.0 / np.maximum(dist, MIN_GRAPH_DISTANCE)
+        weighted = centrality * inverse
         out[layout.centrality][:n] = centrality
         out[layout.w_inverse][:n] = inverse
-        out[layout.w_centrality][:n] = centrality * inverse
-        for name, w in (("inverse", inverse), ("centrality", centrality * inverse)):
+        out[layout.w_centrality][:n] = weighted
+        sin, cos = np.sin(yaw), np.cos(yaw)
+        for name, w in (("inverse", inverse), ("centrality", weighted)):
             amp, phase = layout.phasor(name)
-            s, c = np.sum(w * np.sin(yaw[keep])), np.sum(w * np.cos(yaw[keep]))
+            s, c = np.sum(w * sin), np.sum(w * cos)
             out[amp], out[phase] = np.hypot(s, c), np.arctan2(s, c)
     return out.astype(np.float32)
 
