@@ -93,11 +93,17 @@ def goal_pixel(goal_body: np.ndarray, config: BevConfig) -> tuple[float, float]:
     return 0.5 * h + scale * dr, 0.5 * w + scale * dc
 
 
+@njit(cache=True)
 def _paint_disc(out: np.ndarray, row: float, col: float, radius: float, cls: int) -> None:
+    """Paint the pixels whose centres lie within ``radius`` of (row, col), and the pixel
+    under (row, col) clamped into the map."""
     h, w = out.shape
-    rr = (np.arange(h) + 0.5 - row) ** 2
-    cc = (np.arange(w) + 0.5 - col) ** 2
-    out[rr[:, None] + cc[None, :] <= radius * radius] = cls
+    r2 = radius * radius
+    for i in range(h):
+        di = (i + 0.5 - row) ** 2
+        for j in range(w):
+            if di + (j + 0.5 - col) ** 2 <= r2:
+                out[i, j] = cls
     out[min(h - 1, max(0, math.floor(row))), min(w - 1, max(0, math.floor(col)))] = cls
 
 

@@ -89,25 +89,26 @@ def scene_boxes(crowd: CrowdData | None, obstacles: DynamicObstacles | None) -> 
     active pedestrians and dynamic obstacles."""
     rows = []
     if crowd is not None and crowd.n:
-        a = crowd.active
-        ped = np.empty((int(a.sum()), 7))
-        box = np.compress(a, crowd.box, axis=0)  # rows: faster than crowd.box[a]
-        ped[:, 0:2] = np.compress(a, crowd.position, axis=0)
-        ped[:, 2] = crowd.yaw[a]
-        ped[:, 3:5] = 0.5 * box[:, 0:2]
-        ped[:, 5] = box[:, 2]
-        ped[:, 6] = PEDESTRIAN_ID
-        rows.append(ped)
+        rows.append(_box_rows(crowd.active, crowd.position, crowd.yaw,
+                              0.5 * crowd.box[:, 0:2], crowd.box[:, 2],
+                              np.full(crowd.n, PEDESTRIAN_ID, dtype=np.uint8)))  # fmt: skip
     if obstacles is not None and len(obstacles.active):
-        a = obstacles.active
-        obs = np.empty((int(a.sum()), 7))
-        obs[:, 0:2] = obstacles.center[a]
-        obs[:, 2] = obstacles.yaw[a]
-        obs[:, 3:5] = obstacles.half_extent[a]
-        obs[:, 5] = obstacles.height[a]
-        obs[:, 6] = obstacles.semantic[a]
-        rows.append(obs)
+        rows.append(_box_rows(obstacles.active, obstacles.center, obstacles.yaw,
+                              obstacles.half_extent, obstacles.height, obstacles.semantic))
     return np.concatenate(rows) if rows else np.zeros((0, 7))
+
+
+@njit(cache=True)
+def _box_rows(active, center, yaw, half, height, cls):
+    """``scene_boxes``' rows of the active slots, in one pass."""
+    out = np.empty((int(active.sum()), 7))
+    k = 0
+    for i in range(active.shape[0]):
+        if active[i]:
+            out[k, 0], out[k, 1], out[k, 2] = center[i, 0], center[i, 1], yaw[i]
+            out[k, 3], out[k, 4], out[k, 5], out[k, 6] = half[i, 0], half[i, 1], height[i], cls[i]
+            k += 1
+    return out
 
 
 @njit(cache=True)

@@ -292,9 +292,11 @@ def _step_kernel(
     agent2 = _trig_rows(agent.reshape(1, 5))
     if agent_on:
         for i in range(n):
-            if not live[i]:
+            dx, dy = pos[i, 0] - agent[0], pos[i, 1] - agent[1]
+            # a coordinate beyond the cutoff puts the distance beyond it (no hypot needed)
+            if not live[i] or abs(dx) > p.neighbor_cutoff or abs(dy) > p.neighbor_cutoff:
                 continue
-            if math.hypot(pos[i, 0] - agent[0], pos[i, 1] - agent[1]) > p.neighbor_cutoff:
+            if math.hypot(dx, dy) > p.neighbor_cutoff:
                 continue
             g, nx, ny, ux, uy = _pair_gap(bodies, i, agent2, 0, p.exact_gap_below)
             mag = _repulsion(g, p.agent_strength, p.agent_range, p.contact_stiffness)
