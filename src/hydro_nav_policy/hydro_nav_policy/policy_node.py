@@ -15,6 +15,8 @@ prediction, not the command). ``mode``:
 Watchdog (steady clock, at ``control_rate``): when any sensor input was last received more
 than ``input_timeout`` s ago (or never), it publishes a zero velocity and says so, until the
 inputs are back. Ages are measured in wall time, so a stalled ``/clock`` cannot hide a stall.
+The decision's topics carry no QoS event handlers (each is one more entity in every executor
+wait); the warning names instead a stalled input's publishers whose QoS cannot match.
 A ``std_msgs/String`` on ``checkpoint_topic`` naming a model file makes the node load it in
 a background thread and switch to it when loaded (a bad file is reported, the old model
 stays). Topic names are relative to the node's namespace (``-r __ns:=/a``; the checkpoint
@@ -258,22 +260,21 @@ class PolicyNode(Node):
     def qos_mismatches(self, names: list[str]) -> str:
         """The publishers of the inputs ``names`` whose QoS these subscriptions cannot match,
         as rclpy's default incompatible-QoS handlers would report them ('' if none)."""
-        notes = []
+        notes = ''
         for name in names:
             topic = self.resolve_topic_name(relative(name))
-            notes += [f'{topic} from {peer}: {reason}' for peer, reason in incompatible(
-                self.get_publishers_info_by_topic(topic),
-                lambda qos, n=name: mismatch(qos, self.input_qos[n]))]
-        return ''.join(f'; incompatible QoS: {note}' for note in notes)
+            notes += incompatible(self.get_publishers_info_by_topic(topic),
+                                  lambda qos, n=name: mismatch(qos, self.input_qos[n]),
+                                  f'{topic} from ')
+        return notes
 
     def tick(self) -> None:
         """Watchdog, and the timer mode's decision."""
         matched = self.cmd_pub.get_subscription_count()
         if matched != self.cmd_matched:
             topic, qos = self.cmd_pub.topic_name, self.cmd_pub.qos_profile
-            unmatched = ''.join(f'; incompatible QoS: {peer}: {reason}' for peer, reason in
-                                incompatible(self.get_subscriptions_info_by_topic(topic),
-                                             lambda other: mismatch(qos, other)))
+            unmatched = incompatible(self.get_subscriptions_info_by_topic(topic),
+                                     lambda other: mismatch(qos, other))
             self.get_logger().info(f'{topic}: {matched} subscriber(s){unmatched}')
             self.cmd_matched = matched
         stale = self.stale_inputs()
@@ -308,15 +309,16 @@ def mismatch(publisher: QoSProfile, subscription: QoSProfile) -> str:
     return ''
 
 
-def incompatible(endpoints: list, check: Callable[[QoSProfile], str]) -> list[tuple[str, str]]:
-    """(node, reason) of the ``endpoints`` (rclpy TopicEndpointInfo) whose QoS profile
-    ``check`` finds a reason not to match."""
-    found = []
+def incompatible(endpoints: list, check: Callable[[QoSProfile], str], source: str = '') -> str:
+    """'; incompatible QoS: <source><node>: <reason>' for each of the ``endpoints`` (rclpy
+    TopicEndpointInfo) whose QoS profile ``check`` finds a reason not to match ('' if none)."""
+    notes = ''
     for info in endpoints:
         reason = check(info.qos_profile)
         if reason:
-            found.append((f'{info.node_namespace.rstrip("/")}/{info.node_name}', reason))
-    return found
+            node = f'{info.node_namespace.rstrip("/")}/{info.node_name}'
+            notes += f'; incompatible QoS: {source}{node}: {reason}'
+    return notes
 
 
 def input_qos(topic: str, reliable: bool) -> QoSProfile:
