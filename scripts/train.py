@@ -20,6 +20,7 @@ from pathlib import Path
 import torch
 import yaml
 
+from hydro_nav_policy.imitation import WarmStart
 from hydro_nav_policy.training import ABLATIONS, REPO, TrainConfig, run_spec, train
 
 
@@ -51,6 +52,12 @@ def main(argv: list[str] | None = None) -> int:
                         help='override a key of the env config (e.g. per_cell=5)')
     parser.add_argument('--hyper', action='append', default=[], metavar='KEY=VALUE',
                         help='override a hyperparameter (e.g. n_steps=256)')
+    parser.add_argument('--warm-start', metavar='BASELINE', default=None,
+                        help='behaviour-clone this baseline (straight_to_goal, social_force) '
+                             'before RL (on-policy actor-critic algorithms)')
+    parser.add_argument('--warm-set', action='append', default=[], metavar='KEY=VALUE',
+                        help='a warm-start setting: steps, epochs, batch_size, learning_rate, '
+                             'value_weight')
     parser.add_argument('--n-envs', type=int, default=None, help='override n_envs')
     parser.add_argument('--vec-env', choices=['subproc', 'dummy'], default=None,
                         help='override vec_env (dummy: all envs in this process)')
@@ -62,19 +69,30 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     torch.set_num_threads(args.threads)
     try:
+        warm = None
+        if args.warm_start is not None:
+            settings = key_values(args.warm_set, '--warm-set')
+            allowed = set(WarmStart.__dataclass_fields__) - {'expert'}
+            if set(settings) - allowed:
+                raise ValueError(f'--warm-set: unknown key(s) {sorted(set(settings) - allowed)}; '
+                                 f'allowed: {sorted(allowed)}')
+            warm = WarmStart(expert=args.warm_start, **settings)
+        elif args.warm_set:
+            raise ValueError('--warm-set needs --warm-start')
         config = TrainConfig.load(args.config)
         spec = run_spec(config, args.algorithm, args.seed, args.timesteps, hr=not args.no_hr,
                         ablate=tuple(args.ablate),
                         env_overrides=key_values(args.env_set, '--env-set'),
                         hyper_overrides=key_values(args.hyper, '--hyper'), n_envs=args.n_envs,
-                        vec_env=args.vec_env)
+                        vec_env=args.vec_env, warm_start=warm)
     except (ValueError, TypeError) as err:
         print(f'train.py: {err}', file=sys.stderr)
         return 2
     label = 'with' if spec.regularization.enabled else 'without'
     print(f'[train] {args.algorithm} {label} Hydrodynamics Regularization'
           f'{" ablating " + ",".join(args.ablate) if args.ablate else ""}, seed {args.seed}, '
-          f'{args.timesteps} steps, {spec.n_envs} envs, set {spec.env.scenario_set}')
+          f'{args.timesteps} steps, {spec.n_envs} envs, set {spec.env.scenario_set}'
+          f'{", warm start from " + warm.expert if warm else ""}')
     try:
         path = train(spec, args.out, resume=args.resume, progress_bar=not args.no_progress,
                      max_minutes=args.max_minutes)

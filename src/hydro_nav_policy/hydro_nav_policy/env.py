@@ -38,6 +38,7 @@ from hydro_crowd_sim.core.session import SimSession, Snapshot, scenario_for, spa
 from hydro_crowd_sim.core.sim import MODES, SimConfig, Simulator
 from hydro_msgs_py.data import Outcome
 from hydro_nav_policy.actions import ActionMap
+from hydro_nav_policy.baselines import BASELINES
 from hydro_nav_policy.deployed_policy import (
     ACTION_SPACES,
     OBS_KEY,
@@ -296,6 +297,11 @@ class HydroCrowdNavEnv(gym.Env):
     def command_of(self, action) -> np.ndarray:
         """The body-frame command of an SB3 action."""
         return self.config.actions.command_of(action, self.config.action_space)
+
+    def baseline_command(self, name: str) -> np.ndarray:
+        """The body-frame command baseline ``name`` gives now (the imitation expert; a
+        method so that VecEnvs can call it in their worker processes)."""
+        return BASELINES[name]().command(self.sim)
 
     def _observe(self, snap: Snapshot) -> dict[str, np.ndarray]:
         """Eq. 1's observation and the hydro key, from the contract frames of ``snap``, by

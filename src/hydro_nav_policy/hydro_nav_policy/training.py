@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import json
 import os
 import shutil
 import time
@@ -22,12 +23,14 @@ import yaml
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 
 from hydro_msgs_py.provenance import provenance
 from hydro_nav_policy.algorithms import ALGORITHMS
 from hydro_nav_policy.env import ACTION_SPACES, EnvConfig, HydroCrowdNavEnv
 from hydro_nav_policy.feature_extractor import default_encoder_path
+from hydro_nav_policy.imitation import WarmStart, behaviour_clone, collect_demonstrations
 from hydro_nav_policy.model_io import beside_model, load_model, read_meta, save_model
 from hydro_nav_policy.regularization import HydroRegConfig, load_regularization_yaml
 
@@ -36,6 +39,9 @@ REPO = Path(__file__).resolve().parents[3]
 ABLATIONS = {'trans': 'use_trans', 'deform': 'use_deform', 'rotate': 'use_rotate',
              'posture': 'use_posture'}
 VEC_ENVS = {'subproc': SubprocVecEnv, 'dummy': DummyVecEnv}
+#: algorithms a behaviour-cloning warm start applies to (a feed-forward actor-critic policy)
+WARM_STARTABLE = tuple(name for name, cls in sorted(ALGORITHMS.items())
+                       if issubclass(cls, OnPolicyAlgorithm) and name != 'recurrent_ppo')
 CHECKPOINT = 'checkpoint'
 FINAL = 'model'
 
@@ -115,11 +121,13 @@ class RunSpec:
     n_envs: int
     vec_env: str
     checkpoint_every: int
+    warm_start: WarmStart | None = None
 
     def meta(self) -> dict[str, Any]:
         return {
             'seed': self.seed, 'timesteps': self.timesteps,
             'env': self.env.to_dict(), 'regularization': self.regularization.to_dict(),
+            'warm_start': None if self.warm_start is None else self.warm_start.to_dict(),
             'policy': self.algo.policy, 'hyperparams': self.algo.hyperparams,
             'n_envs': self.n_envs, 'vec_env': self.vec_env,
             **provenance(),
@@ -129,11 +137,15 @@ class RunSpec:
 def run_spec(config: TrainConfig, algorithm: str, seed: int, timesteps: int, hr: bool = True,
              ablate: tuple[str, ...] = (), env_overrides: dict[str, Any] | None = None,
              hyper_overrides: dict[str, Any] | None = None,
-             n_envs: int | None = None, vec_env: str | None = None) -> RunSpec:
+             n_envs: int | None = None, vec_env: str | None = None,
+             warm_start: WarmStart | None = None) -> RunSpec:
     """Resolve a run: the algorithm's entry, the env and regularization configs, overrides."""
     if algorithm not in config.algorithms:
         raise ValueError(f'unknown algorithm {algorithm!r}; configured: '
                          f'{sorted(config.algorithms)}')
+    if warm_start is not None and algorithm not in WARM_STARTABLE:
+        raise ValueError(f'a warm start needs an on-policy actor-critic algorithm '
+                         f'({", ".join(WARM_STARTABLE)}), not {algorithm!r}')
     if timesteps < 1:
         raise ValueError(f'timesteps: must be >= 1, got {timesteps}')
     unknown = set(ablate) - set(ABLATIONS)
@@ -148,7 +160,7 @@ def run_spec(config: TrainConfig, algorithm: str, seed: int, timesteps: int, hr:
     if vec_env is not None and vec_env not in VEC_ENVS:
         raise ValueError(f'vec_env: {vec_env!r} is not one of {sorted(VEC_ENVS)}')
     return RunSpec(algorithm, seed, timesteps, env, reg, algo, n_envs or config.n_envs,
-                   vec_env or config.vec_env, config.checkpoint_every)
+                   vec_env or config.vec_env, config.checkpoint_every, warm_start)
 
 
 def make_env(spec: RunSpec, seed: int, out: Path) -> VecEnv:
@@ -240,6 +252,8 @@ def train(spec: RunSpec, out: Path, resume: bool = False, progress_bar: bool = T
                         tensorboard_log=str(out / 'tensorboard'),
                         hydro_reg=spec.regularization, action_map=spec.env.actions,
                         **spec.algo.hyperparams)
+            if spec.warm_start is not None:
+                warm_start(model, venv, spec.warm_start, spec.seed, out, progress_bar)
         remaining = spec.timesteps - model.num_timesteps
         if remaining > 0:
             model.learn(total_timesteps=remaining, reset_num_timesteps=False,
@@ -250,3 +264,21 @@ def train(spec: RunSpec, out: Path, resume: bool = False, progress_bar: bool = T
     finally:
         venv.close()
 
+
+
+def warm_start(model: Any, venv: VecEnv, warm: WarmStart, seed: int, out: Path,
+               progress: bool) -> None:
+    """Behaviour-clone ``warm.expert`` into a new model (``imitation``); the demonstrations'
+    statistics and the per-epoch losses go to ``out/warm_start.json``."""
+    start = time.monotonic()
+    demos = collect_demonstrations(venv, warm, model.gamma, progress=progress)
+    history = behaviour_clone(model.policy, demos, warm, seed, progress=progress)
+    record = {'warm_start': warm.to_dict(), 'demonstration_steps': len(demos),
+              'episodes': demos.episodes, 'expert_successes': demos.successes,
+              'seconds': round(time.monotonic() - start, 1), 'epochs': history}
+    (out / 'warm_start.json').write_text(json.dumps(record, indent=1) + '\n')
+    last = history[-1]
+    print(f'[train] warm start: {len(demos)} steps of {warm.expert} ({demos.episodes} episodes, '
+          f'{demos.successes} successes), {warm.epochs} epochs, final nll {last["nll"]:.3f}, '
+          + ', '.join(f'{k} {last[k]:.3f}' for k in ('agreement', 'mean_max_abs_error')
+                      if k in last), flush=True)

@@ -1,0 +1,201 @@
+"""Warm start by imitation: behaviour cloning of a baseline controller before RL.
+
+The CrowdNav line of work (Chen et al. 2019, SARL) pretrains its value network on
+demonstrations of a hand-made controller before reinforcement learning; this module does the
+same for SB3's actor-critic policies. ``collect_demonstrations`` runs a baseline of
+``baselines.BASELINES`` in the training envs (privileged state, the same controller the
+evaluation reports), ``behaviour_clone`` fits the policy's action distribution to the
+demonstrated actions (negative log-likelihood, action masks applied) and its value head to
+the demonstrations' discounted returns. Reinforcement learning (with or without the
+Hydrodynamics Regularization) then starts from that policy.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+import torch as th
+from sb3_contrib.common.maskable.policies import MaskableActorCriticPolicy
+from stable_baselines3.common.policies import ActorCriticPolicy
+from stable_baselines3.common.vec_env import VecEnv
+from tqdm import tqdm
+
+from hydro_nav_policy.actions import ActionMap
+from hydro_nav_policy.baselines import BASELINES
+
+
+@dataclass(frozen=True)
+class WarmStart:
+    """What to imitate and for how long (saved with the model)."""
+
+    expert: str = 'straight_to_goal'
+    steps: int = 20000       # demonstration env steps (all envs together)   [1, 1e8]
+    epochs: int = 10         # passes over the demonstrations                [1, 1000]
+    batch_size: int = 256    #                                               [1, 1e6]
+    learning_rate: float = 1.0e-3  #                                         (0, 1]
+    value_weight: float = 0.5      # weight of the value-regression term     [0, 100]
+
+    def __post_init__(self) -> None:
+        if self.expert not in BASELINES:
+            raise ValueError(f'warm_start.expert: unknown baseline {self.expert!r}; known: '
+                             f'{sorted(BASELINES)}')
+        for name, low, high in (('steps', 1, 10**8), ('epochs', 1, 1000),
+                                ('batch_size', 1, 10**6)):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+                raise ValueError(f'warm_start.{name}: {value!r} is outside the allowed range '
+                                 f'[{low}, {high}]')
+        if not 0.0 < self.learning_rate <= 1.0:
+            raise ValueError(f'warm_start.learning_rate: {self.learning_rate!r} is outside '
+                             '(0, 1]')
+        if not 0.0 <= self.value_weight <= 100.0:
+            raise ValueError(f'warm_start.value_weight: {self.value_weight!r} is outside '
+                             '[0, 100]')
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def expert_action(command: np.ndarray, actions: ActionMap, action_space: str,
+                  mask: np.ndarray | None = None) -> np.ndarray | int:
+    """The env action closest to a baseline's body-frame ``command``: the box action, or the
+    nearest grid cell among those ``mask`` allows (distance in the normalized command)."""
+    if action_space != 'discrete':
+        return actions.velocity_to_box(command).astype(np.float32)
+    index = int(actions.velocity_to_discrete(command))
+    if mask is None or mask[index]:
+        return index
+    scale = actions.high - actions.low
+    dist = np.linalg.norm((actions.grid - np.clip(command, actions.low, actions.high)) / scale,
+                          axis=1)
+    return int(np.argmin(np.where(mask, dist, np.inf)))
+
+
+@dataclass(frozen=True)
+class Demonstrations:
+    """Expert steps: observations (dict of arrays), actions, masks, discounted returns."""
+
+    obs: dict[str, np.ndarray]
+    actions: np.ndarray
+    masks: np.ndarray | None
+    returns: np.ndarray
+    episodes: int
+    successes: int
+
+    def __len__(self) -> int:
+        return len(self.actions)
+
+
+def discounted_returns(rewards: np.ndarray, dones: np.ndarray, gamma: float) -> np.ndarray:
+    """(T, N) per-env streams -> (T, N) returns sum_k gamma^k r_{t+k} up to each episode's end
+    (NaN after the last finished episode of a stream, where the return is unknown)."""
+    out = np.full(rewards.shape, np.nan)
+    running = np.full(rewards.shape[1], np.nan)
+    for t in range(len(rewards) - 1, -1, -1):
+        running = np.where(dones[t], rewards[t], rewards[t] + gamma * running)
+        out[t] = running
+    return out
+
+
+def collect_demonstrations(venv: VecEnv, warm: WarmStart, gamma: float,
+                           progress: bool = True) -> Demonstrations:
+    """Run the expert in every env of ``venv`` for ``warm.steps`` steps in all; steps after a
+    stream's last finished episode are dropped (their return is unknown)."""
+    n = venv.num_envs
+    (space,) = venv.get_attr('action_space', [0])
+    action_space = 'discrete' if hasattr(space, 'n') else 'continuous'
+    actions = venv.get_attr('config', [0])[0].actions
+    obs_steps, act_steps, mask_steps, rewards, dones = [], [], [], [], []
+    episodes = successes = 0
+    obs = venv.reset()
+    horizon = -(-warm.steps // n)
+    for _ in tqdm(range(horizon), desc=f'demonstrations ({warm.expert})', unit='step',
+                  unit_scale=n, disable=not progress):
+        commands = venv.env_method('baseline_command', warm.expert)
+        masks = (np.stack(venv.env_method('action_masks')) if action_space == 'discrete'
+                 else None)
+        acts = np.array([expert_action(c, actions, action_space,
+                                       None if masks is None else masks[i])
+                         for i, c in enumerate(commands)])
+        obs_steps.append(obs)
+        act_steps.append(acts)
+        if masks is not None:
+            mask_steps.append(masks)
+        obs, reward, done, infos = venv.step(acts)
+        rewards.append(reward)
+        dones.append(done)
+        episodes += int(done.sum())
+        successes += sum(bool(info.get('is_success')) for info, d in zip(infos, done,
+                                                                          strict=True) if d)
+    returns = discounted_returns(np.array(rewards), np.array(dones), gamma)
+    keep = ~np.isnan(returns)  # (T, N)
+    flat = keep.reshape(-1)
+
+    def flatten(steps: list[np.ndarray]) -> np.ndarray:  # (T, N, ...) -> (kept T*N, ...)
+        array = np.stack(steps)
+        return array.reshape(-1, *array.shape[2:])[flat]
+
+    return Demonstrations(
+        obs={key: flatten([o[key] for o in obs_steps]) for key in obs_steps[0]},
+        actions=flatten(act_steps),
+        masks=flatten(mask_steps) if mask_steps else None,
+        returns=returns.reshape(-1)[flat].astype(np.float32),
+        episodes=episodes, successes=successes)
+
+
+def behaviour_clone(policy: ActorCriticPolicy | MaskableActorCriticPolicy,
+                    demos: Demonstrations, warm: WarmStart, seed: int,
+                    progress: bool = True) -> list[dict[str, float]]:
+    """Fit ``policy`` to the demonstrations: minimise -log pi(a_expert | o) (masked) +
+    value_weight * (V(o) - G)^2 with Adam; returns the per-epoch mean losses and the share of
+    demonstrated actions the deterministic policy reproduces."""
+    if not isinstance(policy, ActorCriticPolicy | MaskableActorCriticPolicy):
+        raise ValueError(f'warm start needs an actor-critic policy, got {type(policy).__name__}')
+    if len(demos) == 0:
+        raise ValueError('no demonstration step has a known return: raise warm_start.steps')
+    device = policy.device
+    obs = {k: th.as_tensor(v, device=device) for k, v in demos.obs.items()}
+    actions = th.as_tensor(demos.actions, device=device)
+    discrete = demos.masks is not None
+    masks = (th.as_tensor(demos.masks, device=device)
+             if discrete and isinstance(policy, MaskableActorCriticPolicy) else None)
+    returns = th.as_tensor(demos.returns, device=device)
+    optimizer = th.optim.Adam(policy.parameters(), lr=warm.learning_rate)
+    generator = th.Generator().manual_seed(seed)
+    history = []
+    policy.set_training_mode(True)
+    for epoch in tqdm(range(warm.epochs), desc='behaviour cloning', unit='epoch',
+                      disable=not progress):
+        order = th.randperm(len(demos), generator=generator)
+        totals = np.zeros(3)
+        for start in range(0, len(demos), warm.batch_size):
+            idx = order[start:start + warm.batch_size]
+            kwargs = {} if masks is None else {'action_masks': masks[idx]}
+            values, log_prob, _ = policy.evaluate_actions(
+                {k: v[idx] for k, v in obs.items()}, actions[idx], **kwargs)
+            nll = -log_prob.mean()
+            value_loss = th.nn.functional.mse_loss(values.flatten(), returns[idx])
+            loss = nll + warm.value_weight * value_loss
+            optimizer.zero_grad()
+            loss.backward()
+            optimizer.step()
+            totals += np.array([nll.item(), value_loss.item(), 1.0]) * len(idx)
+        history.append({'epoch': epoch, 'nll': totals[0] / len(demos),
+                        'value_mse': totals[1] / len(demos)})
+    policy.set_training_mode(False)
+    with th.no_grad():  # how often the deterministic policy does what the expert did
+        errors = []
+        for start in range(0, len(demos), 4096):
+            sl = slice(start, start + 4096)
+            kwargs = {} if masks is None else {'action_masks': masks[sl]}
+            mode = policy.get_distribution({k: v[sl] for k, v in obs.items()}, **kwargs).mode()
+            errors.append((mode != actions[sl]) if discrete
+                          else (mode - actions[sl]).abs().amax(-1))
+        errors = th.cat(errors).float()
+    if discrete:
+        history[-1]['agreement'] = float(1.0 - errors.mean())
+    else:
+        history[-1]['mean_max_abs_error'] = float(errors.mean())
+    return history
