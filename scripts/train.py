@@ -71,12 +71,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         warm = None
         if args.warm_start is not None:
-            settings = key_values(args.warm_set, '--warm-set')
-            allowed = set(WarmStart.__dataclass_fields__) - {'expert'}
-            if set(settings) - allowed:
-                raise ValueError(f'--warm-set: unknown key(s) {sorted(set(settings) - allowed)}; '
-                                 f'allowed: {sorted(allowed)}')
-            warm = WarmStart(expert=args.warm_start, **settings)
+            warm = WarmStart.from_settings(args.warm_start, key_values(args.warm_set,
+                                                                       '--warm-set'))
         elif args.warm_set:
             raise ValueError('--warm-set needs --warm-start')
         config = TrainConfig.load(args.config)

@@ -54,6 +54,16 @@ class WarmStart:
             raise ValueError(f'warm_start.value_weight: {self.value_weight!r} is outside '
                              '[0, 100]')
 
+    @classmethod
+    def from_settings(cls, expert: str, settings: dict[str, Any]) -> WarmStart:
+        """``expert`` with the given settings (every field but ``expert``); unknown keys are
+        an error naming them."""
+        allowed = set(cls.__dataclass_fields__) - {'expert'}
+        if set(settings) - allowed:
+            raise ValueError(f'warm_start: unknown key(s) {sorted(set(settings) - allowed)}; '
+                             f'allowed: {sorted(allowed)}')
+        return cls(expert=expert, **settings)
+
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
 
@@ -149,8 +159,8 @@ def behaviour_clone(policy: ActorCriticPolicy | MaskableActorCriticPolicy,
                     demos: Demonstrations, warm: WarmStart, seed: int,
                     progress: bool = True) -> list[dict[str, float]]:
     """Fit ``policy`` to the demonstrations: minimise -log pi(a_expert | o) (masked) +
-    value_weight * (V(o) - G)^2 with Adam; returns the per-epoch mean losses and the share of
-    demonstrated actions the deterministic policy reproduces."""
+    value_weight * (V(o) - G)^2 with Adam; returns the per-epoch mean losses, the last epoch's
+    with the ``imitation_score``."""
     if not isinstance(policy, ActorCriticPolicy | MaskableActorCriticPolicy):
         raise ValueError(f'warm start needs an actor-critic policy, got {type(policy).__name__}')
     if len(demos) == 0:
@@ -158,9 +168,9 @@ def behaviour_clone(policy: ActorCriticPolicy | MaskableActorCriticPolicy,
     device = policy.device
     obs = {k: th.as_tensor(v, device=device) for k, v in demos.obs.items()}
     actions = th.as_tensor(demos.actions, device=device)
-    discrete = demos.masks is not None
     masks = (th.as_tensor(demos.masks, device=device)
-             if discrete and isinstance(policy, MaskableActorCriticPolicy) else None)
+             if demos.masks is not None and isinstance(policy, MaskableActorCriticPolicy)
+             else None)
     returns = th.as_tensor(demos.returns, device=device)
     optimizer = th.optim.Adam(policy.parameters(), lr=warm.learning_rate)
     generator = th.Generator().manual_seed(seed)
@@ -169,7 +179,7 @@ def behaviour_clone(policy: ActorCriticPolicy | MaskableActorCriticPolicy,
     for epoch in tqdm(range(warm.epochs), desc='behaviour cloning', unit='epoch',
                       disable=not progress):
         order = th.randperm(len(demos), generator=generator)
-        totals = np.zeros(3)
+        totals = np.zeros(2)
         for start in range(0, len(demos), warm.batch_size):
             idx = order[start:start + warm.batch_size]
             kwargs = {} if masks is None else {'action_masks': masks[idx]}
@@ -181,21 +191,30 @@ def behaviour_clone(policy: ActorCriticPolicy | MaskableActorCriticPolicy,
             optimizer.zero_grad()
             loss.backward()
             optimizer.step()
-            totals += np.array([nll.item(), value_loss.item(), 1.0]) * len(idx)
-        history.append({'epoch': epoch, 'nll': totals[0] / len(demos),
-                        'value_mse': totals[1] / len(demos)})
+            totals += np.array([nll.item(), value_loss.item()]) * len(idx)
+        history.append({'epoch': epoch, 'nll': float(totals[0]) / len(demos),
+                        'value_mse': float(totals[1]) / len(demos)})
     policy.set_training_mode(False)
-    with th.no_grad():  # how often the deterministic policy does what the expert did
-        errors = []
+    history[-1].update(imitation_score(policy, demos))
+    return history
+
+
+def imitation_score(policy: ActorCriticPolicy | MaskableActorCriticPolicy,
+                    demos: Demonstrations) -> dict[str, float]:
+    """How closely the deterministic policy does what the expert did: the share of equal
+    actions (discrete) or the mean of the largest per-component error (continuous)."""
+    discrete = demos.masks is not None
+    maskable = discrete and isinstance(policy, MaskableActorCriticPolicy)
+    errors = []
+    with th.no_grad():
         for start in range(0, len(demos), 4096):
             sl = slice(start, start + 4096)
-            kwargs = {} if masks is None else {'action_masks': masks[sl]}
-            mode = policy.get_distribution({k: v[sl] for k, v in obs.items()}, **kwargs).mode()
-            errors.append((mode != actions[sl]) if discrete
-                          else (mode - actions[sl]).abs().amax(-1))
-        errors = th.cat(errors).float()
+            obs = {k: th.as_tensor(v[sl], device=policy.device) for k, v in demos.obs.items()}
+            kwargs = {'action_masks': demos.masks[sl]} if maskable else {}
+            mode = policy.get_distribution(obs, **kwargs).mode().cpu().numpy()
+            errors.append(mode != demos.actions[sl] if discrete
+                          else np.abs(mode - demos.actions[sl]).max(-1))
+    errors = np.concatenate(errors).astype(np.float64)
     if discrete:
-        history[-1]['agreement'] = float(1.0 - errors.mean())
-    else:
-        history[-1]['mean_max_abs_error'] = float(errors.mean())
-    return history
+        return {'agreement': float(1.0 - errors.mean())}
+    return {'mean_max_abs_error': float(errors.mean())}
