@@ -56,8 +56,10 @@ def main(argv: list[str] | None = None) -> int:
         if args.model is not None:
             agent, env_cfg = model_agent(str(args.model), overrides)
             reg = env_cfg.regularization
+            meta = read_meta(args.model)
             method = {'model': str(args.model), 'algorithm': agent.name,
-                      'hydro_regularization': reg.enabled, 'seed': read_meta(args.model)['seed'],
+                      'hydro_regularization': reg.enabled, 'seed': meta['seed'],
+                      'warm_start': (meta.get('warm_start') or {}).get('expert'),
                       'terms': {'trans': reg.use_trans, 'deform': reg.use_deform,
                                 'rotate': reg.use_rotate, 'posture': reg.use_posture}}
         else:

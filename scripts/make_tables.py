@@ -2,7 +2,8 @@
 """Tables I and II and Fig. 6 of the paper, from results files of scripts/evaluate.py.
 
 - Table I: each algorithm with and without Hydrodynamics Regularization on Environments 2
-  and 3 (the test set): SR, AR, TS, and the change HR brings; baselines as extra rows.
+  and 3 (the test set): SR, AR, TS, SR over both, and the change HR brings; baselines as
+  extra rows; a model warm-started by imitation is its own method, named with its expert.
 - Table II: MaskablePPO's ablation of v_Trans, v_Deform, v_Rotate and posture: SR per density.
 - Fig. 6: SR against crowd density, with and without HR (PNG).
 
@@ -70,7 +71,8 @@ def method_key(run: dict) -> tuple:
     if 'baseline' in m:
         return ('baseline', m['baseline'], None, None)
     terms = tuple(sorted(t for t, on in m.get('terms', {}).items() if not on))
-    return ('model', m['algorithm'], bool(m['hydro_regularization']), terms)
+    name = m['algorithm'] + (f' + BC({m["warm_start"]})' if m.get('warm_start') else '')
+    return ('model', name, bool(m['hydro_regularization']), terms)
 
 
 def table_one(runs: list[dict]) -> str:
@@ -81,7 +83,7 @@ def table_one(runs: list[dict]) -> str:
         if key[0] == 'baseline' or not key[3]:  # full HR or plain; ablations go to Table II
             groups[key].append(r)
     lines = ['| method | HR | Env 2 SR | Env 2 AR | Env 2 TS | Env 3 SR | Env 3 AR | Env 3 TS |'
-             ' seeds |', '|---|---|---|---|---|---|---|---|---|']
+             ' SR (both) | seeds |', '|---|---|---|---|---|---|---|---|---|---|']
     algos = sorted({k[1] for k in groups if k[0] == 'model'})
     for algo in algos:
         for hr in (False, True):
@@ -94,6 +96,7 @@ def table_one(runs: list[dict]) -> str:
                 row += [cell([a.get('SR') for a in agg], '{:.2f}'),
                         cell([a.get('AR') for a in agg], '{:.1f}'),
                         cell([a.get('TS') for a in agg], '{:.1f}')]
+            row.append(cell([r['aggregate']['all']['SR'] for r in rs], '{:.3f}'))
             lines.append('| ' + ' | '.join([*row, str(len(rs))]) + ' |')
         plain = groups.get(('model', algo, False, ()))
         hr_runs = groups.get(('model', algo, True, ()))
@@ -104,6 +107,8 @@ def table_one(runs: list[dict]) -> str:
                     a = mean_ci([r['aggregate'][f'env={env}'][metric] for r in hr_runs])[0]
                     b = mean_ci([r['aggregate'][f'env={env}'][metric] for r in plain])[0]
                     row.append(fmt.format(a - b))
+            row.append('{:+.3f}'.format(mean_ci([r['aggregate']['all']['SR'] for r in hr_runs])[0]
+                                        - mean_ci([r['aggregate']['all']['SR'] for r in plain])[0]))
             lines.append('| ' + ' | '.join([*row, '']) + ' |')
     for key, rs in sorted((k, v) for k, v in groups.items() if k[0] == 'baseline'):
         row = [f'{key[1]} (baseline)', '-']
@@ -111,6 +116,7 @@ def table_one(runs: list[dict]) -> str:
             agg = [r['aggregate'].get(f'env={env}', {}) for r in rs]
             row += [cell([a.get(m) for a in agg], f) for m, f in
                     (('SR', '{:.2f}'), ('AR', '{:.1f}'), ('TS', '{:.1f}'))]
+        row.append(cell([r['aggregate']['all']['SR'] for r in rs], '{:.3f}'))
         lines.append('| ' + ' | '.join([*row, str(len(rs))]) + ' |')
     return '\n'.join(lines)
 

@@ -26,6 +26,10 @@ def test_tables_from_results_files(tmp_path):
             write(tmp_path / f'mppo_{hr}_{seed}.json', 'test',
                   {'algorithm': 'maskable_ppo', 'hydro_regularization': hr, 'seed': seed,
                    'terms': terms}, {'all': agg(sr), 'env=2': agg(sr), 'env=3': agg(sr / 2)})
+    write(tmp_path / 'mppo_bc.json', 'test',
+          {'algorithm': 'maskable_ppo', 'hydro_regularization': True, 'seed': 0, 'terms': terms,
+           'warm_start': 'straight_to_goal'},
+          {'all': agg(0.33), 'env=2': agg(0.3), 'env=3': agg(0.36)})
     write(tmp_path / 'sf.json', 'test', {'baseline': 'social_force'},
           {'all': agg(0.1), 'env=2': agg(0.1), 'env=3': agg(0.2)})
     no_deform = {**terms, 'deform': False}
@@ -44,7 +48,11 @@ def test_tables_from_results_files(tmp_path):
     assert '| maskable_ppo | no | 0.45 ± 0.64 |' in text
     assert '| maskable_ppo | yes | 0.60 ± 1.27 |' in text
     assert '| maskable_ppo | change | +0.15 | +0.0 | +0.0 | +0.07 |' in text
-    assert '| social_force (baseline) | - | 0.10 |' in text
+    assert ('| social_force (baseline) | - | 0.10 | 10.0 | 50.0 | 0.20 | 10.0 | 50.0 | 0.100 | 1 |'
+            in text)  # the last SR is over both environments
+    # a warm-started model is its own method, not a third seed of maskable_ppo
+    assert '| maskable_ppo + BC(straight_to_goal) | yes | 0.30 |' in text
+    assert '| 0.36 | 10.0 | 50.0 | 0.330 | 1 |' in text
     assert '| ✓ | ✓ | ✓ | ✓ | 0.90 | 0.60 |' in text
     assert '| ✓ | ✗ | ✓ | ✓ | 0.80 | 0.40 |' in text
     assert (out / 'fig6_density.png').stat().st_size > 1000
