@@ -60,6 +60,7 @@ def main(argv: list[str] | None = None) -> int:
             method = {'model': str(args.model), 'algorithm': agent.name,
                       'hydro_regularization': reg.enabled, 'seed': meta['seed'],
                       'warm_start': (meta.get('warm_start') or {}).get('expert'),
+                      'rl_timesteps': meta['num_timesteps'],
                       'terms': {'trans': reg.use_trans, 'deform': reg.use_deform,
                                 'rotate': reg.use_rotate, 'posture': reg.use_posture}}
         else:

@@ -3,7 +3,8 @@
 
 - Table I: each algorithm with and without Hydrodynamics Regularization on Environments 2
   and 3 (the test set): SR, AR, TS, SR over both, and the change HR brings; baselines as
-  extra rows; a model warm-started by imitation is its own method, named with its expert.
+  extra rows; a model warm-started by imitation is its own method, named with its expert,
+  and its policy before RL (``imitation.zip``) a row of its own.
 - Table II: MaskablePPO's ablation of v_Trans, v_Deform, v_Rotate and posture: SR per density.
 - Fig. 6: SR against crowd density, with and without HR (PNG).
 
@@ -70,6 +71,8 @@ def method_key(run: dict) -> tuple:
     m = run['method']
     if 'baseline' in m:
         return ('baseline', m['baseline'], None, None)
+    if m.get('warm_start') and m.get('rl_timesteps') == 0:  # behaviour cloning, no RL
+        return ('imitation', f'{m["algorithm"]} BC({m["warm_start"]})', None, None)
     terms = tuple(sorted(t for t, on in m.get('terms', {}).items() if not on))
     name = m['algorithm'] + (f' + BC({m["warm_start"]})' if m.get('warm_start') else '')
     return ('model', name, bool(m['hydro_regularization']), terms)
@@ -80,7 +83,7 @@ def table_one(runs: list[dict]) -> str:
     groups: dict[tuple, list[dict]] = defaultdict(list)
     for r in test:
         key = method_key(r)
-        if key[0] == 'baseline' or not key[3]:  # full HR or plain; ablations go to Table II
+        if key[0] != 'model' or not key[3]:  # full HR or plain; ablations go to Table II
             groups[key].append(r)
     lines = ['| method | HR | Env 2 SR | Env 2 AR | Env 2 TS | Env 3 SR | Env 3 AR | Env 3 TS |'
              ' SR (both) | seeds |', '|---|---|---|---|---|---|---|---|---|---|']
@@ -110,8 +113,11 @@ def table_one(runs: list[dict]) -> str:
             row.append('{:+.3f}'.format(mean_ci([r['aggregate']['all']['SR'] for r in hr_runs])[0]
                                         - mean_ci([r['aggregate']['all']['SR'] for r in plain])[0]))
             lines.append('| ' + ' | '.join([*row, '']) + ' |')
-    for key, rs in sorted((k, v) for k, v in groups.items() if k[0] == 'baseline'):
-        row = [f'{key[1]} (baseline)', '-']
+    others = sorted(((k, v) for k, v in groups.items() if k[0] != 'model'),
+                    key=lambda kv: (kv[0][0] == 'baseline', kv[0][1]))
+    for key, rs in others:
+        kind = 'baseline' if key[0] == 'baseline' else 'imitation only, no RL'
+        row = [f'{key[1]} ({kind})', '-']
         for env in ('2', '3'):
             agg = [r['aggregate'].get(f'env={env}', {}) for r in rs]
             row += [cell([a.get(m) for a in agg], f) for m, f in
@@ -150,7 +156,7 @@ def table_two(runs: list[dict]) -> str:
 
 def figure_six(runs: list[dict], png: Path) -> bool:
     sweep = [r for r in runs if r['config']['set'] in ('density_train', 'density_test')
-             and (method_key(r)[0] == 'baseline' or not method_key(r)[3])]
+             and (method_key(r)[0] != 'model' or not method_key(r)[3])]
     if not sweep:
         return False
     fig, axes = plt.subplots(1, 2, figsize=(11, 4), sharey=True)
@@ -163,7 +169,7 @@ def figure_six(runs: list[dict], png: Path) -> bool:
             dens = densities_of(rs)
             stats = [mean_ci([r['aggregate'][f'density={d}']['SR'] for r in rs
                               if f'density={d}' in r['aggregate']]) for d in dens]
-            label = key[1] if key[0] == 'baseline' else f'{key[1]}{" + HR" if key[2] else ""}'
+            label = key[1] if key[0] != 'model' else f'{key[1]}{" + HR" if key[2] else ""}'
             ax.errorbar([float(d) for d in dens], [m for m, _ in stats],
                         yerr=[h for _, h in stats], marker='o', capsize=3, label=label)
         ax.set_title('training set (Env 1)' if s == 'density_train' else 'test set (Env 2, 3)')

@@ -28,8 +28,12 @@ def test_tables_from_results_files(tmp_path):
                    'terms': terms}, {'all': agg(sr), 'env=2': agg(sr), 'env=3': agg(sr / 2)})
     write(tmp_path / 'mppo_bc.json', 'test',
           {'algorithm': 'maskable_ppo', 'hydro_regularization': True, 'seed': 0, 'terms': terms,
-           'warm_start': 'straight_to_goal'},
+           'warm_start': 'straight_to_goal', 'rl_timesteps': 5000},
           {'all': agg(0.33), 'env=2': agg(0.3), 'env=3': agg(0.36)})
+    write(tmp_path / 'mppo_bc_only.json', 'test',
+          {'algorithm': 'maskable_ppo', 'hydro_regularization': True, 'seed': 0, 'terms': terms,
+           'warm_start': 'straight_to_goal', 'rl_timesteps': 0},
+          {'all': agg(0.21), 'env=2': agg(0.2), 'env=3': agg(0.22)})
     write(tmp_path / 'sf.json', 'test', {'baseline': 'social_force'},
           {'all': agg(0.1), 'env=2': agg(0.1), 'env=3': agg(0.2)})
     no_deform = {**terms, 'deform': False}
@@ -53,6 +57,9 @@ def test_tables_from_results_files(tmp_path):
     # a warm-started model is its own method, not a third seed of maskable_ppo
     assert '| maskable_ppo + BC(straight_to_goal) | yes | 0.30 |' in text
     assert '| 0.36 | 10.0 | 50.0 | 0.330 | 1 |' in text
+    # its policy before RL is a row of its own
+    assert ('| maskable_ppo BC(straight_to_goal) (imitation only, no RL) | - | 0.20 | 10.0 | 50.0 '
+            '| 0.22 | 10.0 | 50.0 | 0.210 | 1 |') in text
     assert '| ✓ | ✓ | ✓ | ✓ | 0.90 | 0.60 |' in text
     assert '| ✓ | ✗ | ✓ | ✓ | 0.80 | 0.40 |' in text
     assert (out / 'fig6_density.png').stat().st_size > 1000

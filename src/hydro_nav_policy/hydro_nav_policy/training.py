@@ -44,6 +44,7 @@ WARM_STARTABLE = tuple(name for name, cls in sorted(ALGORITHMS.items())
                        if issubclass(cls, OnPolicyAlgorithm) and name != 'recurrent_ppo')
 CHECKPOINT = 'checkpoint'
 FINAL = 'model'
+IMITATION = 'imitation'  # the warm-started policy before reinforcement learning
 
 
 @dataclass(frozen=True)
@@ -253,7 +254,7 @@ def train(spec: RunSpec, out: Path, resume: bool = False, progress_bar: bool = T
                         hydro_reg=spec.regularization, action_map=spec.env.actions,
                         **spec.algo.hyperparams)
             if spec.warm_start is not None:
-                warm_start(model, venv, spec.warm_start, spec.seed, out, progress_bar)
+                warm_start(model, venv, spec, out, progress_bar)
         remaining = spec.timesteps - model.num_timesteps
         if remaining > 0:
             model.learn(total_timesteps=remaining, reset_num_timesteps=False,
@@ -266,13 +267,14 @@ def train(spec: RunSpec, out: Path, resume: bool = False, progress_bar: bool = T
 
 
 
-def warm_start(model: Any, venv: VecEnv, warm: WarmStart, seed: int, out: Path,
-               progress: bool) -> None:
-    """Behaviour-clone ``warm.expert`` into a new model (``imitation``); the demonstrations'
-    statistics and the per-epoch losses go to ``out/warm_start.json``."""
-    start = time.monotonic()
+def warm_start(model: Any, venv: VecEnv, spec: RunSpec, out: Path, progress: bool) -> None:
+    """Behaviour-clone the run's ``warm_start.expert`` into a new model (``imitation``), saved
+    as ``out/imitation.zip`` (the policy before RL, to evaluate what RL adds); the
+    demonstrations' statistics and the per-epoch losses go to ``out/warm_start.json``."""
+    warm, start = spec.warm_start, time.monotonic()
     demos = collect_demonstrations(venv, warm, model.gamma, progress=progress)
-    history = behaviour_clone(model.policy, demos, warm, seed, progress=progress)
+    history = behaviour_clone(model.policy, demos, warm, spec.seed, progress=progress)
+    save_model(model, out / IMITATION, spec.algorithm, spec.meta())
     record = {'warm_start': warm.to_dict(), 'demonstration_steps': len(demos),
               'episodes': demos.episodes, 'expert_successes': demos.successes,
               'seconds': round(time.monotonic() - start, 1), 'epochs': history}

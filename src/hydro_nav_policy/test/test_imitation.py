@@ -19,6 +19,7 @@ from hydro_nav_policy.imitation import (
     expert_action,
     imitation_score,
 )
+from hydro_nav_policy.model_io import load_model
 from hydro_nav_policy.training import make_env, run_spec, train
 
 
@@ -106,5 +107,11 @@ def test_training_with_a_warm_start_records_it(tmp_path, encoders, algorithm):  
     assert 0 < record['demonstration_steps'] <= 300 and len(record['epochs']) == 2
     key = 'agreement' if algorithm == 'maskable_ppo' else 'mean_max_abs_error'
     assert key in record['epochs'][-1]
+    before_rl = json.loads((tmp_path / 'run' / 'imitation.json').read_text())
+    assert before_rl['num_timesteps'] == 0 and before_rl['warm_start'] == warm.to_dict()
+    cloned, _ = load_model(tmp_path / 'run' / 'imitation.zip', algorithm=algorithm)
+    trained, _ = load_model(path, algorithm=algorithm)
+    assert any(not th.equal(a, b) for a, b in zip(cloned.policy.parameters(),
+                                                   trained.policy.parameters(), strict=True))
     plain = run_spec(CONFIG, algorithm, seed=1, timesteps=32)
     assert plain.warm_start is None and plain.meta()['warm_start'] is None
