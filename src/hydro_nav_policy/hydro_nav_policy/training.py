@@ -19,6 +19,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+import torch
 import yaml
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.env_util import make_vec_env
@@ -164,10 +165,20 @@ def run_spec(config: TrainConfig, algorithm: str, seed: int, timesteps: int, hr:
                    vec_env or config.vec_env, config.checkpoint_every, warm_start)
 
 
+def worker_env(config: EnvConfig) -> HydroCrowdNavEnv:
+    """An env for a SubprocVecEnv worker, with one torch thread: a forkserver worker starts
+    with torch's default of a thread per core, and workers that each spin that many threads
+    through the env's image encoders oversubscribe the cores (15 instead of ~100 steps/s per
+    run with two runs of two workers on 2 cores)."""
+    torch.set_num_threads(1)
+    return HydroCrowdNavEnv(config)
+
+
 def make_env(spec: RunSpec, seed: int, out: Path) -> VecEnv:
     """The vectorized training env of a run stored in ``out``."""
     env = resolve_encoders(spec.env, out)
-    return make_vec_env(functools.partial(HydroCrowdNavEnv, env), n_envs=spec.n_envs,
+    factory = HydroCrowdNavEnv if spec.vec_env == 'dummy' else worker_env
+    return make_vec_env(functools.partial(factory, env), n_envs=spec.n_envs,
                         seed=seed, vec_env_cls=VEC_ENVS[spec.vec_env])
 
 
