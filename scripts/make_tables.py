@@ -7,6 +7,9 @@
   and its policy before RL (``imitation.zip``) a row of its own.
 - Table II: MaskablePPO's ablation of v_Trans, v_Deform, v_Rotate and posture: SR per density.
 - Fig. 6: SR against crowd density, with and without HR (PNG).
+- Training: SB3's rollout success rate and mean episode return against env steps for each
+  training run folder with TensorBoard logs (default ``results/train/*``), as a PNG and a
+  table of each run's steps, last values and wall-clock time.
 
 Where several training seeds of a method exist, cells show mean +- the 95% confidence
 half-width (Student t over seeds). Reads every *.json given (or under results/eval/), writes
@@ -187,6 +190,49 @@ def figure_six(runs: list[dict], png: Path) -> bool:
     return True
 
 
+CURVES = ('rollout/success_rate', 'rollout/ep_rew_mean')
+
+
+def read_curves(run: Path) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """``tag -> (steps, values, wall times)`` of a training run's TensorBoard scalars, over
+    all its event files (a resumed run writes more), sorted by step."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+    rows: dict[str, list[tuple[int, float, float]]] = defaultdict(list)
+    for events in sorted(run.glob('tensorboard/**/events.out.tfevents.*')):
+        acc = EventAccumulator(str(events), size_guidance={'scalars': 0})
+        acc.Reload()
+        for tag in set(CURVES) & set(acc.Tags()['scalars']):
+            rows[tag] += [(e.step, e.value, e.wall_time) for e in acc.Scalars(tag)]
+    return {tag: tuple(np.array(col) for col in zip(*sorted(r), strict=True))
+            for tag, r in rows.items()}
+
+
+def training_table(curves: dict[str, dict]) -> str:
+    lines = ['| run | env steps | last rollout SR | last mean return | wall-clock min |',
+             '|---|---|---|---|---|']
+    for name, c in curves.items():
+        steps, sr, wall = c.get(CURVES[0], (np.zeros(1), np.full(1, np.nan), np.zeros(1)))
+        ret = c.get(CURVES[1], (None, np.full(1, np.nan)))[1]
+        lines.append(f'| {name} | {int(steps[-1])} | {sr[-1]:.2f} | {ret[-1]:.1f} | '
+                     f'{(wall[-1] - wall[0]) / 60:.0f} |')
+    return '\n'.join(lines)
+
+
+def training_figure(curves: dict[str, dict], png: Path) -> None:
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    for ax, tag in zip(axes, CURVES, strict=True):
+        for name, c in curves.items():
+            if tag in c:
+                ax.plot(c[tag][0], c[tag][1], label=name)
+        ax.set_title(tag)
+        ax.set_xlabel('env steps')
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(png, dpi=110)
+    plt.close(fig)
+
+
 def sources(runs: list[dict]) -> str:
     return '\n'.join(f'- `{r["path"]}`: `{r["command"]}` (git {r["git_revision"][:12]})'
                      for r in runs)
@@ -197,6 +243,9 @@ def main() -> int:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('results', nargs='*', type=Path,
                         help='evaluate.py JSON files (default: results/eval/**/*.json)')
+    parser.add_argument('--train', nargs='*', type=Path, default=None,
+                        help='training run folders for the training curves '
+                             '(default: results/train/*)')
     parser.add_argument('--out', type=Path, default=REPO / 'results' / 'tables')
     args = parser.parse_args()
     paths = args.results or sorted((REPO / 'results' / 'eval').rglob('*.json'))
@@ -206,14 +255,23 @@ def main() -> int:
         return 1
     args.out.mkdir(parents=True, exist_ok=True)
     t1, t2 = table_one(runs), table_two(runs)
+    train_dirs = (args.train if args.train is not None
+                  else sorted(p for p in (REPO / 'results' / 'train').glob('*') if p.is_dir()))
+    curves = {d.name: c for d in train_dirs if (c := read_curves(d))}
     text = (f'# Table I: test set (Environments 2 and 3)\n\n{t1}\n\n'
             f'# Table II: MaskablePPO ablation, success rate per density\n\n{t2}\n\n'
-            f'# Sources\n\n{sources(runs)}\n')
+            + (f'# Training runs (TensorBoard logs)\n\n{training_table(curves)}\n\n'
+               if curves else '')
+            + f'# Sources\n\n{sources(runs)}\n')
     (args.out / 'tables.md').write_text(text)
-    fig = figure_six(runs, args.out / 'fig6_density.png')
+    written = [args.out / 'tables.md']
+    if figure_six(runs, args.out / 'fig6_density.png'):
+        written.append(args.out / 'fig6_density.png')
+    if curves:
+        training_figure(curves, args.out / 'fig_training.png')
+        written.append(args.out / 'fig_training.png')
     print(text)
-    print(f'[make_tables] wrote {args.out / "tables.md"}'
-          + (f' and {args.out / "fig6_density.png"}' if fig else ''))
+    print(f'[make_tables] wrote {", ".join(map(str, written))}')
     return 0
 
 

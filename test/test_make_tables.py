@@ -44,7 +44,8 @@ def test_tables_from_results_files(tmp_path):
                              'density=2': agg(srs[1])})
     out = tmp_path / 'tables'
     proc = subprocess.run([sys.executable, str(REPO / 'scripts' / 'make_tables.py'),
-                           *map(str, sorted(tmp_path.glob('*.json'))), '--out', str(out)],
+                           *map(str, sorted(tmp_path.glob('*.json'))), '--train', '--out',
+                           str(out)],
                           capture_output=True, text=True, check=False)
     assert proc.returncode == 0, proc.stderr
     text = (out / 'tables.md').read_text()
@@ -63,3 +64,34 @@ def test_tables_from_results_files(tmp_path):
     assert '| ✓ | ✓ | ✓ | ✓ | 0.90 | 0.60 |' in text
     assert '| ✓ | ✗ | ✓ | ✓ | 0.80 | 0.40 |' in text
     assert (out / 'fig6_density.png').stat().st_size > 1000
+
+
+def test_training_curves_from_tensorboard_logs(tmp_path):
+    from torch.utils.tensorboard import SummaryWriter
+
+    run = tmp_path / 'train' / 'mppo_x'
+    # a resumed run writes a second event file; both are read, in step order
+    for sub, points in (('maskable_ppo_1', [(2048, 0.1, 5.0), (4096, 0.3, 12.5)]),
+                        ('maskable_ppo_2', [(6144, 0.45, 20.0)])):
+        writer = SummaryWriter(str(run / 'tensorboard' / sub))
+        for step, sr, ret in points:
+            writer.add_scalar('rollout/success_rate', sr, step)
+            writer.add_scalar('rollout/ep_rew_mean', ret, step)
+        writer.close()
+    write(tmp_path / 'sf.json', 'test', {'baseline': 'social_force'},
+          {'all': agg(0.1), 'env=2': agg(0.1), 'env=3': agg(0.2)})
+    out = tmp_path / 'tables'
+    proc = subprocess.run([sys.executable, str(REPO / 'scripts' / 'make_tables.py'),
+                           str(tmp_path / 'sf.json'), '--train', str(run), '--out', str(out)],
+                          capture_output=True, text=True, check=False)
+    assert proc.returncode == 0, proc.stderr
+    text = (out / 'tables.md').read_text()
+    assert '| mppo_x | 6144 | 0.45 | 20.0 | 0 |' in text
+    assert (out / 'fig_training.png').stat().st_size > 1000
+    # no training logs: no training section and no figure
+    proc = subprocess.run([sys.executable, str(REPO / 'scripts' / 'make_tables.py'),
+                           str(tmp_path / 'sf.json'), '--train', '--out', str(tmp_path / 't2')],
+                          capture_output=True, text=True, check=False)
+    assert proc.returncode == 0, proc.stderr
+    assert 'Training runs' not in (tmp_path / 't2' / 'tables.md').read_text()
+    assert not (tmp_path / 't2' / 'fig_training.png').exists()
