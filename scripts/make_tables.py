@@ -7,6 +7,8 @@
   and its policy before RL (``imitation.zip``) a row of its own.
 - Table II: MaskablePPO's ablation of v_Trans, v_Deform, v_Rotate and posture: SR per density.
 - Fig. 6: SR against crowd density, with and without HR (PNG).
+- Paired: each test-set model against each baseline on the scenarios both ran: successes of
+  one only, of the other only, and the exact two-sided McNemar p of that split.
 - Training: SB3's rollout success rate and mean episode return against env steps for each
   training run folder with TensorBoard logs (default ``results/train/*``), as a PNG and a
   table of each run's steps, last values and wall-clock time.
@@ -128,6 +130,42 @@ def table_one(runs: list[dict]) -> str:
         row.append(cell([r['aggregate']['all']['SR'] for r in rs], '{:.3f}'))
         lines.append('| ' + ' | '.join([*row, str(len(rs))]) + ' |')
     return '\n'.join(lines)
+
+
+def mcnemar_p(only_a: int, only_b: int) -> float:
+    """Exact two-sided McNemar p: the binomial(only_a + only_b, 1/2) tail of the smaller."""
+    n = only_a + only_b
+    tail = sum(math.comb(n, i) for i in range(min(only_a, only_b) + 1)) / 2 ** n
+    return min(1.0, 2.0 * tail)
+
+
+def successes(run: dict) -> dict[tuple, bool]:
+    return {(e['env'], e['path_type'], e['density'], e['seed']): bool(e['success'])
+            for e in run['episodes']}
+
+
+def paired_table(runs: list[dict]) -> str:
+    test = [r for r in runs if r['config']['set'] == 'test' and r['episodes']]
+    baselines = [r for r in test if method_key(r)[0] == 'baseline']
+    lines = ['| method | seed | against | scenarios | SR | SR against | only method | '
+             'only against | McNemar p |', '|---|---|---|---|---|---|---|---|---|']
+    for r in sorted((r for r in test if method_key(r)[0] != 'baseline'), key=lambda r: r['path']):
+        key = method_key(r)
+        name = key[1] + (' + HR' if key[2] else '') + (f' (no {", ".join(key[3])})'
+                                                       if key[3] else '')
+        mine = successes(r)
+        for b in baselines:
+            theirs = successes(b)
+            common = sorted(mine.keys() & theirs.keys())
+            if not common:
+                continue
+            only_a = sum(mine[k] and not theirs[k] for k in common)
+            only_b = sum(theirs[k] and not mine[k] for k in common)
+            lines.append(f'| {name} | {r["method"].get("seed", "-")} | {method_key(b)[1]} | '
+                         f'{len(common)} | {np.mean([mine[k] for k in common]):.3f} | '
+                         f'{np.mean([theirs[k] for k in common]):.3f} | {only_a} | {only_b} | '
+                         f'{mcnemar_p(only_a, only_b):.3f} |')
+    return '\n'.join(lines) if len(lines) > 2 else ''
 
 
 def densities_of(runs: list[dict]) -> list[str]:
@@ -260,6 +298,8 @@ def main() -> int:
     curves = {d.name: c for d in train_dirs if (c := read_curves(d))}
     text = (f'# Table I: test set (Environments 2 and 3)\n\n{t1}\n\n'
             f'# Table II: MaskablePPO ablation, success rate per density\n\n{t2}\n\n'
+            + (f'# Paired against the baselines (test set, same scenarios)\n\n{pairs}\n\n'
+               if (pairs := paired_table(runs)) else '')
             + (f'# Training runs (TensorBoard logs)\n\n{training_table(curves)}\n\n'
                if curves else '')
             + f'# Sources\n\n{sources(runs)}\n')

@@ -95,3 +95,27 @@ def test_training_curves_from_tensorboard_logs(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert 'Training runs' not in (tmp_path / 't2' / 'tables.md').read_text()
     assert not (tmp_path / 't2' / 'fig_training.png').exists()
+
+
+def test_paired_comparison_against_the_baselines(tmp_path):
+    def episodes(wins):
+        return [{'env': 2, 'path_type': 'SI', 'density': 1.5, 'seed': s, 'success': w}
+                for s, w in enumerate(wins)]
+
+    model = [True] * 5 + [False] * 5 + [True] * 2  # 12 scenarios, 7 successes
+    base = [True] * 3 + [False] * 9  # 3 successes, all shared with the model
+    for name, method, wins in (('m.json', {'algorithm': 'maskable_ppo', 'seed': 0,
+                                           'hydro_regularization': True, 'terms': {}}, model),
+                               ('b.json', {'baseline': 'straight_to_goal'}, base)):
+        (tmp_path / name).write_text(json.dumps({
+            'command': 'evaluate.py ...', 'git_revision': 'abc123', 'config': {'set': 'test'},
+            'method': method, 'aggregate': {'all': agg(0.5), 'env=2': agg(0.5)},
+            'episodes': episodes(wins)}))
+    out = tmp_path / 'tables'
+    proc = subprocess.run([sys.executable, str(REPO / 'scripts' / 'make_tables.py'),
+                           str(tmp_path / 'm.json'), str(tmp_path / 'b.json'), '--train',
+                           '--out', str(out)], capture_output=True, text=True, check=False)
+    assert proc.returncode == 0, proc.stderr
+    # 4 successes of the model only, 0 of the baseline only: p = 2 * (1/2)^4 = 0.125
+    assert ('| maskable_ppo + HR | 0 | straight_to_goal | 12 | 0.583 | 0.250 | 4 | 0 | 0.125 |'
+            in (out / 'tables.md').read_text())
