@@ -7,8 +7,9 @@
   and its policy before RL (``imitation.zip``) a row of its own.
 - Table II: MaskablePPO's ablation of v_Trans, v_Deform, v_Rotate and posture: SR per density.
 - Fig. 6: SR against crowd density, with and without HR (PNG).
-- Paired: each test-set model against each baseline on the scenarios both ran: successes of
-  one only, of the other only, and the exact two-sided McNemar p of that split.
+- Paired: each test-set model against each baseline evaluated at the same git revision, on
+  the scenarios both ran: successes of one only, of the other only, and the exact two-sided
+  McNemar p of that split.
 - Training: SB3's rollout success rate and mean episode return against env steps for each
   training run folder with TensorBoard logs (default ``results/train/*``), as a PNG and a
   table of each run's steps, last values and wall-clock time.
@@ -155,6 +156,8 @@ def paired_table(runs: list[dict]) -> str:
                                                        if key[3] else '')
         mine = successes(r)
         for b in baselines:
+            if b['git_revision'] != r['git_revision']:  # other code may meet other crowds
+                continue
             theirs = successes(b)
             common = sorted(mine.keys() & theirs.keys())
             if not common:
@@ -298,7 +301,7 @@ def main() -> int:
     curves = {d.name: c for d in train_dirs if (c := read_curves(d))}
     text = (f'# Table I: test set (Environments 2 and 3)\n\n{t1}\n\n'
             f'# Table II: MaskablePPO ablation, success rate per density\n\n{t2}\n\n'
-            + (f'# Paired against the baselines (test set, same scenarios)\n\n{pairs}\n\n'
+            + (f'# Paired against the baselines (test set, same scenarios, same git revision)\n\n{pairs}\n\n'
                if (pairs := paired_table(runs)) else '')
             + (f'# Training runs (TensorBoard logs)\n\n{training_table(curves)}\n\n'
                if curves else '')
