@@ -119,3 +119,11 @@ def test_paired_comparison_against_the_baselines(tmp_path):
     # 4 successes of the model only, 0 of the baseline only: p = 2 * (1/2)^4 = 0.125
     assert ('| maskable_ppo + HR | 0 | straight_to_goal | 12 | 0.583 | 0.250 | 4 | 0 | 0.125 |'
             in (out / 'tables.md').read_text())
+    # a baseline evaluated at another revision is not paired (other code, other crowds)
+    data = json.loads((tmp_path / 'b.json').read_text())
+    (tmp_path / 'b.json').write_text(json.dumps(dict(data, git_revision='def456')))
+    proc = subprocess.run([sys.executable, str(REPO / 'scripts' / 'make_tables.py'),
+                           str(tmp_path / 'm.json'), str(tmp_path / 'b.json'), '--train',
+                           '--out', str(out)], capture_output=True, text=True, check=False)
+    assert proc.returncode == 0, proc.stderr
+    assert 'Paired against' not in (out / 'tables.md').read_text()
