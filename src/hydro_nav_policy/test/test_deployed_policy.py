@@ -123,7 +123,7 @@ def test_the_shipped_policy_decides_as_its_trained_encoders_and_predict_do():
                      SemanticSensors(scenario, SensorsConfig.load()))
     snap = sim.reset(3)
     actions = set()
-    for step in range(60):
+    for step in range(100):  # the shipped policy first changes its action at step 64
         obs = reference.observe(frames_of(snap))
         action, _ = policy.model.predict(obs, deterministic=True)
         out = policy.act(frames_of(snap))
