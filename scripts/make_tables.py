@@ -301,8 +301,8 @@ def main() -> int:
     curves = {d.name: c for d in train_dirs if (c := read_curves(d))}
     text = (f'# Table I: test set (Environments 2 and 3)\n\n{t1}\n\n'
             f'# Table II: MaskablePPO ablation, success rate per density\n\n{t2}\n\n'
-            + (f'# Paired against the baselines (test set, same scenarios, same git revision)\n\n{pairs}\n\n'
-               if (pairs := paired_table(runs)) else '')
+            + (f'# Paired against the baselines (test set, same scenarios, same git '
+               f'revision)\n\n{pairs}\n\n' if (pairs := paired_table(runs)) else '')
             + (f'# Training runs (TensorBoard logs)\n\n{training_table(curves)}\n\n'
                if curves else '')
             + f'# Sources\n\n{sources(runs)}\n')
