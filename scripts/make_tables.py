@@ -235,8 +235,9 @@ CURVES = ('rollout/success_rate', 'rollout/ep_rew_mean')
 
 
 def read_curves(run: Path) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]:
-    """``tag -> (steps, values, wall times)`` of a training run's TensorBoard scalars, over
-    all its event files (a resumed run writes more), sorted by step."""
+    """``tag -> (steps, values, wall times)`` of a training run's TensorBoard scalars of
+    ``CURVES``, over all its event files (a resumed run writes more), sorted by step; runs
+    without both are left out of the curves."""
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
     rows: dict[str, list[tuple[int, float, float]]] = defaultdict(list)
     for events in sorted(run.glob('tensorboard/**/events.out.tfevents.*')):
@@ -252,8 +253,7 @@ def training_table(curves: dict[str, dict]) -> str:
     lines = ['| run | env steps | last rollout SR | last mean return | wall-clock min |',
              '|---|---|---|---|---|']
     for name, c in curves.items():
-        steps, sr, wall = c.get(CURVES[0], (np.zeros(1), np.full(1, np.nan), np.zeros(1)))
-        ret = c.get(CURVES[1], (None, np.full(1, np.nan)))[1]
+        (steps, sr, wall), ret = c[CURVES[0]], c[CURVES[1]][1]
         lines.append(f'| {name} | {int(steps[-1])} | {sr[-1]:.2f} | {ret[-1]:.1f} | '
                      f'{(wall[-1] - wall[0]) / 60:.0f} |')
     return '\n'.join(lines)
@@ -263,8 +263,7 @@ def training_figure(curves: dict[str, dict], png: Path) -> None:
     fig, axes = plt.subplots(1, 2, figsize=(11, 4))
     for ax, tag in zip(axes, CURVES, strict=True):
         for name, c in curves.items():
-            if tag in c:
-                ax.plot(c[tag][0], c[tag][1], label=name)
+            ax.plot(c[tag][0], c[tag][1], label=name)
         ax.set_title(tag)
         ax.set_xlabel('env steps')
         ax.grid(alpha=0.3)
@@ -298,7 +297,7 @@ def main() -> int:
     t1, t2 = table_one(runs), table_two(runs)
     train_dirs = (args.train if args.train is not None
                   else sorted(p for p in (REPO / 'results' / 'train').glob('*') if p.is_dir()))
-    curves = {d.name: c for d in train_dirs if (c := read_curves(d))}
+    curves = {d.name: c for d in train_dirs if set(CURVES) <= set(c := read_curves(d))}
     text = (f'# Table I: test set (Environments 2 and 3)\n\n{t1}\n\n'
             f'# Table II: MaskablePPO ablation, success rate per density\n\n{t2}\n\n'
             + (f'# Paired against the baselines (test set, same scenarios, same git '
