@@ -6,25 +6,84 @@ actions (resets included, as in training): one env in this process (one core), t
 SubprocVecEnv with N processes (default 2, all cores together), in the same run. Prints
 steps/s and writes results/bench_env.json. Load on the machine (uptime) is recorded: other
 work on the cores lowers the figures.
+
+Where the time goes, in the same run:
+- ``breakdown``: one env of the training set in this process, stepped as MaskablePPO steps
+  it (``action_masks`` then ``step``), with the step's parts timed by wrapping them; each
+  part's own time (its children's taken out), per env step, so the parts sum to the total.
+- ``worker_busy_fraction``: the share of the vectorized run's wall time each worker spends
+  inside ``step``/``reset``; the rest is waiting for the slower worker (the VecEnv steps in
+  lockstep) and the pipes.
 """
 
 from __future__ import annotations
 
 import argparse
+import collections
 import functools
 import os
 import sys
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import replace
 from pathlib import Path
 
+import gymnasium as gym
 import numpy as np
 import torch
 from results_io import REPO, write_results
 from stable_baselines3.common.vec_env import SubprocVecEnv
 
+from hydro_crowd_sim.core import session, sim
+from hydro_nav_policy import deployed_policy
 from hydro_nav_policy.env import EnvConfig, HydroCrowdNavEnv
 from hydro_nav_policy.splits import PATHS
+
+# (owner, attribute, label) of the parts of an env step that ``breakdown`` times
+PARTS = (
+    (HydroCrowdNavEnv, 'step', 'env.step and reset (the rest)'),
+    (HydroCrowdNavEnv, 'reset', 'env.step and reset (the rest)'),
+    (HydroCrowdNavEnv, 'action_masks', 'action masks (swept agent vs statics)'),
+    (session.SimSession, 'step', 'session: reward and outcome'),
+    (session.SimSession, 'reset', 'session: reward and outcome'),
+    (sim.Simulator, 'step', 'simulator: agent, contacts, traffic, respawn'),
+    (sim.Simulator, 'reset', 'simulator reset: spawning the crowd'),
+    (sim, 'step_crowd', 'crowd kernel (social force, numba)'),
+    (session.SimSession, '_snapshot', 'sensors and contract frames'),
+    (deployed_policy.ContractObserver, 'policy_input', 'encoders FE_r (Eq. 1)'),
+    (deployed_policy.ContractObserver, 'hydro', 'hydrodynamic features (Eqs. 3-9)'),
+)
+
+
+@contextmanager
+def timed_parts(parts=PARTS) -> Iterator[collections.Counter]:
+    """Wrap ``parts`` for the block; yields the own time (s) of each label, children out."""
+    own: collections.Counter = collections.Counter()
+    stack: list[float] = []  # children's time of each open call
+
+    def wrap(fn, label):
+        @functools.wraps(fn)
+        def timed(*args, **kwargs):
+            stack.append(0.0)
+            start = time.perf_counter()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                spent = time.perf_counter() - start
+                own[label] += spent - stack.pop()
+                if stack:
+                    stack[-1] += spent
+        return timed
+
+    saved = [(owner, name, getattr(owner, name)) for owner, name, _ in parts]
+    for (owner, name, fn), (_, _, label) in zip(saved, parts):
+        setattr(owner, name, wrap(fn, label))
+    try:
+        yield own
+    finally:
+        for owner, name, fn in saved:
+            setattr(owner, name, fn)
 
 
 def single(cfg: EnvConfig, steps: int, seed: int) -> float:
@@ -41,19 +100,72 @@ def single(cfg: EnvConfig, steps: int, seed: int) -> float:
     return steps / (time.perf_counter() - start)
 
 
-def vectorized(cfg: EnvConfig, steps: int, n: int, seed: int) -> float:
-    """Env steps/s (all envs together) of SubprocVecEnv with n processes."""
-    venv = SubprocVecEnv([functools.partial(HydroCrowdNavEnv, cfg)] * n)
+def breakdown(cfg: EnvConfig, steps: int, seed: int) -> dict:
+    """Own time per env step (ms) of each part of ``PARTS``, masks then step as MaskablePPO."""
+    env = HydroCrowdNavEnv(cfg)
+    env.reset(seed=seed)
+    rng = np.random.default_rng(seed)
+
+    def run(n: int) -> None:
+        for _ in range(n):
+            env.action_masks()
+            _, _, term, trunc, _ = env.step(int(rng.integers(env.action_space.n)))
+            if term or trunc:
+                env.reset()
+
+    run(50)  # warm-up
+    with timed_parts() as own:
+        start = time.perf_counter()
+        run(steps)
+        total = time.perf_counter() - start
+    parts = {label: round(1e3 * t / steps, 4) for label, t in own.most_common()}
+    return {'steps': steps, 'total_ms_per_step': round(1e3 * total / steps, 4),
+            'parts_ms_per_step': parts}
+
+
+class BusyTime(gym.Wrapper):
+    """Counts the seconds its env spends inside step and reset (for the worker busy share)."""
+
+    def __init__(self, env: gym.Env) -> None:
+        super().__init__(env)
+        self.busy_s = 0.0
+
+    def step(self, action):
+        start = time.perf_counter()
+        try:
+            return self.env.step(action)
+        finally:
+            self.busy_s += time.perf_counter() - start
+
+    def reset(self, **kwargs):
+        start = time.perf_counter()
+        try:
+            return self.env.reset(**kwargs)
+        finally:
+            self.busy_s += time.perf_counter() - start
+
+
+def busy_env(cfg: EnvConfig) -> BusyTime:
+    """A worker's env (module level: SubprocVecEnv pickles the factory)."""
+    return BusyTime(HydroCrowdNavEnv(cfg))
+
+
+def vectorized(cfg: EnvConfig, steps: int, n: int, seed: int) -> tuple[float, list[float]]:
+    """Env steps/s (all envs together) of SubprocVecEnv with n processes, and each worker's
+    busy share of the wall time."""
+    venv = SubprocVecEnv([functools.partial(busy_env, cfg)] * n)
     venv.seed(seed)
     venv.reset()
     rng = np.random.default_rng(seed)
     venv.step(rng.integers(cfg.actions.n_discrete, size=n))  # warm (numba caches, torch)
+    busy0 = venv.get_attr('busy_s')
     start = time.perf_counter()
     for _ in range(steps // n):
         venv.step(rng.integers(cfg.actions.n_discrete, size=n))
-    rate = (steps // n) * n / (time.perf_counter() - start)
+    wall = time.perf_counter() - start
+    busy = [(b - b0) / wall for b, b0 in zip(venv.get_attr('busy_s'), busy0)]
     venv.close()
-    return rate
+    return (steps // n) * n / wall, busy
 
 
 def main() -> int:
@@ -75,14 +187,21 @@ def main() -> int:
         rows.append({'path_type': path, 'single_process_steps_per_s': round(rate, 1)})
         print(f'env1/{path}/rho{args.density:g}: {rate:8.1f} steps/s (one process)')
     mixed = replace(base, scenario_set='train')
-    vec = vectorized(mixed, args.steps, args.processes, args.seed)
+    parts = breakdown(mixed, args.steps, args.seed)
+    print(f'training set, one process, masks + step: {parts["total_ms_per_step"]:.3f} ms per '
+          f'env step, of which (own time):')
+    for label, ms in parts['parts_ms_per_step'].items():
+        print(f'  {ms:7.3f} ms  {label}')
+    vec, busy = vectorized(mixed, args.steps, args.processes, args.seed)
     print(f'training set, SubprocVecEnv x{args.processes}: {vec:8.1f} env steps/s '
-          f'(target 1000 on 2 cores)')
+          f'(target 1000 on 2 cores); workers busy '
+          f'{", ".join(f"{b:.0%}" for b in busy)} of the wall time')
     load = os.getloadavg()
     print(f'load average during the run: {load[0]:.2f}')
     write_results(args.out, {'density': args.density, 'steps': args.steps,
                              'processes': args.processes, 'env': base.to_dict()},
-                  single_process=rows, vectorized_steps_per_s=round(vec, 1),
+                  single_process=rows, breakdown=parts, vectorized_steps_per_s=round(vec, 1),
+                  worker_busy_fraction=[round(b, 3) for b in busy],
                   load_average_1min=round(load[0], 2))
     print(f'wrote {args.out}')
     return 0
