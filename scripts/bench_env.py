@@ -2,14 +2,16 @@
 """Throughput of HydroCrowdNav-v0 with sensors and frozen features: env steps per second.
 
 Runs the training set's five Environment-1 paths at one density (default 1.5) with random
-actions (resets included, as in training): one env in this process (one core), then
-SubprocVecEnv with N processes (default 2, all cores together), in the same run. Prints
-steps/s and writes results/bench_env.json. Load on the machine (uptime) is recorded: other
-work on the cores lowers the figures.
+actions (resets included, as in training): each path alone with one env in this process
+(one core), then the five mixed (a seeded random path each episode, as the training set
+mixes them; every path's simulator built and warm before timing, as after the first
+episodes of a training run) in SubprocVecEnv with N processes (default 2, all cores
+together), in the same run. Prints steps/s and writes results/bench_env.json. Load on the
+machine (uptime) is recorded: other work on the cores lowers the figures.
 
 Where the time goes, in the same run:
-- ``breakdown``: one env of the training set in this process, stepped as MaskablePPO steps
-  it (``action_masks`` then ``step``), with the step's parts timed by wrapping them; each
+- ``breakdown``: one env of the path mix in this process, stepped as MaskablePPO steps it
+  (``action_masks`` then ``step``), with the step's parts timed by wrapping them; each
   part's own time (its children's taken out), per env step, so the parts sum to the total.
 - ``worker_busy_fraction``: the share of the vectorized run's wall time each worker spends
   inside ``step``/``reset``; the rest is waiting for the slower worker (the VecEnv steps in
@@ -38,7 +40,7 @@ from stable_baselines3.common.vec_env import SubprocVecEnv
 from hydro_crowd_sim.core import session, sim
 from hydro_nav_policy import deployed_policy
 from hydro_nav_policy.env import EnvConfig, HydroCrowdNavEnv
-from hydro_nav_policy.splits import PATHS
+from hydro_nav_policy.splits import PATHS, REPEATS, ScenarioSpec
 
 # (owner, attribute, label) of the parts of an env step that ``breakdown`` times
 PARTS = (
@@ -100,34 +102,20 @@ def single(cfg: EnvConfig, steps: int, seed: int) -> float:
     return steps / (time.perf_counter() - start)
 
 
-def breakdown(cfg: EnvConfig, steps: int, seed: int) -> dict:
-    """Own time per env step (ms) of each part of ``PARTS``, masks then step as MaskablePPO."""
-    env = HydroCrowdNavEnv(cfg)
-    env.reset(seed=seed)
-    rng = np.random.default_rng(seed)
+class PathMix(gym.Wrapper):
+    """The five Environment-1 paths at one density, a seeded random one each episode (as the
+    training set mixes them), in steady state: every path's simulator session is built and
+    warm before timing, as after the first episodes of a training run. Counts the seconds
+    spent inside step and reset (``busy_s``, for the worker busy share)."""
 
-    def run(n: int) -> None:
-        for _ in range(n):
-            env.action_masks()
-            _, _, term, trunc, _ = env.step(int(rng.integers(env.action_space.n)))
-            if term or trunc:
-                env.reset()
-
-    run(50)  # warm-up
-    with timed_parts() as own:
-        start = time.perf_counter()
-        run(steps)
-        total = time.perf_counter() - start
-    parts = {label: round(1e3 * t / steps, 4) for label, t in own.most_common()}
-    return {'steps': steps, 'total_ms_per_step': round(1e3 * total / steps, 4),
-            'parts_ms_per_step': parts}
-
-
-class BusyTime(gym.Wrapper):
-    """Counts the seconds its env spends inside step and reset (for the worker busy share)."""
-
-    def __init__(self, env: gym.Env) -> None:
+    def __init__(self, env: HydroCrowdNavEnv, density: float) -> None:
         super().__init__(env)
+        self.specs = [ScenarioSpec('bench', 1, path, density, k) for path in PATHS
+                      for k in range(REPEATS)]
+        for path in range(len(PATHS)):  # build (and warm) every path's session
+            env.reset(options={'spec': self.specs[path * REPEATS]})
+            env.step(np.zeros(env.action_space.shape) if env.action_space.shape else 0)
+        self.rng = np.random.default_rng(0)
         self.busy_s = 0.0
 
     def step(self, action):
@@ -137,27 +125,49 @@ class BusyTime(gym.Wrapper):
         finally:
             self.busy_s += time.perf_counter() - start
 
-    def reset(self, **kwargs):
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
         start = time.perf_counter()
+        if seed is not None:
+            self.rng = np.random.default_rng(seed)
+        spec = self.specs[int(self.rng.integers(len(self.specs)))]
         try:
-            return self.env.reset(**kwargs)
+            return self.env.reset(seed=seed, options={'spec': spec})
         finally:
             self.busy_s += time.perf_counter() - start
 
 
-def busy_env(cfg: EnvConfig) -> BusyTime:
+def path_mix(cfg: EnvConfig, density: float) -> PathMix:
     """A worker's env (module level: SubprocVecEnv pickles the factory)."""
-    return BusyTime(HydroCrowdNavEnv(cfg))
+    return PathMix(HydroCrowdNavEnv(cfg), density)
 
 
-def vectorized(cfg: EnvConfig, steps: int, n: int, seed: int) -> tuple[float, list[float]]:
-    """Env steps/s (all envs together) of SubprocVecEnv with n processes, and each worker's
-    busy share of the wall time."""
-    venv = SubprocVecEnv([functools.partial(busy_env, cfg)] * n)
+def breakdown(cfg: EnvConfig, density: float, steps: int, seed: int) -> dict:
+    """Own time per env step (ms) of each part of ``PARTS`` on the path mix, masks then step
+    as MaskablePPO steps."""
+    env = path_mix(cfg, density)
+    env.reset(seed=seed)
+    rng = np.random.default_rng(seed)
+    with timed_parts() as own:
+        start = time.perf_counter()
+        for _ in range(steps):
+            env.unwrapped.action_masks()
+            _, _, term, trunc, _ = env.step(int(rng.integers(env.action_space.n)))
+            if term or trunc:
+                env.reset()
+        total = time.perf_counter() - start
+    parts = {label: round(1e3 * t / steps, 4) for label, t in own.most_common()}
+    return {'steps': steps, 'total_ms_per_step': round(1e3 * total / steps, 4),
+            'parts_ms_per_step': parts}
+
+
+def vectorized(cfg: EnvConfig, density: float, steps: int, n: int, seed: int
+               ) -> tuple[float, list[float]]:
+    """Env steps/s (all envs together) of SubprocVecEnv with n processes on the path mix,
+    and each worker's busy share of the wall time."""
+    venv = SubprocVecEnv([functools.partial(path_mix, cfg, density)] * n)
     venv.seed(seed)
     venv.reset()
     rng = np.random.default_rng(seed)
-    venv.step(rng.integers(cfg.actions.n_discrete, size=n))  # warm (numba caches, torch)
     busy0 = venv.get_attr('busy_s')
     start = time.perf_counter()
     for _ in range(steps // n):
@@ -186,14 +196,14 @@ def main() -> int:
         rate = single(cfg, args.steps, args.seed)
         rows.append({'path_type': path, 'single_process_steps_per_s': round(rate, 1)})
         print(f'env1/{path}/rho{args.density:g}: {rate:8.1f} steps/s (one process)')
-    mixed = replace(base, scenario_set='train')
-    parts = breakdown(mixed, args.steps, args.seed)
-    print(f'training set, one process, masks + step: {parts["total_ms_per_step"]:.3f} ms per '
-          f'env step, of which (own time):')
+    mix = f'five paths at rho {args.density:g}'
+    parts = breakdown(base, args.density, args.steps, args.seed)
+    print(f'{mix}, one process, masks + step: {parts["total_ms_per_step"]:.3f} ms per env '
+          f'step, of which (own time):')
     for label, ms in parts['parts_ms_per_step'].items():
         print(f'  {ms:7.3f} ms  {label}')
-    vec, busy = vectorized(mixed, args.steps, args.processes, args.seed)
-    print(f'training set, SubprocVecEnv x{args.processes}: {vec:8.1f} env steps/s '
+    vec, busy = vectorized(base, args.density, args.steps, args.processes, args.seed)
+    print(f'{mix}, SubprocVecEnv x{args.processes}: {vec:8.1f} env steps/s '
           f'(target 1000 on 2 cores); workers busy '
           f'{", ".join(f"{b:.0%}" for b in busy)} of the wall time')
     load = os.getloadavg()
