@@ -178,19 +178,23 @@ def densities_of(runs: list[dict]) -> list[str]:
 
 def table_two(runs: list[dict]) -> str:
     sweep = [r for r in runs if r['config']['set'] in ('density_train', 'density_test')
-             and method_key(r)[:3] == ('model', 'maskable_ppo', True)]
+             and method_key(r)[0] == 'model' and method_key(r)[2]
+             and r['method']['algorithm'] == 'maskable_ppo']
     if not sweep:
         return '(no MaskablePPO density-sweep results yet)'
     dens = densities_of(sweep)
-    header = ['v_Trans', 'v_Deform', 'v_Rotate', 'posture']
+    header = ['method', 'v_Trans', 'v_Deform', 'v_Rotate', 'posture']
     sets = ('density_train', 'density_test')
     cols = [f'{"train" if s == "density_train" else "test"} ρ={d}' for s in sets for d in dens]
     lines = ['| ' + ' | '.join(header + cols) + ' |', '|' + '---|' * (len(header) + len(cols))]
-    ablations = sorted({method_key(r)[3] for r in sweep}, key=lambda t: (len(t), t))
-    for off in ablations:
-        row = ['✗' if t in off else '✓' for t in TERMS]
+    # a warm-started model is its own method here too: its ablations are its own rows
+    rows = sorted({(method_key(r)[1], method_key(r)[3]) for r in sweep},
+                  key=lambda k: (k[0], len(k[1]), k[1]))
+    for name, off in rows:
+        row = [name, *('✗' if t in off else '✓' for t in TERMS)]
         for s in sets:
-            rs = [r for r in sweep if r['config']['set'] == s and method_key(r)[3] == off]
+            rs = [r for r in sweep if r['config']['set'] == s
+                  and method_key(r)[1::2] == (name, off)]
             for d in dens:
                 row.append(cell([r['aggregate'].get(f'density={d}', {}).get('SR') for r in rs],
                                 '{:.2f}') if rs else '-')

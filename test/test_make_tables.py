@@ -42,6 +42,10 @@ def test_tables_from_results_files(tmp_path):
               {'algorithm': 'maskable_ppo', 'hydro_regularization': True, 'seed': 0,
                'terms': t}, {'all': agg(0.7), 'density=0.5': agg(srs[0]),
                              'density=2': agg(srs[1])})
+    write(tmp_path / 'sweep_bc.json', 'density_train',
+          {'algorithm': 'maskable_ppo', 'hydro_regularization': True, 'seed': 0, 'terms': terms,
+           'warm_start': 'straight_to_goal', 'rl_timesteps': 5000},
+          {'all': agg(0.4), 'density=0.5': agg(0.5), 'density=2': agg(0.3)})
     out = tmp_path / 'tables'
     proc = subprocess.run([sys.executable, str(REPO / 'scripts' / 'make_tables.py'),
                            *map(str, sorted(tmp_path.glob('*.json'))), '--train', '--out',
@@ -61,8 +65,10 @@ def test_tables_from_results_files(tmp_path):
     # its policy before RL is a row of its own
     assert ('| maskable_ppo BC(straight_to_goal) (imitation only, no RL) | - | 0.20 | 10.0 | 50.0 '
             '| 0.22 | 10.0 | 50.0 | 0.210 | 1 |') in text
-    assert '| ✓ | ✓ | ✓ | ✓ | 0.90 | 0.60 |' in text
-    assert '| ✓ | ✗ | ✓ | ✓ | 0.80 | 0.40 |' in text
+    assert '| maskable_ppo | ✓ | ✓ | ✓ | ✓ | 0.90 | 0.60 |' in text
+    assert '| maskable_ppo | ✓ | ✗ | ✓ | ✓ | 0.80 | 0.40 |' in text
+    # a warm-started model's sweep is a row of its own, not a second seed of maskable_ppo
+    assert '| maskable_ppo + BC(straight_to_goal) | ✓ | ✓ | ✓ | ✓ | 0.50 | 0.30 |' in text
     assert (out / 'fig6_density.png').stat().st_size > 1000
 
 
