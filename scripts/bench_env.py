@@ -41,6 +41,7 @@ from hydro_crowd_sim.core import session, sim
 from hydro_nav_policy import deployed_policy
 from hydro_nav_policy.env import EnvConfig, HydroCrowdNavEnv
 from hydro_nav_policy.splits import PATHS, REPEATS, ScenarioSpec
+from hydro_nav_policy.training import worker_env
 
 # (owner, attribute, label) of the parts of an env step that ``breakdown`` times
 PARTS = (
@@ -137,8 +138,9 @@ class PathMix(gym.Wrapper):
 
 
 def path_mix(cfg: EnvConfig, density: float) -> PathMix:
-    """A worker's env (module level: SubprocVecEnv pickles the factory)."""
-    return PathMix(HydroCrowdNavEnv(cfg), density)
+    """A worker's env as training makes it (``worker_env``: one torch thread; module level:
+    SubprocVecEnv pickles the factory)."""
+    return PathMix(worker_env(cfg), density)
 
 
 def breakdown(cfg: EnvConfig, density: float, steps: int, seed: int) -> dict:
@@ -186,8 +188,7 @@ def main() -> int:
     parser.add_argument('--seed', type=int, default=0)
     parser.add_argument('--out', type=Path, default=REPO / 'results' / 'bench_env.json')
     args = parser.parse_args()
-    torch.set_num_threads(1)
-    os.environ.setdefault('OMP_NUM_THREADS', '1')
+    torch.set_num_threads(1)  # this process plays one worker
     base = replace(EnvConfig.load(), scenario_set=None, env=1, density=args.density)
     rows = []
     for path in PATHS:
