@@ -64,7 +64,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--threads', type=int, default=1, help='torch threads (default 1)')
     parser.add_argument('--resume', action='store_true', help='continue from OUT/checkpoint')
     parser.add_argument('--max-minutes', type=float, default=None,
-                        help='wall-clock budget: stop training then and save the model')
+                        help='wall-clock budget from the start of this command (a warm '
+                             'start included): stop training then and save the model')
     parser.add_argument('--no-progress', action='store_true', help='no progress bar')
     args = parser.parse_args(argv)
     torch.set_num_threads(args.threads)

@@ -237,8 +237,9 @@ def save_checkpoint(model: Any, out: Path, algorithm: str, meta: dict[str, Any])
 def train(spec: RunSpec, out: Path, resume: bool = False, progress_bar: bool = True,
           max_minutes: float | None = None) -> Path:
     """Train (or resume) the run into ``out``; returns the final model's path. With
-    ``max_minutes``, training stops at that wall-clock budget (the sidecar's num_timesteps
-    says how far it got)."""
+    ``max_minutes``, training stops at that wall-clock budget, counted from this call (a warm
+    start's demonstrations and cloning included; the sidecar's num_timesteps says how far it
+    got)."""
     deadline = None if max_minutes is None else time.monotonic() + 60.0 * max_minutes
     out = Path(out)
     ckpt = out / f'{CHECKPOINT}.zip'
