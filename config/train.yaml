@@ -6,6 +6,7 @@ regularization: config/regularization.yaml
 n_envs: 2                                # parallel environments               [1, 64]
 vec_env: subproc                         # subproc (one process each) or dummy
 checkpoint_every: 20000                  # env steps between checkpoints       [100, 1e9]
+keep_checkpoints: 0                      # newest checkpoints kept in a series [0, 10000]
 algorithms:
   maskable_ppo:
     action_space: discrete

@@ -5,8 +5,10 @@ Regularization and with any ablation of Table II.
 Hyperparameters come from config/train.yaml (RL-Zoo style, per algorithm); the env from
 config/env.yaml (the paper's training set by default); the regularizer from
 config/regularization.yaml. Progress bar, TensorBoard logs in OUT/tensorboard, atomic
-checkpoints every `checkpoint_every` steps, `--resume` continues an interrupted run; the final
-model is OUT/model.zip with its full config in OUT/model.json.
+checkpoints every `checkpoint_every` steps (OUT/checkpoint.zip; with `keep_checkpoints` or
+`--keep-checkpoints K` also a series of the newest K, OUT/checkpoints/step_<steps>.zip, to
+choose a model after the run), `--resume` continues an interrupted run; the final model is
+OUT/model.zip with its full config in OUT/model.json.
 
 Example: python scripts/train.py maskable_ppo --timesteps 200000 --out runs/mppo_hr_s0
 """
@@ -62,6 +64,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--vec-env', choices=['subproc', 'dummy'], default=None,
                         help='override vec_env (dummy: all envs in this process)')
     parser.add_argument('--threads', type=int, default=1, help='torch threads (default 1)')
+    parser.add_argument('--keep-checkpoints', type=int, default=None, metavar='K',
+                        help='also keep the newest K periodic checkpoints as '
+                             'OUT/checkpoints/step_<steps>.zip (override keep_checkpoints)')
     parser.add_argument('--resume', action='store_true', help='continue from OUT/checkpoint')
     parser.add_argument('--max-minutes', type=float, default=None,
                         help='wall-clock budget from the start of this command (a warm '
@@ -81,7 +86,8 @@ def main(argv: list[str] | None = None) -> int:
                         ablate=tuple(args.ablate),
                         env_overrides=key_values(args.env_set, '--env-set'),
                         hyper_overrides=key_values(args.hyper, '--hyper'), n_envs=args.n_envs,
-                        vec_env=args.vec_env, warm_start=warm)
+                        vec_env=args.vec_env, warm_start=warm,
+                        keep_checkpoints=args.keep_checkpoints)
     except (ValueError, TypeError) as err:
         print(f'train.py: {err}', file=sys.stderr)
         return 2

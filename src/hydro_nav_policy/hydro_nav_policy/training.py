@@ -32,7 +32,13 @@ from hydro_nav_policy.algorithms import ALGORITHMS
 from hydro_nav_policy.env import ACTION_SPACES, EnvConfig, HydroCrowdNavEnv
 from hydro_nav_policy.feature_extractor import default_encoder_path
 from hydro_nav_policy.imitation import WarmStart, behaviour_clone, collect_demonstrations
-from hydro_nav_policy.model_io import beside_model, load_model, read_meta, save_model
+from hydro_nav_policy.model_io import (
+    beside_model,
+    load_model,
+    read_meta,
+    save_model,
+    sidecar_path,
+)
 from hydro_nav_policy.regularization import HydroRegConfig, load_regularization_yaml
 
 REPO = Path(__file__).resolve().parents[3]
@@ -44,6 +50,7 @@ VEC_ENVS = {'subproc': SubprocVecEnv, 'dummy': DummyVecEnv}
 WARM_STARTABLE = tuple(name for name, cls in sorted(ALGORITHMS.items())
                        if issubclass(cls, OnPolicyAlgorithm) and name != 'recurrent_ppo')
 CHECKPOINT = 'checkpoint'
+SERIES = 'checkpoints'  # the kept series: SERIES/step_<env steps>.zip (+ .json)
 FINAL = 'model'
 IMITATION = 'imitation'  # the warm-started policy before reinforcement learning
 
@@ -66,6 +73,7 @@ class TrainConfig:
     n_envs: int = 2
     vec_env: str = 'subproc'
     checkpoint_every: int = 20000
+    keep_checkpoints: int = 0  # of the series (0: only the latest, overwritten)
     algorithms: dict[str, AlgoSpec] = field(default_factory=dict)
 
     @classmethod
@@ -102,12 +110,16 @@ class TrainConfig:
         every = data.get('checkpoint_every', 20000)
         if isinstance(every, bool) or not isinstance(every, int) or not 100 <= every <= 10**9:
             raise bad(f'checkpoint_every: {every!r} is outside the allowed range [100, 1e9]')
+        keep = data.get('keep_checkpoints', 0)
+        if isinstance(keep, bool) or not isinstance(keep, int) or not 0 <= keep <= 10000:
+            raise bad(f'keep_checkpoints: {keep!r} is outside the allowed range [0, 10000]')
         vec = data.get('vec_env', 'subproc')
         if vec not in VEC_ENVS:
             raise bad(f'vec_env: {vec!r} is not one of {sorted(VEC_ENVS)}')
         return cls(env=REPO / data.get('env', 'config/env.yaml'),
                    regularization=REPO / data.get('regularization', 'config/regularization.yaml'),
-                   n_envs=n_envs, vec_env=vec, checkpoint_every=every, algorithms=algos)
+                   n_envs=n_envs, vec_env=vec, checkpoint_every=every,
+                   keep_checkpoints=keep, algorithms=algos)
 
 
 @dataclass(frozen=True)
@@ -124,6 +136,7 @@ class RunSpec:
     vec_env: str
     checkpoint_every: int
     warm_start: WarmStart | None = None
+    keep_checkpoints: int = 0
 
     def meta(self) -> dict[str, Any]:
         return {
@@ -140,7 +153,8 @@ def run_spec(config: TrainConfig, algorithm: str, seed: int, timesteps: int, hr:
              ablate: tuple[str, ...] = (), env_overrides: dict[str, Any] | None = None,
              hyper_overrides: dict[str, Any] | None = None,
              n_envs: int | None = None, vec_env: str | None = None,
-             warm_start: WarmStart | None = None) -> RunSpec:
+             warm_start: WarmStart | None = None,
+             keep_checkpoints: int | None = None) -> RunSpec:
     """Resolve a run: the algorithm's entry, the env and regularization configs, overrides."""
     if algorithm not in config.algorithms:
         raise ValueError(f'unknown algorithm {algorithm!r}; configured: '
@@ -161,8 +175,11 @@ def run_spec(config: TrainConfig, algorithm: str, seed: int, timesteps: int, hr:
     env = replace(env, action_space=algo.action_space, regularization=reg, actions=amap)
     if vec_env is not None and vec_env not in VEC_ENVS:
         raise ValueError(f'vec_env: {vec_env!r} is not one of {sorted(VEC_ENVS)}')
+    keep = config.keep_checkpoints if keep_checkpoints is None else keep_checkpoints
+    if not 0 <= keep <= 10000:
+        raise ValueError(f'keep_checkpoints: {keep} is outside the allowed range [0, 10000]')
     return RunSpec(algorithm, seed, timesteps, env, reg, algo, n_envs or config.n_envs,
-                   vec_env or config.vec_env, config.checkpoint_every, warm_start)
+                   vec_env or config.vec_env, config.checkpoint_every, warm_start, keep)
 
 
 def worker_env(config: EnvConfig) -> HydroCrowdNavEnv:
@@ -208,21 +225,43 @@ def resolve_encoders(env: EnvConfig, model_dir: Path) -> EnvConfig:
 
 
 class AtomicCheckpoint(BaseCallback):
-    """Every ``every`` env steps: model (+ replay buffer) to ``out/checkpoint.*``, atomically;
-    ends training once the wall-clock ``deadline`` (time.monotonic()) has passed."""
+    """Every ``every`` env steps: model (+ replay buffer) to ``out/checkpoint.*``, atomically,
+    and, with ``keep`` > 0, a copy into the series ``out/checkpoints/`` (the newest ``keep``
+    stay: for choosing a model after the run); ends training once the wall-clock
+    ``deadline`` (time.monotonic()) has passed."""
 
     def __init__(self, out: Path, every: int, meta: dict[str, Any], algorithm: str,
-                 deadline: float | None = None) -> None:
+                 deadline: float | None = None, keep: int = 0) -> None:
         super().__init__()
         self.out, self.every, self.meta, self.algorithm = out, every, meta, algorithm
-        self.deadline = deadline
+        self.deadline, self.keep = deadline, keep
         self._last = 0
 
     def _on_step(self) -> bool:
         if self.num_timesteps - self._last >= self.every:
             self._last = self.num_timesteps
             save_checkpoint(self.model, self.out, self.algorithm, self.meta)
+            if self.keep:
+                keep_in_series(self.out, self.num_timesteps, self.keep)
         return self.deadline is None or time.monotonic() < self.deadline
+
+
+def keep_in_series(out: Path, steps: int, keep: int) -> Path:
+    """Copy the latest checkpoint into ``out/checkpoints/step_<steps>.zip`` (sidecar first,
+    each atomically: an entry's model always has its sidecar); remove all but the newest
+    ``keep`` entries. Returns the entry's path."""
+    folder = out / SERIES
+    folder.mkdir(exist_ok=True)
+    entry = folder / f'step_{steps:010d}.zip'
+    for source, target in ((sidecar_path(out / f'{CHECKPOINT}.zip'), sidecar_path(entry)),
+                           (out / f'{CHECKPOINT}.zip', entry)):
+        tmp = target.with_name(f'.{target.name}.tmp')
+        shutil.copyfile(source, tmp)
+        os.replace(tmp, target)
+    for old in sorted(folder.glob('step_*.zip'))[:-keep]:
+        old.unlink()
+        sidecar_path(old).unlink(missing_ok=True)
+    return entry
 
 
 def save_checkpoint(model: Any, out: Path, algorithm: str, meta: dict[str, Any]) -> None:
@@ -272,7 +311,8 @@ def train(spec: RunSpec, out: Path, resume: bool = False, progress_bar: bool = T
             model.learn(total_timesteps=remaining, reset_num_timesteps=False,
                         tb_log_name=spec.algorithm, progress_bar=progress_bar,
                         callback=AtomicCheckpoint(out, spec.checkpoint_every, meta,
-                                                  spec.algorithm, deadline))
+                                                  spec.algorithm, deadline,
+                                                  spec.keep_checkpoints))
         return save_model(model, out / FINAL, spec.algorithm, meta)
     finally:
         venv.close()

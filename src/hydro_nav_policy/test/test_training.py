@@ -72,6 +72,21 @@ def test_resume_continues_an_interrupted_run(tmp_path, encoders):
     assert meta['num_timesteps'] == model.num_timesteps >= 60
 
 
+def test_a_checkpoint_series_keeps_the_newest_and_each_loads(tmp_path, encoders):
+    spec = replace(tiny_spec('maskable_ppo', encoders, timesteps=80), checkpoint_every=16,
+                   keep_checkpoints=2)
+    train(spec, tmp_path, progress_bar=False)
+    kept = sorted((tmp_path / 'checkpoints').iterdir())
+    assert [p.name for p in kept] == ['step_0000000064.json', 'step_0000000064.zip',
+                                      'step_0000000080.json', 'step_0000000080.zip']
+    model, meta = load_model(kept[1], algorithm='maskable_ppo')
+    assert meta['num_timesteps'] == model.num_timesteps == 64
+    # without a series only the latest checkpoint stays
+    train(replace(spec, keep_checkpoints=0), tmp_path / 'no_series', progress_bar=False)
+    assert not (tmp_path / 'no_series' / 'checkpoints').exists()
+    assert (tmp_path / 'no_series' / 'checkpoint.zip').is_file()
+
+
 def test_bad_training_input_fails_before_training(tmp_path, encoders):
     with pytest.raises(ValueError, match="unknown algorithm 'ppo2'"):
         run_spec(CONFIG, 'ppo2', 0, 10)
@@ -84,6 +99,11 @@ def test_bad_training_input_fails_before_training(tmp_path, encoders):
                    'n_env: 2\n')
     with pytest.raises(ValueError, match=r"unknown key\(s\) \['n_env'\]"):
         TrainConfig.load(bad)
+    bad.write_text('keep_checkpoints: -1\n')
+    with pytest.raises(ValueError, match=r'keep_checkpoints: -1 is outside the allowed range'):
+        TrainConfig.load(bad)
+    with pytest.raises(ValueError, match=r'keep_checkpoints: 20000 is outside'):
+        run_spec(CONFIG, 'ppo', 0, 10, keep_checkpoints=20000)
     path = train(tiny_spec('dqn', encoders), tmp_path / 'dqn', progress_bar=False)
     with pytest.raises(ValueError, match='is a dqn model, not sac'):
         load_model(path, algorithm='sac')
