@@ -60,7 +60,7 @@ PARTS = (
 
 
 @contextmanager
-def timed_parts(parts=PARTS) -> Iterator[collections.Counter]:
+def timed_parts(parts: tuple = PARTS) -> Iterator[collections.Counter]:
     """Wrap ``parts`` for the block; yields the own time (s) of each label, children out."""
     own: collections.Counter = collections.Counter()
     stack: list[float] = []  # children's time of each open call

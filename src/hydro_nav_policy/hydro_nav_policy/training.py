@@ -55,6 +55,16 @@ FINAL = 'model'
 IMITATION = 'imitation'  # the warm-started policy before reinforcement learning
 
 
+KEEP_RANGE = (0, 10000)  # keep_checkpoints
+
+
+def int_setting(name: str, value: Any, lo: int, hi: int) -> int:
+    """``value`` if it is an integer in [lo, hi]; else a ValueError naming ``name``."""
+    if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
+        raise ValueError(f'{name}: {value!r} is outside the allowed range [{lo}, {hi:g}]')
+    return value
+
+
 @dataclass(frozen=True)
 class AlgoSpec:
     """One algorithm's entry of train.yaml."""
@@ -104,15 +114,14 @@ class TrainConfig:
                           f'one of {list(ACTION_SPACES)}')
             algos[name] = AlgoSpec(entry['action_space'], entry['policy'],
                                    dict(entry.get('hyperparams') or {}))
-        n_envs = data.get('n_envs', 2)
-        if isinstance(n_envs, bool) or not isinstance(n_envs, int) or not 1 <= n_envs <= 64:
-            raise bad(f'n_envs: {n_envs!r} is outside the allowed range [1, 64]')
-        every = data.get('checkpoint_every', 20000)
-        if isinstance(every, bool) or not isinstance(every, int) or not 100 <= every <= 10**9:
-            raise bad(f'checkpoint_every: {every!r} is outside the allowed range [100, 1e9]')
-        keep = data.get('keep_checkpoints', 0)
-        if isinstance(keep, bool) or not isinstance(keep, int) or not 0 <= keep <= 10000:
-            raise bad(f'keep_checkpoints: {keep!r} is outside the allowed range [0, 10000]')
+        try:
+            n_envs = int_setting('n_envs', data.get('n_envs', 2), 1, 64)
+            every = int_setting('checkpoint_every', data.get('checkpoint_every', 20000), 100,
+                                10**9)
+            keep = int_setting('keep_checkpoints', data.get('keep_checkpoints', 0),
+                               *KEEP_RANGE)
+        except ValueError as err:
+            raise bad(str(err)) from None
         vec = data.get('vec_env', 'subproc')
         if vec not in VEC_ENVS:
             raise bad(f'vec_env: {vec!r} is not one of {sorted(VEC_ENVS)}')
@@ -175,9 +184,8 @@ def run_spec(config: TrainConfig, algorithm: str, seed: int, timesteps: int, hr:
     env = replace(env, action_space=algo.action_space, regularization=reg, actions=amap)
     if vec_env is not None and vec_env not in VEC_ENVS:
         raise ValueError(f'vec_env: {vec_env!r} is not one of {sorted(VEC_ENVS)}')
-    keep = config.keep_checkpoints if keep_checkpoints is None else keep_checkpoints
-    if not 0 <= keep <= 10000:
-        raise ValueError(f'keep_checkpoints: {keep} is outside the allowed range [0, 10000]')
+    keep = (config.keep_checkpoints if keep_checkpoints is None else
+            int_setting('keep_checkpoints', keep_checkpoints, *KEEP_RANGE))
     return RunSpec(algorithm, seed, timesteps, env, reg, algo, n_envs or config.n_envs,
                    vec_env or config.vec_env, config.checkpoint_every, warm_start, keep)
 
