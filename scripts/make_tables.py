@@ -84,6 +84,14 @@ def method_key(run: dict) -> tuple:
     return ('model', name, bool(m['hydro_regularization']), terms)
 
 
+def method_label(key: tuple) -> str:
+    """A ``method_key`` as a legend or row label: the name, '+ HR' and the terms switched off."""
+    if key[0] != 'model':
+        return key[1]
+    return key[1] + (' + HR' if key[2] else '') + (f' (no {", ".join(key[3])})'
+                                                   if key[3] else '')
+
+
 def table_one(runs: list[dict]) -> str:
     test = [r for r in runs if r['config']['set'] == 'test']
     groups: dict[tuple, list[dict]] = defaultdict(list)
@@ -152,8 +160,7 @@ def paired_table(runs: list[dict]) -> str:
              'only against | McNemar p |', '|---|---|---|---|---|---|---|---|---|']
     for r in sorted((r for r in test if method_key(r)[0] != 'baseline'), key=lambda r: r['path']):
         key = method_key(r)
-        name = key[1] + (' + HR' if key[2] else '') + (f' (no {", ".join(key[3])})'
-                                                       if key[3] else '')
+        name = method_label(key)
         mine = successes(r)
         for b in baselines:
             if b['git_revision'] != r['git_revision']:  # other code may meet other crowds
@@ -217,7 +224,7 @@ def figure_six(runs: list[dict], png: Path) -> bool:
             dens = densities_of(rs)
             stats = [mean_ci([r['aggregate'][f'density={d}']['SR'] for r in rs
                               if f'density={d}' in r['aggregate']]) for d in dens]
-            label = key[1] if key[0] != 'model' else f'{key[1]}{" + HR" if key[2] else ""}'
+            label = method_label(key)
             ax.errorbar([float(d) for d in dens], [m for m, _ in stats],
                         yerr=[h for _, h in stats], marker='o', capsize=3, label=label)
         ax.set_title('training set (Env 1)' if s == 'density_train' else 'test set (Env 2, 3)')

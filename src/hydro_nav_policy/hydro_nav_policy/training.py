@@ -193,8 +193,8 @@ def run_spec(config: TrainConfig, algorithm: str, seed: int, timesteps: int, hr:
 def worker_env(config: EnvConfig) -> HydroCrowdNavEnv:
     """An env for a SubprocVecEnv worker, with one torch thread: a forkserver worker starts
     with torch's default of a thread per core, and workers that each spin that many threads
-    through the env's image encoders oversubscribe the cores (demonstrations were collected
-    at about 15 instead of 340 env steps/s per run, two runs of two workers on 2 cores)."""
+    through the env's image encoders oversubscribe the cores (with two runs of two workers
+    on 2 cores, demonstration collection slowed down many times over)."""
     torch.set_num_threads(1)
     return HydroCrowdNavEnv(config)
 
