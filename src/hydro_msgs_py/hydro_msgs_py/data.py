@@ -80,6 +80,35 @@ class PedestrianSet:
 
 
 @dataclass(frozen=True)
+class VehicleSet(PedestrianSet):
+    """Perceived vehicles at one instant (``/crowd/vehicles``: a MarkerArray of CUBEs as
+    ``/crowd/boxes``, id = track id). ``box`` is (length, width, height), ``yaw`` the heading;
+    velocities come from matching track ids across frames, as for pedestrians. On a robot
+    they come from its tracker."""
+
+
+@dataclass(frozen=True)
+class Plan:
+    """The global plan (``/plan``, nav_msgs/Path, latched): the route from the start to the
+    goal as a polyline in ``frame_id`` (``odom``); on a robot Nav2's planner server publishes
+    it. Geometry on it: ``hydro_msgs_py.route``."""
+
+    stamp_ns: int
+    poses: np.ndarray  # (K >= 1, 2) m
+    frame_id: str = frames.ODOM
+
+    def __post_init__(self) -> None:
+        check_stamp(self.stamp_ns)
+        poses = as_float_array('poses', self.poses, (None, 2))
+        if not len(poses):
+            raise ValueError('poses: a plan needs at least one pose')
+        object.__setattr__(self, 'poses', poses)
+
+    def __len__(self) -> int:
+        return int(self.poses.shape[0])
+
+
+@dataclass(frozen=True)
 class SemanticImage:
     """A mono8 class-id image (``/camera/semantic`` or ``/bev/semantic``)."""
 

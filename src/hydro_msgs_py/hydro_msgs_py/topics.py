@@ -13,6 +13,8 @@ CAMERA_SEMANTIC = '/camera/semantic'
 BEV_SEMANTIC = '/bev/semantic'
 ODOM = '/odom'
 GOAL_POSE = '/goal_pose'
+PLAN = '/plan'  # nav_msgs/Path, latched: the global route (a robot: Nav2's planner)
+VEHICLES = '/crowd/vehicles'  # visualization_msgs/MarkerArray of CUBEs, id = track id
 CMD_VEL = '/cmd_vel'
 PREDICTION = '/hydro/prediction'
 SIM_STEP = '/sim/step'

@@ -19,34 +19,18 @@ from hydro_crowd_sim.core.collision import boxes_from_arrays, segments_as_boxes
 from hydro_crowd_sim.core.crowd import step_crowd
 from hydro_crowd_sim.core.sim import Simulator
 from hydro_crowd_sim.core.state import CrowdData
+from hydro_msgs_py.route import locate
 
 HEADING_GAIN = 2.0  # 1/s, yaw rate per radian of heading error
+ROUTE_LOOKAHEAD = 1.5  # m, how far along the route the baselines aim
 
 
 def _wrap(angle: float) -> float:
     return (angle + math.pi) % (2 * math.pi) - math.pi
 
 
-def route_target(route: np.ndarray, position: np.ndarray, lookahead: float = 1.5) -> np.ndarray:
-    """The point ``lookahead`` metres further along the polyline ``route`` than the
-    projection of ``position`` on it (the route's end if that is past it)."""
-    route = np.asarray(route, dtype=np.float64)
-    seg = np.diff(route, axis=0)
-    length = np.linalg.norm(seg, axis=1)
-    if len(seg) == 0 or length.sum() == 0.0:
-        return route[-1]
-    frac = np.clip(np.einsum('ij,ij->i', position - route[:-1], seg)
-                   / np.maximum(length, 1e-12) ** 2, 0.0, 1.0)
-    closest = route[:-1] + frac[:, None] * seg
-    k = int(np.argmin(np.linalg.norm(closest - position, axis=1)))
-    arc = np.concatenate([[0.0], np.cumsum(length)])
-    s = min(arc[k] + frac[k] * length[k] + lookahead, arc[-1])
-    j = min(int(np.searchsorted(arc, s, side='right')) - 1, len(seg) - 1)
-    return route[j] + (s - arc[j]) / max(length[j], 1e-12) * seg[j]
-
-
 def _next_waypoint(sim: Simulator) -> np.ndarray:
-    return route_target(sim.scenario.agent_route, sim.agent.data.position)
+    return locate(sim.scenario.agent_route, sim.agent.data.position, ROUTE_LOOKAHEAD).subgoal
 
 
 class StraightToGoal:

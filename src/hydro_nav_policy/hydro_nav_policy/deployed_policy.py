@@ -39,7 +39,14 @@ from stable_baselines3.common.distributions import (
 from stable_baselines3.common.policies import ActorCriticPolicy
 from torch.nn import functional as F  # noqa: N812
 
-from hydro_msgs_py.data import AgentOdometry, GoalPose, PedestrianSet, SemanticImage
+from hydro_msgs_py.data import (
+    AgentOdometry,
+    GoalPose,
+    PedestrianSet,
+    Plan,
+    SemanticImage,
+    VehicleSet,
+)
 from hydro_nav_policy.actions import ActionMap
 from hydro_nav_policy.hydro_obs import HYDRO_KEY, build_hydro_obs
 from hydro_nav_policy.model_io import beside_model, load_model
@@ -67,13 +74,16 @@ class AgentFrames:
 
 @dataclass(frozen=True)
 class Frames:
-    """One synchronised observation: everything stamped ``odometry.stamp_ns``."""
+    """One synchronised observation: everything stamped ``odometry.stamp_ns`` (the plan is
+    latched: the newest one received)."""
 
     pedestrians: PedestrianSet
     odometry: AgentOdometry
     goal: GoalPose
     fpv: SemanticImage
     bev: SemanticImage
+    vehicles: VehicleSet | None = None  # None: no vehicle tracker
+    plan: Plan | None = None  # None: no global plan (the straight segment to the goal)
 
 
 @dataclass(frozen=True)

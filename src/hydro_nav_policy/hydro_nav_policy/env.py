@@ -309,7 +309,7 @@ class HydroCrowdNavEnv(gym.Env):
         self._snapshot = snap
         peds = snap.pedestrians
         frames = Frames(pedestrians=peds, odometry=snap.odometry, goal=snap.goal,
-                        fpv=snap.fpv, bev=snap.bev)
+                        fpv=snap.fpv, bev=snap.bev, vehicles=snap.vehicles, plan=snap.plan)
         obs = self.observer.observe(frames, (self._prev_box, self.sim.agent.data.box))
         if self.config.record_trace:
             self._trace['xy'].append(snap.odometry.position)

@@ -9,7 +9,10 @@ from __future__ import annotations
 import numpy as np
 
 from hydro_crowd_sim.core.sim import Simulator
-from hydro_msgs_py.data import AgentOdometry, GoalPose, PedestrianSet
+from hydro_msgs_py.classes import CLASS_ID
+from hydro_msgs_py.data import AgentOdometry, GoalPose, PedestrianSet, Plan, VehicleSet
+
+_VEHICLE = CLASS_ID['vehicle']
 
 
 def pedestrian_set(sim: Simulator, stamp_ns: int) -> PedestrianSet:
@@ -19,6 +22,22 @@ def pedestrian_set(sim: Simulator, stamp_ns: int) -> PedestrianSet:
     return PedestrianSet(stamp_ns=stamp_ns, track_id=c.track_id[act],
                          position=np.compress(act, c.position, axis=0), yaw=c.yaw[act],
                          box=np.compress(act, c.box, axis=0))  # fmt: skip
+
+
+def vehicle_set(sim: Simulator, stamp_ns: int) -> VehicleSet:
+    """The active vehicles (track id = obstacle slot, centre, heading, length x width x
+    height): what a robot's tracker reports on ``/crowd/vehicles``."""
+    o = sim.obstacles
+    act = o.active & (o.semantic == _VEHICLE)
+    idx = np.nonzero(act)[0]
+    box = np.concatenate([2.0 * o.half_extent[idx], o.height[idx, None]], axis=1)
+    return VehicleSet(stamp_ns=stamp_ns, track_id=idx.astype(np.int64),
+                      position=o.center[idx], yaw=o.yaw[idx], box=box)
+
+
+def plan_of(sim: Simulator, stamp_ns: int) -> Plan:
+    """The scenario's route from start to goal (``/plan``)."""
+    return Plan(stamp_ns=stamp_ns, poses=np.asarray(sim.scenario.agent_route, float))
 
 
 def agent_odometry(sim: Simulator, stamp_ns: int) -> AgentOdometry:

@@ -17,7 +17,14 @@ from pathlib import Path
 import numpy as np
 
 from hydro_crowd_sim.core.agent import RobotParams
-from hydro_crowd_sim.core.frames import agent_odometry, goal_pose, pedestrian_set, stamp_of
+from hydro_crowd_sim.core.frames import (
+    agent_odometry,
+    goal_pose,
+    pedestrian_set,
+    plan_of,
+    stamp_of,
+    vehicle_set,
+)
 from hydro_crowd_sim.core.replay import build_replay_scenario
 from hydro_crowd_sim.core.reward import RewardConfig, step_reward
 from hydro_crowd_sim.core.scenario import Scenario, build_scenario
@@ -29,8 +36,10 @@ from hydro_msgs_py.data import (
     GoalPose,
     Outcome,
     PedestrianSet,
+    Plan,
     SemanticImage,
     StepSignal,
+    VehicleSet,
 )
 
 #: relative slack on the command limits before a command counts as out of limits
@@ -95,6 +104,8 @@ class Snapshot:
     goal: GoalPose
     fpv: SemanticImage | None  # None when the session renders no images
     bev: SemanticImage | None
+    vehicles: VehicleSet  # the active vehicles (``/crowd/vehicles``)
+    plan: Plan  # the scenario's route (``/plan``)
 
     @property
     def done(self) -> bool:
@@ -177,4 +188,5 @@ class SimSession:
                             terminated=terminated, truncated=truncated, outcome=outcome)
         return Snapshot(signal=signal, pedestrians=self._pedestrians(stamp),
                         odometry=agent_odometry(sim, stamp), goal=goal_pose(sim, stamp),
-                        fpv=fpv, bev=bev)
+                        fpv=fpv, bev=bev, vehicles=vehicle_set(sim, stamp),
+                        plan=plan_of(sim, stamp))
