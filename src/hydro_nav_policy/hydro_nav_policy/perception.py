@@ -19,6 +19,23 @@ def rotation(yaw: float) -> np.ndarray:
     return np.array([[c, -s], [s, c]])
 
 
+def track_velocities(prev: PedestrianSet | None, cur: PedestrianSet, dt: float) -> np.ndarray:
+    """(N, 2) world-frame velocities of the tracks of ``cur`` (pedestrians or vehicles:
+    ``VehicleSet`` is a ``PedestrianSet``) from their positions ``dt`` s earlier in ``prev``,
+    matched by track id; a track first seen in ``cur`` gets zero velocity."""
+    if dt <= 0:
+        raise ValueError(f'dt: must be > 0, got {dt}')
+    if prev is not None and np.array_equal(prev.track_id, cur.track_id):
+        return (cur.position - prev.position) / dt  # the same tracks in the same rows
+    vel = np.zeros_like(cur.position)
+    if prev is not None and len(prev) and len(cur):
+        order = np.argsort(prev.track_id)
+        idx = np.minimum(np.searchsorted(prev.track_id[order], cur.track_id), len(order) - 1)
+        found = prev.track_id[order][idx] == cur.track_id
+        vel[found] = (cur.position[found] - prev.position[order[idx[found]]]) / dt
+    return vel
+
+
 def perception_from_frames(prev: PedestrianSet | None, cur: PedestrianSet, odom: AgentOdometry,
                            agent_box_prev: np.ndarray, agent_box: np.ndarray, dt: float,
                            max_range: float = 8.0) -> Perception:
@@ -26,21 +43,9 @@ def perception_from_frames(prev: PedestrianSet | None, cur: PedestrianSet, odom:
 
     A pedestrian first seen in ``cur`` (no match in ``prev``) gets zero velocity.
     """
-    if dt <= 0:
-        raise ValueError(f'dt: must be > 0, got {dt}')
     world_to_body = rotation(-odom.yaw)
     rel = (cur.position - odom.position) @ world_to_body.T
-    if prev is not None and np.array_equal(prev.track_id, cur.track_id):
-        vel = (cur.position - prev.position) / dt  # the same people in the same rows
-    else:
-        vel = np.zeros_like(cur.position)
-        if prev is not None and len(prev) and len(cur):
-            order = np.argsort(prev.track_id)
-            idx = np.searchsorted(prev.track_id[order], cur.track_id)
-            idx = np.minimum(idx, len(order) - 1)
-            found = prev.track_id[order][idx] == cur.track_id
-            src = order[idx[found]]
-            vel[found] = (cur.position[found] - prev.position[src]) / dt
+    vel = track_velocities(prev, cur, dt)
     mask = np.linalg.norm(rel, axis=1) <= max_range
     v_body = np.array([odom.velocity[0], odom.velocity[1], 0.0])
     return Perception(
