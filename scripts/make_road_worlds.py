@@ -16,6 +16,9 @@ from pathlib import Path
 
 import yaml
 
+from hydro_crowd_sim.core.feasibility import TIME_FACTOR
+from hydro_nav_policy.env import EnvConfig
+
 ENVS = {
     1: dict(road=7.0, usi_road=5.0, sidewalk=4.0, cw=4.0, cw_off=1.0, extent=20.0,
             island=5.0, ring=6.0, arm=5.0, rab_sw=4.0, rab_cw_off=2.0, rab_extent=24.0,
@@ -30,6 +33,7 @@ ENVS = {
 PORTAL_MARGIN = 0.1  # m between a portal's jitter disc and the map edge
 VEHICLE = [4.5, 1.8, 1.5]
 POST_TOP = 0.7  # m from the kerb: the lamp posts of the LANE sites stand at 0.3 .. 0.7 m
+EOA_GAP = 0.75  # m free on either side of the EOA obstacle: agent width 0.5 + 0.1 + a margin
 
 
 def r2(x: float) -> float:
@@ -109,14 +113,22 @@ def intersection(p: dict, signalized: bool) -> dict:
     else:
         route = [pt(-m, yc), pt(m, yc), pt(m, m)]
         start, goal = [r2(-m), r2(e - 3), r2(-math.pi / 2)], pt(e - 3, m)
-    length = _length([start[:2], *route, goal])
     site['agent'] = {'start': start, 'goal': goal, 'route': route, 'goal_radius': 0.5,
-                     'time_limit': r2(round(1.5 * length + (50 if signalized else 10)))}
+                     'time_limit': time_limit([start[:2], *route, goal])}
     return site
 
 
 def _length(points: list[list[float]]) -> float:
     return sum(math.dist(a, b) for a, b in itertools.pairwise(points))
+
+
+def time_limit(points: list[list[float]]) -> float:
+    """L of the route through ``points``: TIME_FACTOR x its length / v* (config/env.yaml),
+    whole seconds up (``core/feasibility.py`` checks L >= that). At 3 x the agent has twice
+    its walking time for waits and detours: at SI up to 38 s of red at each of its two
+    crossings."""
+    return float(math.ceil(TIME_FACTOR * _length(points) / EnvConfig.load().reward.v_star
+                           - 1e-9))
 
 
 def roundabout(p: dict) -> dict:
@@ -179,7 +191,6 @@ def roundabout(p: dict) -> dict:
     ring_ne = [nodes[f'ne_r{k}'][:2] for k in range(n_seg + 1)]
     route = [pt(xc, -y_arm), pt(xc, y_arm), *ring_ne, pt(y_arm, xc), pt(-y_arm, xc)]
     start, goal = [r2(e - 3), r2(-y_arm), r2(math.pi)], pt(-y_arm, e - 3)
-    length = _length([start[:2], *route, goal])
     return {
         'description': f'roundabout, island radius {ri} m, ring road {p["ring"]} m, arms '
                        f'{2 * a} m, sidewalks {s} m, unsignalized crosswalks',
@@ -187,7 +198,7 @@ def roundabout(p: dict) -> dict:
         'layers': layers, 'crosswalks': crosswalks, 'lanes': lanes,
         'walk_graph': {'nodes': nodes, 'edges': edges, 'portals': portals},
         'agent': {'start': start, 'goal': goal, 'route': route, 'goal_radius': 0.5,
-                  'time_limit': r2(round(1.5 * length + 10))},
+                  'time_limit': time_limit([start[:2], *route, goal])},
     }
 
 
@@ -216,7 +227,8 @@ def sidewalk_lane(p: dict) -> dict:
         'walk_graph': {'nodes': nodes, 'edges': line_edges(names, xs),
                        'portals': [names[0], names[-1]], 'portal_weights': [2.0, 1.0]},
         'agent': {'start': [r2(-(half - 2)), r2(y_walk), 0.0], 'goal': pt(half - 2, y_walk),
-                  'goal_radius': 0.5, 'time_limit': r2(round(1.5 * (2 * half - 4) + 10))},
+                  'goal_radius': 0.5,
+                  'time_limit': time_limit([[-(half - 2), y_walk], [half - 2, y_walk]])},
     }
 
 
@@ -245,9 +257,10 @@ def emergency_obstacle(p: dict) -> dict:
                    'vehicle': VEHICLE}],
         'walk_graph': {'nodes': nodes, 'edges': edges, 'portals': ['h0', 'v3']},
         'agent': {'start': start, 'goal': goal, 'route': route, 'goal_radius': 0.5,
-                  'time_limit': r2(round(1.5 * _length([start[:2], *route, goal]) + 10))},
+                  'time_limit': time_limit([start[:2], *route, goal])},
+        # across the sidewalk (the route runs along its middle), EOA_GAP free on either side
         'eoa': {'appear_time': [3.0, 15.0], 'ahead': [4.0, 10.0],
-                'size': [r2(min(0.6 * s, 2.0)), 0.6, 1.0]},
+                'size': [r2(min(0.6 * s, 2.0, s - 2 * EOA_GAP)), 0.6, 1.0]},
     }
 
 

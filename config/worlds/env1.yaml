@@ -108,7 +108,7 @@ sites:
       goal: [9.0, 17.0]
       route: [[-10.0, -9.0], [-10.0, 9.0], [-9.0, 9.0], [-9.0, 10.0], [9.0, 10.0]]
       goal_radius: 0.5
-      time_limit: 128.0
+      time_limit: 156.0
   USI:
     description: unsignalized four-way intersection, road 10.0 m, sidewalks 4.0 m, crosswalks 4.0 m wide
     bounds: [-20.0, -20.0, 20.0, 20.0]
@@ -185,7 +185,7 @@ sites:
       goal: [17.0, 7.0]
       route: [[-7.0, 8.0], [7.0, 8.0], [7.0, 7.0]]
       goal_radius: 0.5
-      time_limit: 61.0
+      time_limit: 102.0
   RAB:
     description: roundabout, island radius 5.0 m, ring road 6.0 m, arms 10.0 m, sidewalks 4.0 m, unsignalized
       crosswalks
@@ -300,7 +300,7 @@ sites:
       route: [[15.0, -7.0], [15.0, 7.0], [10.954, 7.0], [9.192, 9.192], [7.0, 10.954], [7.0, 15.0], [
           -7.0, 15.0]]
       goal_radius: 0.5
-      time_limit: 91.0
+      time_limit: 162.0
   LANE:
     description: straight sidewalk lane 3.5 m wide beside a two-lane road, lamp posts at the kerb; two
       thirds of the pedestrians walk against the agent
@@ -343,7 +343,7 @@ sites:
       start: [-18.0, 2.1, 0.0]
       goal: [18.0, 2.1]
       goal_radius: 0.5
-      time_limit: 64.0
+      time_limit: 108.0
   EOA:
     description: L-shaped sidewalk 3.0 m wide around a building corner; an obstacle appears on the agent
       route at a random moment
@@ -380,8 +380,8 @@ sites:
       goal: [1.5, 20.0]
       route: [[1.5, -1.5]]
       goal_radius: 0.5
-      time_limit: 74.0
+      time_limit: 129.0
     eoa:
       appear_time: [3.0, 15.0]
       ahead: [4.0, 10.0]
-      size: [1.8, 0.6, 1.0]
+      size: [1.5, 0.6, 1.0]

@@ -108,7 +108,7 @@ sites:
       goal: [6.75, 15.0]
       route: [[-9.75, -6.75], [-9.75, 6.75], [-6.75, 6.75], [-6.75, 9.75], [6.75, 9.75]]
       goal_radius: 0.5
-      time_limit: 115.0
+      time_limit: 131.0
   USI:
     description: unsignalized four-way intersection, road 8.0 m, sidewalks 3.0 m, crosswalks 3.0 m wide
     bounds: [-18.0, -18.0, 18.0, 18.0]
@@ -185,7 +185,7 @@ sites:
       goal: [15.0, 5.5]
       route: [[-5.5, 8.5], [5.5, 8.5], [5.5, 5.5]]
       goal_radius: 0.5
-      time_limit: 55.0
+      time_limit: 90.0
   RAB:
     description: roundabout, island radius 4.0 m, ring road 5.0 m, arms 8.0 m, sidewalks 3.0 m, unsignalized
       crosswalks
@@ -300,7 +300,7 @@ sites:
       route: [[14.5, -5.5], [14.5, 5.5], [8.944, 5.5], [7.425, 7.425], [5.5, 8.944], [5.5, 14.5], [-5.5,
           14.5]]
       goal_radius: 0.5
-      time_limit: 78.0
+      time_limit: 136.0
   LANE:
     description: straight sidewalk lane 2.5 m wide beside a two-lane road, lamp posts at the kerb; two
       thirds of the pedestrians walk against the agent
@@ -343,7 +343,7 @@ sites:
       start: [-16.0, 1.6, 0.0]
       goal: [16.0, 1.6]
       goal_radius: 0.5
-      time_limit: 58.0
+      time_limit: 96.0
   EOA:
     description: L-shaped sidewalk 2.5 m wide around a building corner; an obstacle appears on the agent
       route at a random moment
@@ -380,8 +380,8 @@ sites:
       goal: [1.25, 20.0]
       route: [[1.25, -1.25]]
       goal_radius: 0.5
-      time_limit: 74.0
+      time_limit: 128.0
     eoa:
       appear_time: [3.0, 15.0]
       ahead: [4.0, 10.0]
-      size: [1.5, 0.6, 1.0]
+      size: [1.0, 0.6, 1.0]

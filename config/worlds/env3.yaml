@@ -108,7 +108,7 @@ sites:
       goal: [11.25, 19.0]
       route: [[-11.75, -11.25], [-11.75, 11.25], [-11.25, 11.25], [-11.25, 11.75], [11.25, 11.75]]
       goal_radius: 0.5
-      time_limit: 141.0
+      time_limit: 182.0
   USI:
     description: unsignalized four-way intersection, road 12.0 m, sidewalks 5.0 m, crosswalks 5.0 m wide
     bounds: [-22.0, -22.0, 22.0, 22.0]
@@ -185,7 +185,7 @@ sites:
       goal: [19.0, 8.5]
       route: [[-8.5, 9.0], [8.5, 9.0], [8.5, 8.5]]
       goal_radius: 0.5
-      time_limit: 67.0
+      time_limit: 114.0
   RAB:
     description: roundabout, island radius 8.0 m, ring road 7.0 m, arms 12.0 m, sidewalks 5.0 m, unsignalized
       crosswalks
@@ -300,7 +300,7 @@ sites:
       route: [[18.5, -8.5], [18.5, 8.5], [15.297, 8.5], [12.374, 12.374], [8.5, 15.297], [8.5, 18.5],
         [-8.5, 18.5]]
       goal_radius: 0.5
-      time_limit: 105.0
+      time_limit: 190.0
   LANE:
     description: straight sidewalk lane 4.5 m wide beside a two-lane road, lamp posts at the kerb; two
       thirds of the pedestrians walk against the agent
@@ -346,7 +346,7 @@ sites:
       start: [-20.0, 2.6, 0.0]
       goal: [20.0, 2.6]
       goal_radius: 0.5
-      time_limit: 70.0
+      time_limit: 120.0
   EOA:
     description: L-shaped sidewalk 4.0 m wide around a building corner; an obstacle appears on the agent
       route at a random moment
@@ -383,7 +383,7 @@ sites:
       goal: [2.0, 20.0]
       route: [[2.0, -2.0]]
       goal_radius: 0.5
-      time_limit: 76.0
+      time_limit: 132.0
     eoa:
       appear_time: [3.0, 15.0]
       ahead: [4.0, 10.0]

@@ -17,6 +17,7 @@ crosses it through the middle, perpendicular to the crowd's main direction of mo
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -24,6 +25,7 @@ import numpy as np
 
 from hydro_msgs_py.classes import CLASS_ID
 
+from .feasibility import TIME_FACTOR
 from .state import CrowdData
 from .world import LabelMap, PedestrianSpec, wall_segments
 
@@ -241,7 +243,8 @@ def build_replay_scenario(
         start, goal = np.array([lo[0] + inset, c[1]]), np.array([hi[0] - inset, c[1]])
     d = goal - start
     length = float(np.linalg.norm(d))
-    limit = time_limit if time_limit is not None else round(2.0 * length + 10.0)
+    # TIME_FACTOR s per m (L >= 3 x length / v* at v* = 1 m/s, core/feasibility.py) + 10 s
+    limit = time_limit if time_limit is not None else math.ceil(TIME_FACTOR * length + 10.0)
     return Scenario(
         name=f'ethucy_{Path(path).stem}',
         env_id='ethucy',
