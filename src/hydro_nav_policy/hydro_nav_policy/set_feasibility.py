@@ -9,6 +9,8 @@ EOA obstacle is checked at its worst placement, whatever the seed. A set whose d
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
 from typing import Any
 
 from hydro_crowd_sim.core.agent import RobotParams
@@ -21,8 +23,11 @@ from hydro_crowd_sim.core.feasibility import (
     check_scenario,
 )
 from hydro_crowd_sim.core.session import scenario_for
+from hydro_nav_policy import splits
 from hydro_nav_policy.env import EnvConfig
 from hydro_nav_policy.splits import SPLIT_NAMES, split
+
+REPO = Path(__file__).resolve().parents[3]
 
 
 def check_sets(names: tuple[str, ...] = SPLIT_NAMES, agent_width: float | None = None,
@@ -37,11 +42,12 @@ def check_sets(names: tuple[str, ...] = SPLIT_NAMES, agent_width: float | None =
     checked: dict[tuple[str, str], Feasibility] = {}
     sets: dict[str, Any] = {}
     for name in names:
-        try:
-            specs = split(name, per_cell=1)
-        except ValueError as err:  # the set's data is missing
-            sets[name] = {'status': 'skipped', 'reason': str(err), 'infeasible': None}
+        if name == 'ethucy' and not any(splits.ETHUCY_DIR.glob('*.txt')):
+            where = os.path.relpath(splits.ETHUCY_DIR.resolve(), REPO)
+            sets[name] = {'status': 'skipped', 'reason': f'no ETH/UCY files in {where}',
+                          'infeasible': None}
             continue
+        specs = split(name, per_cell=1)
         cells = []
         for spec in specs:
             key = (str(spec.env), spec.path_type)
