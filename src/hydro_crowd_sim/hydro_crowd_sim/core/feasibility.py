@@ -18,9 +18,11 @@ The clearance is measured on the label map's raster: a free cell's passage width
 distance from its centre to the nearest blocked cell's edge (centre distance minus half a
 cell; exact distance to the EOA box), and the route's clearance is the bottleneck (maximin)
 of that width over 8-connected cell paths from the start cell to the goal cell. It is exact
-to within one cell (``resolution``) and never larger than the true widest passage. The disc
-of diameter b_y + 0.1 m also holds the agent's rest box turned any way (its circumscribed
-diameter, 0.58 m for 0.3 x 0.5 m, is smaller), so the check does not depend on heading.
+to within one cell (``resolution``); on axis-aligned layouts it never exceeds the true width
+(a gap of an even number of cells reads one cell narrower). The disc of diameter b_y + 0.1 m
+also holds the agent's rest box turned any way (its circumscribed diameter, 0.58 m for
+0.3 x 0.5 m, is smaller), so at rest the check does not depend on heading; a full stride
+lengthens the box (``stride_depth_gain``) beyond that disc.
 """
 
 from __future__ import annotations
