@@ -22,9 +22,14 @@ import torch
 import yaml
 from results_io import write_results
 
-from hydro_nav_policy.baselines import BASELINES
 from hydro_nav_policy.env import EnvConfig
-from hydro_nav_policy.evaluation import BaselineAgent, evaluate, model_agent, summarize
+from hydro_nav_policy.evaluation import (
+    BASELINE_NAMES,
+    BaselineAgent,
+    evaluate,
+    model_agent,
+    summarize,
+)
 from hydro_nav_policy.model_io import read_meta
 from hydro_nav_policy.splits import SPLIT_NAMES, split
 
@@ -34,7 +39,7 @@ def main(argv: list[str] | None = None) -> int:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     who = parser.add_mutually_exclusive_group(required=True)
     who.add_argument('--model', type=Path, help='a model.zip written by scripts/train.py')
-    who.add_argument('--baseline', choices=sorted(BASELINES))
+    who.add_argument('--baseline', choices=sorted(BASELINE_NAMES))
     parser.add_argument('--set', dest='scenario_set', choices=SPLIT_NAMES, default='test')
     parser.add_argument('--per-cell', type=int, default=None,
                         help='first k scenarios of each cell (default: all 100)')

@@ -47,6 +47,7 @@ from hydro_nav_policy.deployed_policy import (
     Frames,
 )
 from hydro_nav_policy.hydro_obs import HYDRO_KEY
+from hydro_nav_policy.local_planner import LocalPlanner
 from hydro_nav_policy.metrics import EpisodeTrace
 from hydro_nav_policy.observation import SensorEncoders, load_sensor_encoders
 from hydro_nav_policy.regularization import HydroRegConfig
@@ -54,6 +55,8 @@ from hydro_nav_policy.reward import RewardConfig
 from hydro_nav_policy.splits import SPLIT_NAMES, ScenarioSpec, split
 
 CONFIG_DIR = Path(__file__).resolve().parents[3] / 'config'
+#: baselines that act on the contract frames only (deployable), by name
+FRAME_BASELINES = (LocalPlanner.name,)
 
 
 @dataclass(frozen=True)
@@ -230,6 +233,7 @@ class HydroCrowdNavEnv(gym.Env):
             self._walls = segments_as_boxes(session.sim.scenario.geometry.walls)
         self.session, self.spec_now = session, spec
         self.observer.reset_history()
+        self._frame_controllers: dict[str, LocalPlanner] = {}  # one per episode
         self._prev_box = session.sim.agent.params.rest_box
         self._trace = {'xy': [], 'ped_xy': [], 'ped_half': [], 'rewards': []}
         obs = self._observe(session.reset(spec.seed))
@@ -300,17 +304,30 @@ class HydroCrowdNavEnv(gym.Env):
 
     def baseline_command(self, name: str) -> np.ndarray:
         """The body-frame command baseline ``name`` gives now (the imitation expert; a
-        method so that VecEnvs can call it in their worker processes)."""
+        method so that VecEnvs can call it in their worker processes). A controller of
+        ``FRAME_BASELINES`` acts on the current contract ``frames`` (one instance per
+        episode, so it keeps its previous frame); the others read the simulator."""
+        if name in FRAME_BASELINES:
+            if name not in self._frame_controllers:
+                self._frame_controllers[name] = LocalPlanner(
+                    (self.config.actions.low, self.config.actions.high),
+                    self.sensors_config.bev.resolution)
+            return self._frame_controllers[name].command(self.frames)
         return BASELINES[name]().command(self.sim)
+
+    @property
+    def frames(self) -> Frames:
+        """The contract frames of the current state (what the policy node would receive)."""
+        snap = self._snapshot
+        return Frames(pedestrians=snap.pedestrians, odometry=snap.odometry, goal=snap.goal,
+                      fpv=snap.fpv, bev=snap.bev, vehicles=snap.vehicles, plan=snap.plan)
 
     def _observe(self, snap: Snapshot) -> dict[str, np.ndarray]:
         """Eq. 1's observation and the hydro key, from the contract frames of ``snap``, by
         the policy node's code (``deployed_policy.ContractObserver``)."""
         self._snapshot = snap
         peds = snap.pedestrians
-        frames = Frames(pedestrians=peds, odometry=snap.odometry, goal=snap.goal,
-                        fpv=snap.fpv, bev=snap.bev, vehicles=snap.vehicles, plan=snap.plan)
-        obs = self.observer.observe(frames, (self._prev_box, self.sim.agent.data.box))
+        obs = self.observer.observe(self.frames, (self._prev_box, self.sim.agent.data.box))
         if self.config.record_trace:
             self._trace['xy'].append(snap.odometry.position)
             self._trace['ped_xy'].append(peds.position)

@@ -18,7 +18,7 @@ import numpy as np
 from tqdm import tqdm
 
 from hydro_nav_policy.baselines import BASELINES
-from hydro_nav_policy.env import EnvConfig, HydroCrowdNavEnv
+from hydro_nav_policy.env import FRAME_BASELINES, EnvConfig, HydroCrowdNavEnv
 from hydro_nav_policy.metrics import EpisodeMetrics, aggregate, episode_metrics
 from hydro_nav_policy.model_io import load_model
 from hydro_nav_policy.splits import ScenarioSpec
@@ -58,20 +58,24 @@ class PolicyAgent:
         return action
 
 
+#: every baseline name: the simulator-reading ones and those acting on contract frames
+BASELINE_NAMES = (*BASELINES, *FRAME_BASELINES)
+
+
 class BaselineAgent:
-    """A baseline controller acting through the continuous action space."""
+    """A baseline controller acting through the continuous action space
+    (``HydroCrowdNavEnv.baseline_command``: a frame controller is renewed each episode)."""
 
     def __init__(self, name: str) -> None:
-        if name not in BASELINES:
-            raise ValueError(f'unknown baseline {name!r}; known: {sorted(BASELINES)}')
+        if name not in BASELINE_NAMES:
+            raise ValueError(f'unknown baseline {name!r}; known: {sorted(BASELINE_NAMES)}')
         self.name = name
-        self.controller = BASELINES[name]()
 
     def reset(self) -> None:
-        """Stateless."""
+        """Stateless (the env renews frame controllers at its reset)."""
 
     def act(self, obs: dict[str, np.ndarray], env: HydroCrowdNavEnv) -> Any:
-        return env.config.actions.velocity_to_box(self.controller.command(env.sim))
+        return env.config.actions.velocity_to_box(env.baseline_command(self.name))
 
 
 def model_agent(path: str, env_overrides: dict[str, Any] | None = None

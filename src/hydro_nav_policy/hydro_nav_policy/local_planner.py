@@ -1,0 +1,385 @@
+"""A sampling-based local planner (DWA / MPC style, cf. Nav2's DWB and MPPI controllers).
+
+Every decision samples body-frame commands (v_forward, v_lateral, yaw_rate) on a grid over the
+command limits (always with the zero command and the previous command among them), rolls each
+over a short horizon with the robot's acceleration-limited kinematics (the simulator's agent
+model: velocity moves towards the command no faster than the acceleration limits, the position
+integrates on the mid-step heading), and checks the rollouts against
+
+- the perceived pedestrians and vehicles (oriented boxes of ``Frames.pedestrians`` /
+  ``Frames.vehicles``) moving at constant velocity (``perception.track_velocities`` against
+  the previous frame), the robot a disc of ``robot_radius``;
+- the static obstacles of the BEV semantic map (``Frames.bev``, agent-centred and aligned,
+  ``core/bev.py``'s pixel placement): every class but sidewalk, crosswalk and the painted
+  pedestrian / agent / goal pixels is lethal. The simulated agent collides with the walls
+  around the walkable area S_ped (sidewalk + crosswalk: road outside crosswalks, buildings,
+  obstacles, vegetation and the map's edge, 'unknown'), with obstacles and with vehicles.
+  Points beyond the BEV read its nearest border pixel.
+
+A rollout is *safe* when it keeps ``pedestrian_margin`` / ``vehicle_margin`` / ``static_margin``
+of clearance at every step. The best safe command minimises
+``w_progress`` * path length from the rollout's end to the sub-goal (``lookahead`` m along
+``Frames.plan`` by ``route.locate``, else along the straight segment to the goal) through the
+BEV's free space (a wavefront, so the planner steers around what blocks the straight line) +
+``w_heading`` * heading error at the end + ``w_clearance`` / ``w_static`` * clearance inside
+``comfort_distance`` + ``w_smooth`` * change from the previous command + ``w_lateral`` *
+|v_lateral| (walk facing the way, sidestep only to avoid). When no command is
+safe it takes the least-bad one: the latest first contact, then the lowest cost (stopping is
+always a candidate); the decision's ``reason`` says so.
+
+Bad input (each reason is reported once through ``log`` while it lasts, and returned):
+non-finite odometry or goal -> the zero command ('stop'); a missing plan or one whose end is
+farther than ``plan_goal_tolerance`` from the goal (stale) -> the straight segment to the goal;
+pedestrians / vehicles with non-finite pose or box -> dropped, non-finite velocities -> zero
+(they are held where they are); a BEV with no free pixel or no BEV -> stop (the planner will
+not move blind). No perceived objects is normal (static obstacles only). The command is always
+finite and inside the limits.
+
+It reads only what the policy node receives (contract frames + plan), never the simulator.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+from numba import njit
+
+from hydro_crowd_sim.core.params import bounded, config_dir, load_params
+from hydro_msgs_py.classes import CLASS_ID
+from hydro_msgs_py.data import PedestrianSet, SemanticImage
+from hydro_msgs_py.route import locate
+from hydro_nav_policy.deployed_policy import Frames
+from hydro_nav_policy.perception import track_velocities
+
+#: BEV classes the robot may stand on (the rest are lethal): S_ped, plus what is painted on it
+FREE_CLASSES = ('sidewalk', 'crosswalk', 'pedestrian', 'agent', 'goal')
+INTEGER_KEYS = ('steps', 'n_forward', 'n_lateral', 'n_yaw')
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """The planner's parameters (``config/local_planner.yaml``, every key required)."""
+
+    horizon: float = bounded(2.0, 0.2, 10.0)  # s, rollout length
+    steps: int = bounded(10, 1, 100)  # rollout steps over the horizon
+    n_forward: int = bounded(7, 1, 41)  # grid sizes over the command limits
+    n_lateral: int = bounded(5, 1, 41)
+    n_yaw: int = bounded(9, 1, 41)
+    forward_accel: float = bounded(1.5, 0.1, 20.0)  # m/s^2, the robot model's limits
+    lateral_accel: float = bounded(1.0, 0.1, 20.0)  # m/s^2
+    yaw_accel: float = bounded(4.0, 0.1, 50.0)  # rad/s^2
+    robot_radius: float = bounded(0.3, 0.05, 2.0)  # m, the robot's disc
+    pedestrian_margin: float = bounded(0.05, 0.0, 2.0)  # m, safe clearance to a person
+    vehicle_margin: float = bounded(0.5, 0.0, 5.0)  # m, safe clearance to a vehicle
+    static_margin: float = bounded(0.02, 0.0, 2.0)  # m, safe clearance to the BEV's lethal
+    comfort_distance: float = bounded(0.6, 0.0, 5.0)  # m, clearance below which cost grows
+    perception_range: float = bounded(6.0, 0.5, 100.0)  # m, pedestrians farther are ignored
+    vehicle_range: float = bounded(30.0, 0.5, 200.0)  # m, vehicles farther are ignored
+    lookahead: float = bounded(2.0, 0.1, 20.0)  # m along the plan to the sub-goal
+    plan_goal_tolerance: float = bounded(1.0, 0.0, 100.0)  # m, plan end to goal (else stale)
+    max_frame_gap: float = bounded(0.5, 0.01, 10.0)  # s, older previous frame: no velocities
+    w_progress: float = bounded(1.0, 0.0, 100.0)
+    w_heading: float = bounded(0.3, 0.0, 100.0)
+    w_clearance: float = bounded(1.0, 0.0, 100.0)
+    w_static: float = bounded(0.5, 0.0, 100.0)
+    w_smooth: float = bounded(0.1, 0.0, 100.0)
+    w_lateral: float = bounded(0.3, 0.0, 100.0)
+
+    def __post_init__(self) -> None:
+        for key in INTEGER_KEYS:
+            value = getattr(self, key)
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise ValueError(f'{key}: expected an integer, got {value!r}')
+
+    @classmethod
+    def load(cls, path: str | Path | None = None) -> PlannerConfig:
+        """Read ``config/local_planner.yaml`` (or ``path``); errors name the file and key."""
+        return load_params(cls, Path(path) if path else config_dir() / 'local_planner.yaml')
+
+
+@dataclass(frozen=True)
+class Decision:
+    """One decision: the command, why it is not the plain best safe one (None when it is)."""
+
+    command: np.ndarray  # (3,) v_forward, v_lateral, yaw_rate, finite, within the limits
+    reason: str | None
+    safe: bool  # the rollout keeps every margin over the horizon
+
+
+def _axis(lo: float, hi: float, n: int) -> np.ndarray:
+    axis = np.linspace(lo, hi, n) if n > 1 else np.array([0.5 * (lo + hi)])
+    return np.unique(np.append(axis, 0.0)) if lo <= 0.0 <= hi else axis
+
+
+def box_distance(points: np.ndarray, boxes: np.ndarray) -> np.ndarray:
+    """Signed distance from points (..., 2) to oriented boxes rows (..., 5) = cx, cy, yaw,
+    half_x, half_y, broadcast against each other (negative inside)."""
+    d = points - boxes[..., :2]
+    c, s = np.cos(boxes[..., 2]), np.sin(boxes[..., 2])
+    qx = np.abs(c * d[..., 0] + s * d[..., 1]) - boxes[..., 3]
+    qy = np.abs(-s * d[..., 0] + c * d[..., 1]) - boxes[..., 4]
+    outside = np.hypot(np.maximum(qx, 0.0), np.maximum(qy, 0.0))
+    return outside + np.minimum(np.maximum(qx, qy), 0.0)
+
+
+def static_distance(bev: SemanticImage, resolution: float) -> np.ndarray | None:
+    """(H, W) distance in m from each pixel centre to the nearest lethal pixel's edge (0 on
+    lethal pixels); None when the map has no free pixel."""
+    free = np.isin(bev.labels, [CLASS_ID[c] for c in FREE_CLASSES])
+    if not free.any():
+        return None
+    if free.all():
+        return np.full(free.shape, np.inf)
+    dist = cv2.distanceTransform(free.astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+    return np.maximum(dist * resolution - 0.5 * resolution, 0.0) * free
+
+
+@njit(cache=True)
+def geodesic(passable: np.ndarray, si: int, sj: int) -> np.ndarray:
+    """(H, W) 8-connected path length in pixels from (si, sj) over ``passable`` pixels
+    (inf where unreachable), by forward / backward chamfer sweeps until nothing changes."""
+    h, w = passable.shape
+    dist = np.full((h, w), np.inf)
+    dist[si, sj] = 0.0
+    diag = math.sqrt(2.0)
+    for _ in range(4 * (h + w)):
+        changed = False
+        for sweep in range(2):
+            for a in range(h):
+                i = a if sweep == 0 else h - 1 - a
+                for b in range(w):
+                    j = b if sweep == 0 else w - 1 - b
+                    if not passable[i, j]:
+                        continue
+                    best = dist[i, j]
+                    for di in (-1, 0, 1):
+                        for dj in (-1, 0, 1):
+                            ni, nj = i + di, j + dj
+                            if (di == 0 and dj == 0) or ni < 0 or nj < 0 or ni >= h or nj >= w:
+                                continue
+                            step = diag if di != 0 and dj != 0 else 1.0
+                            if dist[ni, nj] + step < best:
+                                best = dist[ni, nj] + step
+                    if best < dist[i, j]:
+                        dist[i, j] = best
+                        changed = True
+        if not changed:
+            break
+    return dist
+
+
+class LocalPlanner:
+    """The planner of the module docstring; one instance per episode / stream (it keeps the
+    previous frame for the velocities and the previous command for smoothness)."""
+
+    name = 'local_planner'
+
+    def __init__(self, limits: tuple[np.ndarray, np.ndarray], bev_resolution: float,
+                 config: PlannerConfig | None = None,
+                 log: Callable[[str], None] | None = None) -> None:
+        self.config = config or PlannerConfig.load()
+        self.low, self.high = (np.asarray(x, dtype=np.float64).reshape(3) for x in limits)
+        if not (np.all(np.isfinite(self.low)) and np.all(self.low <= self.high)):
+            raise ValueError(f'limits: expected finite low <= high, got {limits}')
+        if not bev_resolution > 0:
+            raise ValueError(f'bev_resolution: must be > 0 m/px, got {bev_resolution}')
+        self.bev_resolution = float(bev_resolution)
+        self.log = log
+        c = self.config
+        axes = [_axis(lo, hi, n) for lo, hi, n in zip(self.low, self.high,
+                                                      (c.n_forward, c.n_lateral, c.n_yaw),
+                                                      strict=True)]
+        f, lat, w = np.meshgrid(*axes, indexing='ij')
+        self.grid = np.stack([f.ravel(), lat.ravel(), w.ravel()], -1)
+        self.accel = np.array([c.forward_accel, c.lateral_accel, c.yaw_accel])
+        self.times = np.arange(1, c.steps + 1) * (c.horizon / c.steps)  # (T,)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the previous frame and command (a new episode or a gap in the stream)."""
+        self._prev_peds: PedestrianSet | None = None
+        self._prev_vehicles: PedestrianSet | None = None
+        self._prev_command = np.zeros(3)
+        self._reasons: set[str] = set()
+
+    def command(self, frames: Frames) -> np.ndarray:
+        """The (3,) command for ``frames`` (``decide(frames).command``)."""
+        return self.decide(frames).command
+
+    # -- pieces --------------------------------------------------------------------------
+
+    def _say(self, reasons: list[str]) -> str | None:
+        """Report each reason once while it lasts; the joined reasons (None if none)."""
+        now = set(reasons)
+        if self.log is not None:
+            for r in reasons:
+                if r not in self._reasons:
+                    self.log(f'local_planner: {r}')
+        self._reasons = now
+        return '; '.join(reasons) if reasons else None
+
+    def _stop(self, reasons: list[str]) -> Decision:
+        self._prev_command = np.zeros(3)
+        return Decision(np.zeros(3), self._say(reasons), safe=False)
+
+    def _objects(self, cur: PedestrianSet | None, prev: PedestrianSet | None,
+                 odom_xy: np.ndarray, rng: float, what: str, reasons: list[str]
+                 ) -> np.ndarray:
+        """(N, 7) body-frame rows x, y, yaw, half_x, half_y, vx, vy of ``cur``'s objects
+        within ``rng`` (world frame here; turned into the body frame by the caller)."""
+        if cur is None or not len(cur):
+            return np.zeros((0, 7))
+        pose_ok = (np.isfinite(cur.position).all(1) & np.isfinite(cur.yaw)
+                   & np.isfinite(cur.box[:, :2]).all(1))
+        if not pose_ok.all():
+            reasons.append(f'{int((~pose_ok).sum())} {what} with non-finite pose dropped')
+        dt = None if prev is None else (cur.stamp_ns - prev.stamp_ns) * 1e-9
+        if dt is not None and 0.0 < dt <= self.config.max_frame_gap:
+            with np.errstate(invalid='ignore'):
+                vel = track_velocities(prev, cur, dt)
+        else:
+            vel = np.zeros_like(cur.position)
+        vel_ok = np.isfinite(vel).all(1)
+        if not vel_ok[pose_ok].all():
+            reasons.append(f'{int((~vel_ok & pose_ok).sum())} {what} with non-finite '
+                           'velocity held still')
+        vel = np.where(vel_ok[:, None], vel, 0.0)
+        keep = pose_ok.copy()
+        keep[pose_ok] = np.hypot(*(cur.position[pose_ok] - odom_xy).T) <= rng
+        return np.column_stack([cur.position, cur.yaw, 0.5 * cur.box[:, :2], vel])[keep]
+
+    def _subgoal(self, frames: Frames, reasons: list[str]) -> np.ndarray:
+        """World-frame sub-goal: ``lookahead`` along the plan, or towards the goal."""
+        goal, pos = frames.goal.position, frames.odometry.position
+        plan = frames.plan
+        if plan is not None and np.isfinite(plan.poses).all() and (
+                np.hypot(*(plan.poses[-1] - goal)) <= self.config.plan_goal_tolerance):
+            return locate(plan.poses, pos, self.config.lookahead).subgoal
+        reasons.append('no plan: straight to the goal' if plan is None
+                       else 'stale plan (it does not end at the goal): straight to the goal')
+        d = goal - pos
+        dist = float(np.hypot(*d))
+        return goal if dist <= self.config.lookahead else pos + d * (self.config.lookahead / dist)
+
+    def rollouts(self, candidates: np.ndarray, v0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Body-frame positions (C, T, 2) and yaws (C, T) of constant commands from the
+        current body velocity ``v0`` = (v_forward, v_lateral, yaw_rate), acceleration-limited
+        (``core.agent``'s model, integrated at the rollout steps)."""
+        t = self.times[None, :, None]
+        vel = v0 + np.clip(candidates[:, None, :] - v0, -self.accel * t, self.accel * t)
+        h = self.times[0]
+        yaw = np.cumsum(vel[..., 2], axis=1) * h
+        mid = yaw - 0.5 * vel[..., 2] * h
+        c, s = np.cos(mid), np.sin(mid)
+        step = np.stack([c * vel[..., 0] - s * vel[..., 1], s * vel[..., 0] + c * vel[..., 1]],
+                        -1) * h
+        return np.cumsum(step, axis=1), yaw
+
+    def decide(self, frames: Frames) -> Decision:
+        """The command for one synchronised observation (module docstring)."""
+        cfg, reasons = self.config, []
+        odom = frames.odometry
+        if not (np.isfinite(odom.position).all() and math.isfinite(odom.yaw)
+                and np.isfinite(odom.velocity).all() and math.isfinite(odom.yaw_rate)):
+            self.reset()
+            return self._stop(['non-finite odometry: stop'])
+        if not np.isfinite(frames.goal.position).all():
+            return self._stop(['non-finite goal: stop'])
+        dist_map = None if frames.bev is None else static_distance(frames.bev,
+                                                                   self.bev_resolution)
+        if dist_map is None:
+            return self._stop(['empty BEV (no free pixel): stop'])
+        subgoal = self._subgoal(frames, reasons)
+        peds = self._objects(frames.pedestrians, self._prev_peds, odom.position,
+                             cfg.perception_range, 'pedestrians', reasons)
+        cars = self._objects(frames.vehicles, self._prev_vehicles, odom.position,
+                             cfg.vehicle_range, 'vehicles', reasons)
+        self._prev_peds, self._prev_vehicles = frames.pedestrians, frames.vehicles
+
+        # everything in the body frame at the decision time
+        c, s = math.cos(odom.yaw), math.sin(odom.yaw)
+        to_body = np.array([[c, s], [-s, c]])
+
+        def body(rows: np.ndarray) -> np.ndarray:
+            out = rows.copy()
+            out[:, :2] = (rows[:, :2] - odom.position) @ to_body.T
+            out[:, 2] = rows[:, 2] - odom.yaw
+            out[:, 5:7] = rows[:, 5:7] @ to_body.T
+            return out
+
+        peds, cars = body(peds), body(cars)
+        aim = to_body @ (subgoal - odom.position)  # body-frame direction of the sub-goal
+        aim_dist = float(np.hypot(*aim))
+        v0 = np.array([odom.velocity[0], odom.velocity[1], odom.yaw_rate])
+        cands = np.unique(np.vstack([self.grid, np.clip(self._prev_command, self.low,
+                                                        self.high)]), axis=0)
+        pos, yaw = self.rollouts(cands, v0)  # (C, T, 2), (C, T)
+
+        # clearances (C, T) to the moving objects and to the static map
+        def clearance(rows: np.ndarray) -> np.ndarray:
+            if not len(rows):
+                return np.full(pos.shape[:2], np.inf)
+            boxes = np.repeat(rows[None, :, :5], len(self.times), 0)  # (T, N, 5)
+            boxes[..., :2] += self.times[:, None, None] * rows[None, :, 5:7]
+            d = box_distance(pos[:, :, None, :], boxes[None])  # (C, T, N)
+            return d.min(axis=2) - cfg.robot_radius
+
+        d_ped, d_car = clearance(peds), clearance(cars)
+        h, w = dist_map.shape
+        res = self.bev_resolution
+        rows = np.clip(np.floor(0.5 * h - pos[..., 0] / res), 0, h - 1).astype(np.intp)
+        cols = np.clip(np.floor(0.5 * w - pos[..., 1] / res), 0, w - 1).astype(np.intp)
+        d_static = dist_map[rows, cols] - cfg.robot_radius
+        hit = ((d_ped < cfg.pedestrian_margin) | (d_car < cfg.vehicle_margin)
+               | (d_static < cfg.static_margin))  # (C, T)
+        first_hit = np.where(hit.any(1), hit.argmax(1), len(self.times))
+
+        # costs
+        # progress: path length over the BEV's free space (a wavefront from the target,
+        # Nav2 DWB's goal-distance critic) from the rollout's end to the target, over the
+        # reach of the fastest rollout; Euclidean where the wavefront does not reach
+        reach = max(float(self.high[0]), 1e-3) * cfg.horizon
+        unit = aim / aim_dist if aim_dist > 1e-9 else np.array([1.0, 0.0])
+        target = unit * max(aim_dist, cfg.lookahead)  # no braking for the goal (it ends)
+        ti, tj = (int(np.clip(math.floor(0.5 * n - x / res), 0, n - 1))
+                  for x, n in ((target[0], h), (target[1], w)))
+        passable = dist_map >= cfg.robot_radius
+        passable[ti, tj] = True
+        path = geodesic(passable, ti, tj)[rows[:, -1], cols[:, -1]] * res
+        end = pos[:, -1]
+        # the ends' offsets within their pixels and beyond the map's border, straight
+        inside = np.column_stack([(0.5 * h - rows[:, -1] - 0.5) * res,
+                                  (0.5 * w - cols[:, -1] - 0.5) * res])
+        euclid = np.hypot(*(target - end).T)
+        path = np.where(np.isfinite(path), path + np.hypot(*(end - inside).T), euclid + reach)
+        progress = path / reach
+        heading = np.abs(np.angle(np.exp(1j * (math.atan2(unit[1], unit[0]) - yaw[:, -1]))))
+        heading = heading / math.pi  # the end's yaw against the sub-goal's direction
+        comfort = max(cfg.comfort_distance, 1e-6)
+
+        def crowding(d: np.ndarray) -> np.ndarray:
+            return (np.clip(1.0 - d / comfort, 0.0, None) ** 2).mean(1)
+
+        span = np.where(self.high > self.low, self.high - self.low, 1.0)
+        smooth = (((cands - self._prev_command) / span) ** 2).sum(1)
+        cost = (cfg.w_progress * progress + cfg.w_heading * heading
+                + cfg.w_clearance * (crowding(d_ped) + crowding(d_car))
+                + cfg.w_static * crowding(d_static) + cfg.w_smooth * smooth
+                + cfg.w_lateral * np.abs(cands[:, 1]) / span[1])
+        cost = np.where(np.isfinite(cost), cost, np.inf)
+        safe = first_hit == len(self.times)
+        if safe.any():
+            best = int(np.argmin(np.where(safe, cost, np.inf)))
+        else:
+            latest = first_hit == first_hit.max()
+            best = int(np.argmin(np.where(latest, cost, np.inf)))
+            reasons.append('no safe command: the latest first contact')
+        command = np.clip(cands[best], self.low, self.high)
+        self._prev_command = command
+        return Decision(command, self._say(reasons), safe=bool(safe[best]))
+

@@ -1,0 +1,200 @@
+"""The sampling-based local planner: configuration, closed-loop behaviour on synthetic contract
+frames (stops for a person, passes an obstacle, waits for a car) and bad input."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+import yaml
+
+from hydro_crowd_sim.core.agent import HumanoidAgent, RobotParams
+from hydro_msgs_py.classes import CLASS_ID
+from hydro_msgs_py.data import (
+    AgentOdometry,
+    GoalPose,
+    PedestrianSet,
+    Plan,
+    SemanticImage,
+    VehicleSet,
+)
+from hydro_nav_policy.deployed_policy import Frames
+from hydro_nav_policy.local_planner import LocalPlanner, PlannerConfig, box_distance
+
+RES, SIZE, DT = 0.125, 64, 0.1
+LIMITS = (np.array([-0.5, -0.5, -1.0]), np.array([1.5, 0.5, 1.0]))
+GOAL = np.array([6.0, 0.0])
+NS = 10**8  # 0.1 s
+
+
+def world_bev(agent: HumanoidAgent, lethal) -> SemanticImage:
+    """A BEV around the agent (``core/bev.py``'s pixel placement): sidewalk, lethal where
+    ``lethal(x, y)`` (world points) says so."""
+    i, j = np.meshgrid(np.arange(SIZE), np.arange(SIZE), indexing='ij')
+    bx, by = (0.5 * SIZE - (i + 0.5)) * RES, (0.5 * SIZE - (j + 0.5)) * RES
+    c, s = np.cos(agent.data.yaw), np.sin(agent.data.yaw)
+    x, y = agent.data.position[0] + c * bx - s * by, agent.data.position[1] + s * bx + c * by
+    labels = np.where(lethal(x, y), CLASS_ID['building'], CLASS_ID['sidewalk'])
+    return SemanticImage(0, labels.astype(np.uint8))
+
+
+def frames_of(agent: HumanoidAgent, step: int, bev: SemanticImage, peds=None, vehicles=None,
+              plan: Plan | None | str = 'straight') -> Frames:
+    a = agent.data
+    body_v = np.array([[np.cos(a.yaw), np.sin(a.yaw)], [-np.sin(a.yaw), np.cos(a.yaw)]]) @ a.velocity
+    stamp = step * NS
+    if isinstance(plan, str):
+        plan = Plan(0, np.array([[0.0, 0.0], GOAL]))
+    empty = PedestrianSet(stamp, np.zeros(0, np.int64), np.zeros((0, 2)), np.zeros(0),
+                          np.zeros((0, 3)))
+    return Frames(pedestrians=peds or empty,
+                  odometry=AgentOdometry(stamp, a.position.copy(), a.yaw, body_v, a.yaw_rate),
+                  goal=GoalPose(0, GOAL), fpv=bev, bev=bev, vehicles=vehicles, plan=plan)
+
+
+def people(stamp: int, xy, ids=None, cls=PedestrianSet, box=(0.3, 0.5, 1.7)) -> PedestrianSet:
+    xy = np.atleast_2d(np.asarray(xy, dtype=np.float64))
+    n = len(xy)
+    return cls(stamp, np.arange(n) if ids is None else np.asarray(ids), xy, np.zeros(n),
+               np.tile(box, (n, 1)))
+
+
+def agent_at(x: float = 0.0, y: float = 0.0) -> HumanoidAgent:
+    agent = HumanoidAgent(RobotParams())
+    agent.reset(x, y, 0.0)
+    return agent
+
+
+def run(planner: LocalPlanner, agent: HumanoidAgent, seconds: float, lethal, peds_at=None,
+        cars_at=None) -> list[dict]:
+    """Closed loop: the planner commands the simulator's humanoid agent every 0.1 s."""
+    log = []
+    for k in range(int(round(seconds / DT))):
+        peds = None if peds_at is None else peds_at(k)
+        cars = None if cars_at is None else cars_at(k)
+        d = planner.decide(frames_of(agent, k, world_bev(agent, lethal), peds, cars))
+        assert np.isfinite(d.command).all()
+        log.append({'xy': agent.data.position.copy(), 'cmd': d.command, 'peds': peds,
+                    'cars': cars})
+        agent.step(d.command, DT)
+    return log
+
+
+def reached(log: list[dict], radius: float = 0.3) -> bool:
+    """The run came within ``radius`` of the goal (where an episode ends)."""
+    return min(float(np.hypot(*(e['xy'] - GOAL))) for e in log) < radius
+
+
+def clearance(xy: np.ndarray, objects: PedestrianSet) -> float:
+    rows = np.column_stack([objects.position, objects.yaw, 0.5 * objects.box[:, :2]])
+    return float(box_distance(xy[None], rows).min())
+
+
+@pytest.fixture
+def planner() -> LocalPlanner:
+    return LocalPlanner(LIMITS, RES)
+
+
+def test_the_shipped_config_loads_and_bad_keys_fail_naming_them(tmp_path):
+    cfg = PlannerConfig.load()
+    data = dataclasses.asdict(cfg)
+    path = tmp_path / 'p.yaml'
+    path.write_text(yaml.safe_dump({**data, 'horizn': 2.0}))
+    with pytest.raises(ValueError, match='horizn'):
+        PlannerConfig.load(path)
+    path.write_text(yaml.safe_dump({**data, 'robot_radius': 7.0}))
+    with pytest.raises(ValueError, match=r'robot_radius.*\[0.05, 2'):
+        PlannerConfig.load(path)
+    path.write_text(yaml.safe_dump({**data, 'steps': 2.5}))
+    with pytest.raises(ValueError, match='steps'):
+        PlannerConfig.load(path)
+
+
+def test_box_distance_is_signed():
+    box = np.array([[0.0, 0.0, np.pi / 2, 1.0, 0.5]])  # 2 m long along world y
+    pts = np.array([[0.0, 0.0], [0.0, 1.5], [1.5, 0.0]])
+    np.testing.assert_allclose(box_distance(pts[:, None], box[None])[:, 0], [-0.5, 0.5, 1.0])
+
+
+def test_it_walks_an_open_sidewalk_to_the_goal(planner):
+    agent = agent_at()
+    log = run(planner, agent, 6.0, lambda x, y: np.zeros_like(x, bool))
+    assert reached(log)
+    assert max(entry['cmd'][0] for entry in log) > 1.0
+
+
+def test_it_stops_before_a_pedestrian_standing_in_its_way(planner):
+    corridor = lambda x, y: np.abs(y) > 0.55  # noqa: E731  a 1.1 m wide corridor
+    person = [2.5, 0.0]
+    log = run(planner, agent_at(), 5.0, corridor, peds_at=lambda k: people(k * NS, person))
+    gaps = [clearance(e['xy'], e['peds']) for e in log]
+    assert min(gaps) > RobotParams().rest_depth / 2  # never touched
+    assert log[-1]['xy'][0] < person[0] - 0.4  # stayed in front
+    assert abs(log[-1]['cmd'][0]) < 0.1  # and stopped there
+
+
+def test_it_passes_a_static_obstacle(planner):
+    block = lambda x, y: (np.abs(x - 3.0) < 0.5) & (np.abs(y) < 0.5)  # noqa: E731
+    agent = agent_at()
+    log = run(planner, agent, 12.0, block)
+    xy = np.array([e['xy'] for e in log])
+    box = np.array([[3.0, 0.0, 0.0, 0.5, 0.5]])
+    assert box_distance(xy[:, None], box[None]).min() > RobotParams().rest_width / 2
+    assert reached(log)
+
+
+def test_it_waits_for_a_car_crossing_ahead(planner):
+    def car(k: int) -> VehicleSet:  # 4.5 x 1.8 m, driving along +y across x = 2.5 at 4 m/s
+        return people(k * NS, [2.5, -12.0 + 4.0 * k * DT], [7], VehicleSet, (4.5, 1.8, 1.5))
+
+    def cars(k: int) -> VehicleSet:
+        v = car(k)
+        return VehicleSet(v.stamp_ns, v.track_id, v.position, np.full(1, np.pi / 2), v.box)
+
+    agent = agent_at()
+    log = run(planner, agent, 9.0, lambda x, y: np.zeros_like(x, bool), cars_at=cars)
+    gaps = [clearance(e['xy'], e['cars']) for e in log]
+    assert min(gaps) > 0.3  # kept clear of the car
+    crossing = 30  # s * 10: the car's rear passes x-axis (y = 0) at 3.56 s
+    assert max(e['xy'][0] for e in log[:crossing]) < 2.5 - 0.9 - 0.15  # waited short of it
+    assert agent.data.position[0] > 4.0  # and went on after it had passed
+
+
+def test_bad_input_falls_back_says_why_once_and_stays_finite():
+    said: list[str] = []
+    planner = LocalPlanner(LIMITS, RES, log=said.append)
+    agent = agent_at()
+    open_bev = world_bev(agent, lambda x, y: np.zeros_like(x, bool))
+    # no plan: the straight segment to the goal, said once over repeated decisions
+    for k in range(3):
+        d = planner.decide(frames_of(agent, k, open_bev, plan=None))
+        assert d.command[0] > 0 and 'no plan' in d.reason
+    assert sum('no plan' in s for s in said) == 1
+    # a stale plan (it ends elsewhere)
+    d = planner.decide(frames_of(agent, 3, open_bev, plan=Plan(0, np.array([[0, 0], [0, 9.0]]))))
+    assert 'stale plan' in d.reason and d.command[0] > 0
+    # no perceived objects with a plan: plain best safe command
+    d = planner.decide(frames_of(agent, 4, open_bev))
+    assert d.reason is None and d.safe
+    # NaN among the pedestrians' poses (a tracker bypassing validation) are dropped
+    peds = people(5 * NS, [[1.0, 0.0], [3.0, 3.0]])
+    object.__setattr__(peds, 'position', np.array([[np.nan, 0.0], [3.0, 3.0]]))
+    d = planner.decide(frames_of(agent, 5, open_bev, peds))
+    assert 'non-finite pose dropped' in d.reason and np.isfinite(d.command).all()
+    # a NaN velocity (the previous frame had a NaN position for the track) is held still
+    peds = people(6 * NS, [[1.0, 0.0], [3.0, 3.0]])
+    d = planner.decide(frames_of(agent, 6, open_bev, peds))
+    assert 'non-finite velocity held still' in d.reason and np.isfinite(d.command).all()
+    # an empty BEV (no free pixel): stop
+    blind = SemanticImage(0, np.zeros((SIZE, SIZE), np.uint8))
+    d = planner.decide(frames_of(agent, 7, blind))
+    assert 'empty BEV' in d.reason
+    np.testing.assert_array_equal(d.command, 0.0)
+    # non-finite odometry: stop
+    f = frames_of(agent, 8, open_bev)
+    object.__setattr__(f.odometry, 'yaw', float('nan'))
+    d = planner.decide(f)
+    assert 'odometry' in d.reason
+    np.testing.assert_array_equal(d.command, 0.0)
+    assert len(said) == len(set(said))  # each reason once
