@@ -173,6 +173,28 @@ def geodesic(passable: np.ndarray, si: int, sj: int) -> np.ndarray:
     return dist
 
 
+@njit(cache=True)
+def predicted_clearance(pos: np.ndarray, rows: np.ndarray, times: np.ndarray) -> np.ndarray:
+    """(C, T) distance from rollout points ``pos`` (C, T, 2) to the nearest of the oriented
+    boxes ``rows`` (N, 7: x, y, yaw, half_x, half_y, vx, vy) moved at constant velocity to
+    ``times`` (T,) (``box_distance`` of each, the minimum over N; inf when N = 0)."""
+    n_c, n_t = pos.shape[0], pos.shape[1]
+    out = np.full((n_c, n_t), np.inf)
+    for k in range(rows.shape[0]):
+        c, s = math.cos(rows[k, 2]), math.sin(rows[k, 2])
+        for t in range(n_t):
+            cx = rows[k, 0] + rows[k, 5] * times[t]
+            cy = rows[k, 1] + rows[k, 6] * times[t]
+            for i in range(n_c):
+                dx, dy = pos[i, t, 0] - cx, pos[i, t, 1] - cy
+                qx = abs(c * dx + s * dy) - rows[k, 3]
+                qy = abs(-s * dx + c * dy) - rows[k, 4]
+                d = math.hypot(max(qx, 0.0), max(qy, 0.0)) + min(max(qx, qy), 0.0)
+                if d < out[i, t]:
+                    out[i, t] = d
+    return out
+
+
 class LocalPlanner:
     """The planner of the module docstring; one instance per episode / stream (it keeps the
     previous frame for the velocities and the previous command for smoothness)."""
@@ -198,9 +220,9 @@ class LocalPlanner:
         self.grid = np.stack([f.ravel(), lat.ravel(), w.ravel()], -1)
         self.accel = np.array([c.forward_accel, c.lateral_accel, c.yaw_accel])
         self.times = np.arange(1, c.steps + 1) * (c.horizon / c.steps)  # (T,)
-        self.reset()
+        self.reset_history()
 
-    def reset(self) -> None:
+    def reset_history(self) -> None:
         """Forget the previous frame and command (a new episode or a gap in the stream)."""
         self._prev_peds: PedestrianSet | None = None
         self._prev_vehicles: PedestrianSet | None = None
@@ -286,7 +308,7 @@ class LocalPlanner:
         odom = frames.odometry
         if not (np.isfinite(odom.position).all() and math.isfinite(odom.yaw)
                 and np.isfinite(odom.velocity).all() and math.isfinite(odom.yaw_rate)):
-            self.reset()
+            self.reset_history()
             return self._stop(['non-finite odometry: stop'])
         if not np.isfinite(frames.goal.position).all():
             return self._stop(['non-finite goal: stop'])
@@ -321,15 +343,8 @@ class LocalPlanner:
         pos, yaw = self.rollouts(cands, v0)  # (C, T, 2), (C, T)
 
         # clearances (C, T) to the moving objects and to the static map
-        def clearance(rows: np.ndarray) -> np.ndarray:
-            if not len(rows):
-                return np.full(pos.shape[:2], np.inf)
-            boxes = np.repeat(rows[None, :, :5], len(self.times), 0)  # (T, N, 5)
-            boxes[..., :2] += self.times[:, None, None] * rows[None, :, 5:7]
-            d = box_distance(pos[:, :, None, :], boxes[None])  # (C, T, N)
-            return d.min(axis=2) - cfg.robot_radius
-
-        d_ped, d_car = clearance(peds), clearance(cars)
+        d_ped, d_car = (predicted_clearance(pos, np.ascontiguousarray(rows), self.times)
+                        - cfg.robot_radius for rows in (peds, cars))
         h, w = dist_map.shape
         res = self.bev_resolution
         rows = np.clip(np.floor(0.5 * h - pos[..., 0] / res), 0, h - 1).astype(np.intp)

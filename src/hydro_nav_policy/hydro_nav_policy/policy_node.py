@@ -21,6 +21,12 @@ A ``std_msgs/String`` on ``checkpoint_topic`` naming a model file makes the node
 a background thread and switch to it when loaded (a bad file is reported, the old model
 stays). Topic names are relative to the node's namespace (``-r __ns:=/a``; the checkpoint
 topic stays absolute: one trainer serves all). It never imports the simulator.
+
+``controller:=planner`` runs the classical sampling-based local planner
+(``hydro_nav_policy.local_planner``, ``planner_config``) in the model's place on the same
+complete observations (with the pedestrians decoded before the command), behind the same
+watchdog, limits and ``/cmd_vel``; it publishes no ``/hydro/prediction`` and ignores
+checkpoints. Its fallbacks on bad input are logged once each.
 """
 
 from __future__ import annotations
@@ -44,10 +50,12 @@ from hydro_msgs_py.data import VelocityCommand
 from hydro_msgs_py.qos import qos_for
 from hydro_msgs_py.runtime import check, declare, run_node
 from hydro_msgs_py.topics import relative
-from hydro_nav_policy.deployed_policy import DeployedPolicy
+from hydro_nav_policy.deployed_policy import DeployedPolicy, Frames
 from hydro_nav_policy.frame_sync import RAW_KINDS, SENSOR_INPUTS, FrameSync
+from hydro_nav_policy.local_planner import LocalPlanner, PlannerConfig
 
 MODES = ('event', 'timer')
+CONTROLLERS = ('model', 'planner')  # the learned policy or the classical local planner
 KEEP_STAMPS = 8  # messages kept per input while waiting for the rest of an observation
 #: checkpoint announcements: reliable and latched, so a policy started late gets the newest
 CHECKPOINT_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -63,7 +71,12 @@ class PolicyNode(Node):
     def __init__(self, **node_kwargs: object) -> None:
         super().__init__('policy', **node_kwargs)
         p = self._declare
+        self.controller = p('controller', 'model', 'model (the learned policy) or planner '
+                            '(hydro_nav_policy.local_planner)')
         self.model_path = p('model', '', 'trained model (.zip with its .json sidecar)')
+        planner_config = p('planner_config', '', 'planner YAML ("" = config/local_planner.yaml)')
+        bev_resolution = p('bev_resolution', 0.125, 'm per BEV pixel (the planner), > 0')
+        frame_period = p('frame_period', 0.1, 's between observations (the planner), > 0')
         self.device = p('device', 'cpu', 'torch device: cpu, cuda, cuda:0, ...')
         self.mode = p('mode', 'event', 'event (each observation once) or timer')
         rate = p('control_rate', 10.0, 'Hz of the timer mode and of the watchdog, (0, 1000]')
@@ -85,7 +98,11 @@ class PolicyNode(Node):
         checkpoint_topic = p('checkpoint_topic', '/hydro/checkpoint',
                              'std_msgs/String with a new model file to load')
         check = self._check
-        check(bool(self.model_path), 'parameter model (a trained model file) is required')
+        check(self.controller in CONTROLLERS, f'controller must be one of {list(CONTROLLERS)}')
+        check(self.controller == 'planner' or bool(self.model_path),
+              'parameter model (a trained model file) is required')
+        check(bev_resolution > 0 and frame_period > 0, 'bev_resolution and frame_period must '
+              'be > 0')
         check(self.mode in MODES, f'mode must be one of {list(MODES)}')
         check(0.0 < rate <= 1000.0, 'control_rate must be in (0, 1000]')
         check(self.input_timeout > 0.0, 'input_timeout must be > 0')
@@ -98,11 +115,23 @@ class PolicyNode(Node):
                        np.array([limits[0], limits[2], limits[3]]))
         self.agent_box = np.array(box, dtype=np.float64)
         self.encoder_files = (fpv_encoder or None, bev_encoder or None)
-        try:
-            self.policy = self.load_policy(self.model_path)
-        except (ValueError, OSError, KeyError) as err:
-            raise SystemExit(f'policy: cannot load model {self.model_path}: {err}') from None
-        self.dt_ns = round(self.policy.config.dt * 1e9)
+        self.planner: LocalPlanner | None = None  # the classical controller, if chosen
+        if self.controller == 'planner':
+            try:
+                self.planner = LocalPlanner(self.limits, bev_resolution,
+                                            PlannerConfig.load(planner_config or None),
+                                            log=self.get_logger().warning)
+            except (ValueError, OSError) as err:
+                raise SystemExit(f'policy: bad planner config: {err}') from None
+            self.policy = self.planner
+            self.model_path = 'local_planner'
+            self.dt_ns = round(frame_period * 1e9)
+        else:
+            try:
+                self.policy = self.load_policy(self.model_path)
+            except (ValueError, OSError, KeyError) as err:
+                raise SystemExit(f'policy: cannot load model {self.model_path}: {err}') from None
+            self.dt_ns = round(self.policy.config.dt * 1e9)
 
         twist = 'geometry_msgs/msg/TwistStamped' if self.cmd_stamped else 'geometry_msgs/msg/Twist'
         # no QoS event handlers on the decision's topics: each is one more entity in every
@@ -140,8 +169,9 @@ class PolicyNode(Node):
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.wall_clock = Clock(clock_type=ClockType.SYSTEM_TIME)
         self.create_timer(1.0 / rate, self.tick, clock=steady)
-        self.get_logger().info(f'model {self.model_path} ({self.policy.config.action_space} '
-                               f'actions), mode {self.mode}, watchdog {self.input_timeout:g} s')
+        what = ('the local planner' if self.planner else
+                f'model {self.model_path} ({self.policy.config.action_space} actions)')
+        self.get_logger().info(f'{what}, mode {self.mode}, watchdog {self.input_timeout:g} s')
 
     # -- parameters ------------------------------------------------------------------------
 
@@ -181,6 +211,9 @@ class PolicyNode(Node):
             self.get_logger().warning(f'/goal_pose rejected: {err}')
 
     def on_checkpoint(self, msg: object) -> None:
+        if self.planner is not None:
+            self.get_logger().warning(f'checkpoint {msg.data} ignored: controller is planner')
+            return
         if self.loading is not None and self.loading.is_alive():
             self.get_logger().warning(f'checkpoint {msg.data} ignored: still loading one')
             return
@@ -234,7 +267,12 @@ class PolicyNode(Node):
             self.policy.reset_history()
         self.last_stamp, self.last_goal = stamp, self.goal.position
         try:
-            command, _ = self.policy.command(frames)
+            if self.planner is not None:  # the planner needs the pedestrians first
+                command = self.planner.command(Frames(
+                    self.sync.pedestrians(stamp), frames.odometry, frames.goal, frames.fpv,
+                    frames.bev))
+            else:
+                command, _ = self.policy.command(frames)
         except ValueError as err:
             self.get_logger().warning(f'observation {stamp} rejected: {err}: stopping')
             self.publish_command(ZERO, stamp)
@@ -243,6 +281,8 @@ class PolicyNode(Node):
         if self.decisions == 0:
             self.get_logger().info(f'first decision, on the observation stamped {stamp}')
         self.decisions += 1
+        if self.planner is not None:
+            return  # no v_hat: that is the learned policy's regularizer
         try:  # after the command: the action does not depend on the pedestrians
             v_hat = self.policy.prediction(self.sync.pedestrians(stamp), frames.odometry)
         except ValueError as err:

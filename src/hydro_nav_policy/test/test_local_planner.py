@@ -20,7 +20,12 @@ from hydro_msgs_py.data import (
     VehicleSet,
 )
 from hydro_nav_policy.deployed_policy import Frames
-from hydro_nav_policy.local_planner import LocalPlanner, PlannerConfig, box_distance
+from hydro_nav_policy.local_planner import (
+    LocalPlanner,
+    PlannerConfig,
+    box_distance,
+    predicted_clearance,
+)
 
 RES, SIZE, DT = 0.125, 64, 0.1
 LIMITS = (np.array([-0.5, -0.5, -1.0]), np.array([1.5, 0.5, 1.0]))
@@ -40,9 +45,10 @@ def world_bev(agent: HumanoidAgent, lethal) -> SemanticImage:
 
 
 def frames_of(agent: HumanoidAgent, step: int, bev: SemanticImage, peds=None, vehicles=None,
-              plan: Plan | None | str = 'straight') -> Frames:
+              plan: Plan | str | None = 'straight') -> Frames:
     a = agent.data
-    body_v = np.array([[np.cos(a.yaw), np.sin(a.yaw)], [-np.sin(a.yaw), np.cos(a.yaw)]]) @ a.velocity
+    c, s = np.cos(a.yaw), np.sin(a.yaw)
+    body_v = np.array([[c, s], [-s, c]]) @ a.velocity
     stamp = step * NS
     if isinstance(plan, str):
         plan = Plan(0, np.array([[0.0, 0.0], GOAL]))
@@ -70,7 +76,7 @@ def run(planner: LocalPlanner, agent: HumanoidAgent, seconds: float, lethal, ped
         cars_at=None) -> list[dict]:
     """Closed loop: the planner commands the simulator's humanoid agent every 0.1 s."""
     log = []
-    for k in range(int(round(seconds / DT))):
+    for k in range(round(seconds / DT)):
         peds = None if peds_at is None else peds_at(k)
         cars = None if cars_at is None else cars_at(k)
         d = planner.decide(frames_of(agent, k, world_bev(agent, lethal), peds, cars))
@@ -198,3 +204,16 @@ def test_bad_input_falls_back_says_why_once_and_stays_finite():
     assert 'odometry' in d.reason
     np.testing.assert_array_equal(d.command, 0.0)
     assert len(said) == len(set(said))  # each reason once
+
+
+def test_the_predicted_clearance_kernel_is_box_distance_at_the_predicted_poses():
+    rng = np.random.default_rng(0)
+    pos = rng.uniform(-3, 3, (6, 4, 2))
+    rows = np.column_stack([rng.uniform(-3, 3, (5, 2)), rng.uniform(-3, 3, 5),
+                            rng.uniform(0.1, 1, (5, 2)), rng.uniform(-1, 1, (5, 2))])
+    times = np.array([0.2, 0.4, 0.6, 0.8])
+    boxes = np.repeat(rows[None, :, :5], 4, 0)
+    boxes[..., :2] += times[:, None, None] * rows[None, :, 5:7]
+    want = box_distance(pos[:, :, None, :], boxes[None]).min(2)
+    np.testing.assert_allclose(predicted_clearance(pos, rows, times), want, atol=1e-12)
+    assert np.isinf(predicted_clearance(pos, np.zeros((0, 7)), times)).all()

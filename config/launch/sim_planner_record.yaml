@@ -1,0 +1,28 @@
+description: >
+  Simulator (lockstep, exactly reproducible) + policy_node with controller:=planner (the
+  classical local planner, config/local_planner.yaml) + bag recorder: runs ${episodes}
+  episode(s) of --set env=E --set path_type=P --set density=R from --set seed=N, records
+  every contract topic and the stamped commands to ${run_dir}/bag. Run with --until sim;
+  then scripts/evaluate_bag.py ${run_dir}/bag prints SR/AR/TS.
+nodes:
+  - name: recorder
+    cmd: [python, "${repo}/scripts/record_bag.py", "${run_dir}/bag", --topics,
+          /crowd/pedestrians, /crowd/boxes, /camera/semantic, /bev/semantic, /odom,
+          /goal_pose, /sim/step, /clock,
+          "/cmd_vel:geometry_msgs/msg/TwistStamped"]
+  - name: policy
+    cmd: [policy_node]
+    ros_args: [-p, controller:=planner, -p, mode:=event, -p, cmd_stamped:=true,
+               -p, reliable_inputs:=true]
+  - name: sim
+    cmd: [sim_node]
+    # pedestrian_range: only the pedestrians within 15 m go on the topics (and into the
+    # bag's clearance metrics: the nearest pedestrian is what they measure)
+    ros_args: [-p, timing:=lockstep, -p, cmd_stamped:=true, -p, "seed:=${seed}",
+               -p, "episodes:=${episodes}", -p, "env:=${env}", -p, "path_type:=${path_type}",
+               -p, "density:=${density}", -p, wait_subscribers:=2,
+               -p, wait_step_subscribers:=1, -p, pedestrian_range:=15.0]
+connected:
+  - {topic: /sim/step, publishers: 1, subscribers: 1}
+  - {topic: /cmd_vel, publishers: 1, subscribers: 2}
+connect_timeout: 60
