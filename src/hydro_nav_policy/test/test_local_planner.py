@@ -217,3 +217,20 @@ def test_the_predicted_clearance_kernel_is_box_distance_at_the_predicted_poses()
     want = box_distance(pos[:, :, None, :], boxes[None]).min(2)
     np.testing.assert_allclose(predicted_clearance(pos, rows, times), want, atol=1e-12)
     assert np.isinf(predicted_clearance(pos, np.zeros((0, 7)), times)).all()
+
+
+def test_the_env_runs_it_on_its_contract_frames_one_instance_per_episode():
+    from hydro_nav_policy.env import EnvConfig, HydroCrowdNavEnv
+
+    env = HydroCrowdNavEnv(EnvConfig(env='open', path_type='circle', density=5,
+                                     scenario_set=None, action_space='continuous'))
+    env.reset(seed=3)
+    first = env.baseline_command('local_planner')
+    planner = env._frame_controllers['local_planner']
+    assert np.isfinite(first).all() and first[0] > 0  # it walks towards the goal
+    env.step(env.config.actions.velocity_to_box(first))
+    env.baseline_command('local_planner')
+    assert env._frame_controllers['local_planner'] is planner  # kept its previous frame
+    env.reset(seed=4)
+    env.baseline_command('local_planner')
+    assert env._frame_controllers['local_planner'] is not planner
