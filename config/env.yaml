@@ -11,9 +11,15 @@ react_to_agent: true
 dt: 0.1                      # s                                               [0.001, 1]
 perception_range: 8.0        # m                                               [0.5, 100]
 mask_horizon: 0.5            # s, look-ahead of the discrete action mask       [0, 10]
+lookahead: 3.0               # m along the plan to the observation's sub-goal  [0.5, 20]
+obs_pedestrians: 6           # k nearest perceived pedestrians observed, 0 off [0, 32]
+obs_vehicles: 4              # k nearest perceived vehicles observed, 0 off    [0, 32]
+vehicle_range: 20.0          # m, vehicles observed within (10 m/s: 2 s ahead) [0.5, 100]
 record_trace: false
-reward:                      # Eq. 2
-  alpha: -0.1                # [-100, 0]
+reward:                      # hydro_crowd_sim/core/reward.py
+  profile: default           # paper (Eq. 2 exactly) or default (never prefers a crash)
+  alpha: -0.1                # speed penalty (default: per second)            [-100, 0]
   v_star: 1.0                # m/s, desired speed                              (0, 10]
   speed_tolerance: 0.2       # m/s without speed penalty around v*             [0, 10]
-  progress_weight: 0.0       # potential-based progress term, 0 for the paper  [0, 100]
+  progress_weight: 1.0       # progress along the route, per m (paper: 0)      [0, 100]
+  margin: 1.0                # default profile's terminal margin               (0, 1000]

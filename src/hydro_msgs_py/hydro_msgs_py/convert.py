@@ -19,6 +19,7 @@ from hydro_msgs_py.data import (
     AgentOdometry,
     GoalPose,
     PedestrianSet,
+    Plan,
     SemanticImage,
     StepSignal,
     VelocityCommand,
@@ -327,6 +328,32 @@ def goal_from_msg(msg: Any) -> GoalPose:
     x, y, yaw = pose_xy_yaw(msg.pose, '/goal_pose.pose')
     return GoalPose(stamp_ns=time_to_stamp(msg.header.stamp), position=np.array([x, y]),
                     yaw=yaw, frame_id=msg.header.frame_id)
+
+
+# --- /plan -----------------------------------------------------------------------------------
+
+def plan_to_msg(plan: Plan, backend: MessageBackend = RCLPY) -> Any:
+    """nav_msgs/Path: one PoseStamped a vertex of the route, each heading along the next
+    segment (the last one keeps the previous heading)."""
+    header = make_header(plan.stamp_ns, plan.frame_id, backend)
+    step = np.diff(plan.poses, axis=0)
+    yaw = np.arctan2(step[:, 1], step[:, 0]) if len(step) else np.zeros(0)
+    yaw = np.concatenate([yaw, yaw[-1:] if len(yaw) else [0.0]])
+    rows = pose_rows(plan.poses, 0.0, yaw).tolist()
+    return backend.make('nav_msgs/msg/Path', header=header, poses=[
+        backend.make('geometry_msgs/msg/PoseStamped', header=header, pose=pose_msg(row, backend))
+        for row in rows])
+
+
+def plan_from_msg(msg: Any) -> Plan:
+    """Decode nav_msgs/Path (planar: z and orientation ignored); an empty path or a
+    non-finite pose raises ``ValueError`` naming /plan."""
+    rows = np.array([pose_row(p.pose) for p in msg.poses], dtype=np.float64)
+    if not len(rows):
+        raise ValueError('/plan.poses: empty path (a plan needs at least one pose)')
+    check_finite('/plan.poses.position', rows[:, :2])
+    return Plan(stamp_ns=time_to_stamp(msg.header.stamp), poses=rows[:, :2],
+                frame_id=msg.header.frame_id)
 
 
 # --- /cmd_vel and /hydro/prediction -------------------------------------------------------

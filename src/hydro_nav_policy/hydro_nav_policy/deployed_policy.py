@@ -8,13 +8,19 @@ velocity ``perception.perception_from_frames`` + ``hydro_obs.build_hydro_obs``),
 model and maps its action through ``actions.ActionMap``. No simulator import: this is what
 the policy node runs on a robot.
 
+The goal part of p^t is the sub-goal ``lookahead`` m along the global plan (``/plan``, frame
+``odom``; ``route_of``): without a plan, or with one in another frame, the route is the
+straight segment from the odometry position to ``/goal_pose``. A sidecar without the
+route observation's keys (``lookahead``, ``obs_pedestrians``, ``obs_vehicles``,
+``vehicle_range``: a model trained before them, on the final goal) is refused by name.
+
 For latency the deployed form computes the same numbers in fewer operations: the encoders are
 ``feature_extractor.FrozenEncoder`` (batch norm folded, the first convolution read off the
 label map; equal to the trained encoders to float rounding), a deterministic actor-critic
 action is the mode of the policy's distribution computed as SB3 computes it, without
 ``model.predict``'s per-call overhead (the same action), and ``command`` needs no pedestrians
-(the network never sees the "hydro" key), so a node can publish the command before it decodes
-them for ``prediction``.
+(the network never sees the "hydro" key) beyond the nearest ones of the observation's object
+rows.
 
 The one difference from the env: the agent's own box (b at t and t+dt, Eq. 4) is not on the
 contract's topics, so the "agent" fluid element uses a fixed ``agent_box`` (a robot is
@@ -39,6 +45,7 @@ from stable_baselines3.common.distributions import (
 from stable_baselines3.common.policies import ActorCriticPolicy
 from torch.nn import functional as F  # noqa: N812
 
+from hydro_msgs_py import frames as tf_frames
 from hydro_msgs_py.data import (
     AgentOdometry,
     GoalPose,
@@ -50,8 +57,15 @@ from hydro_msgs_py.data import (
 from hydro_nav_policy.actions import ActionMap
 from hydro_nav_policy.hydro_obs import HYDRO_KEY, build_hydro_obs
 from hydro_nav_policy.model_io import beside_model, load_model
-from hydro_nav_policy.observation import SensorEncoders, build_observation, load_sensor_encoders
-from hydro_nav_policy.perception import perception_from_frames
+from hydro_msgs_py.route import locate
+from hydro_nav_policy.observation import (
+    OBJECT_SIZE,
+    SensorEncoders,
+    build_observation,
+    load_sensor_encoders,
+    object_vectors,
+)
+from hydro_nav_policy.perception import perception_from_frames, track_velocities
 from hydro_nav_policy.regularization import HydroRegConfig, HydroRegularizer
 
 OBS_KEY = 'obs'  # the env's policy-input key (hydro_nav_policy.env.OBS_KEY)
@@ -59,17 +73,23 @@ ACTION_SPACES = ('discrete', 'continuous')
 #: action distributions whose deterministic action ``DeployedPolicy.action`` computes itself
 CATEGORICAL = (CategoricalDistribution, MaskableCategoricalDistribution)
 DIRECT_DISTRIBUTIONS = (*CATEGORICAL, DiagGaussianDistribution)
+#: allowed ranges of the route observation's keys (``EnvConfig`` validates them as well)
+OBSERVATION_RANGES: dict[str, tuple[float, float]] = {
+    'lookahead': (0.5, 20.0), 'vehicle_range': (0.5, 100.0),
+    'obs_pedestrians': (0, 32), 'obs_vehicles': (0, 32)}
 
 
-@dataclass(frozen=True)
-class AgentFrames:
-    """What the policy input i^t (Eq. 1) is built from: one observation without its
-    pedestrians, stamped ``odometry.stamp_ns``."""
-
-    odometry: AgentOdometry
-    goal: GoalPose
-    fpv: SemanticImage
-    bev: SemanticImage
+def check_observation_keys(values: dict[str, Any], prefix: str = 'env.') -> None:
+    """Raise ``ValueError`` naming the key and its range for a route observation key out of
+    ``OBSERVATION_RANGES`` (the counts must be integers)."""
+    for name, (lo, hi) in OBSERVATION_RANGES.items():
+        value = values[name]
+        count = name.startswith('obs_')
+        if isinstance(value, bool) or not isinstance(value, int if count else int | float) \
+                or not lo <= value <= hi:
+            kind = 'an integer' if count else 'a number'
+            raise ValueError(f'{prefix}{name}: {value!r} is not {kind} in the allowed range '
+                             f'[{lo}, {hi}]')
 
 
 @dataclass(frozen=True)
@@ -84,6 +104,19 @@ class Frames:
     bev: SemanticImage
     vehicles: VehicleSet | None = None  # None: no vehicle tracker
     plan: Plan | None = None  # None: no global plan (the straight segment to the goal)
+
+
+def route_of(frames: Frames) -> tuple[np.ndarray, str | None]:
+    """(route (K, 2), why the plan was not used or None): the plan of ``frames`` when it is in
+    ``odom`` (the odometry's frame), else the straight segment [odometry position, goal]."""
+    plan = frames.plan
+    if plan is None:
+        reason = 'no /plan'
+    elif plan.frame_id != tf_frames.ODOM:
+        reason = f'/plan in frame {plan.frame_id!r}, not {tf_frames.ODOM!r}'
+    else:
+        return plan.poses, None
+    return np.stack([frames.odometry.position, frames.goal.position]), reason
 
 
 @dataclass(frozen=True)
@@ -104,8 +137,20 @@ class DeploymentConfig:
     dt: float
     perception_range: float
     regularization: HydroRegConfig
+    lookahead: float = 3.0  # m along the plan to the sub-goal
+    obs_pedestrians: int = 6  # k nearest pedestrians in the observation
+    obs_vehicles: int = 4  # k nearest vehicles in the observation
+    vehicle_range: float = 20.0  # m, vehicles farther away are not in the observation
     fpv_encoder: str | None = None
     bev_encoder: str | None = None
+
+    def __post_init__(self) -> None:
+        check_observation_keys({k: getattr(self, k) for k in OBSERVATION_RANGES})
+
+    @property
+    def object_size(self) -> int:
+        """Length of the observation's pedestrian and vehicle rows."""
+        return OBJECT_SIZE * (self.obs_pedestrians + self.obs_vehicles)
 
     @classmethod
     def from_meta(cls, meta: dict[str, Any], source: str | Path) -> DeploymentConfig:
@@ -121,6 +166,13 @@ class DeploymentConfig:
         def encoder(key: str) -> str | None:
             return beside_model(env.get(key), folder)
 
+        missing = [k for k in OBSERVATION_RANGES if k not in env]
+        if missing:
+            raise ValueError(f'{source}: the sidecar has no env.{", env.".join(missing)}: the '
+                             'model was trained on the old observation (goal_x, goal_y, '
+                             'goal_distance, no object rows); retrain it for the route '
+                             'observation (subgoal_x, subgoal_y, remaining, k nearest '
+                             'pedestrians and vehicles)')
         try:
             space = env['action_space']
             if space not in ACTION_SPACES:
@@ -129,6 +181,7 @@ class DeploymentConfig:
             return cls(action_space=space, actions=ActionMap.from_dict(env.get('actions') or {}),
                        dt=float(env['dt']), perception_range=float(env['perception_range']),
                        regularization=HydroRegConfig.from_dict(reg),
+                       **{k: env[k] for k in OBSERVATION_RANGES},
                        fpv_encoder=encoder('fpv_encoder'), bev_encoder=encoder('bev_encoder'))
         except (KeyError, TypeError, ValueError) as err:
             raise ValueError(f'{source}: bad env config in the sidecar: {err}') from None
@@ -143,10 +196,11 @@ class ContractObserver:
         self.encoders, self.config = encoders, config
         self.agent_box = np.asarray(agent_box, dtype=np.float64)
         self._prev: PedestrianSet | None = None
+        self._prev_vehicles: VehicleSet | None = None
 
     def reset_history(self) -> None:
-        """Forget the previous pedestrian frame (a new episode or a gap in the stream)."""
-        self._prev = None
+        """Forget the previous pedestrian and vehicle frames (a new episode or a gap)."""
+        self._prev = self._prev_vehicles = None
 
     def observe(self, frames: Frames, boxes: tuple[np.ndarray, np.ndarray] | None = None
                 ) -> dict[str, np.ndarray]:
@@ -157,12 +211,31 @@ class ContractObserver:
         obs = self.policy_input(frames)
         return {OBS_KEY: obs, HYDRO_KEY: self.hydro(frames.pedestrians, frames.odometry, boxes)}
 
-    def policy_input(self, frames: AgentFrames | Frames) -> np.ndarray:
-        """i^t (Eq. 1) of one observation, (2 r + 8,) float32."""
-        o = frames.odometry
+    def policy_input(self, frames: Frames) -> np.ndarray:
+        """i^t (Eq. 1) of one observation (``observation`` module docstring), float32: the
+        sub-goal on ``route_of(frames)``, the object rows with velocities against the previous
+        frames (the vehicles become the previous ones; the pedestrians do in ``hydro``)."""
+        c, o = self.config, frames.odometry
+        point = locate(route_of(frames)[0], o.position, c.lookahead)
+        rows = np.concatenate([
+            self._objects(self._prev, frames.pedestrians, o, c.obs_pedestrians,
+                          c.perception_range),
+            self._objects(self._prev_vehicles, frames.vehicles, o, c.obs_vehicles,
+                          c.vehicle_range)])
+        self._prev_vehicles = frames.vehicles
         return build_observation(self.encoders, frames.fpv.labels[None], frames.bev.labels[None],
                                  o.position[None], np.array([o.yaw]), o.velocity[None],
-                                 np.array([o.yaw_rate]), frames.goal.position[None])[0]
+                                 np.array([o.yaw_rate]), point.subgoal[None],
+                                 np.array([point.remaining]), rows[None])[0]
+
+    def _objects(self, prev: PedestrianSet | None, cur: PedestrianSet | None,
+                 odometry: AgentOdometry, k: int, max_range: float) -> np.ndarray:
+        """The k object rows of ``cur`` (zeros when None: no tracker)."""
+        if cur is None or k == 0:
+            return np.zeros(OBJECT_SIZE * k, dtype=np.float32)
+        return object_vectors(odometry.position, odometry.yaw, odometry.velocity, cur.position,
+                              track_velocities(prev, cur, self.config.dt), cur.box, k,
+                              max_range)
 
     def hydro(self, pedestrians: PedestrianSet, odometry: AgentOdometry,
               boxes: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
@@ -181,13 +254,15 @@ class ContractObserver:
 def load_encoders_for(config: DeploymentConfig, observation_size: int, source: str | Path,
                       fpv_encoder: str | None = None,
                       bev_encoder: str | None = None) -> SensorEncoders:
-    """The encoders of a model: given files, else the sidecar's, else the shipped ones; their
-    output must be the model's observation size."""
+    """The encoders of a model: given files, else the sidecar's, else the shipped ones; with
+    the sidecar's object rows they must give the model's observation size."""
     encoders = load_sensor_encoders(fpv_encoder or config.fpv_encoder,
                                     bev_encoder or config.bev_encoder)
-    if encoders.size != observation_size:
+    size = encoders.layout(config.obs_pedestrians, config.obs_vehicles).size
+    if size != observation_size:
         raise ValueError(f'{source}: the model expects an observation of size '
-                         f'{observation_size}, the encoders give {encoders.size}')
+                         f'{observation_size}, the encoders and the sidecar\'s object rows give '
+                         f'{size}')
     return encoders
 
 
@@ -224,7 +299,7 @@ class DeployedPolicy:
         return cls(model, config, encoders.frozen(), agent_box, limits, deterministic)
 
     def reset_history(self) -> None:
-        """Forget the previous pedestrian frame (a new episode or a gap in the stream)."""
+        """Forget the previous pedestrian and vehicle frames (a new episode or a gap)."""
         self.observer.reset_history()
 
     def observe(self, frames: Frames) -> dict[str, np.ndarray]:
@@ -256,9 +331,9 @@ class DeployedPolicy:
         return np.clip(out.cpu().numpy().reshape(space.shape), space.low, space.high)
 
     @th.inference_mode()
-    def command(self, frames: AgentFrames | Frames) -> tuple[np.ndarray, np.ndarray]:
+    def command(self, frames: Frames) -> tuple[np.ndarray, np.ndarray]:
         """The command (clipped to ``limits``) and the policy input i^t it was decided on; no
-        pedestrians needed, no autograd bookkeeping (``inference_mode``)."""
+        autograd bookkeeping (``inference_mode``)."""
         observation = self.observer.policy_input(frames)
         command = self.command_of(self.action(observation))
         if self.limits is not None:

@@ -4,8 +4,10 @@ It wraps the simulator core, the semantic sensors and the shared observation bui
 produces exactly what the ROS stack does: each state is first turned into the contract's
 frames (``hydro_crowd_sim.core.frames``), and the observation is built from those.
 
-- observation: ``Dict(obs=Box(2 r + 8), hydro=Box(...))``: ``obs`` is Eq. 1's
-  i^t = FE_r(g^t) + FE_r(m^t) + p^t (``observation.build_observation``), ``hydro`` the
+- observation: ``Dict(obs=Box(2 r + 8 + 7 (k_p + k_v)), hydro=Box(...))``: ``obs`` is Eq. 1's
+  i^t = FE_r(g^t) + FE_r(m^t) + p^t with p^t's goal part the sub-goal ``lookahead`` m along
+  the plan, and the k nearest pedestrians' and vehicles' rows
+  (``observation.build_observation``), ``hydro`` the
   regularizer's inputs (``hydro_obs``), which the policy network never sees;
 - action: continuous Box([-1, 1]^3) or a discrete grid of body-frame (v_forward, v_lateral,
   yaw_rate) (``actions.ActionMap``); ``action_masks()`` marks the discrete moves whose swept
@@ -42,9 +44,11 @@ from hydro_nav_policy.baselines import BASELINES
 from hydro_nav_policy.deployed_policy import (
     ACTION_SPACES,
     OBS_KEY,
+    OBSERVATION_RANGES,
     ContractObserver,
     DeploymentConfig,
     Frames,
+    check_observation_keys,
 )
 from hydro_nav_policy.hydro_obs import HYDRO_KEY
 from hydro_nav_policy.metrics import EpisodeTrace
@@ -71,6 +75,10 @@ class EnvConfig:
     dt: float = 0.1
     perception_range: float = 8.0  # m, pedestrians farther away are not perceived
     mask_horizon: float = 0.5  # s, look-ahead of the discrete action mask
+    lookahead: float = 3.0  # m along the plan to the observation's sub-goal
+    obs_pedestrians: int = 6  # k nearest perceived pedestrians in the observation (0: none)
+    obs_vehicles: int = 4  # k nearest perceived vehicles in the observation (0: none)
+    vehicle_range: float = 20.0  # m, vehicles farther away are not in the observation
     record_trace: bool = False  # put an EpisodeTrace in the final step's info
     fpv_encoder: str | None = None  # encoder files; None = the shipped models/encoder_*.pt
     bev_encoder: str | None = None
@@ -96,6 +104,7 @@ class EnvConfig:
                     lo <= value <= hi):
                 raise ValueError(f'env.{name}: {value!r} is outside the allowed range '
                                  f'[{lo}, {hi}]')
+        check_observation_keys({k: getattr(self, k) for k in OBSERVATION_RANGES})
         if self.per_cell is not None:
             split('test', self.per_cell)  # validates the range with a message naming it
 
@@ -156,7 +165,8 @@ class HydroCrowdNavEnv(gym.Env):
         reg = self.config.regularization
         self.layout = reg.layout
         self.observation_space = gym.spaces.Dict({
-            OBS_KEY: gym.spaces.Box(-np.inf, np.inf, shape=(self.encoders.size,),
+            OBS_KEY: gym.spaces.Box(-np.inf, np.inf, shape=(self.encoders.layout(
+                self.config.obs_pedestrians, self.config.obs_vehicles).size,),
                                     dtype=np.float32),
             HYDRO_KEY: self.layout.space(),
         })
@@ -171,7 +181,8 @@ class HydroCrowdNavEnv(gym.Env):
         self._spec_order: list[int] = []  # what is left of this pass over ``specs``
         self.observer = ContractObserver(self.encoders, DeploymentConfig(
             action_space=self.config.action_space, actions=amap, dt=self.config.dt,
-            perception_range=self.config.perception_range, regularization=reg),
+            perception_range=self.config.perception_range, regularization=reg,
+            **{k: getattr(self.config, k) for k in OBSERVATION_RANGES}),
             agent_box=np.zeros(3))  # the simulator's true boxes are passed to observe()
         self._sessions: dict[tuple, SimSession] = {}
         self._worlds: dict[tuple, tuple[Scenario, SemanticSensors]] = {}  # shared by densities

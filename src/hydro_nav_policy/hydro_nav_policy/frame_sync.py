@@ -14,8 +14,8 @@ from collections import OrderedDict
 from typing import Any
 
 from hydro_msgs_py import cdr, convert, topics
-from hydro_msgs_py.data import GoalPose, PedestrianSet
-from hydro_nav_policy.deployed_policy import AgentFrames, Frames
+from hydro_msgs_py.data import GoalPose, PedestrianSet, Plan
+from hydro_nav_policy.deployed_policy import Frames
 
 SENSOR_INPUTS = (topics.PEDESTRIANS, topics.BOXES, topics.CAMERA_SEMANTIC, topics.BEV_SEMANTIC,
                  topics.ODOM)
@@ -66,22 +66,19 @@ class FrameSync:
             common &= set(self.buffers[topic])
         return sorted(common)
 
-    def frames(self, stamp: int, goal: GoalPose) -> Frames:
-        """Decode the complete set at ``stamp``; a malformed message raises ValueError."""
-        agent = self.agent_frames(stamp, goal)
-        return Frames(pedestrians=self.pedestrians(stamp), odometry=agent.odometry, goal=goal,
-                      fpv=agent.fpv, bev=agent.bev)
-
-    def agent_frames(self, stamp: int, goal: GoalPose) -> AgentFrames:
-        """Decode the set at ``stamp`` but the pedestrians (what the action needs)."""
+    def frames(self, stamp: int, goal: GoalPose, plan: Plan | None = None) -> Frames:
+        """Decode the complete set at ``stamp`` (with the latched ``goal`` and ``plan``); a
+        malformed message raises ValueError."""
         b = self.buffers
-        return AgentFrames(
+        return Frames(
+            pedestrians=self.pedestrians(stamp),
             odometry=convert.odometry_from_msg(b[topics.ODOM][stamp]),
             goal=goal,
             fpv=convert.image_from_msg(b[topics.CAMERA_SEMANTIC][stamp],
                                        topic=topics.CAMERA_SEMANTIC),
             bev=convert.image_from_msg(b[topics.BEV_SEMANTIC][stamp],
-                                       topic=topics.BEV_SEMANTIC))
+                                       topic=topics.BEV_SEMANTIC),
+            plan=plan)
 
     def pedestrians(self, stamp: int) -> PedestrianSet:
         """Decode the pedestrian pair at ``stamp`` (ValueError if malformed or mismatched)."""

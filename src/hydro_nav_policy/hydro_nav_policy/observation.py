@@ -1,18 +1,31 @@
 """The policy input i^t = FE_r(g^t) + FE_r(m^t) + p^t (paper Eq. 1, '+' = concatenation).
 
-One function, ``build_observation``, used by the Gymnasium env and by the policy node: it
-takes plain arrays (no simulator import, so the node runs without it), batched with a
-leading dimension B, and returns a float32 (B, 2 r + 8) array laid out as
+One function, ``build_observation``, used by the Gymnasium env and by the policy and trainer
+nodes (through ``deployed_policy.ContractObserver``): it takes plain arrays (no simulator
+import, so the node runs without it), batched with a leading dimension B, and returns a
+float32 (B, ``ObservationLayout.size``) array laid out as
 
-==============  ======  ===========================================================
-slice           size    content
-==============  ======  ===========================================================
-``fpv``         r       frozen encoder features of the first-person image g^t
-``bev``         r       frozen encoder features of the BEV map m^t
-``state``       8       p^t: goal x, y in the body frame (m), goal distance (m),
-                        body velocity v_forward, v_lateral (m/s), yaw rate (rad/s),
-                        cos yaw, sin yaw of the body orientation (world frame)
-==============  ======  ===========================================================
+==================  =======  ===========================================================
+slice               size     content
+==================  =======  ===========================================================
+``fpv``             r        frozen encoder features of the first-person image g^t
+``bev``             r        frozen encoder features of the BEV map m^t
+``state``           8        p^t: sub-goal x, y in the body frame (m; the point
+                             ``lookahead`` m further along the global plan,
+                             ``hydro_msgs_py.route.locate``), remaining distance along
+                             the plan (m), body velocity v_forward, v_lateral (m/s), yaw
+                             rate (rad/s), cos yaw, sin yaw of the body orientation (world)
+``pedestrians``     7 k_p    the k_p = ``obs_pedestrians`` nearest perceived pedestrians
+                             within ``perception_range``, nearest first, each
+                             ``OBJECT_FIELDS``: x, y relative position in the body frame
+                             (m), vx, vy velocity relative to the agent in the body frame
+                             (m/s; ``perception.track_velocities`` over the decision
+                             period), box length, width (m), present (1; a zero-padded
+                             row: all 0)
+``vehicles``        7 k_v    the same of the k_v = ``obs_vehicles`` nearest perceived
+                             vehicles within ``vehicle_range`` (default 20 m: a car at
+                             10 m/s is seen 2 s ahead); all zeros without a tracker
+==================  =======  ===========================================================
 
 Velocities are body frame as on ``/odom`` (REP-105 twist in ``base_link``); the simulator's
 world-frame velocity converts with ``world_to_body``. Images are validated (shape, dtype,
@@ -36,9 +49,35 @@ from hydro_nav_policy.feature_extractor import (
 )
 
 STATE_FIELDS: tuple[str, ...] = (
-    'goal_x', 'goal_y', 'goal_distance', 'v_forward', 'v_lateral', 'yaw_rate', 'cos_yaw', 'sin_yaw'
+    'subgoal_x', 'subgoal_y', 'remaining', 'v_forward', 'v_lateral', 'yaw_rate', 'cos_yaw',
+    'sin_yaw'
 )
 STATE_SIZE = len(STATE_FIELDS)
+#: one row of the pedestrian and vehicle vectors (module docstring)
+OBJECT_FIELDS: tuple[str, ...] = ('x', 'y', 'vx', 'vy', 'length', 'width', 'present')
+OBJECT_SIZE = len(OBJECT_FIELDS)
+
+
+@dataclass(frozen=True)
+class ObservationLayout:
+    """Sizes of the parts of i^t: r features of each encoder, ``pedestrians`` and
+    ``vehicles`` object rows (module docstring)."""
+
+    features: int
+    pedestrians: int = 6
+    vehicles: int = 4
+
+    @property
+    def size(self) -> int:
+        """Length of the policy input vector, 2 r + 8 + 7 (k_p + k_v)."""
+        return 2 * self.features + STATE_SIZE + OBJECT_SIZE * (self.pedestrians + self.vehicles)
+
+    def slices(self) -> dict[str, slice]:
+        """Where each part lies in the vector."""
+        r, s = self.features, 2 * self.features + STATE_SIZE
+        p = s + OBJECT_SIZE * self.pedestrians
+        return {'fpv': slice(0, r), 'bev': slice(r, 2 * r), 'state': slice(2 * r, s),
+                'pedestrians': slice(s, p), 'vehicles': slice(p, self.size)}
 
 
 @dataclass(frozen=True)
@@ -52,11 +91,6 @@ class SensorEncoders:
     def features(self) -> int:
         """r of each encoder (they must agree)."""
         return self.fpv.spec.features
-
-    @property
-    def size(self) -> int:
-        """Length of the policy input vector, 2 r + 8."""
-        return self.fpv.spec.features + self.bev.spec.features + STATE_SIZE
 
     def __post_init__(self) -> None:
         if self.fpv.spec.features != self.bev.spec.features:
@@ -72,10 +106,9 @@ class SensorEncoders:
         return SensorEncoders(*(e if isinstance(e, FrozenEncoder) else FrozenEncoder(e)
                                 for e in (self.fpv, self.bev)))  # fmt: skip
 
-    def slices(self) -> dict[str, slice]:
-        """Where each part lies in the vector."""
-        r = self.features
-        return {'fpv': slice(0, r), 'bev': slice(r, 2 * r), 'state': slice(2 * r, self.size)}
+    def layout(self, pedestrians: int, vehicles: int) -> ObservationLayout:
+        """The observation layout of these encoders with that many object rows."""
+        return ObservationLayout(self.features, pedestrians, vehicles)
 
 
 def load_sensor_encoders(
@@ -127,9 +160,11 @@ def agent_state_vector(
     yaw: np.ndarray,
     velocity_body: np.ndarray,
     yaw_rate: np.ndarray,
-    goal: np.ndarray,
+    subgoal: np.ndarray,
+    remaining: np.ndarray,
 ) -> np.ndarray:
-    """p^t (B, 8) float32, ``STATE_FIELDS``; inputs (B, 2), (B,), (B, 2), (B,), (B, 2)."""
+    """p^t (B, 8) float32, ``STATE_FIELDS``; inputs (B, 2), (B,), (B, 2), (B,), world
+    sub-goal (B, 2), remaining distance along the plan (B,)."""
     pos = np.asarray(position, dtype=np.float64)
     if pos.ndim != 2 or pos.shape[1] != 2:
         raise ValueError(f'position: expected shape (B, 2), got {pos.shape}')
@@ -137,15 +172,53 @@ def agent_state_vector(
     yaw = _state_array(yaw, b, None, 'yaw')
     vel = _state_array(velocity_body, b, 2, 'velocity_body')
     rate = _state_array(yaw_rate, b, None, 'yaw_rate')
-    goal_b = world_to_body(_state_array(goal, b, 2, 'goal') - pos, yaw)
+    rest = _state_array(remaining, b, None, 'remaining')
+    if (rest < 0).any():
+        raise ValueError('remaining: must be >= 0 m')
     out = np.empty((b, STATE_SIZE), dtype=np.float32)
-    out[:, 0:2] = goal_b
-    out[:, 2] = np.hypot(goal_b[:, 0], goal_b[:, 1])
+    out[:, 0:2] = world_to_body(_state_array(subgoal, b, 2, 'subgoal') - pos, yaw)
+    out[:, 2] = rest
     out[:, 3:5] = vel
     out[:, 5] = rate
     out[:, 6] = np.cos(yaw)
     out[:, 7] = np.sin(yaw)
     return out
+
+
+def object_vectors(
+    position: np.ndarray,
+    yaw: float,
+    velocity_body: np.ndarray,
+    objects: np.ndarray,
+    velocities: np.ndarray,
+    boxes: np.ndarray,
+    k: int,
+    max_range: float,
+) -> np.ndarray:
+    """(k * 7,) float32 rows ``OBJECT_FIELDS`` of the k nearest of N objects within
+    ``max_range`` of one agent, nearest first, zero-padded: agent world position (2,),
+    heading, body velocity (2,); object world positions (N, 2), world velocities (N, 2),
+    boxes (N, >= 2) (length, width, ...)."""
+    out = np.zeros((k, OBJECT_SIZE), dtype=np.float32)
+    if k == 0:
+        return out.reshape(-1)
+    pos = _state_array(position, 1, 2, 'position')
+    objects = np.asarray(objects, dtype=np.float64).reshape(-1, 2)
+    n = len(objects)
+    vel = _state_array(np.asarray(velocities, dtype=np.float64).reshape(-1, 2), n, 2,
+                       'object velocities')
+    boxes = np.asarray(boxes, dtype=np.float64).reshape(n, -1)
+    yaws = np.full(n, float(yaw))
+    rel = world_to_body(_state_array(objects, n, 2, 'object positions') - pos, yaws)
+    dist = np.hypot(rel[:, 0], rel[:, 1])
+    near = np.flatnonzero(dist <= max_range)
+    near = near[np.argsort(dist[near], kind='stable')][:k]
+    m = len(near)
+    out[:m, 0:2] = rel[near]
+    out[:m, 2:4] = world_to_body(vel[near], yaws[near]) - np.asarray(velocity_body)[None]
+    out[:m, 4:6] = boxes[near, :2]
+    out[:m, 6] = 1.0
+    return out.reshape(-1)
 
 
 def build_observation(
@@ -156,18 +229,28 @@ def build_observation(
     yaw: np.ndarray,
     velocity_body: np.ndarray,
     yaw_rate: np.ndarray,
-    goal: np.ndarray,
+    subgoal: np.ndarray,
+    remaining: np.ndarray,
+    objects: np.ndarray | None = None,
 ) -> np.ndarray:
-    """i^t (B, 2 r + 8) float32 of B agents: images (B, H, W) uint8, world position (B, 2),
-    yaw (B,), body velocity (B, 2), yaw rate (B,), world goal (B, 2)."""
+    """i^t (B, size) float32 of B agents: images (B, H, W) uint8, world position (B, 2),
+    yaw (B,), body velocity (B, 2), yaw rate (B,), world sub-goal (B, 2), remaining
+    distance along the plan (B,), and the pedestrian and vehicle rows (B, 7 (k_p + k_v))
+    of ``object_vectors`` (None: no object rows)."""
     fpv = _images(fpv, encoders.fpv, 'fpv image')
     bev = _images(bev, encoders.bev, 'bev image')
     if fpv.shape[0] != bev.shape[0]:
         raise ValueError(f'batch sizes differ: fpv {fpv.shape[0]}, bev {bev.shape[0]}')
-    state = agent_state_vector(position, yaw, velocity_body, yaw_rate, goal)
+    state = agent_state_vector(position, yaw, velocity_body, yaw_rate, subgoal, remaining)
     if state.shape[0] != fpv.shape[0]:
         raise ValueError(f'batch sizes differ: images {fpv.shape[0]}, state {state.shape[0]}')
+    rows = np.zeros((state.shape[0], 0), np.float32) if objects is None else \
+        np.asarray(objects, dtype=np.float32)
+    if rows.ndim != 2 or rows.shape[0] != state.shape[0] or rows.shape[1] % OBJECT_SIZE:
+        raise ValueError(f'objects: expected shape (B={state.shape[0]}, 7 n), got {rows.shape}')
+    if not np.isfinite(rows).all():
+        raise ValueError('objects: non-finite values')
     with th.inference_mode():
         f = encoders.fpv(th.from_numpy(np.ascontiguousarray(fpv))).numpy()
         m = encoders.bev(th.from_numpy(np.ascontiguousarray(bev))).numpy()
-    return np.concatenate([f, m, state], axis=1, dtype=np.float32)
+    return np.concatenate([f, m, state, rows], axis=1, dtype=np.float32)

@@ -1,4 +1,4 @@
-"""The reward of Eq. 2: re-exported from ``hydro_crowd_sim.core.reward``, where it lives.
+"""The reward (Eq. 2 or the default profile): re-exported from ``hydro_crowd_sim.core.reward``, where it lives.
 
 The simulator node reports the reward on ``/sim/step`` and may not import this package, so
 the one implementation is in the simulator core; this module keeps the old import path.
@@ -6,10 +6,14 @@ the one implementation is in the simulator core; this module keeps the old impor
 
 from hydro_crowd_sim.core.reward import (
     OTHER_COLLISION,
+    PROFILES,
     PEDESTRIAN_COLLISION,
     SUCCESS,
+    EpisodeBounds,
     RewardConfig,
     step_reward,
+    terminal_rewards,
 )
 
-__all__ = ['OTHER_COLLISION', 'PEDESTRIAN_COLLISION', 'SUCCESS', 'RewardConfig', 'step_reward']
+__all__ = ['OTHER_COLLISION', 'PEDESTRIAN_COLLISION', 'PROFILES', 'SUCCESS', 'EpisodeBounds',
+           'RewardConfig', 'step_reward', 'terminal_rewards']

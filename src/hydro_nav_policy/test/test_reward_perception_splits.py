@@ -1,4 +1,5 @@
-"""Eq. 2 by hand, perception from two frames by hand, and the fixed scenario sets."""
+"""Eq. 2 by hand, the default reward profile's property over random and adversarial
+episodes, perception from two frames by hand, and the fixed scenario sets."""
 
 from __future__ import annotations
 
@@ -9,10 +10,11 @@ import pytest
 
 from hydro_msgs_py.data import AgentOdometry, PedestrianSet
 from hydro_nav_policy.perception import perception_from_frames
-from hydro_nav_policy.reward import RewardConfig, step_reward
+from hydro_nav_policy.reward import EpisodeBounds, RewardConfig, step_reward, terminal_rewards
 from hydro_nav_policy.splits import split
 
-CFG = RewardConfig()
+CFG = RewardConfig(profile='paper')
+BOUNDS = EpisodeBounds(time_limit=60.0, route_length=40.0, dt=0.1)
 
 
 @pytest.mark.parametrize(('collision', 'success', 'speed', 'expected'), [
@@ -25,13 +27,102 @@ CFG = RewardConfig()
     (None, False, 1.5, -0.1 * 0.5),  # too fast
 ])
 def test_eq2_by_hand(collision, success, speed, expected):
-    assert step_reward(CFG, collision, success, speed, 5.0, 4.9) == pytest.approx(expected)
+    assert step_reward(CFG, collision, success, speed, 4.9, 5.0, BOUNDS) == pytest.approx(expected)
 
 
 def test_progress_term_is_potential_based_and_off_by_default():
-    cfg = RewardConfig(progress_weight=2.0)
-    assert step_reward(cfg, None, False, 1.0, 5.0, 4.9) == pytest.approx(0.2)
-    assert step_reward(CFG, None, False, 1.0, 5.0, 4.9) == 0.0
+    cfg = RewardConfig(profile='paper', progress_weight=2.0)
+    assert step_reward(cfg, None, False, 1.0, 4.9, 5.0, BOUNDS) == pytest.approx(0.2)
+    assert step_reward(CFG, None, False, 1.0, 4.9, 5.0, BOUNDS) == 0.0
+
+
+def episode_return(cfg: RewardConfig, bounds: EpisodeBounds, speeds: np.ndarray,
+                   progress: np.ndarray, end: str) -> float:
+    """The return of an episode of len(speeds) steps, progress (len + 1) along the route,
+    ending in ``end`` ('success', 'pedestrian', 'other', 'timeout')."""
+    n = len(speeds)
+    total = 0.0
+    for k in range(n):
+        last = k == n - 1
+        collision = end if last and end in ('pedestrian', 'other') else None
+        total += step_reward(cfg, collision, last and end == 'success', float(speeds[k]),
+                             float(progress[k]), float(progress[k + 1]), bounds)
+    return total
+
+
+def random_episodes(rng: np.random.Generator, bounds: EpisodeBounds, count: int):
+    """(speeds, progress, end) of random and adversarial episodes within ``bounds``: the
+    adversarial ones take every per-step term to its bound (no speed penalty, all progress in
+    one step, or every step at the worst speed and all progress lost)."""
+    steps = int(np.ceil(bounds.time_limit / bounds.dt))
+    r = bounds.route_length
+    for k in range(count):
+        n = int(rng.integers(1, steps + 1))
+        end = ('success', 'pedestrian', 'other', 'timeout')[k % 4]
+        if end == 'timeout':
+            n = steps
+        kind = k % 3
+        if kind == 0:  # random
+            speeds = rng.uniform(0.0, 3.0, n)
+            progress = rng.uniform(0.0, r, n + 1)
+        elif kind == 1:  # best per-step terms: at v*, all of the route gained at once
+            speeds = np.full(n, 1.0)
+            progress = np.full(n + 1, r)
+            progress[0] = 0.0
+        else:  # worst: every step far too fast, the whole route lost
+            speeds = np.full(n, 10.0)
+            progress = np.zeros(n + 1)
+            progress[0] = r
+        yield speeds, progress, end
+
+
+@pytest.mark.parametrize('dt', [0.1, 0.3])
+@pytest.mark.parametrize(('time_limit', 'route_length', 'weight'),
+                         [(60.0, 40.0, 1.0), (20.0, 63.0, 3.0), (100.0, 5.0, 0.0)])
+def test_default_profile_never_prefers_a_crash(dt, time_limit, route_length, weight):
+    """Any collision returns less than standing still until the time limit; any success more
+    than any failure (random and adversarial episodes)."""
+    cfg = RewardConfig(progress_weight=weight)
+    bounds = EpisodeBounds(time_limit, route_length, dt)
+    steps = int(np.ceil(time_limit / dt))
+    stand = episode_return(cfg, bounds, np.zeros(steps), np.zeros(steps + 1), 'timeout')
+    returns = {'success': [], 'failure': []}
+    for speeds, progress, end in random_episodes(np.random.default_rng(0), bounds, 240):
+        g = episode_return(cfg, bounds, speeds, progress, end)
+        if end in ('pedestrian', 'other'):
+            assert g < stand, (end, g, stand)
+        returns['success' if end == 'success' else 'failure'].append(g)
+    assert min(returns['success']) > max(returns['failure'])
+
+
+def test_the_paper_profile_prefers_a_crash_to_waiting():
+    """Why the default exists: under Eq. 2 waiting at a kerb for 10 s costs more than walking
+    into a wall (the property the default profile's test proves fails here)."""
+    bounds = EpisodeBounds(60.0, 40.0, 0.1)
+    stand = episode_return(CFG, bounds, np.zeros(600), np.zeros(601), 'timeout')
+    crash = episode_return(CFG, bounds, np.ones(5), np.zeros(6), 'other')
+    assert crash > stand
+
+
+def test_default_totals_do_not_depend_on_the_step_duration():
+    """The same motion at dt 0.1 and 0.3: the same speed and progress totals."""
+    cfg = RewardConfig(progress_weight=1.0)
+    totals = []
+    for dt in (0.1, 0.3):
+        n = round(6.0 / dt)
+        bounds = EpisodeBounds(60.0, 40.0, dt)
+        totals.append(episode_return(cfg, bounds, np.full(n, 0.5),
+                                     np.linspace(0.0, 3.0, n + 1), 'timeout'))
+    assert totals[0] == pytest.approx(totals[1])
+    assert totals[0] == pytest.approx(-0.1 * 0.5 * 6.0 + 3.0)
+
+
+def test_default_terminal_rewards_by_hand():
+    cfg = RewardConfig(progress_weight=1.0, margin=1.0)
+    win, ped, other = terminal_rewards(cfg, EpisodeBounds(60.0, 40.0, 0.1))
+    p = 0.1 * 1.0 * 60.1
+    assert (win, ped, other) == pytest.approx((p + 80.0 + 1.0, -(p + 40.0 + 2.0),
+                                               -(p + 40.0 + 1.0)))
 
 
 def test_bad_reward_config_names_the_key():
@@ -39,6 +130,8 @@ def test_bad_reward_config_names_the_key():
         RewardConfig(alpha=0.5)
     with pytest.raises(ValueError, match=r'reward.v_star'):
         RewardConfig(v_star=0.0)
+    with pytest.raises(ValueError, match=r"reward.profile: 'fancy' is not one of"):
+        RewardConfig(profile='fancy')
     with pytest.raises(ValueError, match=r"unknown key\(s\) \['beta'\]"):
         RewardConfig.from_dict({'beta': 1})
 

@@ -3,7 +3,8 @@
 A ``SimSession`` owns a ``Simulator`` and (optionally) its semantic sensors; ``reset(seed)``
 and ``step(command)`` return a ``Snapshot``: the contract's frames of the new state (stamped
 with the sim time, monotonic across episodes) and the ``/sim/step`` signal of the step, whose
-reward is Eq. 2 (``core.reward.step_reward``); ``pedestrian_range`` limits the reported
+reward is ``core.reward.step_reward`` (Eq. 2 or the default profile; progress along the
+scenario's route); ``pedestrian_range`` limits the reported
 pedestrians to those near the agent (a tracker's range; the images show everyone). Stepping,
 reward and outcome follow the Gymnasium env's ``step`` exactly, so a lockstep run over ROS
 reproduces an in-process episode.
@@ -26,11 +27,12 @@ from hydro_crowd_sim.core.frames import (
     vehicle_set,
 )
 from hydro_crowd_sim.core.replay import build_replay_scenario
-from hydro_crowd_sim.core.reward import RewardConfig, step_reward
+from hydro_crowd_sim.core.reward import EpisodeBounds, RewardConfig, step_reward
 from hydro_crowd_sim.core.scenario import Scenario, build_scenario
 from hydro_crowd_sim.core.sensors import SemanticSensors
 from hydro_crowd_sim.core.sim import SimConfig, Simulator, StepResult
 from hydro_msgs_py import frames
+from hydro_msgs_py.route import project, route_length
 from hydro_msgs_py.data import (
     AgentOdometry,
     GoalPose,
@@ -145,20 +147,24 @@ class SimSession:
         if self._last_stamp is not None:
             self.episode_start_ns = self._last_stamp + self.dt_ns
         self.sim.reset(seed)
+        sc = self.sim.scenario
+        self.bounds = EpisodeBounds(float(sc.time_limit), route_length(sc.agent_route),
+                                    float(self.sim.config.dt))
         return self._snapshot(0.0, Outcome.RUNNING, False, False)
 
     def step(self, command: np.ndarray) -> Snapshot:
-        """Apply ``command`` for one dt; Eq. 2's reward, outcome as the Gymnasium env."""
+        """Apply ``command`` for one dt; the reward (progress along the route), outcome as the
+        Gymnasium env."""
         if self.episode < 0:
             raise RuntimeError('call reset() before step()')
         sim = self.sim
-        goal = sim.scenario.agent_goal
-        before = float(np.hypot(*(sim.agent.data.position - goal)))
+        route = sim.scenario.agent_route
+        before = project(route, sim.agent.data.position)[0]
         result = sim.step(np.asarray(command, dtype=np.float64))
-        after = float(np.hypot(*(sim.agent.data.position - goal)))
+        after = project(route, sim.agent.data.position)[0]
         speed = float(np.hypot(*sim.agent.data.velocity))
         reward = step_reward(self.reward_config, result.collision, result.success, speed,
-                             before, after)
+                             before, after, self.bounds)
         return self._snapshot(reward, outcome_of(result), result.terminated, result.truncated)
 
     def _pedestrians(self, stamp: int) -> PedestrianSet:
