@@ -270,11 +270,12 @@ def decision_compute(model: Path, snaps: list, period: float, samples: int
     back) and after ``period`` s idle, interleaved sample by sample."""
     import torch as th
 
-    from hydro_nav_policy.deployed_policy import AgentFrames, DeployedPolicy
+    from hydro_nav_policy.deployed_policy import DeployedPolicy, Frames
 
     th.set_num_threads(1)  # as the policy node (torch_threads)
     policy = DeployedPolicy.load(model, np.array([0.3, 0.5, 1.6]))
-    frames = [AgentFrames(s.odometry, s.goal, s.fpv, s.bev) for s in snaps]
+    frames = [Frames(s.pedestrians, s.odometry, s.goal, s.fpv, s.bev, s.vehicles, s.plan)
+              for s in snaps]
     times = {kind: {'policy_input': [], 'action': []} for kind in ('warm', 'idle')}
     for k in tqdm(range(samples), desc='decision compute', unit='sample'):
         for kind in ('idle', 'warm'):

@@ -120,14 +120,15 @@ def main() -> None:
     yaw = np.array([a.yaw for a in states_all])
     vel = world_to_body(np.stack([a.velocity for a in states_all]), yaw)
     rate_w = np.array([a.yaw_rate for a in states_all])
-    goal = np.zeros_like(pos)
+    subgoal, remaining = np.zeros_like(pos), np.zeros(len(pos))
     obs_rates = {}
     for batch in (1, 8):
         batches = [slice(k, k + batch) for k in range(0, len(pos) - batch + 1, batch)]
 
         def call(sl, enc=encoders):
             return build_observation(enc, fpv_all[sl], bev_all[sl], pos[sl], yaw[sl],
-                                     vel[sl], rate_w[sl], goal[sl])  # fmt: skip
+                                     vel[sl], rate_w[sl], subgoal[sl],
+                                     remaining[sl])  # fmt: skip
 
         call(batches[0])
         obs_rates[f'batch_{batch}'] = batch * rate(call, batches, args.rounds)

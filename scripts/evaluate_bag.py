@@ -4,7 +4,8 @@
 Uses the same metric code as scripts/evaluate.py (hydro_nav_policy.metrics); episodes come
 from /sim/step, /odom and /crowd/boxes (hydro_nav_policy.bag_episodes). Needs no rclpy.
 Writes a JSON results file (command, config, git revision, per-episode rows, aggregate) and
-a trajectory plot; prints the aggregate.
+a trajectory plot with the global plans of /plan (dashed; a bag without it: none); prints
+the aggregate.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ from hydro_nav_policy.metrics import PERSONAL_SPACE_M, aggregate, episode_metric
 
 
 def plot_trajectories(bag: Path, found, png: Path) -> None:
-    """Agent paths (one colour an episode), pedestrians' positions, goals."""
+    """Agent paths (one colour an episode), pedestrians' positions, plans, goals."""
     fig, ax = plt.subplots(figsize=(7, 7))
     for trace, episode in zip(found.traces, found.episode_ids):
         peds = [p for p in trace.ped_xy if len(p)]
@@ -39,13 +40,16 @@ def plot_trajectories(bag: Path, found, png: Path) -> None:
         ax.plot(trace.agent_xy[:, 0], trace.agent_xy[:, 1], lw=2, zorder=3,
                 label=f'episode {episode}: {trace.outcome.name.lower()}')
         ax.plot(*trace.agent_xy[0], 'ko', zorder=4)
+    plans = [convert.plan_from_msg(m.msg).poses for m in read_bag(bag, [topics.PLAN])]
+    for poses in {p.tobytes(): p for p in plans}.values():
+        ax.plot(poses[:, 0], poses[:, 1], '--', lw=1, c='tab:green', zorder=2)
     goals = [convert.goal_from_msg(m.msg).position for m in read_bag(bag, [topics.GOAL_POSE])]
     for g in {tuple(g) for g in goals}:
         ax.plot(*g, marker='*', ms=16, c='tab:green', zorder=4)
     ax.set_aspect('equal')
     ax.set_xlabel('x [m] (odom)')
     ax.set_ylabel('y [m] (odom)')
-    ax.set_title(f'{bag.name}: agent paths (grey: pedestrians, star: goal)')
+    ax.set_title(f'{bag.name}: agent paths (grey: pedestrians, dashed: /plan, star: goal)')
     if found.traces:
         ax.legend(loc='best', fontsize=8)
     fig.tight_layout()

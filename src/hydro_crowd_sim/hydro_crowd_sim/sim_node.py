@@ -1,8 +1,9 @@
 """The simulator node: runs a ``SimSession`` and speaks the topic contract.
 
 Publishes ``/crowd/pedestrians``, ``/crowd/boxes``, ``/camera/semantic``, ``/bev/semantic``
-(``publish_images``), ``/odom``, ``/goal_pose`` (latched, on every reset), ``/clock`` and
-``/sim/step`` (``hydro_msgs_py.data.StepSignal``: step 0 = reset, reward of Eq. 2); takes
+(``publish_images``), ``/odom``, ``/goal_pose`` and ``/plan`` (the episode's route,
+nav_msgs/Path in ``odom``; both latched, on every reset), ``/clock`` and ``/sim/step``
+(``hydro_msgs_py.data.StepSignal``: step 0 = reset, the reward of ``core.reward``); takes
 ``/cmd_vel`` (Twist, or TwistStamped with ``cmd_stamped``) and offers ``~/reset``
 (std_srvs/Trigger: start the next episode now). NaN/inf or out-of-limit commands are rejected
 with a logged warning and count as a stop.
@@ -189,6 +190,7 @@ class SimNode(Node):
         episode = self.session.episode + 1
         self.snapshot = self.session.reset(self.seed + episode)
         self.pubs[topics.GOAL_POSE].publish(convert.goal_to_msg(self.snapshot.goal))
+        self.pubs[topics.PLAN].publish(convert.plan_to_msg(self.snapshot.plan))
         self.publish(self.snapshot)
 
     def advance(self, command: np.ndarray) -> None:
@@ -215,7 +217,7 @@ class SimNode(Node):
         """Wait for the reliable messages to be acknowledged, then end the run (exit 0)."""
         self.timer.cancel()
         self.awaiting = None
-        for name in (topics.SIM_STEP, topics.GOAL_POSE):
+        for name in (topics.SIM_STEP, topics.GOAL_POSE, topics.PLAN):
             self.pubs[name].wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
         self.get_logger().info(f'{self.finished} episode(s) done')
         raise SystemExit(0)

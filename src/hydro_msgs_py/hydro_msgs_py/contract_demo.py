@@ -29,6 +29,7 @@ from hydro_msgs_py.data import (
     GoalPose,
     Outcome,
     PedestrianSet,
+    Plan,
     SemanticImage,
     StepSignal,
     VelocityCommand,
@@ -61,6 +62,8 @@ def demo_frame(seed: int, index: int) -> dict[str, Any]:
                                    yaw=float(rng.uniform(-3, 3)), velocity=rng.normal(0, 1, 2),
                                    yaw_rate=float(rng.normal())),
         topics.GOAL_POSE: GoalPose(stamp_ns=0, position=np.array([float(seed), 10.0])),
+        topics.PLAN: Plan(stamp_ns=0, poses=np.array([[0.0, 0.0], [float(seed), 0.0],
+                                                      [float(seed), 10.0]])),
         topics.CMD_VEL: VelocityCommand(*(float(v) for v in rng.normal(0, 1, 3))),
         topics.PREDICTION: rng.normal(0, 1, 3),
         topics.SIM_STEP: StepSignal(episode=seed, step=index, stamp_ns=stamp,
@@ -81,6 +84,7 @@ def encode_frame(frame: dict[str, Any]) -> dict[str, Any]:
         topics.BEV_SEMANTIC: convert.image_to_msg(frame[topics.BEV_SEMANTIC]),
         topics.ODOM: convert.odometry_to_msg(frame[topics.ODOM]),
         topics.GOAL_POSE: convert.goal_to_msg(frame[topics.GOAL_POSE]),
+        topics.PLAN: convert.plan_to_msg(frame[topics.PLAN]),
         topics.CMD_VEL: convert.command_to_twist(frame[topics.CMD_VEL]),
         topics.PREDICTION: convert.prediction_to_msg(frame[topics.PREDICTION], stamp),
         topics.SIM_STEP: convert.step_to_msg(frame[topics.SIM_STEP]),
@@ -104,6 +108,8 @@ def decode(topic: str, msg: Any) -> tuple[int | None, Any]:
         return odom.stamp_ns, odom.velocity
     if topic == topics.GOAL_POSE:
         return None, convert.goal_from_msg(msg).position
+    if topic == topics.PLAN:
+        return None, convert.plan_from_msg(msg).poses
     if topic == topics.CMD_VEL:
         return None, convert.command_from_msg(msg).as_array()
     if topic == topics.PREDICTION:
@@ -117,7 +123,7 @@ def decode(topic: str, msg: Any) -> tuple[int | None, Any]:
 
 def expected_value(seed: int, topic: str, stamp: int | None) -> Any | None:
     """What the demo publisher sent on ``topic`` for the frame of ``stamp``, comparable form."""
-    if stamp is None and topic != topics.GOAL_POSE:
+    if stamp is None and topic not in (topics.GOAL_POSE, topics.PLAN):
         return None  # /cmd_vel has no stamp: its values are checked for validity only
     frame = demo_frame(seed, 0 if stamp is None else stamp // PERIOD_NS)
     peds = frame['pedestrians']
@@ -128,6 +134,7 @@ def expected_value(seed: int, topic: str, stamp: int | None) -> Any | None:
         topics.BEV_SEMANTIC: frame[topics.BEV_SEMANTIC].labels,
         topics.ODOM: frame[topics.ODOM].velocity,
         topics.GOAL_POSE: frame[topics.GOAL_POSE].position,
+        topics.PLAN: frame[topics.PLAN].poses,
         topics.PREDICTION: frame[topics.PREDICTION],
         topics.SIM_STEP: frame[topics.SIM_STEP].reward,
         topics.CLOCK: stamp,

@@ -42,6 +42,7 @@ CONTRACT: tuple[TopicSpec, ...] = (
     TopicSpec(BEV_SEMANTIC, 'sensor_msgs/msg/Image', 'sensor'),
     TopicSpec(ODOM, 'nav_msgs/msg/Odometry', 'sensor'),
     TopicSpec(GOAL_POSE, 'geometry_msgs/msg/PoseStamped', 'latched'),
+    TopicSpec(PLAN, 'nav_msgs/msg/Path', 'latched'),
     TopicSpec(CMD_VEL, 'geometry_msgs/msg/Twist', 'command'),
     TopicSpec(PREDICTION, 'geometry_msgs/msg/TwistStamped', 'sensor'),
     TopicSpec(SIM_STEP, 'std_msgs/msg/Float64MultiArray', 'event'),

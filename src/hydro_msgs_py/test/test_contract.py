@@ -45,6 +45,8 @@ def test_qos_table_matches_the_design():
     assert qos_for(topics.CMD_VEL).reliability == ReliabilityPolicy.RELIABLE
     assert qos_for(topics.CMD_VEL).depth == 1
     assert qos_for(topics.GOAL_POSE).durability == DurabilityPolicy.TRANSIENT_LOCAL
+    assert qos_for(topics.PLAN).durability == DurabilityPolicy.TRANSIENT_LOCAL
+    assert topics.BY_NAME[topics.PLAN].type == 'nav_msgs/msg/Path'
     assert qos_for(topics.SIM_STEP).reliability == ReliabilityPolicy.RELIABLE
 
 

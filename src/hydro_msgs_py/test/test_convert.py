@@ -18,6 +18,7 @@ from hydro_msgs_py.data import (
     GoalPose,
     Outcome,
     PedestrianSet,
+    Plan,
     SemanticImage,
     StepSignal,
     VelocityCommand,
@@ -211,6 +212,31 @@ def test_goal_round_trip(via_cdr):
         np.testing.assert_array_equal(back.position, goal.position)
         assert back.yaw == pytest.approx(goal.yaw, abs=1e-12)
         assert (back.stamp_ns, back.frame_id) == (STAMP, frames.ODOM)
+
+
+@pytest.mark.parametrize('k', [1, 2, 6])
+def test_plan_round_trip(via_cdr, k):
+    plan = Plan(stamp_ns=STAMP, poses=np.random.default_rng(k).uniform(-30, 30, (k, 2)))
+    for msg in via_cdr(lambda b: convert.plan_to_msg(plan, b), 'nav_msgs/msg/Path'):
+        back = convert.plan_from_msg(msg)
+        assert back.stamp_ns == STAMP and back.frame_id == frames.ODOM
+        np.testing.assert_array_equal(back.poses, plan.poses)
+        assert len(msg.poses) == k and msg.poses[0].header.frame_id == frames.ODOM
+
+
+def test_bad_plans_are_rejected():
+    """An empty path and a NaN pose name /plan; a plan in another frame decodes (its users
+    decide: the policy falls back to the straight segment)."""
+    empty = convert.plan_to_msg(Plan(stamp_ns=0, poses=np.zeros((1, 2))))
+    empty.poses = []
+    with pytest.raises(ValueError, match=r'/plan.poses: empty path'):
+        convert.plan_from_msg(empty)
+    nan = convert.plan_to_msg(Plan(stamp_ns=0, poses=np.zeros((2, 2))))
+    nan.poses[1].pose.position.y = math.nan
+    with pytest.raises(ValueError, match=r'/plan.poses.position'):
+        convert.plan_from_msg(nan)
+    other = convert.plan_to_msg(Plan(stamp_ns=0, poses=np.zeros((2, 2)), frame_id='map'))
+    assert convert.plan_from_msg(other).frame_id == 'map'
 
 
 def test_command_round_trip_twist_and_stamped(via_cdr):

@@ -54,10 +54,10 @@ from hydro_msgs_py.data import (
     SemanticImage,
     VehicleSet,
 )
+from hydro_msgs_py.route import locate
 from hydro_nav_policy.actions import ActionMap
 from hydro_nav_policy.hydro_obs import HYDRO_KEY, build_hydro_obs
 from hydro_nav_policy.model_io import beside_model, load_model
-from hydro_msgs_py.route import locate
 from hydro_nav_policy.observation import (
     OBJECT_SIZE,
     SensorEncoders,
@@ -106,17 +106,22 @@ class Frames:
     plan: Plan | None = None  # None: no global plan (the straight segment to the goal)
 
 
-def route_of(frames: Frames) -> tuple[np.ndarray, str | None]:
-    """(route (K, 2), why the plan was not used or None): the plan of ``frames`` when it is in
-    ``odom`` (the odometry's frame), else the straight segment [odometry position, goal]."""
-    plan = frames.plan
+def plan_problem(plan: Plan | None) -> str | None:
+    """Why ``plan`` cannot be followed (None: it can): missing, or not in ``odom`` (the
+    odometry's frame; a Plan value is never empty nor NaN, its decoder refuses those)."""
     if plan is None:
-        reason = 'no /plan'
-    elif plan.frame_id != tf_frames.ODOM:
-        reason = f'/plan in frame {plan.frame_id!r}, not {tf_frames.ODOM!r}'
-    else:
-        return plan.poses, None
-    return np.stack([frames.odometry.position, frames.goal.position]), reason
+        return 'no /plan'
+    if plan.frame_id != tf_frames.ODOM:
+        return f'/plan in frame {plan.frame_id!r}, not {tf_frames.ODOM!r}'
+    return None
+
+
+def route_of(frames: Frames) -> np.ndarray:
+    """The route (K, 2) the sub-goal is taken on: the plan of ``frames`` unless
+    ``plan_problem``, else the straight segment [odometry position, goal]."""
+    if plan_problem(frames.plan) is None:
+        return frames.plan.poses
+    return np.stack([frames.odometry.position, frames.goal.position])
 
 
 @dataclass(frozen=True)
@@ -216,7 +221,7 @@ class ContractObserver:
         sub-goal on ``route_of(frames)``, the object rows with velocities against the previous
         frames (the vehicles become the previous ones; the pedestrians do in ``hydro``)."""
         c, o = self.config, frames.odometry
-        point = locate(route_of(frames)[0], o.position, c.lookahead)
+        point = locate(route_of(frames), o.position, c.lookahead)
         rows = np.concatenate([
             self._objects(self._prev, frames.pedestrians, o, c.obs_pedestrians,
                           c.perception_range),

@@ -5,7 +5,7 @@ The policy node and the trainer node receive ``/crowd/pedestrians``, ``/crowd/bo
 the set sharing one header stamp. ``FrameSync`` keeps the last few messages of each input by
 stamp, tells which stamps are complete, and decodes a complete set with ``hydro_msgs_py.convert``
 (rclpy or rosbags messages alike; the two pedestrian inputs also as CDR bytes, what a raw
-subscription delivers, decoded with numpy).
+subscription delivers, decoded with numpy). ``PlanInput`` keeps a node's latched ``/plan``.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from typing import Any
 
 from hydro_msgs_py import cdr, convert, topics
 from hydro_msgs_py.data import GoalPose, PedestrianSet, Plan
-from hydro_nav_policy.deployed_policy import Frames
+from hydro_nav_policy.deployed_policy import Frames, plan_problem
 
 SENSOR_INPUTS = (topics.PEDESTRIANS, topics.BOXES, topics.CAMERA_SEMANTIC, topics.BEV_SEMANTIC,
                  topics.ODOM)
@@ -90,3 +90,39 @@ class FrameSync:
         for buf in self.buffers.values():
             while buf and next(iter(buf)) <= stamp:
                 buf.popitem(last=False)
+
+
+FALLBACK = 'following the straight segment [odometry position, /goal_pose]'
+
+
+class PlanInput:
+    """The latched ``/plan`` of a node (policy, trainer): the newest plan that can be
+    followed, else None (the observation's route is then the straight segment to the goal).
+    Each problem is said once: a rejected plan when it arrives, no plan at the first
+    decision without one."""
+
+    def __init__(self) -> None:
+        self.plan: Plan | None = None
+        self._noted = False
+
+    def receive(self, msg: Any) -> str | None:
+        """Take a ``/plan`` message (rclpy or rosbags); why it is not followed, or None."""
+        try:
+            plan = convert.plan_from_msg(msg)
+        except ValueError as err:
+            problem = f'/plan rejected: {err}'
+        else:
+            problem = plan_problem(plan)
+        self.plan = plan if problem is None else None
+        if problem is None:
+            return None
+        self._noted = True
+        return f'{problem}: {FALLBACK}'
+
+    def note_missing(self) -> str | None:
+        """The once-only note that there is no plan to follow (None: there is one, or it was
+        said already)."""
+        if self.plan is not None or self._noted:
+            return None
+        self._noted = True
+        return f'no /plan received: {FALLBACK}'

@@ -202,20 +202,24 @@ def object_vectors(
     out = np.zeros((k, OBJECT_SIZE), dtype=np.float32)
     if k == 0:
         return out.reshape(-1)
-    pos = _state_array(position, 1, 2, 'position')
+    pos = _state_array(np.reshape(position, (1, -1)), 1, 2, 'position')
+    v_agent = _state_array(np.reshape(velocity_body, (1, -1)), 1, 2, 'velocity_body')
+    yaw = float(_state_array(np.reshape(yaw, (1,)), 1, None, 'yaw')[0])
     objects = np.asarray(objects, dtype=np.float64).reshape(-1, 2)
     n = len(objects)
     vel = _state_array(np.asarray(velocities, dtype=np.float64).reshape(-1, 2), n, 2,
                        'object velocities')
-    boxes = np.asarray(boxes, dtype=np.float64).reshape(n, -1)
-    yaws = np.full(n, float(yaw))
+    boxes = np.asarray(boxes, dtype=np.float64)
+    if boxes.ndim != 2 or boxes.shape[0] != n or boxes.shape[1] < 2:
+        raise ValueError(f'object boxes: expected shape ({n}, >= 2), got {boxes.shape}')
+    yaws = np.full(n, yaw)
     rel = world_to_body(_state_array(objects, n, 2, 'object positions') - pos, yaws)
     dist = np.hypot(rel[:, 0], rel[:, 1])
     near = np.flatnonzero(dist <= max_range)
     near = near[np.argsort(dist[near], kind='stable')][:k]
     m = len(near)
     out[:m, 0:2] = rel[near]
-    out[:m, 2:4] = world_to_body(vel[near], yaws[near]) - np.asarray(velocity_body)[None]
+    out[:m, 2:4] = world_to_body(vel[near], yaws[near]) - v_agent
     out[:m, 4:6] = boxes[near, :2]
     out[:m, 6] = 1.0
     return out.reshape(-1)

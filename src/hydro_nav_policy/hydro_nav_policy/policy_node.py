@@ -2,11 +2,13 @@
 
 Subscribes to ``/crowd/pedestrians``, ``/crowd/boxes``, ``/camera/semantic``, ``/bev/semantic``,
 ``/odom`` (sensor QoS; the two pedestrian topics raw, their CDR bytes decoded with numpy by
-``hydro_msgs_py.cdr`` instead of one rclpy object a pedestrian) and ``/goal_pose`` (latched).
-A decision is made on a complete observation: the newest stamp that all five sensor topics
-carry. The command is published first; the pedestrians (which the network never sees) are
-decoded after it, for the predicted velocity (a malformed pedestrian pair costs that
-prediction, not the command). ``mode``:
+``hydro_msgs_py.cdr`` instead of one rclpy object a pedestrian), ``/goal_pose`` and ``/plan``
+(latched; on a robot Nav2's planner server publishes ``/plan``). Without a plan (or with one
+that is empty, NaN or not in ``odom``: ``frame_sync.PlanInput``) the observation's sub-goal is
+taken on the straight segment from the odometry position to ``/goal_pose``, said once in the
+log. A decision is made on a complete observation: the newest stamp that all five sensor
+topics carry (a malformed one publishes a zero command). The command is published first,
+then the predicted velocity. ``mode``:
 
 - ``event``: decide as soon as a complete observation arrives, each stamp exactly once (what
   a lockstep simulator needs; the command is stamped with the observation's stamp);
@@ -45,7 +47,7 @@ from hydro_msgs_py.qos import qos_for
 from hydro_msgs_py.runtime import check, declare, run_node
 from hydro_msgs_py.topics import relative
 from hydro_nav_policy.deployed_policy import DeployedPolicy
-from hydro_nav_policy.frame_sync import RAW_KINDS, SENSOR_INPUTS, FrameSync
+from hydro_nav_policy.frame_sync import RAW_KINDS, SENSOR_INPUTS, FrameSync, PlanInput
 
 MODES = ('event', 'timer')
 KEEP_STAMPS = 8  # messages kept per input while waiting for the rest of an observation
@@ -128,6 +130,9 @@ class PolicyNode(Node):
         self.create_subscription(RclpyBackend.message_class(topics.BY_NAME[topics.GOAL_POSE].type),
                                  relative(topics.GOAL_POSE), self.on_goal,
                                  qos_for(topics.GOAL_POSE))
+        self.plans = PlanInput()
+        self.create_subscription(RclpyBackend.message_class(topics.BY_NAME[topics.PLAN].type),
+                                 relative(topics.PLAN), self.on_plan, qos_for(topics.PLAN))
         self.create_subscription(RclpyBackend.message_class('std_msgs/msg/String'),
                                  checkpoint_topic, self.on_checkpoint, CHECKPOINT_QOS)
         self.last_stamp: int | None = None  # stamp of the last observation decided on
@@ -180,6 +185,11 @@ class PolicyNode(Node):
         except ValueError as err:
             self.get_logger().warning(f'/goal_pose rejected: {err}')
 
+    def on_plan(self, msg: object) -> None:
+        problem = self.plans.receive(msg)
+        if problem is not None:
+            self.get_logger().warning(problem)
+
     def on_checkpoint(self, msg: object) -> None:
         if self.loading is not None and self.loading.is_alive():
             self.get_logger().warning(f'checkpoint {msg.data} ignored: still loading one')
@@ -220,8 +230,11 @@ class PolicyNode(Node):
         stamp = self.complete_stamp()
         if stamp is None:
             return
+        missing = self.plans.note_missing()
+        if missing is not None:
+            self.get_logger().info(missing)
         try:
-            frames = self.sync.agent_frames(stamp, self.goal)
+            frames = self.sync.frames(stamp, self.goal, self.plans.plan)
         except ValueError as err:
             self.get_logger().warning(f'observation {stamp} rejected: {err}: stopping')
             self.last_stamp = stamp
@@ -243,12 +256,7 @@ class PolicyNode(Node):
         if self.decisions == 0:
             self.get_logger().info(f'first decision, on the observation stamped {stamp}')
         self.decisions += 1
-        try:  # after the command: the action does not depend on the pedestrians
-            v_hat = self.policy.prediction(self.sync.pedestrians(stamp), frames.odometry)
-        except ValueError as err:
-            self.get_logger().warning(f'pedestrians {stamp} rejected: {err}: no prediction')
-            self.policy.reset_history()
-            return
+        v_hat = self.policy.prediction(frames.pedestrians, frames.odometry)  # after the command
         self.prediction_pub.publish(convert.prediction_to_msg(v_hat, stamp))
 
     def publish_command(self, cmd: VelocityCommand, stamp_ns: int) -> None:

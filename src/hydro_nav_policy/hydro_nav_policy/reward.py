@@ -1,4 +1,4 @@
-"""The reward (Eq. 2 or the default profile): re-exported from ``hydro_crowd_sim.core.reward``, where it lives.
+"""The reward (Eq. 2 or the default profile), re-exported from ``hydro_crowd_sim.core.reward``.
 
 The simulator node reports the reward on ``/sim/step`` and may not import this package, so
 the one implementation is in the simulator core; this module keeps the old import path.
@@ -6,8 +6,8 @@ the one implementation is in the simulator core; this module keeps the old impor
 
 from hydro_crowd_sim.core.reward import (
     OTHER_COLLISION,
-    PROFILES,
     PEDESTRIAN_COLLISION,
+    PROFILES,
     SUCCESS,
     EpisodeBounds,
     RewardConfig,

@@ -2,7 +2,8 @@
 
 For each namespace in ``namespaces`` (a simulator + policy pair: ``/a`` listens to
 ``/a/odom``, ``/a/cmd_vel``, ``/a/sim/step``, ...; ``''`` is the root) it builds the env's
-observation from the sensor topics (``ContractObserver``, the policy's code path; the two
+observation from the sensor topics and the latched ``/goal_pose`` and ``/plan``
+(``ContractObserver``, the policy's code path, ``frame_sync.PlanInput``; the two
 pedestrian topics raw, their CDR bytes decoded with numpy as the policy node does), takes the
 command the policy sent for each observation (TwistStamped ``/cmd_vel``, stamped with the
 observation's stamp: run the pair with ``cmd_stamped:=true``) and the reward and episode ends
@@ -41,7 +42,7 @@ from hydro_nav_policy.deployed_policy import (
     load_encoders_for,
 )
 from hydro_nav_policy.experience import StepAligner, Transition, action_of
-from hydro_nav_policy.frame_sync import RAW_KINDS, SENSOR_INPUTS, FrameSync
+from hydro_nav_policy.frame_sync import RAW_KINDS, SENSOR_INPUTS, FrameSync, PlanInput
 from hydro_nav_policy.model_io import load_model, save_model
 from hydro_nav_policy.policy_node import CHECKPOINT_QOS, input_qos
 
@@ -60,6 +61,7 @@ class Stream:
         self.aligner = StepAligner()
         self.observer = observer
         self.goal = None
+        self.plans = PlanInput()  # the latched /plan, as the policy node keeps it
         self.steps: dict[int, int] = {}  # stamp -> step index (0 = reset) from /sim/step
         self.transitions = 0
 
@@ -71,7 +73,7 @@ class Stream:
                 continue
             if self.steps.pop(stamp) == 0:
                 self.observer.reset_history()
-            frames = self.sync.frames(stamp, self.goal)
+            frames = self.sync.frames(stamp, self.goal, self.plans.plan)
             out += self.aligner.add_observation(stamp, self.observer.observe(frames))
             self.sync.discard_through(stamp)
         return out
@@ -165,6 +167,8 @@ class TrainerNode(Node):
                 input_qos(name, reliable), raw=name in RAW_KINDS)
         sub(topics.GOAL_POSE, topics.BY_NAME[topics.GOAL_POSE].type,
             lambda msg: self.on_goal(stream, msg), input_qos(topics.GOAL_POSE, False))
+        sub(topics.PLAN, topics.BY_NAME[topics.PLAN].type,
+            lambda msg: self.on_plan(stream, msg), input_qos(topics.PLAN, False))
         sub(topics.CMD_VEL, 'geometry_msgs/msg/TwistStamped',
             lambda msg: self.on_command(stream, msg), input_qos(topics.CMD_VEL, False))
         sub(topics.SIM_STEP, topics.BY_NAME[topics.SIM_STEP].type,
@@ -183,6 +187,11 @@ class TrainerNode(Node):
         stream.goal = convert.goal_from_msg(msg)
         self.guarded(stream, stream.observe_ready)
 
+    def on_plan(self, stream: Stream, msg: object) -> None:
+        problem = stream.plans.receive(msg)
+        if problem is not None:
+            self.get_logger().warning(problem)
+
     def on_command(self, stream: Stream, msg: object) -> None:
         stamp = convert.time_to_stamp(msg.header.stamp)
         self.guarded(stream, lambda: stream.aligner.add_command(
@@ -190,6 +199,9 @@ class TrainerNode(Node):
 
     def on_step(self, stream: Stream, msg: object) -> None:
         signal = convert.step_from_msg(msg)
+        missing = stream.plans.note_missing() if signal.step > 0 else None  # after a reset's
+        if missing is not None:  # latched /goal_pose and /plan
+            self.get_logger().info(missing)
         stream.steps[signal.stamp_ns] = signal.step
         while len(stream.steps) > STEP_MEMORY:  # steps whose sensor set never completed
             del stream.steps[min(stream.steps)]

@@ -1,4 +1,5 @@
-"""Observation builder i^t = FE(g) + FE(m) + p (Eq. 1): layout, batching, bad input."""
+"""Observation builder i^t = FE(g) + FE(m) + p (Eq. 1): layout, batching, object rows, bad
+input."""
 
 import math
 import subprocess
@@ -11,11 +12,15 @@ import torch as th
 from hydro_msgs_py.classes import NUM_CLASSES
 from hydro_nav_policy.feature_extractor import EncoderSpec, SemanticEncoder
 from hydro_nav_policy.observation import (
+    OBJECT_FIELDS,
+    OBJECT_SIZE,
     STATE_FIELDS,
     STATE_SIZE,
+    ObservationLayout,
     SensorEncoders,
     agent_state_vector,
     build_observation,
+    object_vectors,
     world_to_body,
 )
 
@@ -44,34 +49,44 @@ def inputs(b, seed=0):
         yaw=rng.uniform(-math.pi, math.pi, b),
         velocity_body=rng.normal(size=(b, 2)),
         yaw_rate=rng.normal(size=b),
-        goal=rng.normal(size=(b, 2)) * 5,
+        subgoal=rng.normal(size=(b, 2)) * 5,
+        remaining=rng.uniform(0.0, 30.0, b),
+        objects=rng.normal(size=(b, OBJECT_SIZE * 3)),
     )
 
 
 def test_layout_and_batching(encoders):
-    assert encoders.size == 2 * R + STATE_SIZE and STATE_SIZE == len(STATE_FIELDS) == 8
+    layout = encoders.layout(2, 1)
+    assert layout.size == 2 * R + STATE_SIZE + 3 * OBJECT_SIZE and STATE_SIZE == len(
+        STATE_FIELDS) == 8 and OBJECT_SIZE == len(OBJECT_FIELDS) == 7
     assert not encoders.fpv.training and not encoders.bev.training
     x = inputs(8)
     obs = build_observation(encoders, **x)
-    assert obs.shape == (8, 2 * R + 8) and obs.dtype == np.float32
+    assert obs.shape == (8, layout.size) and obs.dtype == np.float32
     # batch rows are independent: each equals the batch-1 call
     for k in (0, 5):
         one = build_observation(encoders, **{n: v[k : k + 1] for n, v in x.items()})
         np.testing.assert_allclose(one[0], obs[k], atol=1e-6)
-    sl = encoders.slices()
+    sl = layout.slices()
     with th.no_grad():
         feats = encoders.fpv(th.from_numpy(x['fpv'])).numpy()
     np.testing.assert_allclose(obs[:, sl['fpv']], feats, atol=1e-6)
     np.testing.assert_allclose(obs[:, sl['state']], agent_state_vector(
-        x['position'], x['yaw'], x['velocity_body'], x['yaw_rate'], x['goal']))
+        x['position'], x['yaw'], x['velocity_body'], x['yaw_rate'], x['subgoal'],
+        x['remaining']))
+    np.testing.assert_allclose(obs[:, sl['pedestrians']], x['objects'][:, :2 * OBJECT_SIZE],
+                               rtol=1e-6)
+    np.testing.assert_allclose(obs[:, sl['vehicles']], x['objects'][:, 2 * OBJECT_SIZE:],
+                               rtol=1e-6)
+    assert ObservationLayout(R, 0, 0).size == 2 * R + STATE_SIZE
 
 
-def test_state_vector_goal_in_the_body_frame():
-    # agent at (1, 1) facing +y: a goal at (1, 3) is 2 m straight ahead, (-1, 1) is 2 m left
+def test_state_vector_subgoal_in_the_body_frame():
+    # agent at (1, 1) facing +y: a sub-goal at (1, 3) is 2 m straight ahead, (-1, 1) 2 m left
     p = agent_state_vector(np.array([[1.0, 1.0], [1.0, 1.0]]), np.array([math.pi / 2] * 2),
                            np.array([[0.5, -0.1]] * 2), np.array([0.3, 0.3]),
-                           np.array([[1.0, 3.0], [-1.0, 1.0]]))
-    np.testing.assert_allclose(p[0], [2, 0, 2, 0.5, -0.1, 0.3, 0, 1], atol=1e-6)
+                           np.array([[1.0, 3.0], [-1.0, 1.0]]), np.array([7.0, 2.0]))
+    np.testing.assert_allclose(p[0], [2, 0, 7, 0.5, -0.1, 0.3, 0, 1], atol=1e-6)
     np.testing.assert_allclose(p[1, :3], [0, 2, 2], atol=1e-6)
     np.testing.assert_allclose(world_to_body(np.array([[1.0, 0.0]]), np.array([math.pi / 2])),
                                [[0.0, -1.0]], atol=1e-12)
@@ -101,12 +116,39 @@ def test_bad_state_is_rejected(encoders):
         build_observation(encoders, **{**x, 'position': np.zeros(2)})
     with pytest.raises(ValueError, match=r'yaw: expected shape \(2,\)'):
         build_observation(encoders, **{**x, 'yaw': np.zeros(3)})
-    with pytest.raises(ValueError, match='goal: non-finite'):
-        build_observation(encoders, **{**x, 'goal': np.full((2, 2), np.nan)})
+    with pytest.raises(ValueError, match='subgoal: non-finite'):
+        build_observation(encoders, **{**x, 'subgoal': np.full((2, 2), np.nan)})
+    with pytest.raises(ValueError, match='remaining: must be >= 0'):
+        build_observation(encoders, **{**x, 'remaining': np.array([1.0, -1.0])})
+    with pytest.raises(ValueError, match=r'objects: expected shape \(B=2, 7 n\)'):
+        build_observation(encoders, **{**x, 'objects': np.zeros((2, 5))})
+    with pytest.raises(ValueError, match='objects: non-finite'):
+        build_observation(encoders, **{**x, 'objects': np.full((2, 7), np.nan)})
     with pytest.raises(ValueError, match='batch sizes differ: images 2, state 1'):
         build_observation(encoders, **{**x, **{k: x[k][:1] for k in
                                                 ('position', 'yaw', 'velocity_body',
-                                                 'yaw_rate', 'goal')}})
+                                                 'yaw_rate', 'subgoal', 'remaining')}})
+
+
+def test_object_rows_by_hand():
+    """Agent at (1, 1) facing +y moving ahead at 1 m/s: the nearest first, in the body
+    frame, velocity relative to the agent, zero-padded; the one out of range is left out."""
+    objects = np.array([[1.0, 5.0], [0.0, 1.0], [30.0, 1.0]])  # 4 m ahead, 1 m left, far
+    vel = np.array([[0.0, 1.0], [1.0, 0.0], [0.0, 0.0]])
+    boxes = np.array([[0.3, 0.5, 1.7], [4.0, 2.0, 1.5], [1.0, 1.0, 1.0]])
+    rows = object_vectors(np.array([1.0, 1.0]), math.pi / 2, np.array([1.0, 0.0]), objects,
+                          vel, boxes, 3, 10.0).reshape(3, OBJECT_SIZE)
+    # (0, 1) is 1 m to the agent's left (+y body), moving +x world = -y body (to its right)
+    np.testing.assert_allclose(rows[0], [0, 1, -1, -1, 4, 2, 1], atol=1e-6)
+    np.testing.assert_allclose(rows[1], [4, 0, 0, 0, 0.3, 0.5, 1], atol=1e-6)
+    np.testing.assert_array_equal(rows[2], np.zeros(OBJECT_SIZE))
+    assert object_vectors(np.zeros(2), 0.0, np.zeros(2), objects, vel, boxes, 0, 10.0).size == 0
+    none = object_vectors(np.zeros(2), 0.0, np.zeros(2), np.zeros((0, 2)), np.zeros((0, 2)),
+                          np.zeros((0, 3)), 2, 10.0)
+    np.testing.assert_array_equal(none, np.zeros(2 * OBJECT_SIZE))
+    with pytest.raises(ValueError, match='object positions: non-finite'):
+        object_vectors(np.zeros(2), 0.0, np.zeros(2), np.full((1, 2), np.nan), np.zeros((1, 2)),
+                       boxes[:1], 2, 10.0)
 
 
 def test_encoders_must_agree_on_r():

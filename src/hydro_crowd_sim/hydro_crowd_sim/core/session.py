@@ -32,7 +32,6 @@ from hydro_crowd_sim.core.scenario import Scenario, build_scenario
 from hydro_crowd_sim.core.sensors import SemanticSensors
 from hydro_crowd_sim.core.sim import SimConfig, Simulator, StepResult
 from hydro_msgs_py import frames
-from hydro_msgs_py.route import project, route_length
 from hydro_msgs_py.data import (
     AgentOdometry,
     GoalPose,
@@ -43,6 +42,7 @@ from hydro_msgs_py.data import (
     StepSignal,
     VehicleSet,
 )
+from hydro_msgs_py.route import project, route_length
 
 #: relative slack on the command limits before a command counts as out of limits
 LIMIT_SLACK = 1e-6
