@@ -13,6 +13,9 @@ from hydro_crowd_sim.core.sensors import SemanticSensors
 from hydro_crowd_sim.core.sensors_config import SensorsConfig
 from hydro_crowd_sim.core.session import SimSession, scenario_for
 from hydro_crowd_sim.core.sim import SimConfig
+from hydro_msgs_py import convert
+from hydro_msgs_py.data import Plan
+from hydro_msgs_py.route import locate
 from hydro_nav_policy.deployed_policy import (
     HYDRO_KEY,
     OBS_KEY,
@@ -23,6 +26,7 @@ from hydro_nav_policy.deployed_policy import (
     load_encoders_for,
 )
 from hydro_nav_policy.env import EnvConfig, HydroCrowdNavEnv
+from hydro_nav_policy.frame_sync import PlanInput
 from hydro_nav_policy.model_io import read_meta
 from hydro_nav_policy.splits import ScenarioSpec
 from hydro_nav_policy.tiny_model import make_tiny_model
@@ -41,8 +45,20 @@ def model_path(tmp_path_factory):
     th.set_num_threads(threads)
 
 
-def frames_of(snap) -> Frames:
-    return Frames(snap.pedestrians, snap.odometry, snap.goal, snap.fpv, snap.bev)
+@pytest.fixture(scope='module')
+def discrete_path(tmp_path_factory):
+    threads = th.get_num_threads()
+    th.set_num_threads(1)
+    yield make_tiny_model(tmp_path_factory.mktemp('tiny_discrete'),
+                          dataclasses.replace(CONFIG, action_space='discrete'), steps=64,
+                          seed=1)
+    th.set_num_threads(threads)
+
+
+def frames_of(snap, **changes) -> Frames:
+    frames = Frames(snap.pedestrians, snap.odometry, snap.goal, snap.fpv, snap.bev,
+                    snap.vehicles, snap.plan)
+    return dataclasses.replace(frames, **changes)
 
 
 def test_same_observations_and_commands_as_the_env_step_for_step(model_path):
@@ -85,6 +101,54 @@ def test_a_sidecar_without_env_config_is_refused(model_path):
     bad = dict(meta, env=dict(meta['env'], action_space='sideways'))
     with pytest.raises(ValueError, match=r"m\.json: bad env config.*'sideways'"):
         DeploymentConfig.from_meta(bad, 'm.json')
+    old = dict(meta, env={k: v for k, v in meta['env'].items() if k != 'lookahead'})
+    with pytest.raises(ValueError, match=r'm\.json: the sidecar has no env.lookahead: the model '
+                                         r'was trained on the old observation'):
+        DeploymentConfig.from_meta(old, 'm.json')
+    for key, value in (('lookahead', 0.1), ('lookahead', float('nan')), ('obs_vehicles', 2.5),
+                       ('vehicle_range', 500.0)):
+        bad = dict(meta, env=dict(meta['env'], **{key: value}))
+        with pytest.raises(ValueError, match=rf'm\.json: bad env config in the sidecar: '
+                                             rf'env.{key}: .* allowed range'):
+            DeploymentConfig.from_meta(bad, 'm.json')
+    with pytest.raises(ValueError, match=r'env.lookahead: 25.0 is not a number in the allowed '
+                                         r'range \[0.5, 20.0\]'):
+        EnvConfig(lookahead=25.0)
+
+
+def test_a_bad_or_missing_plan_falls_back_to_the_straight_segment(model_path):
+    """No plan, a plan in another frame (and, through PlanInput, an empty or NaN one) give
+    the observation of the straight segment [position, goal], never a NaN command; a plan in
+    odom gives the sub-goal along it."""
+    policy = DeployedPolicy.load(model_path, BOX)
+    scenario, density = scenario_for(1, 'SI', 1.0, 0.1, 2)
+    sim = SimSession(scenario, SimConfig(dt=0.1, density=density), CONFIG.reward,
+                     SemanticSensors(scenario, SensorsConfig.load()))
+    snap = sim.reset(2)
+    state = policy.encoders.layout(0, 0).slices()['state']
+    straight = np.stack([snap.odometry.position, snap.goal.position])
+    segment = policy.observer.policy_input(frames_of(snap, plan=Plan(0, straight)))
+    along = policy.observer.policy_input(frames_of(snap))
+    point = locate(snap.plan.poses, snap.odometry.position, policy.config.lookahead)
+    assert along[state][2] == pytest.approx(point.remaining, rel=1e-6)
+    assert not np.allclose(along[state][:3], segment[state][:3])  # the route turns
+    inputs = PlanInput()
+    assert inputs.note_missing().startswith('no /plan received: following the straight')
+    assert inputs.note_missing() is None  # said once
+    empty = convert.plan_to_msg(snap.plan)
+    empty.poses = []
+    nan = convert.plan_to_msg(snap.plan)
+    nan.poses[0].pose.position.x = float('nan')
+    other = convert.plan_to_msg(dataclasses.replace(snap.plan, frame_id='map'))
+    for msg, why in ((empty, 'empty path'), (nan, 'non-finite'), (other, "frame 'map'")):
+        assert why in inputs.receive(msg) and inputs.plan is None
+        for plan in (inputs.plan, Plan(0, snap.plan.poses, frame_id='map')):
+            obs = policy.observer.policy_input(frames_of(snap, plan=plan))
+            np.testing.assert_array_equal(obs, segment)
+            command, _ = policy.command(frames_of(snap, plan=plan))
+            assert np.isfinite(command).all()
+    assert inputs.receive(convert.plan_to_msg(snap.plan)) is None
+    np.testing.assert_array_equal(inputs.plan.poses, snap.plan.poses)
 
 
 def test_encoder_paths_relative_to_the_model_folder_are_resolved(model_path):
@@ -109,21 +173,22 @@ def test_discrete_actions_map_like_the_env(model_path):
         np.testing.assert_array_equal(policy.command_of(np.int64(index)), env.command_of(index))
 
 
-def test_the_shipped_policy_decides_as_its_trained_encoders_and_predict_do():
-    """The deployed form (frozen encoders, direct action, command before the pedestrians)
-    gives the shipped policy's commands exactly: those of the trained encoders and
-    ``model.predict(deterministic=True)`` on the full observation dict, step for step along
-    an episode; the same v_hat; i^t to float rounding."""
-    policy = DeployedPolicy.load(SHIPPED, BOX)
+def test_trained_and_frozen_encoders_decide_alike(discrete_path):
+    """The deployed form (frozen encoders, direct action) gives a discrete policy's commands
+    exactly: those of the trained encoders and ``model.predict(deterministic=True)`` on the
+    full observation dict, step for step along an episode; the same v_hat; i^t to float
+    rounding."""
+    policy = DeployedPolicy.load(discrete_path, BOX)
     assert policy.direct
-    trained = load_encoders_for(policy.config, policy.encoders.size, SHIPPED)
+    size = policy.model.observation_space[OBS_KEY].shape[0]
+    trained = load_encoders_for(policy.config, size, discrete_path)
     reference = ContractObserver(trained, policy.config, BOX)
     scenario, density = scenario_for(1, 'SI', 1.5, 0.1, 3)
     sim = SimSession(scenario, SimConfig(dt=0.1, density=density), CONFIG.reward,
                      SemanticSensors(scenario, SensorsConfig.load()))
     snap = sim.reset(3)
     actions = set()
-    for step in range(100):  # the shipped policy first changes its action at step 64
+    for step in range(60):
         obs = reference.observe(frames_of(snap))
         action, _ = policy.model.predict(obs, deterministic=True)
         out = policy.act(frames_of(snap))
@@ -138,12 +203,25 @@ def test_the_shipped_policy_decides_as_its_trained_encoders_and_predict_do():
     assert len(actions) > 1  # the episode exercised more than one action
 
 
-@pytest.mark.parametrize('which', ['shipped', 'tiny', 'tiny saturated'])
-def test_the_direct_action_is_what_predict_returns(which, model_path):
-    """Discrete (the shipped MaskablePPO) and continuous (the tiny PPO; saturated: its means
+def test_the_shipped_policy_loads_or_names_the_observation_mismatch():
+    """A sidecar from before the route observation is refused naming what changed (the
+    shipped model until it is retrained); a current one loads with the observation size."""
+    meta = read_meta(SHIPPED)
+    if 'lookahead' in meta['env']:
+        policy = DeployedPolicy.load(SHIPPED, BOX)
+        assert policy.model.observation_space[OBS_KEY].shape[0] == policy.encoders.layout(
+            policy.config.obs_pedestrians, policy.config.obs_vehicles).size
+        return
+    with pytest.raises(ValueError, match=r'no env.lookahead.*old observation \(goal_x, goal_y'):
+        DeployedPolicy.load(SHIPPED, BOX)
+
+
+@pytest.mark.parametrize('which', ['discrete', 'tiny', 'tiny saturated'])
+def test_the_direct_action_is_what_predict_returns(which, model_path, discrete_path):
+    """Discrete (a tiny categorical PPO) and continuous (the tiny PPO; saturated: its means
     pushed past the action space, which predict clips) on random policy inputs, including
     ones far outside the training range."""
-    policy = DeployedPolicy.load(SHIPPED if which == 'shipped' else model_path, BOX)
+    policy = DeployedPolicy.load(discrete_path if which == 'discrete' else model_path, BOX)
     assert policy.direct
     if which == 'tiny saturated':
         with th.no_grad():
