@@ -10,6 +10,10 @@ description: >
                      the model's encoders expect: first person      -> /camera/semantic
                      and robot-centred bird's-eye view               -> /bev/semantic
     goal             geometry_msgs/PoseStamped, latched              -> /goal_pose
+    global plan      nav_msgs/Path in odom, latched: Nav2's planner server
+                     (planner_server's /plan, e.g. NavFn or Smac)    -> /plan
+  Without /plan (or with one that is empty, NaN or in another frame) the policy takes its
+  sub-goal on the straight segment to /goal_pose and logs that once.
   The five sensor streams of one instant must carry the same header stamp (a tracker and a
   segmentation network stamping with the camera frame's time do). Edit the remaps (-r) below
   to the robot's names; limits (m/s, rad/s) clip every command; input_timeout (s) is the
@@ -30,6 +34,7 @@ nodes:
                -r, /camera/semantic:=/front_camera/semantic,
                -r, /bev/semantic:=/mapping/semantic_bev,
                -r, /goal_pose:=/navigation/goal,
+               -r, /plan:=/plan,
                -r, /cmd_vel:=/robot/cmd_vel]
 connected:
   - {topic: /robot/odom, publishers: 1, subscribers: 1}

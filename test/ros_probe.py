@@ -34,6 +34,9 @@ def decode(topic: str, msg) -> dict:
     if topic == topics.ODOM:
         o = convert.odometry_from_msg(msg)
         return {'stamp_ns': o.stamp_ns, 'velocity': o.velocity.tolist()}
+    if topic == topics.PLAN:
+        p = convert.plan_from_msg(msg)
+        return {'stamp_ns': p.stamp_ns, 'frame_id': p.frame_id, 'poses': p.poses.tolist()}
     if topic == topics.CMD_VEL:
         out = {'command': convert.command_from_msg(msg).as_array().tolist()}
         if hasattr(msg, 'header'):

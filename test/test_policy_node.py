@@ -85,7 +85,7 @@ rclpy.init()
 node = Node('tracker')
 pubs = {t.name: node.create_publisher(RclpyBackend.message_class(t.type), t.name, qos_for(t.name))
         for t in topics.CONTRACT if t.name in (topics.PEDESTRIANS, topics.BOXES, topics.ODOM,
-        topics.CAMERA_SEMANTIC, topics.BEV_SEMANTIC, topics.GOAL_POSE)}
+        topics.CAMERA_SEMANTIC, topics.BEV_SEMANTIC, topics.GOAL_POSE, topics.PLAN)}
 answers = set()
 node.create_subscription(RclpyBackend.message_class('geometry_msgs/msg/TwistStamped'),
                          topics.CMD_VEL,
@@ -104,6 +104,7 @@ msgs = {topics.PEDESTRIANS: convert.pedestrians_to_pose_array(peds), topics.BOXE
         topics.ODOM: convert.odometry_to_msg(AgentOdometry(STAMP, np.zeros(2), 0.0, np.zeros(2),
                                                            0.0))}
 pubs[topics.GOAL_POSE].publish(convert.goal_to_msg(GoalPose(0, np.array([10.0, 0.0]), 0.0)))
+# the plan
 deadline = time.monotonic() + 60
 while STAMP not in answers and time.monotonic() < deadline:
     for topic, msg in msgs.items():
@@ -119,21 +120,51 @@ def test_a_trackers_ordinary_messages_are_decoded(nodes, python, model):
     policy = nodes.start(*policy_args(model, '-p', 'cmd_stamped:=true'))
     tracker = nodes.start(python, '-c', TRACKER)
     assert tracker.wait(timeout=90) == 0, nodes.output(tracker) + nodes.output(policy)
-    assert 'first decision, on the observation stamped 1000000000' in nodes.output(policy)
-    assert 'rejected' not in nodes.output(policy)
+    out = nodes.output(policy)
+    assert 'first decision, on the observation stamped 1000000000' in out
+    assert 'rejected' not in out
+    # no /plan: the straight segment to the goal, said once
+    assert out.count('no /plan received: following the straight segment') == 1, out
 
 
-def test_a_mismatched_pedestrian_pair_costs_the_prediction_not_the_command(nodes, python, model):
-    """The command is decided and published before the pedestrians are decoded (the network
-    never sees them); a bad pair only loses v_hat."""
+@pytest.mark.parametrize(('plan', 'said'), [
+    ("dataclasses.replace(PLAN, frame_id='map')", "/plan in frame 'map', not 'odom'"),
+    ('PLAN_NAN', '/plan rejected: /plan.poses.position: non-finite'),
+    ('PLAN_EMPTY', '/plan rejected: /plan.poses: empty path'),
+])
+def test_a_bad_plan_is_said_once_and_the_straight_segment_followed(nodes, python, model, plan,
+                                                                    said):
+    """A /plan in another frame, with a NaN pose or empty: the policy still decides (on the
+    straight segment to the goal) and says why once."""
+    code = TRACKER.replace('# the plan\n', f'''import dataclasses
+from hydro_msgs_py.data import Plan
+PLAN = Plan(0, np.array([[0.0, 0.0], [5.0, 0.0], [5.0, 5.0]]))
+PLAN_NAN = convert.plan_to_msg(PLAN)
+PLAN_NAN.poses[1].pose.position.x = float('nan')
+PLAN_EMPTY = convert.plan_to_msg(PLAN)
+PLAN_EMPTY.poses = []
+bad = {plan}
+pubs[topics.PLAN].publish(bad if not isinstance(bad, Plan) else convert.plan_to_msg(bad))
+''')
+    policy = nodes.start(*policy_args(model, '-p', 'cmd_stamped:=true'))
+    tracker = nodes.start(python, '-c', code)
+    assert tracker.wait(timeout=90) == 0, nodes.output(tracker) + nodes.output(policy)
+    out = nodes.output(policy)
+    assert 'first decision, on the observation stamped 1000000000' in out
+    assert out.count(said + ': following the straight segment') == 1, out
+
+
+def test_a_mismatched_pedestrian_pair_stops_the_robot_naming_it(nodes, python, model):
+    """The observation holds the nearest pedestrians: a bad pair costs its observation (a
+    zero command), not the node."""
     policy = nodes.start(*policy_args(model, '-p', 'cmd_stamped:=true'))
     tracker = nodes.start(python, '-c', TRACKER.replace('# the markers as they are\n',
                                                         'markers.markers.pop()\n'))
     assert tracker.wait(timeout=90) == 0, nodes.output(tracker) + nodes.output(policy)
     out = nodes.output(policy)
-    assert 'first decision, on the observation stamped 1000000000' in out
-    assert ('pedestrians 1000000000 rejected: /crowd/pedestrians has 4 poses but /crowd/boxes '
-            'has 3 boxes: no prediction') in out
+    assert ('observation 1000000000 rejected: /crowd/pedestrians has 4 poses but /crowd/boxes '
+            'has 3 boxes: stopping') in out, out
+    assert 'first decision' not in out
 
 
 def test_an_invalid_image_stops_the_robot_naming_it(nodes, python, model):

@@ -1,4 +1,5 @@
-"""sim_node as a real process: bad commands are rejected, the reset service, bad parameters."""
+"""sim_node as a real process: bad commands are rejected, the reset service, the latched
+/plan, bad parameters."""
 
 from __future__ import annotations
 
@@ -40,6 +41,20 @@ def test_reset_service_starts_the_next_episode(nodes, python):
     listener = probe(nodes, python, 'listen', '/sim/step', '--count', '2')
     assert listener.wait(timeout=30) == 0, nodes.output(listener)
     assert {m['episode'] for m in lines(nodes, listener)} == {1}
+
+
+def test_each_episodes_route_is_latched_on_plan(nodes, python):
+    """A late subscriber gets the route of the running episode (latched), in odom, from the
+    start to the goal."""
+    from hydro_crowd_sim.core.scenario import build_scenario
+
+    sim = nodes.start(*sim_args('-p', 'wait_subscribers:=0', '-p', 'publish_images:=false'))
+    wait_for_text(nodes, sim, 'starting episode 0')
+    listener = probe(nodes, python, 'listen', '/plan', '--count', '1')
+    assert listener.wait(timeout=30) == 0, nodes.output(listener)
+    [plan] = lines(nodes, listener)
+    assert plan['frame_id'] == 'odom'
+    assert plan['poses'] == build_scenario(1, 'SI').agent_route.tolist()
 
 
 def test_bad_parameters_fail_at_start_naming_them(nodes):

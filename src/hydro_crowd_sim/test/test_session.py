@@ -1,4 +1,5 @@
-"""SimSession: the episodes the simulator node runs (stamps, /sim/step signals, Eq. 2, limits)."""
+"""SimSession: the episodes the simulator node runs (stamps, /sim/step signals, Eq. 2 and the
+default reward along the route, limits)."""
 
 from __future__ import annotations
 
@@ -6,18 +7,21 @@ import numpy as np
 import pytest
 
 from hydro_crowd_sim.core.agent import RobotParams
-from hydro_crowd_sim.core.reward import RewardConfig
+from hydro_crowd_sim.core.reward import EpisodeBounds, RewardConfig, terminal_rewards
 from hydro_crowd_sim.core.sensors import SemanticSensors
 from hydro_crowd_sim.core.sensors_config import SensorsConfig
 from hydro_crowd_sim.core.session import SimSession, command_violation, scenario_for
 from hydro_crowd_sim.core.sim import SimConfig
 from hydro_msgs_py.data import Outcome
+from hydro_msgs_py.route import project, route_length
 
 
-def session(images: bool = False, seed: int = 3) -> SimSession:
+def session(images: bool = False, seed: int = 3,
+            reward: RewardConfig | None = None) -> SimSession:
     scenario, density = scenario_for(1, 'SI', 1.0, 0.1, seed)
     sensors = SemanticSensors(scenario, SensorsConfig.load()) if images else None
-    return SimSession(scenario, SimConfig(dt=0.1, density=density), RewardConfig(), sensors)
+    return SimSession(scenario, SimConfig(dt=0.1, density=density), reward or RewardConfig(),
+                      sensors)
 
 
 def run_episode(s: SimSession, seed: int, command) -> list:
@@ -56,7 +60,7 @@ def test_a_seed_fixes_the_episode_and_images_are_stamped():
 
 
 def test_a_collision_step_reports_eq2s_penalty():
-    snaps = run_episode(session(), 3, [1.5, 0.0, 0.0])
+    snaps = run_episode(session(reward=RewardConfig(profile='paper')), 3, [1.5, 0.0, 0.0])
     last = snaps[-1].signal
     if last.outcome == Outcome.COLLISION_PEDESTRIAN:
         assert last.reward == -2.0 and last.terminated
@@ -64,6 +68,29 @@ def test_a_collision_step_reports_eq2s_penalty():
         assert last.reward == -0.5 and last.terminated
     else:
         pytest.fail(f'expected a collision driving straight at full speed, got {last.outcome}')
+
+
+def test_the_default_reward_is_progress_along_the_route():
+    """Each step: w (s_t - s_{t-1}) with s the arc length of the projection onto the route,
+    the speed term per second, and the terminal reward of the scenario's bounds."""
+    cfg = RewardConfig(progress_weight=2.0)
+    s = session(reward=cfg)
+    snaps = run_episode(s, 3, [1.5, 0.0, 0.05])
+    route = s.sim.scenario.agent_route
+    bounds = EpisodeBounds(s.sim.scenario.time_limit, route_length(route), 0.1)
+    assert s.bounds == bounds
+    win, ped, other = terminal_rewards(cfg, bounds)
+    progress = [project(route, x.odometry.position)[0] for x in snaps]
+    for k in range(1, len(snaps)):
+        x = snaps[k]
+        speed = float(np.hypot(*x.odometry.velocity))
+        expected = 2.0 * (progress[k] - progress[k - 1])
+        if abs(speed - 1.0) > 0.2:
+            expected += -0.1 * min(abs(speed - 1.0), 1.0) * 0.1
+        expected += {Outcome.COLLISION_PEDESTRIAN: ped, Outcome.COLLISION_OTHER: other,
+                     Outcome.SUCCESS: win}.get(x.signal.outcome, 0.0)
+        assert x.signal.reward == pytest.approx(expected, abs=1e-9), k
+    assert progress[-1] > progress[0] + 1.0  # it went some way along the route
 
 
 def test_step_before_reset_fails():
