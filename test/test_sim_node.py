@@ -46,7 +46,7 @@ def test_reset_service_starts_the_next_episode(nodes, python):
 def test_each_episodes_route_is_latched_on_plan(nodes, python):
     """A late subscriber gets the route of the running episode (latched), in odom, from the
     start to the goal."""
-    from hydro_crowd_sim.core.scenario import build_scenario
+    from hydro_crowd_sim.core.session import scenario_for
 
     sim = nodes.start(*sim_args('-p', 'wait_subscribers:=0', '-p', 'publish_images:=false'))
     wait_for_text(nodes, sim, 'starting episode 0')
@@ -54,7 +54,8 @@ def test_each_episodes_route_is_latched_on_plan(nodes, python):
     assert listener.wait(timeout=30) == 0, nodes.output(listener)
     [plan] = lines(nodes, listener)
     assert plan['frame_id'] == 'odom'
-    assert plan['poses'] == build_scenario(1, 'SI').agent_route.tolist()
+    route = scenario_for('open', 'circle', 12.0, 0.1, 0)[0].agent_route  # SIM_ARGS' scenario
+    assert plan['poses'] == route.tolist()
 
 
 def test_bad_parameters_fail_at_start_naming_them(nodes):
