@@ -129,8 +129,8 @@ def test_a_trackers_ordinary_messages_are_decoded(nodes, python, model):
 
 @pytest.mark.parametrize(('plan', 'said'), [
     ("dataclasses.replace(PLAN, frame_id='map')", "/plan in frame 'map', not 'odom'"),
-    ('PLAN_NAN', '/plan rejected: /plan.poses.position: non-finite'),
-    ('PLAN_EMPTY', '/plan rejected: /plan.poses: empty path'),
+    ('PLAN_NAN', '/plan rejected: /plan.poses[1].position: non-finite value (NaN or inf)'),
+    ('PLAN_EMPTY', '/plan rejected: /plan.poses: empty path (a plan needs at least one pose)'),
 ])
 def test_a_bad_plan_is_said_once_and_the_straight_segment_followed(nodes, python, model, plan,
                                                                     said):

@@ -351,7 +351,10 @@ def plan_from_msg(msg: Any) -> Plan:
     rows = np.array([pose_row(p.pose) for p in msg.poses], dtype=np.float64)
     if not len(rows):
         raise ValueError('/plan.poses: empty path (a plan needs at least one pose)')
-    check_finite('/plan.poses.position', rows[:, :2])
+    bad = ~np.isfinite(rows[:, :2]).all(axis=1)
+    if bad.any():
+        raise ValueError(f'/plan.poses[{int(np.argmax(bad))}].position: non-finite value (NaN '
+                         'or inf)')
     return Plan(stamp_ns=time_to_stamp(msg.header.stamp), poses=rows[:, :2],
                 frame_id=msg.header.frame_id)
 

@@ -233,7 +233,7 @@ def test_bad_plans_are_rejected():
         convert.plan_from_msg(empty)
     nan = convert.plan_to_msg(Plan(stamp_ns=0, poses=np.zeros((2, 2))))
     nan.poses[1].pose.position.y = math.nan
-    with pytest.raises(ValueError, match=r'/plan.poses.position'):
+    with pytest.raises(ValueError, match=r'/plan.poses\[1\].position: non-finite'):
         convert.plan_from_msg(nan)
     other = convert.plan_to_msg(Plan(stamp_ns=0, poses=np.zeros((2, 2)), frame_id='map'))
     assert convert.plan_from_msg(other).frame_id == 'map'
