@@ -89,6 +89,8 @@ def read_raw(path: Path | str, topics: Iterable[str] | None = None) -> Iterator[
     wanted = None if topics is None else set(topics)
     with Reader(path) as reader:
         conns = [c for c in reader.connections if wanted is None or c.topic in wanted]
+        if not conns:  # rosbags reads every connection when given none
+            return
         for conn, log_time, raw in reader.messages(connections=conns):
             yield RawMessage(conn.topic, conn.msgtype, log_time, bytes(raw))
 

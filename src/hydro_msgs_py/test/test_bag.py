@@ -33,6 +33,7 @@ def test_written_values_read_back(tmp_path, rosbags, storage):
     labels = [convert.image_from_msg(m.msg).labels for m in read_bag(path, [topics.BEV_SEMANTIC])]
     for got, want in zip(labels, images, strict=True):
         np.testing.assert_array_equal(got, want)
+    assert list(read_bag(path, [topics.PLAN])) == []  # a topic the bag lacks: nothing
 
 
 def test_bad_bag_input_is_reported(tmp_path):

@@ -18,9 +18,8 @@ For latency the deployed form computes the same numbers in fewer operations: the
 ``feature_extractor.FrozenEncoder`` (batch norm folded, the first convolution read off the
 label map; equal to the trained encoders to float rounding), a deterministic actor-critic
 action is the mode of the policy's distribution computed as SB3 computes it, without
-``model.predict``'s per-call overhead (the same action), and ``command`` needs no pedestrians
-(the network never sees the "hydro" key) beyond the nearest ones of the observation's object
-rows.
+``model.predict``'s per-call overhead (the same action); ``command`` publishes before
+``prediction`` computes the "hydro" key (which the network never sees).
 
 The one difference from the env: the agent's own box (b at t and t+dt, Eq. 4) is not on the
 contract's topics, so the "agent" fluid element uses a fixed ``agent_box`` (a robot is
@@ -79,7 +78,7 @@ OBSERVATION_RANGES: dict[str, tuple[float, float]] = {
     'obs_pedestrians': (0, 32), 'obs_vehicles': (0, 32)}
 
 
-def check_observation_keys(values: dict[str, Any], prefix: str = 'env.') -> None:
+def check_observation_keys(values: dict[str, Any]) -> None:
     """Raise ``ValueError`` naming the key and its range for a route observation key out of
     ``OBSERVATION_RANGES`` (the counts must be integers)."""
     for name, (lo, hi) in OBSERVATION_RANGES.items():
@@ -88,7 +87,7 @@ def check_observation_keys(values: dict[str, Any], prefix: str = 'env.') -> None
         if isinstance(value, bool) or not isinstance(value, int if count else int | float) \
                 or not lo <= value <= hi:
             kind = 'an integer' if count else 'a number'
-            raise ValueError(f'{prefix}{name}: {value!r} is not {kind} in the allowed range '
+            raise ValueError(f'env.{name}: {value!r} is not {kind} in the allowed range '
                              f'[{lo}, {hi}]')
 
 
@@ -151,11 +150,6 @@ class DeploymentConfig:
 
     def __post_init__(self) -> None:
         check_observation_keys({k: getattr(self, k) for k in OBSERVATION_RANGES})
-
-    @property
-    def object_size(self) -> int:
-        """Length of the observation's pedestrian and vehicle rows."""
-        return OBJECT_SIZE * (self.obs_pedestrians + self.obs_vehicles)
 
     @classmethod
     def from_meta(cls, meta: dict[str, Any], source: str | Path) -> DeploymentConfig:

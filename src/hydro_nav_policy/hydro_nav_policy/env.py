@@ -12,7 +12,8 @@ frames (``hydro_crowd_sim.core.frames``), and the observation is built from thos
 - action: continuous Box([-1, 1]^3) or a discrete grid of body-frame (v_forward, v_lateral,
   yaw_rate) (``actions.ActionMap``); ``action_masks()`` marks the discrete moves whose swept
   body would enter a static obstacle or wall within ``mask_horizon`` seconds (MaskablePPO);
-- reward: Eq. 2 (``reward.step_reward``); an episode ends on collision or success
+- reward: ``reward.step_reward``, profile ``paper`` (Eq. 2) or ``default`` (never prefers a
+  crash; progress along the route); an episode ends on collision or success
   (terminated) or at the scenario's time limit L (truncated); ``info['outcome']`` says which.
 
 A scenario comes from ``reset(options={'spec': ScenarioSpec})`` (evaluation), else from the

@@ -14,6 +14,7 @@ from hydro_msgs_py.data import (
     GoalPose,
     Outcome,
     PedestrianSet,
+    Plan,
     StepSignal,
 )
 
@@ -31,7 +32,7 @@ def write_run(path: Path, episodes: list[tuple[int, Outcome]],
     truth: dict[int, dict[str, np.ndarray]] = {}
     stamp = 0
     with BagWriter(path) as bag:
-        for name in (topics.SIM_STEP, topics.ODOM, topics.BOXES, topics.GOAL_POSE):
+        for name in (topics.SIM_STEP, topics.ODOM, topics.BOXES, topics.GOAL_POSE, topics.PLAN):
             bag.add_topic(name, topics.BY_NAME[name].type)
         for e, (steps, outcome) in enumerate(episodes):
             xy = np.stack([np.linspace(0, 1, steps + 1), np.full(steps + 1, float(e))], 1)
@@ -40,6 +41,9 @@ def write_run(path: Path, episodes: list[tuple[int, Outcome]],
             truth[e] = {'xy': xy, 'ped': ped, 'rewards': rewards}
             bag.write_message(topics.GOAL_POSE, stamp, convert.goal_to_msg(
                 GoalPose(stamp_ns=stamp, position=np.array([1.0, float(e)])), backend))
+            bag.write_message(topics.PLAN, stamp, convert.plan_to_msg(
+                Plan(stamp_ns=stamp, poses=np.array([[0.0, float(e)], [1.0, float(e)]])),
+                backend))
             for k in range(steps + 1):
                 last = k == steps
                 signal = StepSignal(
