@@ -21,5 +21,5 @@ reward:                      # hydro_crowd_sim/core/reward.py
   alpha: -0.1                # speed penalty (default: per second)            [-100, 0]
   v_star: 1.0                # m/s, desired speed                              (0, 10]
   speed_tolerance: 0.2       # m/s without speed penalty around v*             [0, 10]
-  progress_weight: 1.0       # progress along the route, per m (paper: 0)      [0, 100]
+  progress_weight: null      # per m along the route; null: paper 0, default 1 [0, 100]
   margin: 1.0                # default profile's terminal margin               (0, 1000]

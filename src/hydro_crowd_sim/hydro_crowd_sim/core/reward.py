@@ -11,7 +11,8 @@ walking into the building between).
 ``paper`` (Eq. 2, per step): r = -2 on a pedestrian collision, -0.5 on any other collision,
 +100 on success, and otherwise alpha |v - v*| when the agent's speed is outside
 v* +- tolerance ("too fast or too slow"), alpha < 0. ``progress_weight`` w > 0 adds
-w (s_t - s_{t-1}), a potential-based shaping term (Ng et al., 1999); 0 (Eq. 2) by default.
+w (s_t - s_{t-1}), a potential-based shaping term (Ng et al., 1999); 0 (Eq. 2) by default
+(the default profile's default w is 1 per m).
 
 ``default``: per step alpha min(|v - v*|, v*) dt outside the tolerance (a rate: the episode's
 total does not depend on the step duration dt; saturated at standing still's v*) plus
@@ -48,12 +49,16 @@ class RewardConfig:
     alpha: float = -0.1
     v_star: float = 1.0  # desired speed, m/s
     speed_tolerance: float = 0.2  # m/s around v* with no speed penalty
-    progress_weight: float = 0.0  # w of the potential-based progress term along the route
+    #: w of the potential-based progress term along the route; None: the profile's (paper 0,
+    #: default 1 per m)
+    progress_weight: float | None = None
     margin: float = 1.0  # m of the default profile's terminal rewards
 
     def __post_init__(self) -> None:
         if self.profile not in PROFILES:
             raise ValueError(f'reward.profile: {self.profile!r} is not one of {list(PROFILES)}')
+        if self.progress_weight is None:
+            object.__setattr__(self, 'progress_weight', 0.0 if self.profile == 'paper' else 1.0)
         checks = {
             'alpha': (-100.0, 0.0, self.alpha),
             'v_star': (0.0, 10.0, self.v_star),
