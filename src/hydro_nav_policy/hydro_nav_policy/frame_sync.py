@@ -5,7 +5,7 @@ The policy node and the trainer node receive ``/crowd/pedestrians``, ``/crowd/bo
 the set sharing one header stamp. ``FrameSync`` keeps the last few messages of each input by
 stamp, tells which stamps are complete, and decodes a complete set with ``hydro_msgs_py.convert``
 (rclpy or rosbags messages alike; the two pedestrian inputs also as CDR bytes, what a raw
-subscription delivers, decoded with numpy).
+subscription delivers, decoded with numpy). ``PlanInput`` keeps a node's latched ``/plan``.
 """
 
 from __future__ import annotations
@@ -14,8 +14,8 @@ from collections import OrderedDict
 from typing import Any
 
 from hydro_msgs_py import cdr, convert, topics
-from hydro_msgs_py.data import GoalPose, PedestrianSet
-from hydro_nav_policy.deployed_policy import AgentFrames, Frames
+from hydro_msgs_py.data import GoalPose, PedestrianSet, Plan
+from hydro_nav_policy.deployed_policy import Frames, plan_problem
 
 SENSOR_INPUTS = (topics.PEDESTRIANS, topics.BOXES, topics.CAMERA_SEMANTIC, topics.BEV_SEMANTIC,
                  topics.ODOM)
@@ -66,22 +66,19 @@ class FrameSync:
             common &= set(self.buffers[topic])
         return sorted(common)
 
-    def frames(self, stamp: int, goal: GoalPose) -> Frames:
-        """Decode the complete set at ``stamp``; a malformed message raises ValueError."""
-        agent = self.agent_frames(stamp, goal)
-        return Frames(pedestrians=self.pedestrians(stamp), odometry=agent.odometry, goal=goal,
-                      fpv=agent.fpv, bev=agent.bev)
-
-    def agent_frames(self, stamp: int, goal: GoalPose) -> AgentFrames:
-        """Decode the set at ``stamp`` but the pedestrians (what the action needs)."""
+    def frames(self, stamp: int, goal: GoalPose, plan: Plan | None = None) -> Frames:
+        """Decode the complete set at ``stamp`` (with the latched ``goal`` and ``plan``); a
+        malformed message raises ValueError."""
         b = self.buffers
-        return AgentFrames(
+        return Frames(
+            pedestrians=self.pedestrians(stamp),
             odometry=convert.odometry_from_msg(b[topics.ODOM][stamp]),
             goal=goal,
             fpv=convert.image_from_msg(b[topics.CAMERA_SEMANTIC][stamp],
                                        topic=topics.CAMERA_SEMANTIC),
             bev=convert.image_from_msg(b[topics.BEV_SEMANTIC][stamp],
-                                       topic=topics.BEV_SEMANTIC))
+                                       topic=topics.BEV_SEMANTIC),
+            plan=plan)
 
     def pedestrians(self, stamp: int) -> PedestrianSet:
         """Decode the pedestrian pair at ``stamp`` (ValueError if malformed or mismatched)."""
@@ -93,3 +90,39 @@ class FrameSync:
         for buf in self.buffers.values():
             while buf and next(iter(buf)) <= stamp:
                 buf.popitem(last=False)
+
+
+FALLBACK = 'following the straight segment [odometry position, /goal_pose]'
+
+
+class PlanInput:
+    """The latched ``/plan`` of a node (policy, trainer): the newest plan that can be
+    followed, else None (the observation's route is then the straight segment to the goal).
+    Each problem is said once: a rejected plan when it arrives, no plan at the first
+    decision without one."""
+
+    def __init__(self) -> None:
+        self.plan: Plan | None = None
+        self._noted = False
+
+    def receive(self, msg: Any) -> str | None:
+        """Take a ``/plan`` message (rclpy or rosbags); why it is not followed, or None."""
+        try:
+            plan = convert.plan_from_msg(msg)
+        except ValueError as err:
+            problem = f'/plan rejected: {err}'
+        else:
+            problem = plan_problem(plan)
+        self.plan = plan if problem is None else None
+        if problem is None:
+            return None
+        self._noted = True
+        return f'{problem}: {FALLBACK}'
+
+    def note_missing(self) -> str | None:
+        """The once-only note that there is no plan to follow (None: there is one, or it was
+        said already)."""
+        if self.plan is not None or self._noted:
+            return None
+        self._noted = True
+        return f'no /plan received: {FALLBACK}'
