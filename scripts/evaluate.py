@@ -80,8 +80,9 @@ def main(argv: list[str] | None = None) -> int:
                   method={**method, 'label': label}, aggregate=summary, episodes=rows)
     a = summary['all']
     print(f'[evaluate] {label} on {args.scenario_set} ({a["episodes"]} episodes): '
-          f'SR {a["SR"]:.3f}  AR {a["AR"]:.2f}  TS {a["TS"]:.1f}  '
-          f'ped-collision {a["collision_pedestrian_rate"]:.3f}  timeout {a["timeout_rate"]:.3f}')
+          f'SR {a["SR"]:.3f}  AR {a["AR"]:.2f}  TS {a["TS"]:.1f} decisions '
+          f'({a["TS_s"]:.1f} s)  ped-collision {a["collision_pedestrian_rate"]:.3f}  '
+          f'timeout {a["timeout_rate"]:.3f}')
     print(f'[evaluate] results: {args.out}')
     return 0
 

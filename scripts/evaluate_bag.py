@@ -87,7 +87,8 @@ def main() -> int:
                         'personal_space': args.personal_space},
                   aggregate=summary, episodes=rows, skipped=found.skipped)
     print(f'[evaluate_bag] {summary["episodes"]} episodes: SR {summary["SR"]:.2f}  '
-          f'AR {summary["AR"]:.2f}  TS {summary["TS"]:.1f}')
+          f'AR {summary["AR"]:.2f}  TS {summary["TS"]:.1f} decisions '
+          f'({summary["TS_s"]:.1f} s)')
     print(f'[evaluate_bag] results: {out}')
     print(f'[evaluate_bag] trajectory plot: {png}')
     return 0

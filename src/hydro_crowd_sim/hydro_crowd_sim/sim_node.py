@@ -7,13 +7,15 @@ Publishes ``/crowd/pedestrians``, ``/crowd/boxes``, ``/camera/semantic``, ``/bev
 (std_srvs/Trigger: start the next episode now). NaN/inf or out-of-limit commands are rejected
 with a logged warning and count as a stop.
 
-Timing (``timing``):
+Timing (``timing``); one step is one control period (``control_period`` s, sub-stepped at
+``dt``, ``SimSession.step``; 0 takes the ``control_period`` of ``env_config``):
 
-- ``realtime``: a steady-clock timer at dt / real_time_factor steps the simulator with the
-  latest command, or zero when there is none or it is older than ``command_timeout`` s;
+- ``realtime``: a steady-clock timer at control_period / real_time_factor steps the
+  simulator with the latest command, or zero when there is none or it is older than
+  ``command_timeout`` s;
 - ``lockstep``: publish an observation, wait for the command for it (a TwistStamped whose
-  stamp is the observation's), advance one step. The sensor streams are published reliable
-  (a best-effort reader is still served; a policy with ``reliable_inputs`` loses nothing).
+  stamp is the observation's), advance one control period. The sensor streams are published
+  reliable (a best-effort reader is still served; a policy with ``reliable_inputs`` loses nothing).
   The command answering a terminal observation is consumed before the next reset, so every
   observation gets exactly one answer. An observation not answered within ``resend_period``
   s is published again (not ``/sim/step``), so a lost message cannot stall the run.
@@ -76,6 +78,8 @@ class SimNode(Node):
         density = p('density', 1.0, 'rho per m^2 (open space: pedestrian count), [0, 1000]')
         self.seed = p('seed', 0, 'seed of episode 0; episode k uses seed + k, >= 0')
         dt = p('dt', 0.1, 'simulation step, s, [0.001, 1]')
+        period = p('control_period', 0.0, 'one decision, s: an integer multiple of dt in '
+                   '[dt, 2]; 0 = the control_period of env_config')
         mode = p('mode', 'free', 'pedestrians deformable (free) or rigid')
         react = p('react_to_agent', True, 'pedestrians avoid the agent')
         self.timing = p('timing', 'realtime', 'realtime or lockstep')
@@ -93,8 +97,8 @@ class SimNode(Node):
                                   'subscribers each observation topic needs before the start')
         self.wait_step_subscribers = p('wait_step_subscribers', 0,
                                        'subscribers /sim/step needs before the start')
-        env_config = p('env_config', '', 'YAML whose reward: section sets Eq. 2 '
-                       '(default: config/env.yaml)')
+        env_config = p('env_config', '', 'YAML whose reward: section sets Eq. 2 (and '
+                       'control_period the default period; default: config/env.yaml)')
         self._check(self.timing in TIMINGS, f'timing must be one of {list(TIMINGS)}')
         self._check(0.0 < rtf <= 100.0, 'real_time_factor must be in (0, 100]')
         self._check(self.command_timeout > 0.0, 'command_timeout must be > 0')
@@ -110,8 +114,9 @@ class SimNode(Node):
             sim_config = SimConfig(dt=dt, mode=mode, react_to_agent=react, density=spawn_density)
             sensors = SemanticSensors(scenario, SensorsConfig.load()) if images else None
             reward = load_reward(env_config or None)
+            period = period or load_control_period(env_config or None)
             self.session = SimSession(scenario, sim_config, reward, sensors, RobotParams.load(),
-                                      ped_range or None)
+                                      ped_range or None, control_period=period)
         except (ValueError, TypeError, OSError, KeyError) as err:
             raise SystemExit(f'sim: {err}') from None
 
@@ -136,10 +141,12 @@ class SimNode(Node):
         self.finished = 0
         self.exit_code = 0
         steady = Clock(clock_type=ClockType.STEADY_TIME)
-        period = dt / rtf if self.timing == 'realtime' else min(self.resend_period, 0.05)
-        self.timer = self.create_timer(period, self.tick, clock=steady)
+        tick = (self.session.control_period / rtf if self.timing == 'realtime'
+                else min(self.resend_period, 0.05))
+        self.timer = self.create_timer(tick, self.tick, clock=steady)
         self.get_logger().info(
             f'{path_type} in env {env} (density {density:g}, seed {self.seed}, dt {dt:g} s, '
+            f'control period {self.session.control_period:g} s, '
             f'{self.timing}{f" x{rtf:g}" if self.timing == "realtime" else ""}); waiting for '
             f'{self.wait_subscribers} subscriber(s) on the observation topics')
 
@@ -192,7 +199,8 @@ class SimNode(Node):
         self.publish(self.snapshot)
 
     def advance(self, command: np.ndarray) -> None:
-        """One step under ``command``; at an episode's end, the next episode (or the exit)."""
+        """One control period under ``command``; at an episode's end, the next episode (or
+        the exit)."""
         if self.snapshot.done:  # lockstep: the answer to a terminal observation
             self.end_episode()
             return
@@ -204,8 +212,9 @@ class SimNode(Node):
     def end_episode(self) -> None:
         s = self.snapshot.signal
         self.finished += 1
+        seconds = (s.stamp_ns - self.session.episode_start_ns) / 1e9
         self.get_logger().info(f'episode {s.episode} ended: {s.outcome.name.lower()} after '
-                               f'{s.step} steps')
+                               f'{s.step} decisions ({seconds:g} s)')
         if self.episodes and self.finished >= self.episodes:
             self.stop()
         else:
@@ -287,6 +296,18 @@ def load_reward(path: str | None) -> RewardConfig:
         return RewardConfig.from_dict(data.get('reward') or {})
     except ValueError as err:
         raise ValueError(f'{file}: {err}') from None
+
+
+def load_control_period(path: str | None) -> float:
+    """The ``control_period`` of an env YAML (default config/env.yaml; absent: 0.1 s, the
+    env's default); ``SimSession`` validates it against dt."""
+    file = path or str(config_dir() / 'env.yaml')
+    with open(file) as f:
+        data = yaml.safe_load(f) or {}
+    value = data.get('control_period', 0.1)
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ValueError(f'{file}: control_period: {value!r} is not a number of seconds')
+    return float(value)
 
 
 def main(args: list[str] | None = None) -> None:

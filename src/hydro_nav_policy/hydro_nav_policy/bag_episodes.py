@@ -51,9 +51,11 @@ def episodes_from_bag(path: Path | str, agent_half_width: float) -> BagEpisodes:
             out.skipped[episode] = reason
             continue
         stamps = [s.stamp_ns for s in signals]
-        dt = (stamps[-1] - stamps[0]) / 1e9 / (len(stamps) - 1)
+        # one decision: the typical stamp gap (the last period may end early)
+        dt = float(np.median(np.diff(stamps))) / 1e9
         out.traces.append(EpisodeTrace(
-            dt=dt, agent_xy=np.array([odom[t] for t in stamps]),
+            dt=dt, duration=(stamps[-1] - stamps[0]) / 1e9,
+            agent_xy=np.array([odom[t] for t in stamps]),
             agent_half_width=agent_half_width,
             rewards=np.array([s.reward for s in signals[1:]]), outcome=signals[-1].outcome,
             ped_xy=[peds[t][0] for t in stamps], ped_half_width=[peds[t][1] for t in stamps]))

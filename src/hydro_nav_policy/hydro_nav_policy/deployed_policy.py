@@ -1,7 +1,7 @@
 """A trained policy used outside the Gymnasium env: contract frames in, a command out.
 
 ``DeployedPolicy.load(path)`` reads an SB3 model saved by ``model_io.save_model`` and the env
-config in its sidecar (``meta['env']``: action space and map, dt, perception range,
+config in its sidecar (``meta['env']``: action space and map, control period, perception range,
 regularization, encoder files), and ``act(frames)`` builds the SAME observation as
 ``HydroCrowdNavEnv._observe`` (``observation.build_observation``, and for the predicted
 velocity ``perception.perception_from_frames`` + ``hydro_obs.build_hydro_obs``), runs the
@@ -101,7 +101,7 @@ class DeploymentConfig:
 
     action_space: str
     actions: ActionMap
-    dt: float
+    dt: float  # s, the control period: one decision, Delta t of Eqs. 3-9 between frames
     perception_range: float
     regularization: HydroRegConfig
     fpv_encoder: str | None = None
@@ -127,7 +127,8 @@ class DeploymentConfig:
                 raise ValueError(f'action_space {space!r} is not one of {list(ACTION_SPACES)}')
             reg = meta.get('regularization') or env.get('regularization') or {}
             return cls(action_space=space, actions=ActionMap.from_dict(env.get('actions') or {}),
-                       dt=float(env['dt']), perception_range=float(env['perception_range']),
+                       dt=float(env.get('control_period', env['dt'])),
+                       perception_range=float(env['perception_range']),
                        regularization=HydroRegConfig.from_dict(reg),
                        fpv_encoder=encoder('fpv_encoder'), bev_encoder=encoder('bev_encoder'))
         except (KeyError, TypeError, ValueError) as err:

@@ -10,7 +10,11 @@ frames (``hydro_crowd_sim.core.frames``), and the observation is built from thos
 - action: continuous Box([-1, 1]^3) or a discrete grid of body-frame (v_forward, v_lateral,
   yaw_rate) (``actions.ActionMap``); ``action_masks()`` marks the discrete moves whose swept
   body would enter a static obstacle or wall within ``mask_horizon`` seconds (MaskablePPO);
-- reward: Eq. 2 (``reward.step_reward``); an episode ends on collision or success
+- control period: one ``step`` is one decision; the command holds for ``control_period`` s
+  while the simulator sub-steps at ``dt`` (``SimSession.step``: the sub-steps' rewards
+  summed, the period cut short by the sub-step that ends the episode), and the frames,
+  observation and the hydrodynamic prediction's Delta t are those of the period;
+- reward: Eq. 2 (``reward.step_reward``) per sub-step; an episode ends on collision or success
   (terminated) or at the scenario's time limit L (truncated); ``info['outcome']`` says which.
 
 A scenario comes from ``reset(options={'spec': ScenarioSpec})`` (evaluation), else from the
@@ -34,7 +38,13 @@ from hydro_crowd_sim.core.collision import boxes_from_arrays, segments_as_boxes,
 from hydro_crowd_sim.core.scenario import PATH_TYPES, Scenario
 from hydro_crowd_sim.core.sensors import SemanticSensors
 from hydro_crowd_sim.core.sensors_config import SensorsConfig
-from hydro_crowd_sim.core.session import SimSession, Snapshot, scenario_for, spawn_density
+from hydro_crowd_sim.core.session import (
+    SimSession,
+    Snapshot,
+    scenario_for,
+    spawn_density,
+    substeps_of,
+)
 from hydro_crowd_sim.core.sim import MODES, SimConfig, Simulator
 from hydro_msgs_py.data import Outcome
 from hydro_nav_policy.actions import ActionMap
@@ -69,6 +79,7 @@ class EnvConfig:
     mode: str = 'free'  # pedestrians deformable ('free') or rigid
     react_to_agent: bool = True
     dt: float = 0.1
+    control_period: float = 0.1  # s, one decision: an integer multiple of dt in [dt, 2]
     perception_range: float = 8.0  # m, pedestrians farther away are not perceived
     mask_horizon: float = 0.5  # s, look-ahead of the discrete action mask
     record_trace: bool = False  # put an EpisodeTrace in the final step's info
@@ -96,6 +107,11 @@ class EnvConfig:
                     lo <= value <= hi):
                 raise ValueError(f'env.{name}: {value!r} is outside the allowed range '
                                  f'[{lo}, {hi}]')
+        substeps_of(self.control_period, self.dt, 'env.control_period')
+        if self.action_space == 'discrete' and self.mask_horizon < self.control_period:
+            raise ValueError(f'env.mask_horizon: {self.mask_horizon!r} s is shorter than '
+                             f'env.control_period ({self.control_period:g} s), the time a '
+                             'masked move is held; allowed: [control_period, 10]')
         if self.per_cell is not None:
             split('test', self.per_cell)  # validates the range with a message naming it
 
@@ -170,7 +186,8 @@ class HydroCrowdNavEnv(gym.Env):
                       if self.config.scenario_set else None)
         self._spec_order: list[int] = []  # what is left of this pass over ``specs``
         self.observer = ContractObserver(self.encoders, DeploymentConfig(
-            action_space=self.config.action_space, actions=amap, dt=self.config.dt,
+            action_space=self.config.action_space, actions=amap,
+            dt=self.config.control_period,
             perception_range=self.config.perception_range, regularization=reg),
             agent_box=np.zeros(3))  # the simulator's true boxes are passed to observe()
         self._sessions: dict[tuple, SimSession] = {}
@@ -212,7 +229,8 @@ class HydroCrowdNavEnv(gym.Env):
             scenario, sensors = self._worlds[world]
             sim_config = SimConfig(dt=c.dt, mode=c.mode, react_to_agent=c.react_to_agent,
                                    density=density)
-            self._sessions[key] = SimSession(scenario, sim_config, c.reward, sensors)
+            self._sessions[key] = SimSession(scenario, sim_config, c.reward, sensors,
+                                             control_period=c.control_period)
         return self._sessions[key]
 
     @property
@@ -319,7 +337,8 @@ class HydroCrowdNavEnv(gym.Env):
 
     def _episode_trace(self, outcome: Outcome) -> EpisodeTrace:
         t = self._trace
-        return EpisodeTrace(dt=self.sim.config.dt, agent_xy=np.array(t['xy']),
+        return EpisodeTrace(dt=self.session.control_period, agent_xy=np.array(t['xy']),
+                            duration=self.sim.t,
                             agent_half_width=agent_half_width(self.sim),
                             rewards=np.array(t['rewards']), outcome=outcome,
                             ped_xy=t['ped_xy'], ped_half_width=t['ped_half'])

@@ -112,7 +112,7 @@ def summarize(rows: Iterable[dict], by: tuple[str, ...] = ()) -> dict[str, dict[
     rows = list(rows)
     groups: dict[str, list] = defaultdict(list)
     for row in rows:
-        metrics = EpisodeMetrics(**{f: row[f] for f in fields})
+        metrics = EpisodeMetrics(**{f: row[f] for f in fields if f in row})  # old rows too
         groups['all'].append(metrics)
         for key in by:
             groups[f'{key}={row[key]}'].append(metrics)

@@ -1,7 +1,8 @@
 """Navigation metrics of episodes, shared by ``evaluate.py`` (in-process) and bag evaluation.
 
 The paper's metrics (Sec. IV-C): SR, the share of episodes that reach the goal; AR, the mean
-undiscounted return (Eq. 2 rewards); TS, the mean number of time steps of an episode. Added
+undiscounted return (Eq. 2 rewards); TS, the mean number of time steps of an episode: here
+decisions (control periods), and ``TS_s`` the same in simulated seconds. Added
 for context: pedestrian / other collision and timeout rates, path length, minimum clearance
 to pedestrians, intrusion ratio (share of steps with a pedestrian inside the personal-space
 clearance) and jerk. Clearance between the agent and a pedestrian is the centre distance
@@ -25,21 +26,24 @@ PERSONAL_SPACE_M = 0.45  # clearance below which a step counts as an intrusion (
 class EpisodeTrace:
     """What one episode leaves behind, whether from the simulator or from a bag.
 
-    Index 0 is the state after reset; entry t+1 the state after step t (T steps in all).
+    Index 0 is the state after reset; entry t+1 the state after step t (T decisions in all).
     """
 
-    dt: float
+    dt: float  # s, one decision (the control period)
     agent_xy: np.ndarray  # (T+1, 2) m
     agent_half_width: float  # m
     rewards: np.ndarray  # (T,)
     outcome: Outcome
     ped_xy: Sequence[np.ndarray]  # T+1 arrays (N_t, 2)
     ped_half_width: Sequence[np.ndarray]  # T+1 arrays (N_t,)
+    duration: float | None = None  # s of the episode (the last period may end early); None: T dt
 
     def __post_init__(self) -> None:
         steps = len(self.rewards)
         if self.dt <= 0 or not math.isfinite(self.dt):
             raise ValueError(f'dt: must be a finite value > 0, got {self.dt}')
+        if self.duration is not None and not (0 <= self.duration <= steps * self.dt + 1e-9):
+            raise ValueError(f'duration: must be in [0, {steps} x dt], got {self.duration}')
         if np.shape(self.agent_xy) != (steps + 1, 2):
             raise ValueError(f'agent_xy: expected shape ({steps + 1}, 2) for {steps} rewards, '
                              f'got {np.shape(self.agent_xy)}')
@@ -62,6 +66,7 @@ class EpisodeMetrics:
     min_clearance: float  # m, inf when no pedestrian was ever present
     intrusion_ratio: float
     mean_jerk: float  # m/s^3, nan for episodes shorter than 3 steps
+    seconds: float = math.nan  # simulated s of the episode (nan: a row older than this field)
 
 
 def clearances(trace: EpisodeTrace) -> np.ndarray:
@@ -93,6 +98,8 @@ def episode_metrics(trace: EpisodeTrace, personal_space: float = PERSONAL_SPACE_
         min_clearance=float(np.min(clear)),
         intrusion_ratio=float(np.mean(clear[1:] < personal_space)) if len(clear) > 1 else 0.0,
         mean_jerk=mean_jerk,
+        seconds=float(len(trace.rewards) * trace.dt if trace.duration is None
+                      else trace.duration),
     )
 
 
@@ -116,6 +123,8 @@ def aggregate(episodes: Sequence[EpisodeMetrics]) -> dict[str, float]:
         'AR': finite_mean([e.ret for e in episodes]),
         'TS': finite_mean([e.steps for e in episodes]),
         'TS_success': finite_mean([e.steps for e in successes]),
+        'TS_s': finite_mean([e.seconds for e in episodes]),
+        'TS_success_s': finite_mean([e.seconds for e in successes]),
         'collision_pedestrian_rate': outcomes.count('collision_pedestrian') / n,
         'collision_other_rate': outcomes.count('collision_other') / n,
         'timeout_rate': outcomes.count('timeout') / n,

@@ -3,7 +3,11 @@
 A ``SimSession`` owns a ``Simulator`` and (optionally) its semantic sensors; ``reset(seed)``
 and ``step(command)`` return a ``Snapshot``: the contract's frames of the new state (stamped
 with the sim time, monotonic across episodes) and the ``/sim/step`` signal of the step, whose
-reward is Eq. 2 (``core.reward.step_reward``); ``pedestrian_range`` limits the reported
+reward is Eq. 2 (``core.reward.step_reward``). One ``step`` is one decision: the command
+holds for a control period of ``substeps`` simulator steps of dt (the rewards summed, the
+period cut short by the sub-step that ends the episode), and the frames (sensor images
+included) are built once, at its end; ``signal.step`` counts decisions, the stamps are sim
+time. ``pedestrian_range`` limits the reported
 pedestrians to those near the agent (a tracker's range; the images show everyone). Stepping,
 reward and outcome follow the Gymnasium env's ``step`` exactly, so a lockstep run over ROS
 reproduces an in-process episode.
@@ -11,6 +15,7 @@ reproduces an in-process episode.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -44,6 +49,21 @@ from hydro_msgs_py.data import (
 
 #: relative slack on the command limits before a command counts as out of limits
 LIMIT_SLACK = 1e-6
+#: the longest control period, s
+MAX_CONTROL_PERIOD = 2.0
+
+
+def substeps_of(control_period: float, dt: float, key: str = 'control_period') -> int:
+    """How many simulator steps of ``dt`` make one control period; the period must be a
+    positive integer multiple of dt within [dt, MAX_CONTROL_PERIOD] (the error names ``key``)."""
+    ok = (not isinstance(control_period, bool) and isinstance(control_period, int | float)
+          and math.isfinite(control_period) and dt > 0)
+    n = round(control_period / dt) if ok else 0
+    if not (ok and n >= 1 and abs(n * dt - control_period) <= 1e-9 * max(1.0, control_period)
+            and control_period <= MAX_CONTROL_PERIOD + 1e-12):
+        raise ValueError(f'{key}: {control_period!r} must be an integer multiple of dt '
+                         f'({dt:g} s) within [{dt:g}, {MAX_CONTROL_PERIOD:g}] s')
+    return n
 
 
 def outcome_of(result: StepResult) -> Outcome:
@@ -119,11 +139,16 @@ class SimSession:
     def __init__(self, scenario: Scenario, sim_config: SimConfig, reward: RewardConfig,
                  sensors: SemanticSensors | None = None,
                  robot_params: RobotParams | None = None,
-                 pedestrian_range: float | None = None) -> None:
+                 pedestrian_range: float | None = None,
+                 control_period: float | None = None) -> None:
         if pedestrian_range is not None and not pedestrian_range > 0:
             raise ValueError(f'pedestrian_range: must be > 0 m (or None: everyone), got '
                              f'{pedestrian_range}')
         self.sim = Simulator(scenario, sim_config, robot_params=robot_params)
+        #: simulator steps of one decision (``control_period`` s; None: one dt)
+        self.substeps = 1 if control_period is None else substeps_of(control_period,
+                                                                     sim_config.dt)
+        self.decisions = 0  # decisions of this episode so far
         self.pedestrian_range = pedestrian_range
         self.reward_config = reward
         self.sensors = sensors
@@ -139,16 +164,36 @@ class SimSession:
     def dt_ns(self) -> int:
         return round(self.sim.config.dt * 1e9)
 
+    @property
+    def control_period(self) -> float:
+        """Seconds of one decision (``substeps`` x dt)."""
+        return self.substeps * self.sim.config.dt
+
     def reset(self, seed: int) -> Snapshot:
         """Start the next episode (the first is episode 0) from ``seed``."""
         self.episode += 1
         if self._last_stamp is not None:
             self.episode_start_ns = self._last_stamp + self.dt_ns
         self.sim.reset(seed)
+        self.decisions = 0
         return self._snapshot(0.0, Outcome.RUNNING, False, False)
 
     def step(self, command: np.ndarray) -> Snapshot:
-        """Apply ``command`` for one dt; Eq. 2's reward, outcome as the Gymnasium env."""
+        """One decision: ``command`` for up to ``substeps`` steps of dt, stopping at the
+        sub-step that terminates or truncates the episode; the sum of their rewards (Eq. 2),
+        the outcome of the last; the frames of the state it ends in."""
+        command = np.asarray(command, dtype=np.float64)
+        reward = 0.0
+        for _ in range(self.substeps):
+            sub_reward, result = self._substep(command)
+            reward += sub_reward
+            if result.terminated or result.truncated:
+                break
+        self.decisions += 1
+        return self._snapshot(reward, outcome_of(result), result.terminated, result.truncated)
+
+    def _substep(self, command: np.ndarray) -> tuple[float, StepResult]:
+        """Apply ``command`` for one dt: Eq. 2's reward and the simulator's result."""
         if self.episode < 0:
             raise RuntimeError('call reset() before step()')
         sim = self.sim
@@ -159,7 +204,7 @@ class SimSession:
         speed = float(np.hypot(*sim.agent.data.velocity))
         reward = step_reward(self.reward_config, result.collision, result.success, speed,
                              before, after)
-        return self._snapshot(reward, outcome_of(result), result.terminated, result.truncated)
+        return reward, result
 
     def _pedestrians(self, stamp: int) -> PedestrianSet:
         """The active pedestrians, within ``pedestrian_range`` of the agent when set (what a
@@ -184,8 +229,9 @@ class SimSession:
                                                          sim.obstacles)
             fpv = SemanticImage(stamp, fpv_labels, frames.CAMERA)
             bev = SemanticImage(stamp, bev_labels, frames.BEV)
-        signal = StepSignal(episode=self.episode, step=sim.steps, stamp_ns=stamp, reward=reward,
-                            terminated=terminated, truncated=truncated, outcome=outcome)
+        signal = StepSignal(episode=self.episode, step=self.decisions, stamp_ns=stamp,
+                            reward=reward, terminated=terminated, truncated=truncated,
+                            outcome=outcome)
         return Snapshot(signal=signal, pedestrians=self._pedestrians(stamp),
                         odometry=agent_odometry(sim, stamp), goal=goal_pose(sim, stamp),
                         fpv=fpv, bev=bev, vehicles=vehicle_set(sim, stamp),
