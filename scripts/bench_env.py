@@ -1,9 +1,13 @@
 #!/usr/bin/env python3
 """Throughput of HydroCrowdNav-v0 with sensors and frozen features: env steps per second.
 
-Runs the training set's five Environment-1 paths at one density (default 1.5) with random
-actions (resets included, as in training): each path alone with one env in this process
-(one core), then the five mixed (a seeded random path each episode, as the training set
+An env step is one decision (a control period, sub-stepped at dt). Runs the training set's
+five Environment-1 paths at one density (default 1.5) with random actions (resets included,
+as in training): each path alone with one env in this process (one core), for the old task
+(control_period = dt) and the configured one in the same run: decisions/s and simulated
+seconds per wall-clock second (the control period's gain: sensors, frames and the policy
+input once per period, target >= 2x the old task's simulated seconds per second); then, for
+the configured task, the five mixed (a seeded random path each episode, as the training set
 mixes them; every path's simulator built and warm before timing, as after the first
 episodes of a training run) in SubprocVecEnv with N processes (default 2, all cores
 together), in the same run. Prints steps/s and writes results/bench_env.json. Load on the
@@ -89,18 +93,24 @@ def timed_parts(parts: tuple = PARTS) -> Iterator[collections.Counter]:
             setattr(owner, name, fn)
 
 
-def single(cfg: EnvConfig, steps: int, seed: int) -> float:
-    """Steps/s of one env in this process."""
+def single(cfg: EnvConfig, steps: int, seed: int) -> tuple[float, float]:
+    """(decisions/s, simulated seconds per wall-clock second) of one env in this process."""
     env = HydroCrowdNavEnv(cfg)
     env.reset(seed=seed)
     rng = np.random.default_rng(seed)
+    simulated, t = 0.0, 0.0
     start = time.perf_counter()
     for _ in range(steps):
-        _, _, term, trunc, _ = env.step(env.action_space.sample() if cfg.action_space ==
-                                        'continuous' else int(rng.integers(env.action_space.n)))
+        _, _, term, trunc, info = env.step(env.action_space.sample() if cfg.action_space ==
+                                           'continuous' else
+                                           int(rng.integers(env.action_space.n)))
+        simulated += info['t'] - t
+        t = info['t']
         if term or trunc:
             env.reset()
-    return steps / (time.perf_counter() - start)
+            t = 0.0
+    wall = time.perf_counter() - start
+    return steps / wall, simulated / wall
 
 
 class PathMix(gym.Wrapper):
@@ -183,20 +193,35 @@ def vectorized(cfg: EnvConfig, density: float, steps: int, n: int, seed: int
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument('--density', type=float, default=1.5)
-    parser.add_argument('--steps', type=int, default=2000, help='steps per measurement')
+    parser.add_argument('--steps', type=int, default=2000,
+                        help='decisions (env steps) per measurement')
     parser.add_argument('--processes', type=int, default=2)
     parser.add_argument('--seed', type=int, default=0)
     parser.add_argument('--out', type=Path, default=REPO / 'results' / 'bench_env.json')
     args = parser.parse_args()
     torch.set_num_threads(1)  # this process plays one worker
     base = replace(EnvConfig.load(), scenario_set=None, env=1, density=args.density)
+    tasks = {'old (control_period = dt)': replace(base, control_period=base.dt),
+             f'new (control_period = {base.control_period:g} s)': base}
     rows = []
     for path in PATHS:
-        cfg = replace(base, path_type=path)
-        single(cfg, 50, args.seed)  # warm-up (numba compile / cache load)
-        rate = single(cfg, args.steps, args.seed)
-        rows.append({'path_type': path, 'single_process_steps_per_s': round(rate, 1)})
-        print(f'env1/{path}/rho{args.density:g}: {rate:8.1f} steps/s (one process)')
+        for task, cfg in tasks.items():
+            cfg = replace(cfg, path_type=path)
+            single(cfg, 50, args.seed)  # warm-up (numba compile / cache load)
+            rate, simulated = single(cfg, args.steps, args.seed)
+            rows.append({'path_type': path, 'task': task, 'control_period': cfg.control_period,
+                         'single_process_steps_per_s': round(rate, 1),
+                         'simulated_s_per_wall_s': round(simulated, 2)})
+            print(f'env1/{path}/rho{args.density:g} {task}: {rate:8.1f} decisions/s, '
+                  f'{simulated:6.2f} simulated s per s (one process)')
+    per_task = {task: {key: round(float(np.mean([r[key] for r in rows if r['task'] == task])),
+                                  2)
+                       for key in ('single_process_steps_per_s', 'simulated_s_per_wall_s')}
+                for task in tasks}
+    old, new = (per_task[task]['simulated_s_per_wall_s'] for task in tasks)
+    gain = round(new / old, 2)
+    print(f'mean over the paths: {per_task}; simulated s per s, new / old: {gain:.2f}x '
+          f'(target >= 2x)')
     mix = f'five paths at rho {args.density:g}'
     parts = breakdown(base, args.density, args.steps, args.seed)
     print(f'{mix}, one process, masks + step: {parts["total_ms_per_step"]:.3f} ms per env '
@@ -204,14 +229,15 @@ def main() -> int:
     for label, ms in parts['parts_ms_per_step'].items():
         print(f'  {ms:7.3f} ms  {label}')
     vec, busy = vectorized(base, args.density, args.steps, args.processes, args.seed)
-    print(f'{mix}, SubprocVecEnv x{args.processes}: {vec:8.1f} env steps/s '
-          f'(target 1000 on 2 cores); workers busy '
+    print(f'{mix}, SubprocVecEnv x{args.processes}: {vec:8.1f} decisions/s; workers busy '
           f'{", ".join(f"{b:.0%}" for b in busy)} of the wall time')
     load = os.getloadavg()
     print(f'load average during the run: {load[0]:.2f}')
     write_results(args.out, {'density': args.density, 'steps': args.steps,
                              'processes': args.processes, 'env': base.to_dict()},
-                  single_process=rows, breakdown=parts, vectorized_steps_per_s=round(vec, 1),
+                  single_process=rows, single_process_mean=per_task,
+                  simulated_seconds_gain_new_over_old=gain, breakdown=parts,
+                  vectorized_steps_per_s=round(vec, 1),
                   worker_busy_fraction=[round(b, 3) for b in busy],
                   load_average_1min=round(load[0], 2))
     print(f'wrote {args.out}')

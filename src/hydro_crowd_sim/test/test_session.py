@@ -9,15 +9,21 @@ from hydro_crowd_sim.core.agent import RobotParams
 from hydro_crowd_sim.core.reward import RewardConfig
 from hydro_crowd_sim.core.sensors import SemanticSensors
 from hydro_crowd_sim.core.sensors_config import SensorsConfig
-from hydro_crowd_sim.core.session import SimSession, command_violation, scenario_for
+from hydro_crowd_sim.core.session import (
+    SimSession,
+    command_violation,
+    scenario_for,
+    substeps_of,
+)
 from hydro_crowd_sim.core.sim import SimConfig
 from hydro_msgs_py.data import Outcome
 
 
-def session(images: bool = False, seed: int = 3) -> SimSession:
+def session(images: bool = False, seed: int = 3, period: float | None = None) -> SimSession:
     scenario, density = scenario_for(1, 'SI', 1.0, 0.1, seed)
     sensors = SemanticSensors(scenario, SensorsConfig.load()) if images else None
-    return SimSession(scenario, SimConfig(dt=0.1, density=density), RewardConfig(), sensors)
+    return SimSession(scenario, SimConfig(dt=0.1, density=density), RewardConfig(), sensors,
+                      control_period=period)
 
 
 def run_episode(s: SimSession, seed: int, command) -> list:
@@ -100,3 +106,43 @@ def test_pedestrian_range_reports_only_the_near_pedestrians():
     np.testing.assert_array_equal(a.pedestrians.track_id, b.pedestrians.track_id[dist <= 6.0])
     with pytest.raises(ValueError, match='pedestrian_range'):
         SimSession(scenario, SimConfig(), RewardConfig(), pedestrian_range=0.0)
+
+
+@pytest.mark.parametrize('command', [[1.5, 0.0, 0.0], [1.0, 0.0, 0.1]])
+def test_a_control_period_is_its_sub_steps_at_dt_cut_at_the_end(command):
+    coarse, fine = session(images=True, period=0.3), session()
+    renders = []
+    render = coarse.sensors.render
+    coarse.sensors.render = lambda *a: renders.append(1) or render(*a)
+    c, f = run_episode(coarse, 3, command), run_episode(fine, 3, command)
+    end = len(f) - 1  # sub-steps of the episode at dt
+    ends = [min(3 * k, end) for k in range(len(c))]  # the dt step each decision ends at
+    assert coarse.substeps == 3 and coarse.control_period == pytest.approx(0.3)
+    assert end % 3  # both episodes end inside a period (it is cut short)
+    assert ends[-1] == end and ends[-2] < end  # the period that ends the episode is the last
+    assert coarse.sim.steps == end  # cut at the ending sub-step, not run to the period's end
+    assert len(renders) == len(c)  # sensors once per decision
+    for k, (snap, stop) in enumerate(zip(c, ends)):
+        assert snap.signal.step == k  # /sim/step counts decisions
+        assert snap.signal.stamp_ns == f[stop].signal.stamp_ns == 100_000_000 * stop
+        np.testing.assert_array_equal(snap.odometry.position, f[stop].odometry.position)
+        np.testing.assert_array_equal(snap.pedestrians.position, f[stop].pedestrians.position)
+        if k:
+            assert snap.signal.reward == pytest.approx(
+                sum(x.signal.reward for x in f[ends[k - 1] + 1:stop + 1]), abs=1e-12)
+    last, ref = c[-1].signal, f[-1].signal
+    assert (last.outcome, last.terminated, last.truncated) == (ref.outcome, ref.terminated,
+                                                              ref.truncated)
+    assert all(x.signal.outcome == Outcome.RUNNING for x in c[:-1])
+
+
+def test_substeps_of_a_control_period():
+    assert [substeps_of(p, 0.1) for p in (0.1, 0.2, 0.3, 0.4, 2.0)] == [1, 2, 3, 4, 20]
+    assert session(period=None).substeps == 1
+
+
+@pytest.mark.parametrize('period', [0.15, 0.25, 0.0, -0.1, 2.1, float('nan'), True, '0.3'])
+def test_a_control_period_not_a_multiple_of_dt_or_out_of_range_fails_naming_it(period):
+    with pytest.raises(ValueError, match=r'control_period: .* must be an integer multiple of '
+                                         r'dt \(0.1 s\) within \[0.1, 2\] s'):
+        session(period=period)
