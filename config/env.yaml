@@ -9,8 +9,11 @@ action_space: discrete       # discrete (grid, action masks) or continuous
 mode: free                   # pedestrians deformable (free) or rigid
 react_to_agent: true
 dt: 0.1                      # s                                               [0.001, 1]
+control_period: 0.3          # s, one decision: an integer multiple of dt      [dt, 2]
+                             #   (the simulator sub-steps at dt; chosen by measurement:
+                             #   results/control_period.json)
 perception_range: 8.0        # m                                               [0.5, 100]
-mask_horizon: 0.5            # s, look-ahead of the discrete action mask       [0, 10]
+mask_horizon: 0.5            # s, look-ahead of the discrete action mask  [control_period, 10]
 record_trace: false
 reward:                      # Eq. 2
   alpha: -0.1                # [-100, 0]

@@ -16,8 +16,9 @@ from conftest import REPO
 PROBE = str(REPO / 'test' / 'ros_probe.py')
 #: the tiny model's training env; the node tests run it in a small open space (fast steps)
 TRAIN_CONFIG = EnvConfig(scenario_set=None, env='open', path_type='circle', density=12,
-                         action_space='continuous')
-SIM_ARGS = ('-p', 'env:=open', '-p', 'path_type:=circle', '-p', 'density:=12')
+                         action_space='continuous', control_period=0.3)
+SIM_ARGS = ('-p', 'env:=open', '-p', 'path_type:=circle', '-p', 'density:=12',
+            '-p', f'control_period:={TRAIN_CONFIG.control_period}')
 _MODELS: dict[str, Path] = {}
 
 

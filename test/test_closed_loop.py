@@ -90,9 +90,13 @@ def test_lockstep_episode_matches_the_gym_episode_and_its_bag(nodes, python, tmp
     commands, poses, info = in_process_episode(model)
     steps, bag_poses, bag_commands = bag_run(bag)
     # the outcome the simulator reports, on its log and on /sim/step, is the Gym episode's
-    assert f'episode 0 ended: {info["outcome"]} after {len(commands)} steps' in nodes.output(sim)
+    assert (f'episode 0 ended: {info["outcome"]} after {len(commands)} decisions '
+            f'({info["t"]:g} s)') in nodes.output(sim)
     assert [s.step for s in steps] == list(range(len(commands) + 1))
     assert steps[-1].outcome.name.lower() == info['outcome']
+    # one command advances one control period (3 sub-steps of dt; the last may end early)
+    gaps = np.diff([s.stamp_ns for s in steps])
+    assert np.all(gaps[:-1] == 300_000_000) and 0 < gaps[-1] <= 300_000_000, gaps
     # step for step: every command (stamped with the observation it answers) and every pose
     stamps = [s.stamp_ns for s in steps]
     for k, stamp in enumerate(stamps[:-1]):
@@ -123,6 +127,7 @@ def test_the_record_launch_file_runs_episodes_into_an_evaluable_bag(nodes, pytho
     nodes.env['HYDRO_RUN_DIR'] = str(tmp_path)
     stack = nodes.start(python, LAUNCH, str(REPO / 'config' / 'launch' / 'sim_policy_record.yaml'),
                         '--set', f'model={model}', '--set', 'seed=11', '--set', 'episodes=2',
+                        '--set', f'control_period={TRAIN_CONFIG.control_period}',
                         '--until', 'sim', '--ros-args', *SIM_SCENARIO)
     assert stack.wait(timeout=90) == 0, nodes.output(stack)
     out = nodes.output(stack)
@@ -154,6 +159,7 @@ def test_the_realtime_launch_file_closes_the_loop(nodes, python, tmp_path, model
     nodes.env['HYDRO_RUN_DIR'] = str(tmp_path)
     stack = nodes.start(python, LAUNCH, str(REPO / 'config' / 'launch' / 'sim_policy.yaml'),
                         '--set', f'model={model}', '--set', 'seed=4', '--until', 'sim',
+                        '--set', f'control_period={TRAIN_CONFIG.control_period}',
                         '--ros-args',
                         *SIM_SCENARIO, '-p', 'real_time_factor:=4.0', '-p', 'episodes:=1')
     assert stack.wait(timeout=90) == 0, nodes.output(stack)

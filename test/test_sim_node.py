@@ -52,6 +52,10 @@ def test_bad_parameters_fail_at_start_naming_them(nodes):
     typed = nodes.start(*sim_args('-p', 'seed:=1.5'))
     assert typed.wait(timeout=30) == 1
     assert 'parameter seed:' in nodes.output(typed) and 'Traceback' not in nodes.output(typed)
+    period = nodes.start(*sim_args('-p', 'control_period:=0.15'))
+    assert period.wait(timeout=30) == 1
+    assert ('control_period: 0.15 must be an integer multiple of dt (0.1 s) within [0.1, 2] s'
+            in nodes.output(period)) and 'Traceback' not in nodes.output(period)
     world = nodes.start(*sim_args('-p', 'path_type:=ZIGZAG'))
     assert world.wait(timeout=30) == 1
     assert 'ZIGZAG' in nodes.output(world)

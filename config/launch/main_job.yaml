@@ -1,7 +1,8 @@
 description: >
   The main job (scripts/main.sh): the simulator in lockstep on a test scenario
   (--set env=2 path_type=SI density=1.5 seed=N episodes=K), the shipped default policy
-  (--set model=PATH.zip) and the bag recorder. Run with --until sim: the stack stops, and the
+  (--set model=PATH.zip; --set control_period=S, the model's, from its sidecar: the
+  simulator advances one control period per command) and the bag recorder. Run with --until sim: the stack stops, and the
   bag is closed, when the simulator has run its episodes; scripts/evaluate_bag.py then
   computes SR/AR/TS from ${run_dir}/bag with the same metric code as scripts/evaluate.py.
 nodes:
@@ -18,7 +19,7 @@ nodes:
     cmd: [sim_node]
     ros_args: [-p, "env:=${env}", -p, "path_type:=${path_type}", -p, "density:=${density}",
                -p, "seed:=${seed}", -p, "episodes:=${episodes}", -p, timing:=lockstep,
-               -p, cmd_stamped:=true,
+               -p, cmd_stamped:=true, -p, "control_period:=${control_period}",
                -p, wait_subscribers:=2, -p, wait_step_subscribers:=1,
                -p, pedestrian_range:=15.0]
 connected:

@@ -1,6 +1,7 @@
 description: >
   Simulator (lockstep, exactly reproducible) + policy + bag recorder: runs ${episodes}
-  episode(s) from --set seed=N with --set model=PATH.zip, records every contract topic and
+  episode(s) from --set seed=N with --set model=PATH.zip (and --set control_period=S, the
+  model's: the simulator advances one control period per command), records every contract topic and
   the stamped commands to ${run_dir}/bag. Run with --until sim: the stack stops (and the bag
   is closed) when the simulator has finished its episodes; then
   scripts/evaluate_bag.py ${run_dir}/bag prints SR/AR/TS.
@@ -20,7 +21,8 @@ nodes:
     # bag's clearance metrics: the nearest pedestrian is what they measure)
     ros_args: [-p, timing:=lockstep, -p, cmd_stamped:=true, -p, "seed:=${seed}",
                -p, "episodes:=${episodes}", -p, wait_subscribers:=2,
-               -p, wait_step_subscribers:=1, -p, pedestrian_range:=15.0]
+               -p, wait_step_subscribers:=1, -p, pedestrian_range:=15.0,
+               -p, "control_period:=${control_period}"]
 connected:
   - {topic: /sim/step, publishers: 1, subscribers: 1}
   - {topic: /cmd_vel, publishers: 1, subscribers: 2}

@@ -298,16 +298,16 @@ def load_reward(path: str | None) -> RewardConfig:
         raise ValueError(f'{file}: {err}') from None
 
 
-def load_control_period(path: str | None) -> float:
-    """The ``control_period`` of an env YAML (default config/env.yaml; absent: 0.1 s, the
-    env's default); ``SimSession`` validates it against dt."""
+def load_control_period(path: str | None) -> float | None:
+    """The ``control_period`` of an env YAML (default config/env.yaml; absent: None, one
+    decision a dt, as the env); ``SimSession`` validates it against dt."""
     file = path or str(config_dir() / 'env.yaml')
     with open(file) as f:
         data = yaml.safe_load(f) or {}
-    value = data.get('control_period', 0.1)
-    if isinstance(value, bool) or not isinstance(value, int | float):
+    value = data.get('control_period')
+    if value is not None and (isinstance(value, bool) or not isinstance(value, int | float)):
         raise ValueError(f'{file}: control_period: {value!r} is not a number of seconds')
-    return float(value)
+    return value
 
 
 def main(args: list[str] | None = None) -> None:

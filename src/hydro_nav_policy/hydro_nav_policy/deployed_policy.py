@@ -49,7 +49,7 @@ from hydro_msgs_py.data import (
 )
 from hydro_nav_policy.actions import ActionMap
 from hydro_nav_policy.hydro_obs import HYDRO_KEY, build_hydro_obs
-from hydro_nav_policy.model_io import beside_model, load_model
+from hydro_nav_policy.model_io import beside_model, load_model, read_meta
 from hydro_nav_policy.observation import SensorEncoders, build_observation, load_sensor_encoders
 from hydro_nav_policy.perception import perception_from_frames
 from hydro_nav_policy.regularization import HydroRegConfig, HydroRegularizer
@@ -177,6 +177,12 @@ class ContractObserver:
                                 reg.smoothing_length)
         self._prev = pedestrians
         return hydro
+
+
+def control_period_of(path: str | Path) -> float:
+    """The control period (s) a saved model decides at (its sidecar's; ``from_meta``), for
+    the simulator that runs it."""
+    return DeploymentConfig.from_meta(read_meta(path), Path(path)).dt
 
 
 def load_encoders_for(config: DeploymentConfig, observation_size: int, source: str | Path,

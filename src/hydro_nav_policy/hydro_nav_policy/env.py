@@ -79,7 +79,7 @@ class EnvConfig:
     mode: str = 'free'  # pedestrians deformable ('free') or rigid
     react_to_agent: bool = True
     dt: float = 0.1
-    control_period: float = 0.1  # s, one decision: an integer multiple of dt in [dt, 2]
+    control_period: float | None = None  # s, one decision: a multiple of dt in [dt, 2]; None: dt
     perception_range: float = 8.0  # m, pedestrians farther away are not perceived
     mask_horizon: float = 0.5  # s, look-ahead of the discrete action mask
     record_trace: bool = False  # put an EpisodeTrace in the final step's info
@@ -107,6 +107,8 @@ class EnvConfig:
                     lo <= value <= hi):
                 raise ValueError(f'env.{name}: {value!r} is outside the allowed range '
                                  f'[{lo}, {hi}]')
+        if self.control_period is None:  # a config (or a model) older than control periods
+            object.__setattr__(self, 'control_period', self.dt)
         substeps_of(self.control_period, self.dt, 'env.control_period')
         if self.action_space == 'discrete' and self.mask_horizon < self.control_period:
             raise ValueError(f'env.mask_horizon: {self.mask_horizon!r} s is shorter than '

@@ -28,7 +28,7 @@ from hydro_nav_policy.splits import ScenarioSpec
 from hydro_nav_policy.tiny_model import make_tiny_model
 
 CONFIG = EnvConfig(scenario_set=None, env=1, path_type='SI', density=1.0,
-                   action_space='continuous')
+                   action_space='continuous', control_period=0.3)
 BOX = np.array([0.3, 0.5, 1.6])
 SHIPPED = Path(__file__).resolve().parents[3] / 'models' / 'default_policy' / 'model.zip'
 
@@ -52,7 +52,9 @@ def test_same_observations_and_commands_as_the_env_step_for_step(model_path):
     obs, _ = env.reset(options={'spec': spec})
     scenario, density = scenario_for(1, 'SI', 1.0, 0.1, spec.seed)
     sim = SimSession(scenario, SimConfig(dt=0.1, density=density), CONFIG.reward,
-                     SemanticSensors(scenario, SensorsConfig.load()))
+                     SemanticSensors(scenario, SensorsConfig.load()),
+                     control_period=CONFIG.control_period)
+    assert policy.config.dt == 0.3  # the sidecar's control period
     snap = sim.reset(spec.seed)
     for step in range(40):
         out = policy.act(frames_of(snap))
@@ -85,6 +87,15 @@ def test_a_sidecar_without_env_config_is_refused(model_path):
     bad = dict(meta, env=dict(meta['env'], action_space='sideways'))
     with pytest.raises(ValueError, match=r"m\.json: bad env config.*'sideways'"):
         DeploymentConfig.from_meta(bad, 'm.json')
+
+
+def test_the_sidecars_control_period_is_the_prediction_dt_old_sidecars_use_dt(model_path):
+    meta = read_meta(model_path)
+    assert meta['env']['control_period'] == CONFIG.control_period  # saved with the model
+    env = dict(meta['env'], dt=0.1, control_period=0.3)
+    assert DeploymentConfig.from_meta(dict(meta, env=env), 'm.json').dt == 0.3
+    old = {k: v for k, v in env.items() if k != 'control_period'}  # before control periods
+    assert DeploymentConfig.from_meta(dict(meta, env=old), 'm.json').dt == 0.1
 
 
 def test_encoder_paths_relative_to_the_model_folder_are_resolved(model_path):

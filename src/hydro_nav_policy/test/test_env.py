@@ -14,6 +14,7 @@ from hydro_crowd_sim.core.collision import segments_as_boxes
 from hydro_nav_policy.env import EnvConfig, HydroCrowdNavEnv
 from hydro_nav_policy.feature_extractor import EncoderSpec, SemanticEncoder
 from hydro_nav_policy.hydro_obs import HYDRO_KEY
+from hydro_nav_policy.metrics import episode_metrics
 from hydro_nav_policy.observation import SensorEncoders
 from hydro_nav_policy.splits import split
 
@@ -84,6 +85,23 @@ def test_scenario_set_and_explicit_spec(encoders):
     assert len(trace.rewards) + 1 == len(trace.agent_xy)
 
 
+def test_a_step_is_one_control_period(encoders):
+    """One env step holds the action for the control period: the sim advances its sub-steps
+    (fewer only in the step that ends the episode), the trace counts decisions and seconds."""
+    env = open_env(encoders, control_period=0.3, record_trace=True)
+    env.reset(seed=1)
+    assert env.observer.config.dt == 0.3  # the hydrodynamic prediction's Delta t
+    rng = np.random.default_rng(1)
+    for k in range(1, 2000):
+        _, _, term, trunc, info = env.step(int(rng.integers(env.action_space.n)))
+        if term or trunc:
+            break
+        assert env.sim.steps == 3 * k and info['t'] == pytest.approx(0.3 * k)
+    assert 3 * (k - 1) < env.sim.steps <= 3 * k
+    m = episode_metrics(info['trace'])
+    assert m.steps == k and m.seconds == pytest.approx(env.sim.t)
+
+
 def test_training_set_passes_are_shuffled_and_complete(encoders):
     """Training draws the set in passes, each a seeded permutation: every scenario once per
     pass, consecutive episodes from mixed cells (not 100 of one path and density in a row,
@@ -148,3 +166,14 @@ def test_bad_config_fails_naming_the_key(tmp_path):
     with pytest.raises(ValueError, match="scenario_set: 'valid' is not one of"):
         EnvConfig(scenario_set='valid')
     assert EnvConfig.load().scenario_set == 'train'
+    with pytest.raises(ValueError, match=r'env.control_period: 0.15 must be an integer '
+                                         r'multiple of dt \(0.1 s\) within \[0.1, 2\] s'):
+        EnvConfig(control_period=0.15)
+    with pytest.raises(ValueError, match=r'env.control_period: 0.05 must be'):
+        EnvConfig(control_period=0.05)
+    with pytest.raises(ValueError, match=r'env.mask_horizon: 0.2 s is shorter than '
+                                         r'env.control_period \(0.4 s\)'):
+        EnvConfig(control_period=0.4, mask_horizon=0.2)
+    assert EnvConfig(control_period=0.4, mask_horizon=0.2, action_space='continuous')
+    assert EnvConfig(dt=0.05).control_period == 0.05  # absent (an older config): one dt
+    assert EnvConfig.from_dict({'dt': 0.2}).to_dict()['control_period'] == 0.2

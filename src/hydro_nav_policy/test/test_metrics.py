@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -54,6 +55,15 @@ def test_jerk_of_a_cubic_path():
     assert episode_metrics(trace).mean_jerk == pytest.approx(6.0)
 
 
+def test_seconds_of_an_episode_whose_last_period_ended_early():
+    trace = straight_trace(4, Outcome.COLLISION_OTHER, dt=0.3)
+    assert episode_metrics(trace).seconds == pytest.approx(1.2)  # T x the period
+    early = dataclasses.replace(trace, duration=1.0)  # the last decision ended after 0.1 s
+    assert episode_metrics(early).seconds == 1.0 and episode_metrics(early).steps == 4
+    with pytest.raises(ValueError, match='duration'):
+        dataclasses.replace(trace, duration=1.5)
+
+
 def test_aggregate_by_hand():
     eps = [episode_metrics(straight_trace(10, Outcome.SUCCESS)),
            episode_metrics(straight_trace(4, Outcome.COLLISION_PEDESTRIAN)),
@@ -63,6 +73,7 @@ def test_aggregate_by_hand():
     assert agg['SR'] == 0.25 and agg['episodes'] == 4
     assert agg['TS'] == pytest.approx(9.0)
     assert agg['TS_success'] == 10
+    assert agg['TS_s'] == pytest.approx(0.9) and agg['TS_success_s'] == pytest.approx(1.0)
     assert agg['AR'] == pytest.approx(-0.1 * 36 / 4)
     assert agg['collision_pedestrian_rate'] == agg['collision_other_rate'] == 0.25
     assert agg['timeout_rate'] == 0.25

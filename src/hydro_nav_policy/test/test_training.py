@@ -4,8 +4,10 @@ resume, saved config and bad input."""
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import replace
 
+import numpy as np
 import pytest
 import torch as th
 
@@ -130,3 +132,7 @@ def test_baselines_evaluate_on_the_same_scenarios(encoders):
     summary = summarize(rows, by=('density',))
     assert summary['all']['episodes'] == 2 and set(summary) == {'all', 'density=5',
                                                                 'density=10'}
+    assert summary['all']['TS_s'] == pytest.approx(np.mean([r['seconds'] for r in rows]))
+    old = [{k: v for k, v in r.items() if k != 'seconds'} for r in rows]  # an older file
+    assert summarize(old)['all']['TS'] == summary['all']['TS']
+    assert math.isnan(summarize(old)['all']['TS_s'])
