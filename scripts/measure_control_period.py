@@ -50,7 +50,8 @@ def main() -> int:
     parser.add_argument('--set', dest='scenario_set', choices=[s for s in SPLIT_NAMES
                                                                if s != 'test'], default='train')
     parser.add_argument('--per-cell', type=int, default=2)
-    parser.add_argument('--out', type=Path, default=REPO / 'results' / 'control_period.json')
+    parser.add_argument('--out', type=Path, default=REPO / 'results' / 'control_period.json',
+                        help='results JSON (default results/control_period.json)')
     args = parser.parse_args()
     torch.set_num_threads(1)
     specs = split(args.scenario_set, args.per_cell)

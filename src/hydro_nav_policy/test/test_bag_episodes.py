@@ -21,11 +21,13 @@ def test_complete_episodes_match_the_recorded_arrays(tmp_path):
     assert 'no /odom message' in found.skipped[3] and '(step 2)' in found.skipped[3]
     for trace, e in zip(found.traces, found.episode_ids):
         t = truth[e]
-        direct = EpisodeTrace(dt=trace.dt, agent_xy=t['xy'], agent_half_width=0.25,
+        direct = EpisodeTrace(dt=trace.dt, duration=trace.duration, agent_xy=t['xy'],
+                              agent_half_width=0.25,
                               rewards=t['rewards'], outcome=trace.outcome,
                               ped_xy=[t['ped']] * len(t['xy']),
                               ped_half_width=[np.full(2, 0.25)] * len(t['xy']))
         assert trace.dt == pytest.approx(0.1)
+        assert trace.duration == pytest.approx(0.1 * (len(t['xy']) - 1))  # from the stamps
         assert episode_metrics(trace) == episode_metrics(direct)
     assert [t.outcome for t in found.traces] == [Outcome.SUCCESS, Outcome.COLLISION_PEDESTRIAN]
 
