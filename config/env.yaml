@@ -11,7 +11,7 @@ react_to_agent: true
 dt: 0.1                      # s                                               [0.001, 1]
 control_period: 0.3          # s, one decision: an integer multiple of dt      [dt, 2]
                              #   (the simulator sub-steps at dt; chosen by measurement:
-                             #   results/control_period.json)
+                             #   results/control_period/)
 perception_range: 8.0        # m                                               [0.5, 100]
 mask_horizon: 0.5            # s, look-ahead of the discrete action mask  [control_period, 10]
 record_trace: false
