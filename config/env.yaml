@@ -9,8 +9,11 @@ action_space: discrete       # discrete (grid, action masks) or continuous
 mode: free                   # pedestrians deformable (free) or rigid
 react_to_agent: true
 dt: 0.1                      # s                                               [0.001, 1]
+control_period: 0.3          # s, one decision: an integer multiple of dt      [dt, 2]
+                             #   (the simulator sub-steps at dt; chosen by measurement:
+                             #   results/control_period/)
 perception_range: 8.0        # m                                               [0.5, 100]
-mask_horizon: 0.5            # s, look-ahead of the discrete action mask       [0, 10]
+mask_horizon: 0.5            # s, look-ahead of the discrete action mask  [control_period, 10]
 lookahead: 3.0               # m along the plan to the observation's sub-goal  [0.5, 20]
 obs_pedestrians: 6           # k nearest perceived pedestrians observed, 0 off [0, 32]
 obs_vehicles: 4              # k nearest perceived vehicles observed, 0 off    [0, 32]

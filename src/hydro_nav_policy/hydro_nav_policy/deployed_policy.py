@@ -1,7 +1,7 @@
 """A trained policy used outside the Gymnasium env: contract frames in, a command out.
 
 ``DeployedPolicy.load(path)`` reads an SB3 model saved by ``model_io.save_model`` and the env
-config in its sidecar (``meta['env']``: action space and map, dt, perception range,
+config in its sidecar (``meta['env']``: action space and map, control period, perception range,
 regularization, encoder files), and ``act(frames)`` builds the SAME observation as
 ``HydroCrowdNavEnv._observe`` (``observation.build_observation``, and for the predicted
 velocity ``perception.perception_from_frames`` + ``hydro_obs.build_hydro_obs``), runs the
@@ -56,7 +56,7 @@ from hydro_msgs_py.data import (
 from hydro_msgs_py.route import locate
 from hydro_nav_policy.actions import ActionMap
 from hydro_nav_policy.hydro_obs import HYDRO_KEY, build_hydro_obs
-from hydro_nav_policy.model_io import beside_model, load_model
+from hydro_nav_policy.model_io import beside_model, load_model, read_meta
 from hydro_nav_policy.observation import (
     OBJECT_SIZE,
     SensorEncoders,
@@ -138,7 +138,7 @@ class DeploymentConfig:
 
     action_space: str
     actions: ActionMap
-    dt: float
+    dt: float  # s, the control period: one decision, Delta t of Eqs. 3-9 between frames
     perception_range: float
     regularization: HydroRegConfig
     lookahead: float = 3.0  # m along the plan to the sub-goal
@@ -178,7 +178,8 @@ class DeploymentConfig:
                 raise ValueError(f'action_space {space!r} is not one of {list(ACTION_SPACES)}')
             reg = meta.get('regularization') or env.get('regularization') or {}
             return cls(action_space=space, actions=ActionMap.from_dict(env.get('actions') or {}),
-                       dt=float(env['dt']), perception_range=float(env['perception_range']),
+                       dt=float(env.get('control_period', env['dt'])),
+                       perception_range=float(env['perception_range']),
                        regularization=HydroRegConfig.from_dict(reg),
                        **{k: env[k] for k in OBSERVATION_RANGES},
                        fpv_encoder=encoder('fpv_encoder'), bev_encoder=encoder('bev_encoder'))
@@ -248,6 +249,12 @@ class ContractObserver:
                                 reg.smoothing_length)
         self._prev = pedestrians
         return hydro
+
+
+def control_period_of(path: str | Path) -> float:
+    """The control period (s) a saved model decides at (its sidecar's; ``from_meta``), for
+    the simulator that runs it."""
+    return DeploymentConfig.from_meta(read_meta(path), Path(path)).dt
 
 
 def load_encoders_for(config: DeploymentConfig, observation_size: int, source: str | Path,
