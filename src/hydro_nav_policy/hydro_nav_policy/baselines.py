@@ -4,8 +4,11 @@
 - ``SocialForceRobot``: the robot driven by the pedestrians' own model (Helbing & Molnar on
   oriented boxes, ``hydro_crowd_sim.core.crowd``): one social-force step of a copy of the
   robot among the (frozen) crowd, walls and obstacles, turned into a body-frame command.
+- ``OrcaRobot``: CrowdNav's ORCA baseline through ``pyrvo`` (RVO2's C++): the robot as an
+  ORCA agent among the pedestrians within the perception range, walls and still obstacles
+  as RVO obstacles, moving vehicles as agents; its new velocity as a body-frame command.
 
-Both read the simulator directly (they are evaluation tools, not deployable nodes) and return
+All three read the simulator directly (they are evaluation tools, not deployable nodes) and return
 (v_forward, v_lateral, yaw_rate).
 """
 
@@ -14,12 +17,14 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pyrvo
 
 from hydro_crowd_sim.core.collision import boxes_from_arrays, segments_as_boxes
 from hydro_crowd_sim.core.crowd import step_crowd
 from hydro_crowd_sim.core.sim import Simulator
 from hydro_crowd_sim.core.state import CrowdData
 from hydro_msgs_py.route import locate
+from hydro_nav_policy.actions import ActionMap
 
 HEADING_GAIN = 2.0  # 1/s, yaw rate per radian of heading error
 ROUTE_LOOKAHEAD = 1.5  # m, how far along the route the baselines aim
@@ -86,4 +91,85 @@ class SocialForceRobot:
         return np.array([v_body[0], v_body[1], HEADING_GAIN * _wrap(heading - a.yaw)])
 
 
-BASELINES = {cls.name: cls for cls in (StraightToGoal, SocialForceRobot)}
+def _box_polygons(center: np.ndarray, yaw: np.ndarray, half: np.ndarray) -> np.ndarray:
+    """(M, 4, 2) corners of oriented boxes, counter-clockwise (RVO2's obstacle order)."""
+    local = np.array([[1.0, 1.0], [-1.0, 1.0], [-1.0, -1.0], [1.0, -1.0]])[None] * half[:, None]
+    c, s = np.cos(yaw)[:, None], np.sin(yaw)[:, None]
+    return np.stack([c * local[..., 0] - s * local[..., 1],
+                     s * local[..., 0] + c * local[..., 1]], axis=-1) + center[:, None]
+
+
+class OrcaRobot:
+    """CrowdNav's ORCA policy (van den Berg et al. 2011) driving the robot through pyrvo.
+
+    Each decision builds one RVO2 simulation the way CrowdNav's ``policy/orca.py`` does: the
+    robot (radius of its box's circumscribed circle + 0.01 m, max speed ``speed``) first,
+    then every perceived pedestrian (active, centre within ``perception_range`` m of the
+    robot; circumscribed radius of its box + 0.01 m; its current velocity; preferred velocity
+    zero, as CrowdNav sets for humans whose goals it does not know); moving vehicles and
+    obstacles (speed > ``MOVING``) join as agents with their velocity as preferred velocity;
+    walls are two-vertex RVO obstacles and still boxes polygons. The robot's preferred
+    velocity points at the route sub-goal ``ROUTE_LOOKAHEAD`` m ahead, ``speed`` long (shorter
+    within 1 m of it). One ``do_step`` of ``dt`` gives its new world velocity, turned into
+    (v_forward, v_lateral) in the body frame and a yaw rate towards the direction of travel,
+    clipped to ``limits``.
+    """
+
+    name = 'orca'
+    MOVING = 0.05  # m/s, obstacles faster than this are agents, slower ones polygons
+    RADIUS_MARGIN = 0.01  # m, added to every radius (CrowdNav)
+
+    def __init__(self, speed: float = 1.0, perception_range: float | None = None,
+                 neighbor_dist: float = 10.0, max_neighbors: int = 10,
+                 time_horizon: float = 5.0, time_horizon_obst: float = 5.0,
+                 limits: ActionMap | None = None) -> None:
+        from hydro_nav_policy.env import EnvConfig  # env imports this module
+
+        self.speed = speed
+        self.perception_range = (EnvConfig.perception_range if perception_range is None
+                                 else perception_range)
+        self.params = (neighbor_dist, max_neighbors, time_horizon, time_horizon_obst)
+        self.limits = limits or ActionMap()
+
+    def _agent(self, rvo: pyrvo.RVOSimulator, position: np.ndarray, radius: float,
+               max_speed: float, velocity: np.ndarray) -> int:
+        return rvo.add_agent(tuple(position), *self.params, radius + self.RADIUS_MARGIN,
+                             max_speed, tuple(velocity))
+
+    def command(self, sim: Simulator) -> np.ndarray:
+        a = sim.agent.data
+        rvo = pyrvo.RVOSimulator()
+        rvo.set_time_step(sim.config.dt)
+        for wall in sim.scenario.geometry.walls:
+            rvo.add_obstacle([tuple(wall[0]), tuple(wall[1])])
+        o = sim.obstacles
+        moving = np.hypot(o.velocity[:, 0], o.velocity[:, 1]) > self.MOVING
+        for poly in _box_polygons(o.center, o.yaw, o.half_extent)[o.active & ~moving]:
+            rvo.add_obstacle([tuple(p) for p in poly])
+        rvo.process_obstacles()
+        self._agent(rvo, a.position, 0.5 * math.hypot(a.box[0], a.box[1]), self.speed,
+                    a.velocity)
+        crowd = sim.crowd
+        near = crowd.active & (np.hypot(*(crowd.position - a.position).T) <= self.perception_range)
+        radius = 0.5 * np.hypot(crowd.box[:, 0], crowd.box[:, 1])
+        for i in np.nonzero(near)[0]:
+            self._agent(rvo, crowd.position[i], radius[i], self.speed, crowd.velocity[i])
+        for k in np.nonzero(o.active & moving)[0]:
+            n = self._agent(rvo, o.center[k], float(np.hypot(*o.half_extent[k])),
+                            float(np.hypot(*o.velocity[k])), o.velocity[k])
+            rvo.set_agent_pref_velocity(n, tuple(o.velocity[k]))
+        to_goal = _next_waypoint(sim) - a.position
+        dist = float(np.hypot(*to_goal))
+        pref = to_goal * (self.speed / dist if dist > 1.0 else self.speed)
+        rvo.set_agent_pref_velocity(0, tuple(pref))
+        rvo.do_step()
+        v_world = np.array(rvo.get_agent_velocity(0).to_tuple())
+        c, s = math.cos(a.yaw), math.sin(a.yaw)
+        v_body = np.array([c * v_world[0] + s * v_world[1], -s * v_world[0] + c * v_world[1]])
+        speed = float(np.hypot(*v_world))
+        heading = math.atan2(v_world[1], v_world[0]) if speed > 0.05 else a.yaw
+        cmd = np.array([v_body[0], v_body[1], HEADING_GAIN * _wrap(heading - a.yaw)])
+        return np.clip(cmd, self.limits.low, self.limits.high)
+
+
+BASELINES = {cls.name: cls for cls in (StraightToGoal, SocialForceRobot, OrcaRobot)}
