@@ -8,7 +8,12 @@ long random routes so nobody finishes during the run. One timed step =
 ``crowd.step_crowd`` (social force on box shapes, posture) + ``collision.crowd_contacts``
 (swept SAT contacts of the step, grid broad phase).
 Where ``pysocialforce`` is installed (``requirements-bench.txt``), it is timed on the same
-scenes (same starts, goals and walls) in the same run and the ratio is printed.
+scenes (same starts, goals and walls) in the same run and the ratio is printed. So is
+``pyrvo`` (RVO2's C++ ORCA, pinned in ``requirements.txt``), driven as CrowdNav drives it: one
+simulator holding every pedestrian (neighbour distance 10 m, 10 neighbours, time horizons
+5 s, radius of the box's circumscribed circle + 0.01 m, max speed the desired speed), each step
+a preferred velocity towards the first goal (desired speed, shorter within 1 m) set per agent
+and one ``do_step``; the square's walls are its four RVO obstacle segments.
 
 Numbers depend on the machine and on what else runs on it; this prints them, it asserts
 nothing. Writes ``results/bench_crowd.json`` (command, config, git revision, figures).
@@ -31,6 +36,7 @@ import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
+import pyrvo  # noqa: E402
 from tqdm import tqdm  # noqa: E402
 
 from hydro_crowd_sim.core.collision import crowd_contacts, segments_as_boxes  # noqa: E402
@@ -110,6 +116,36 @@ def time_pysocialforce(crowd: CrowdData, side: float, dt: float, budget_s: float
     return n / (time.perf_counter() - t0)
 
 
+def time_pyrvo(crowd: CrowdData, side: float, dt: float, budget_s: float,
+               max_steps: int) -> float:  # fmt: skip
+    """Steps per second of pyrvo (ORCA) driven as CrowdNav drives it (module docstring)."""
+    rvo = pyrvo.RVOSimulator()
+    rvo.set_time_step(dt)
+    for wall in square_walls(side):
+        rvo.add_obstacle([tuple(wall[0]), tuple(wall[1])])
+    rvo.process_obstacles()
+    radius = 0.5 * np.hypot(crowd.box[:, 0], crowd.box[:, 1]) + 0.01
+    for i in range(crowd.n):
+        rvo.add_agent(tuple(crowd.position[i]), 10.0, 10, 5.0, 5.0, float(radius[i]),
+                      float(crowd.desired_speed[i]), tuple(crowd.velocity[i]))
+    goal, speed = crowd.waypoints[:, 0], crowd.desired_speed
+
+    def step() -> None:
+        pos = np.array([rvo.get_agent_position(i).to_tuple() for i in range(crowd.n)])
+        to_goal = goal - pos
+        dist = np.hypot(to_goal[:, 0], to_goal[:, 1])
+        pref = to_goal * (speed / np.maximum(dist, 1.0))[:, None]
+        for i in range(crowd.n):
+            rvo.set_agent_pref_velocity(i, tuple(pref[i]))
+        rvo.do_step()
+
+    step()
+    n, t0 = 0, time.perf_counter()
+    while n < max_steps and (n < 2 or time.perf_counter() - t0 < budget_s):
+        step()
+        n += 1
+    return n / (time.perf_counter() - t0)
+
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
@@ -118,10 +154,12 @@ def main() -> None:
     ap.add_argument('--dt', type=float, default=0.1)
     ap.add_argument('--seconds', type=float, default=3.0, help='timed seconds per N (ours)')
     ap.add_argument('--psf-seconds', type=float, default=5.0, help='budget per N, pysocialforce')
+    ap.add_argument('--rvo-seconds', type=float, default=5.0, help='budget per N, pyrvo')
     ap.add_argument('--fixed-density', type=float, default=1.0,
                     help='density of the linearity series, 1/m^2 (default 1.0)')  # fmt: skip
     ap.add_argument('--rigid', action='store_true', help='rigid mode instead of free')
     ap.add_argument('--no-psf', action='store_true', help='skip pysocialforce')
+    ap.add_argument('--no-rvo', action='store_true', help='skip pyrvo')
     ap.add_argument('--seed', type=int, default=0)
     ap.add_argument('--out', type=Path, default=ROOT / 'results' / 'bench_crowd.json')
     args = ap.parse_args()
@@ -131,7 +169,7 @@ def main() -> None:
     walls = segments_as_boxes(square_walls(args.side))
     time_ours(warm, walls, params, args.dt, 3, args.rigid)  # compile / load the numba cache
 
-    def measure(n: int, side: float, with_psf: bool) -> dict:
+    def measure(n: int, side: float, peers: bool) -> dict:
         rng = np.random.default_rng(args.seed)
         walls = segments_as_boxes(square_walls(side))
         crowd = open_space_crowd(n, side, rng, 64)
@@ -140,9 +178,11 @@ def main() -> None:
         probe, _ = time_ours(crowd, walls, params, args.dt, 20, args.rigid)
         steps = max(50, int(probe * args.seconds))
         rate, contacts = time_ours(crowd, walls, params, args.dt, steps, args.rigid)
-        psf_rate = None
-        if with_psf:
+        psf_rate = rvo_rate = None
+        if peers and not args.no_psf:
             psf_rate = time_pysocialforce(fresh, side, args.dt, args.psf_seconds, 2000)
+        if peers and not args.no_rvo:
+            rvo_rate = time_pyrvo(fresh, side, args.dt, args.rvo_seconds, 20000)
         return {
             'n': n,
             'side_m': side,
@@ -153,20 +193,25 @@ def main() -> None:
             'contacts_counted': contacts,
             'pysocialforce_steps_per_s': psf_rate,
             'ratio_vs_pysocialforce': None if psf_rate is None else rate / psf_rate,
+            'pyrvo_steps_per_s': rvo_rate,
+            'ratio_vs_pyrvo': None if rvo_rate is None else rate / rvo_rate,
         }
 
     def show(row: dict) -> None:
         psf = row['pysocialforce_steps_per_s']
-        psf_txt = '' if psf is None else (
+        peer_txt = '' if psf is None else (
             f'   pysocialforce {psf:9.2f} steps/s   ratio {row["ratio_vs_pysocialforce"]:7.1f}x')
+        rvo = row['pyrvo_steps_per_s']
+        peer_txt += '' if rvo is None else (
+            f'   pyrvo {rvo:9.1f} steps/s   ratio {row["ratio_vs_pyrvo"]:6.1f}x')
         tqdm.write(f'N={row["n"]:5d} side={row["side_m"]:5.1f} m rho={row["density"]:.3f}/m^2  '
                    f'ours {row["steps_per_s"]:9.1f} steps/s  '
-                   f'({row["us_per_ped_step"]:.2f} us per pedestrian-step){psf_txt}')  # fmt: skip
+                   f'({row["us_per_ped_step"]:.2f} us per pedestrian-step){peer_txt}')  # fmt: skip
 
     tqdm.write(f'-- one open space ({args.side} m square), density grows with N')
     rows = []
     for n in tqdm(args.sizes, desc='fixed area'):
-        rows.append(measure(n, args.side, not args.no_psf))
+        rows.append(measure(n, args.side, True))
         show(rows[-1])
     rho = args.fixed_density
     tqdm.write(f'-- fixed density {rho:.3f}/m^2, area grows with N (linearity check)')
@@ -183,6 +228,7 @@ def main() -> None:
             'processor': platform.processor(),
             'cpu_count': os.cpu_count(),
             'threads': 1,
+            'load_average_1_5_15_min': os.getloadavg(),  # what else ran on the machine
         },
         'config': {
             'side_m': args.side,
