@@ -8,7 +8,7 @@ from hydro_crowd_sim.core.scenario import build_scenario
 from hydro_crowd_sim.core.sim import SimConfig, Simulator
 from hydro_msgs_py.route import locate
 from hydro_nav_policy.actions import ActionMap
-from hydro_nav_policy.baselines import BASELINES, OrcaRobot, StraightToGoal
+from hydro_nav_policy.baselines import BASELINES, OrcaRobot, StraightToGoal, _box_polygons
 
 
 def open_sim(n: int = 5, seed: int = 3) -> Simulator:
@@ -80,3 +80,12 @@ def test_orca_is_deterministic():
             sim.step(cmds[-1])
         runs.append(np.array(cmds))
     np.testing.assert_array_equal(runs[0], runs[1])
+
+
+def test_obstacle_boxes_are_counter_clockwise_polygons():
+    poly = _box_polygons(np.array([[2.0, 1.0]]), np.array([0.5]), np.array([[1.0, 0.4]]))[0]
+    x, y = poly[:, 0], poly[:, 1]
+    area = 0.5 * np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y)
+    np.testing.assert_allclose(area, 4 * 1.0 * 0.4)  # positive: counter-clockwise (RVO2)
+    np.testing.assert_allclose(poly.mean(axis=0), [2.0, 1.0])
+    np.testing.assert_allclose(np.hypot(*(poly[0] - poly[1])), 2.0)  # length along the yaw
