@@ -38,6 +38,16 @@ def _next_waypoint(sim: Simulator) -> np.ndarray:
     return locate(sim.scenario.agent_route, sim.agent.data.position, ROUTE_LOOKAHEAD).subgoal
 
 
+def _body_command(v_world: np.ndarray, yaw: float) -> np.ndarray:
+    """(v_forward, v_lateral, yaw_rate) that moves at world velocity ``v_world`` while
+    turning towards its direction (kept when slower than 0.05 m/s)."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    speed = float(np.hypot(*v_world))
+    heading = math.atan2(v_world[1], v_world[0]) if speed > 0.05 else yaw
+    return np.array([c * v_world[0] + s * v_world[1], -s * v_world[0] + c * v_world[1],
+                     HEADING_GAIN * _wrap(heading - yaw)])
+
+
 class StraightToGoal:
     """Follow the scenario route to the goal at ``speed``; slow down while turning."""
 
@@ -83,12 +93,7 @@ class SocialForceRobot:
                                   boxes_from_arrays(o.center, o.yaw, o.half_extent)[o.active]])
         dt = sim.config.dt
         step_crowd(probe, sim.crowd_params, dt, statics)
-        v_world = probe.velocity[0]
-        c, s = math.cos(a.yaw), math.sin(a.yaw)
-        v_body = np.array([c * v_world[0] + s * v_world[1], -s * v_world[0] + c * v_world[1]])
-        speed = float(np.hypot(*v_world))
-        heading = math.atan2(v_world[1], v_world[0]) if speed > 0.05 else a.yaw
-        return np.array([v_body[0], v_body[1], HEADING_GAIN * _wrap(heading - a.yaw)])
+        return _body_command(probe.velocity[0], a.yaw)
 
 
 def _box_polygons(center: np.ndarray, yaw: np.ndarray, half: np.ndarray) -> np.ndarray:
@@ -163,12 +168,7 @@ class OrcaRobot:
         pref = to_goal * (self.speed / dist if dist > 1.0 else self.speed)
         rvo.set_agent_pref_velocity(0, tuple(pref))
         rvo.do_step()
-        v_world = np.array(rvo.get_agent_velocity(0).to_tuple())
-        c, s = math.cos(a.yaw), math.sin(a.yaw)
-        v_body = np.array([c * v_world[0] + s * v_world[1], -s * v_world[0] + c * v_world[1]])
-        speed = float(np.hypot(*v_world))
-        heading = math.atan2(v_world[1], v_world[0]) if speed > 0.05 else a.yaw
-        cmd = np.array([v_body[0], v_body[1], HEADING_GAIN * _wrap(heading - a.yaw)])
+        cmd = _body_command(np.array(rvo.get_agent_velocity(0).to_tuple()), a.yaw)
         return np.clip(cmd, self.limits.low, self.limits.high)
 
 
