@@ -16,6 +16,7 @@ env (map)), ``connected`` (list of: topic, publishers, subscribers), ``connect_t
 from __future__ import annotations
 
 import argparse
+import ctypes
 import os
 import signal
 import string
@@ -32,6 +33,7 @@ from rclpy.signals import SignalHandlerOptions
 
 REPO = Path(__file__).resolve().parents[1]
 STOP_GRACE_S = 10.0
+PR_SET_DEATHSIG = 1  # <linux/prctl.h>
 
 
 @dataclass(frozen=True)
@@ -63,6 +65,14 @@ class LaunchFile:
     connect_timeout: float = 60.0
 
 
+def die_with_parent() -> None:
+    """In a child before exec: SIGTERM it when the launcher dies, however it dies (SIGKILL
+    included: Linux ``prctl(PR_SET_DEATHSIG)``); its own session keeps it out of the
+    terminal's Ctrl-C, which the launcher forwards."""
+    if ctypes.CDLL(None, use_errno=True).prctl(PR_SET_DEATHSIG, signal.SIGTERM) != 0:
+        os._exit(127)
+
+
 def fail(path: Path, message: str) -> None:
     raise SystemExit(f'launch_stack: {path}: {message}')
 
@@ -75,7 +85,12 @@ def load_launch_file(path: Path, variables: dict[str, str]) -> LaunchFile:
         fail(path, f'unknown variable ${{{err.args[0]}}}; give it with --set {err.args[0]}=...')
     except OSError as err:
         fail(path, str(err))
-    data = yaml.safe_load(text) or {}
+    try:
+        data = yaml.safe_load(text) or {}
+    except yaml.YAMLError as err:
+        fail(path, f'not valid YAML: {" ".join(str(err).split())}')
+    if not isinstance(data, dict):
+        fail(path, f'expected a map of nodes, connected, ...; got {data!r}')
     unknown = set(data) - {'nodes', 'connected', 'connect_timeout', 'description'}
     if unknown:
         fail(path, f'unknown key(s) {sorted(unknown)}; allowed: nodes, connected, '
@@ -89,9 +104,12 @@ def load_launch_file(path: Path, variables: dict[str, str]) -> LaunchFile:
         cmd = entry.get('cmd')
         if not isinstance(cmd, list) or not cmd or not all(isinstance(c, str) for c in cmd):
             fail(path, f'nodes[{i}].cmd: expected a non-empty list of strings, got {cmd!r}')
+        required = entry.get('required', True)
+        if not isinstance(required, bool):
+            fail(path, f'nodes[{i}].required: expected true or false, got {required!r}')
         nodes.append(NodeSpec(name=str(entry['name']), cmd=cmd,
                               ros_args=[str(a) for a in entry.get('ros_args') or []],
-                              required=bool(entry.get('required', True)),
+                              required=required,
                               env={str(k): str(v) for k, v in (entry.get('env') or {}).items()}))
     if not nodes:
         fail(path, 'nodes: at least one node is needed')
@@ -103,13 +121,15 @@ def load_launch_file(path: Path, variables: dict[str, str]) -> LaunchFile:
             conn = Connection(**entry)
         except TypeError:
             fail(path, f'connected[{i}]: expected topic, publishers, subscribers; got {entry!r}')
-        if conn.publishers < 0 or conn.subscribers < 0:
-            fail(path, f'connected[{i}]: counts must be >= 0')
+        if not all(isinstance(n, int) and not isinstance(n, bool) and n >= 0
+                   for n in (conn.publishers, conn.subscribers)):
+            fail(path, f'connected[{i}]: publishers and subscribers must be integers >= 0, '
+                       f'got {conn.publishers!r} and {conn.subscribers!r}')
         connected.append(conn)
-    timeout = float(data.get('connect_timeout', 60.0))
-    if not 0.0 < timeout <= 600.0:
+    timeout = data.get('connect_timeout', 60.0)
+    if not isinstance(timeout, int | float) or not 0.0 < timeout <= 600.0:
         fail(path, f'connect_timeout: must be in (0, 600], got {timeout}')
-    return LaunchFile(nodes=nodes, connected=connected, connect_timeout=timeout)
+    return LaunchFile(nodes=nodes, connected=connected, connect_timeout=float(timeout))
 
 
 class Stack:
@@ -131,7 +151,8 @@ class Stack:
             env = {**os.environ, **node.env}
             try:
                 proc = subprocess.Popen(argv, env=env, stdout=subprocess.PIPE,
-                                        stderr=subprocess.STDOUT, start_new_session=True)
+                                        stderr=subprocess.STDOUT, start_new_session=True,
+                                        preexec_fn=die_with_parent)
             except OSError as err:
                 self.log(f'cannot start {node.name} ({argv[0]}): {err}')
                 self.stop()

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import os
+import re
 import signal
 import sys
 import time
+from pathlib import Path
 
 from hydro_msgs_py import topics
 from hydro_msgs_py.bag import bag_topics
@@ -127,3 +130,47 @@ def test_bad_launch_files_fail_with_the_key(nodes, python, tmp_path):
     proc = launch(nodes, python, write(tmp_path, 'nodes:\n  - {name: a, cmd: ["${nope}"]}\n'))
     assert proc.wait(timeout=30) == 1
     assert 'unknown variable ${nope}' in nodes.output(proc)
+
+
+def test_malformed_launch_files_get_one_line_not_a_traceback(nodes, python, tmp_path):
+    node = '  - {name: a, cmd: [contract_demo_publisher]'
+    cases = {'nodes: [\n': 'not valid YAML: ',
+             f'nodes:\n{node}}}\nconnected:\n  - {{topic: /a, publishers: many}}\n':
+             "connected[0]: publishers and subscribers must be integers >= 0, got 'many'",
+             f'nodes:\n{node}, required: "false"}}\n':
+             "nodes[0].required: expected true or false, got 'false'",
+             '- just\n- a list\n': 'expected a map of nodes, connected'}
+    for text, message in cases.items():
+        proc = launch(nodes, python, write(tmp_path, text))
+        assert proc.wait(timeout=30) == 1
+        out = nodes.output(proc)
+        assert message in out and 'Traceback' not in out, out
+        assert len(out.strip().splitlines()) == 1, out
+
+
+def alive(pid: int) -> bool:
+    """Whether ``pid`` runs (a zombie no parent reaps yet counts as dead)."""
+    try:
+        return Path(f'/proc/{pid}/stat').read_text().split(')')[-1].split()[0] != 'Z'
+    except OSError:
+        return False
+
+
+def test_a_sigkilled_launcher_takes_its_nodes_with_it(nodes, python, tmp_path):
+    path = write(tmp_path, """
+nodes:
+  - name: demo
+    cmd: [contract_demo_publisher]
+connected:
+  - {topic: /clock, publishers: 1, subscribers: 0}
+""")
+    proc = launch(nodes, python, path)
+    wait_for(nodes, proc, 'graph connected after')
+    pid = int(re.search(r'started demo \(pid (\d+)\)', nodes.output(proc)).group(1))
+    assert alive(pid)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=30)
+    deadline = time.monotonic() + 30
+    while alive(pid):
+        assert time.monotonic() < deadline, f'node {pid} outlived its SIGKILLed launcher'
+        time.sleep(0.05)
