@@ -86,10 +86,11 @@ node = Node('tracker')
 pubs = {t.name: node.create_publisher(RclpyBackend.message_class(t.type), t.name, qos_for(t.name))
         for t in topics.CONTRACT if t.name in (topics.PEDESTRIANS, topics.BOXES, topics.ODOM,
         topics.CAMERA_SEMANTIC, topics.BEV_SEMANTIC, topics.GOAL_POSE)}
-answers = set()
+answers = {}
 node.create_subscription(RclpyBackend.message_class('geometry_msgs/msg/TwistStamped'),
                          topics.CMD_VEL,
-                         lambda m: answers.add(convert.time_to_stamp(m.header.stamp)),
+                         lambda m: answers.setdefault(convert.time_to_stamp(m.header.stamp),
+                                                      convert.command_from_msg(m)),
                          qos_for(topics.CMD_VEL))
 peds = PedestrianSet(stamp_ns=STAMP, track_id=np.array([3, 8, 11, 20]),
                      position=np.array([[1.0, 0.5], [2.0, -1.0], [4.0, 0.0], [0.5, 3.0]]),
@@ -111,6 +112,7 @@ while STAMP not in answers and time.monotonic() < deadline:
     end = time.monotonic() + 0.2
     while time.monotonic() < end:
         rclpy.spin_once(node, timeout_sec=0.05)
+print('answer', answers[STAMP].as_array().tolist() if STAMP in answers else None, flush=True)
 raise SystemExit(0 if STAMP in answers else 'no answer')
 """
 
@@ -148,6 +150,48 @@ def test_an_invalid_image_stops_the_robot_naming_it(nodes, python, model):
     assert ('observation 1000000000 rejected: fpv image: expected shape (B, 64, 64) uint8 '
             'class ids, got (1, 32, 64): stopping') in out, out
     assert 'first decision' not in out
+
+
+ODOM_LINE = ('AgentOdometry(STAMP, np.zeros(2), 0.0, np.zeros(2),\n'
+             '                                                           0.0)')
+
+
+@pytest.mark.parametrize('odometry, message', [
+    ('AgentOdometry(STAMP, np.zeros(2), 0.0, np.array([1e300, 0.0]), 0.0)',
+     '/odom velocity [1e+300, 0.0] is beyond 10 m/s'),
+    ('AgentOdometry(STAMP, np.array([1e300, 0.0]), 0.0, np.zeros(2), 0.0)',
+     '/odom position [1e+300, 0.0] is beyond 10000 m'),
+    ('AgentOdometry(STAMP, np.zeros(2), 0.0, np.zeros(2), 1e300)',
+     '/odom yaw rate 1e+300 is beyond 10 rad/s')])
+def test_odometry_beyond_physical_bounds_stops_the_robot_not_the_node(nodes, python, model,
+                                                                       odometry, message):
+    """Finite but impossible odometry (it used to kill the node through a non-finite v_hat,
+    or be answered with full reverse) costs its observation: a zero command."""
+    policy = nodes.start(*policy_args(model, '-p', 'cmd_stamped:=true'))
+    assert ODOM_LINE in TRACKER
+    tracker = nodes.start(python, '-c', TRACKER.replace(ODOM_LINE, odometry))
+    assert tracker.wait(timeout=90) == 0, nodes.output(tracker) + nodes.output(policy)
+    assert 'answer [0.0, 0.0, 0.0]' in nodes.output(tracker)
+    out = nodes.output(policy)
+    assert f'observation 1000000000 rejected: {message}: stopping' in out, out
+    assert policy.poll() is None and 'Traceback' not in out, out
+
+
+@pytest.mark.parametrize('how', [signal.SIGTERM, signal.SIGINT])
+def test_a_stopped_policy_publishes_zero_velocity_last(nodes, python, model, how):
+    """The launcher stops the stack with SIGINT then SIGTERM: the last /cmd_vel is a stop."""
+    _, policy = realtime_pair(nodes, model)
+    listener = nodes.start(python, PROBE, '--timeout', '120', 'listen', '/cmd_vel', '--count',
+                           '1000000')
+    wait_for_text(nodes, listener, '{"command"', timeout=60)
+    policy.send_signal(how)
+    assert policy.wait(timeout=30) == 0, nodes.output(policy)
+    assert 'stopping: published zero velocity' in nodes.output(policy)
+    listener.send_signal(signal.SIGINT)
+    listener.wait(timeout=30)
+    commands = [json.loads(x)['command'] for x in nodes.output(listener).splitlines()
+                if x.startswith('{')]
+    assert commands and commands[-1] == [0.0, 0.0, 0.0], nodes.output(listener)[-2000:]
 
 
 def test_the_watchdog_names_publishers_whose_qos_does_not_match(nodes, model):

@@ -2,11 +2,13 @@
 
 ``run_node`` initialises rclpy (its default handlers turn SIGINT and SIGTERM into a context
 shutdown), spins the node on a ``SingleThreadedExecutor`` and always destroys it and shuts
-down cleanly; the process exits 0 on a signal and ``node.exit_code`` otherwise.
+down cleanly; the process exits 0 on a signal and ``node.exit_code`` otherwise. A node
+that must say something before it goes (the policy's zero velocity) passes ``last_words``.
 """
 
 from __future__ import annotations
 
+import signal
 import sys
 from collections.abc import Callable
 
@@ -15,22 +17,40 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+
+WAKE_S = 0.1  # how often a spin with its own signal handlers lets them run (s)
 
 
-def run_node(make_node: Callable[[], Node], args: list[str] | None = None) -> int:
+def run_node(make_node: Callable[[], Node], args: list[str] | None = None,
+             last_words: Callable[[Node], None] | None = None) -> int:
     """Create the node after ``rclpy.init(args)``, spin it until shutdown, return the exit code.
 
     A node ends its own run by setting ``self.exit_code`` and calling
     ``rclpy.try_shutdown(context=self.context)`` (or raising SystemExit in a callback).
+    With ``last_words`` (a robot must hear a stop), SIGINT and SIGTERM are Python's instead of
+    rclpy's (whose handlers shut the context down before the node could publish): the spin
+    wakes every ``WAKE_S`` to let them run, and ``last_words(node)`` is called on every exit
+    it can catch (a signal, an exception, the node's own shutdown) while the context is up.
     """
-    rclpy.init(args=sys.argv if args is None else args)
+    own_signals = last_words is not None
+    rclpy.init(args=sys.argv if args is None else args,
+               signal_handler_options=(SignalHandlerOptions.NO if own_signals
+                                       else SignalHandlerOptions.ALL))
+    if own_signals:
+        signal.signal(signal.SIGINT, interrupt)
+        signal.signal(signal.SIGTERM, interrupt)
     node = None
     code = 0
     try:
         node = make_node()
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        executor.spin()
+        if own_signals:
+            while rclpy.ok(context=node.context):
+                executor.spin_once(timeout_sec=WAKE_S)
+        else:
+            executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except SystemExit as stop:
@@ -42,9 +62,16 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None) -> in
     finally:
         if node is not None:
             code = code or int(getattr(node, 'exit_code', 0))
+            if own_signals and node.context.ok():
+                last_words(node)
             node.destroy_node()
         rclpy.try_shutdown()
     return code
+
+
+def interrupt(signum: int, _frame: object) -> None:
+    """A signal handler that ends ``run_node``'s spin as Ctrl-C does."""
+    raise KeyboardInterrupt(signal.Signals(signum).name)
 
 
 def check(ok: bool, who: str, message: str) -> None:

@@ -19,8 +19,13 @@ The decision's topics carry no QoS event handlers (each is one more entity in ev
 wait); the warning names instead a stalled input's publishers whose QoS cannot match.
 A ``std_msgs/String`` on ``checkpoint_topic`` naming a model file makes the node load it in
 a background thread and switch to it when loaded (a bad file is reported, the old model
-stays). Topic names are relative to the node's namespace (``-r __ns:=/a``; the checkpoint
-topic stays absolute: one trainer serves all). It never imports the simulator.
+stays). Odometry and goals are checked against physical bounds (``max_odom_*``: a
+finite but impossible value is rejected like a NaN, with a zero command). No exception in a
+callback ends the node: it is logged in one line and a zero velocity published; and the
+node publishes a zero velocity as its last words on any exit it can catch (SIGINT, SIGTERM,
+the launcher stopping the stack). Topic names are relative to the node's namespace
+(``-r __ns:=/a``; the checkpoint topic stays absolute: one trainer serves all). It never
+imports the simulator.
 """
 
 from __future__ import annotations
@@ -34,6 +39,7 @@ from collections.abc import Callable
 import numpy as np
 import torch as th
 from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -46,6 +52,7 @@ from hydro_msgs_py.runtime import check, declare, run_node
 from hydro_msgs_py.topics import relative
 from hydro_nav_policy.deployed_policy import DeployedPolicy
 from hydro_nav_policy.frame_sync import RAW_KINDS, SENSOR_INPUTS, FrameSync
+from hydro_nav_policy.input_bounds import InputBounds, check_goal, check_odometry
 
 MODES = ('event', 'timer')
 KEEP_STAMPS = 8  # messages kept per input while waiting for the rest of an observation
@@ -53,6 +60,7 @@ KEEP_STAMPS = 8  # messages kept per input while waiting for the rest of an obse
 CHECKPOINT_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
 ZERO = VelocityCommand(0.0, 0.0, 0.0)
+STOP_ACK_S = 1.0  # how long the last zero command waits for its subscribers' acknowledgement
 NO_SUBSCRIPTION_EVENTS = SubscriptionEventCallbacks(use_default_callbacks=False)
 NO_PUBLISHER_EVENTS = PublisherEventCallbacks(use_default_callbacks=False)
 
@@ -84,6 +92,12 @@ class PolicyNode(Node):
                     'on a shared machine), >= 1')
         checkpoint_topic = p('checkpoint_topic', '/hydro/checkpoint',
                              'std_msgs/String with a new model file to load')
+        bounds = (p('max_odom_position', 1.0e4, 'm, |x| and |y| of /odom and /goal_pose, '
+                    'beyond it an input is rejected, > 0'),
+                  p('max_odom_speed', 10.0, 'm/s, each /odom velocity component, beyond it '
+                    'the observation is rejected, > 0'),
+                  p('max_odom_yaw_rate', 10.0, 'rad/s, /odom yaw rate, beyond it the '
+                    'observation is rejected, > 0'))
         check = self._check
         check(bool(self.model_path), 'parameter model (a trained model file) is required')
         check(self.mode in MODES, f'mode must be one of {list(MODES)}')
@@ -94,6 +108,10 @@ class PolicyNode(Node):
         check(threads >= 1, 'torch_threads must be >= 1')
         th.set_num_threads(threads)
         check(len(box) == 3 and min(box) > 0, 'agent_box must be three extents > 0')
+        try:
+            self.bounds = InputBounds(*bounds)
+        except ValueError as err:
+            check(False, f'odometry bounds: {err}')
         self.limits = (np.array([-limits[1], -limits[2], -limits[3]]),
                        np.array([limits[0], limits[2], limits[3]]))
         self.agent_box = np.array(box, dtype=np.float64)
@@ -121,15 +139,17 @@ class PolicyNode(Node):
         for name in SENSOR_INPUTS:
             self.create_subscription(RclpyBackend.message_class(topics.BY_NAME[name].type),
                                      relative(name),
-                                     lambda msg, name=name: self.on_input(name, msg),
+                                     self.guarded(lambda msg, name=name:
+                                                  self.on_input(name, msg)),
                                      self.input_qos[name], raw=name in RAW_KINDS,
                                      event_callbacks=NO_SUBSCRIPTION_EVENTS)
         self.goal = None
         self.create_subscription(RclpyBackend.message_class(topics.BY_NAME[topics.GOAL_POSE].type),
-                                 relative(topics.GOAL_POSE), self.on_goal,
+                                 relative(topics.GOAL_POSE), self.guarded(self.on_goal),
                                  qos_for(topics.GOAL_POSE))
         self.create_subscription(RclpyBackend.message_class('std_msgs/msg/String'),
-                                 checkpoint_topic, self.on_checkpoint, CHECKPOINT_QOS)
+                                 checkpoint_topic, self.guarded(self.on_checkpoint),
+                                 CHECKPOINT_QOS)
         self.last_stamp: int | None = None  # stamp of the last observation decided on
         self.last_goal: np.ndarray | None = None
         self.stalled = False
@@ -139,7 +159,7 @@ class PolicyNode(Node):
         self.loading: threading.Thread | None = None
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.wall_clock = Clock(clock_type=ClockType.SYSTEM_TIME)
-        self.create_timer(1.0 / rate, self.tick, clock=steady)
+        self.create_timer(1.0 / rate, self.guarded(self.tick), clock=steady)
         self.get_logger().info(f'model {self.model_path} ({self.policy.config.action_space} '
                                f'actions), mode {self.mode}, watchdog {self.input_timeout:g} s')
 
@@ -151,6 +171,25 @@ class PolicyNode(Node):
     @staticmethod
     def _check(ok: bool, message: str) -> None:
         check(ok, 'policy', message)
+
+    def guarded(self, callback: Callable[..., None]) -> Callable[..., None]:
+        """``callback`` such that no exception in it ends the node or leaves the last
+        command standing: it is logged in one line and a zero velocity published."""
+        def run(*args: object) -> None:
+            try:
+                callback(*args)
+            except Exception as err:  # any failure stops the robot, not the node
+                self.get_logger().error(f'{type(err).__name__} in a callback: {err}: '
+                                        'publishing zero velocity')
+                self.publish_command(ZERO, self.wall_clock.now().nanoseconds)
+        return run
+
+    def stop_robot(self) -> None:
+        """The last words of the node (``run_node`` calls it on any exit it can catch):
+        a zero velocity, waited for until the command's subscribers acknowledge it."""
+        self.publish_command(ZERO, self.wall_clock.now().nanoseconds)
+        self.cmd_pub.wait_for_all_acked(Duration(seconds=STOP_ACK_S))
+        self.get_logger().info('stopping: published zero velocity')
 
     def load_policy(self, path: str) -> DeployedPolicy:
         """Load a model; then everything alive (torch, the model) leaves the cyclic garbage
@@ -176,7 +215,9 @@ class PolicyNode(Node):
 
     def on_goal(self, msg: object) -> None:
         try:
-            self.goal = convert.goal_from_msg(msg)
+            goal = convert.goal_from_msg(msg)
+            check_goal(goal, self.bounds)
+            self.goal = goal
         except ValueError as err:
             self.get_logger().warning(f'/goal_pose rejected: {err}')
 
@@ -222,6 +263,7 @@ class PolicyNode(Node):
             return
         try:
             frames = self.sync.agent_frames(stamp, self.goal)
+            check_odometry(frames.odometry, self.bounds)
         except ValueError as err:
             self.get_logger().warning(f'observation {stamp} rejected: {err}: stopping')
             self.last_stamp = stamp
@@ -245,11 +287,12 @@ class PolicyNode(Node):
         self.decisions += 1
         try:  # after the command: the action does not depend on the pedestrians
             v_hat = self.policy.prediction(self.sync.pedestrians(stamp), frames.odometry)
+            prediction = convert.prediction_to_msg(v_hat, stamp)
         except ValueError as err:
             self.get_logger().warning(f'pedestrians {stamp} rejected: {err}: no prediction')
             self.policy.reset_history()
             return
-        self.prediction_pub.publish(convert.prediction_to_msg(v_hat, stamp))
+        self.prediction_pub.publish(prediction)
 
     def publish_command(self, cmd: VelocityCommand, stamp_ns: int) -> None:
         if self.cmd_stamped:
@@ -332,4 +375,4 @@ def input_qos(topic: str, reliable: bool) -> QoSProfile:
 
 def main(args: list[str] | None = None) -> None:
     """Entry point of the ``policy_node`` executable."""
-    sys.exit(run_node(PolicyNode, args))
+    sys.exit(run_node(PolicyNode, args, last_words=PolicyNode.stop_robot))
