@@ -3,6 +3,7 @@
 # workspace and an isolated, local-only ROS 2 graph.
 #   HYDRO_RUN_DIR   folder for this run's logs (default: runs/<timestamp>)
 #   ROS_DOMAIN_ID   kept if set; otherwise derived from the shell's PID (0..101)
+#   HYDRO_DDS_NETWORK=1  DDS on every network interface (default: loopback only)
 HYDRO_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 export HYDRO_ROOT
 if [ ! -x "$HYDRO_ROOT/.venv/bin/python" ] || [ ! -f "$HYDRO_ROOT/install/setup.bash" ]; then
@@ -26,7 +27,17 @@ export PATH
 export HYDRO_RUN_DIR="${HYDRO_RUN_DIR:-$HYDRO_ROOT/runs/$(date +%Y%m%d-%H%M%S)-$$}"
 export ROS_LOG_DIR="${ROS_LOG_DIR:-$HYDRO_RUN_DIR/ros_log}"
 mkdir -p "$ROS_LOG_DIR"
-export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+# DDS on this machine only: config/dds/loopback.xml binds Fast DDS to 127.0.0.1 (UDPv4,
+# multicast discovery on loopback) and shared memory. (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+# alone still binds 0.0.0.0 and every interface's address.) HYDRO_DDS_NETWORK=1 leaves Fast
+# DDS's defaults, for a robot whose nodes span machines.
+if [ "${HYDRO_DDS_NETWORK:-0}" = 1 ]; then
+  export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-SUBNET}"
+else
+  export FASTRTPS_DEFAULT_PROFILES_FILE="$HYDRO_ROOT/config/dds/loopback.xml"
+  export FASTDDS_DEFAULT_PROFILES_FILE="$FASTRTPS_DEFAULT_PROFILES_FILE"
+  export ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET
+fi
 # A ROS domain no other hydro-nav run on this machine holds: lock files in /tmp, the lock
 # (fd 9) held as long as this shell and its children live. Set ROS_DOMAIN_ID to choose one.
 if [ -z "${ROS_DOMAIN_ID:-}" ]; then

@@ -45,10 +45,10 @@ def ros_domain() -> Iterator[int]:
 
 @pytest.fixture
 def ros_env(tmp_path: Path, ros_domain: int) -> dict[str, str]:
-    """The environment for node processes: this test run's ROS domain, local only."""
+    """The environment for node processes: this test run's ROS domain, local only (the
+    loopback DDS profile of scripts/env.sh)."""
     env = dict(os.environ)
     env['ROS_DOMAIN_ID'] = str(ros_domain)
-    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     env['ROS_LOG_DIR'] = str(tmp_path / 'ros_log')
     env['PYTHONUNBUFFERED'] = '1'
     return env

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import ipaddress
 import shutil
 import signal
+import subprocess
 
 import pytest
 
@@ -23,6 +25,27 @@ def test_checker_receives_and_decodes_every_contract_topic(nodes):
     assert 'contract check passed' in report
     assert report.count('valid  ok') == 10
     assert publisher.poll() is None, nodes.output(publisher)
+
+
+def udp_addresses(pid: int) -> set[str]:
+    """The local addresses of the UDP sockets process ``pid`` holds (``ss -lunp``)."""
+    lines = subprocess.run(['ss', '-Hlunp'], capture_output=True, text=True,
+                           check=True).stdout.splitlines()
+    return {line.split()[3].rpartition(':')[0] for line in lines if f'pid={pid},' in line}
+
+
+def test_dds_binds_loopback_only_and_still_discovers(nodes):
+    """scripts/env.sh's Fast DDS profile: no socket on 0.0.0.0 or a network interface, only
+    127.0.0.1 (and the multicast discovery group, joined on loopback); the checker above
+    discovers the publisher through it."""
+    publisher = nodes.start(executable('contract_demo_publisher'))
+    checker = nodes.start(executable('contract_check'), '--topics', '/clock', '--count', '3',
+                          '--timeout', '40')
+    assert checker.wait(timeout=60) == 0, nodes.output(checker)
+    addresses = udp_addresses(publisher.pid)
+    assert '127.0.0.1' in addresses, addresses
+    assert all(ipaddress.ip_address(a).is_loopback or ipaddress.ip_address(a).is_multicast
+               for a in addresses), addresses
 
 
 def test_checker_detects_values_that_differ(nodes):
