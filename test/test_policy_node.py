@@ -48,15 +48,30 @@ def test_the_watchdog_stops_the_robot_when_inputs_stall(nodes, python, model):
 
 
 def test_a_new_checkpoint_is_loaded_when_announced_and_a_bad_one_is_not(nodes, python, model):
-    policy = nodes.start(*policy_args(model))
+    policy = nodes.start(*policy_args(model, '-p', f'checkpoint_dir:={model.parent}'))
     wait_for_text(nodes, policy, 'watchdog: no')
-    bad = nodes.start(python, PROBE, 'announce', '/nonexistent/model.zip')
+    bad = nodes.start(python, PROBE, 'announce', str(model.parent / 'missing.zip'))
     assert bad.wait(timeout=30) == 0, nodes.output(bad)
-    wait_for_text(nodes, policy, 'checkpoint /nonexistent/model.zip not loaded')
+    wait_for_text(nodes, policy, f'checkpoint {model.parent / "missing.zip"} not loaded')
+    outside = nodes.start(python, PROBE, 'announce', f'{model.parent}/../elsewhere/model.zip')
+    assert outside.wait(timeout=30) == 0, nodes.output(outside)
+    wait_for_text(nodes, policy, f'checkpoint {model.parent}/../elsewhere/model.zip refused: '
+                                 f'not inside checkpoint_dir ({model.parent})')
     good = nodes.start(python, PROBE, 'announce', str(model))
     assert good.wait(timeout=30) == 0, nodes.output(good)
     wait_for_text(nodes, policy, f'switched to checkpoint {model}')
     assert policy.poll() is None
+
+
+def test_checkpoints_are_refused_without_a_checkpoint_dir(nodes, python, model):
+    """Anyone on the graph can publish on the checkpoint topic: unset, nothing is loaded."""
+    policy = nodes.start(*policy_args(model))
+    wait_for_text(nodes, policy, 'watchdog: no')
+    announce = nodes.start(python, PROBE, 'announce', str(model))
+    assert announce.wait(timeout=30) == 0, nodes.output(announce)
+    wait_for_text(nodes, policy, f'checkpoint {model} refused: not inside checkpoint_dir '
+                                 '(unset: none are loaded)')
+    assert 'switched to checkpoint' not in nodes.output(policy)
 
 
 def test_the_policy_never_imports_the_simulator(model, ros_env):

@@ -38,7 +38,8 @@ def test_trainer_learns_from_the_topics_and_the_policy_switches(nodes, tmp_path,
                                         '-p', 'checkpoint_every:=20'))
     policy = nodes.start(*policy_args(sac_model, '-p', 'cmd_stamped:=true',
                                       '-p', 'reliable_inputs:=true',
-                                      '-p', 'deterministic:=false'))
+                                      '-p', 'deterministic:=false',
+                                      '-p', f'checkpoint_dir:={out}'))
     wait_for_text(nodes, policy, '/cmd_vel: 1 subscriber(s)')  # the trainer has matched
     sim = nodes.start(*sim_args('-p', 'timing:=lockstep', '-p', 'cmd_stamped:=true',
                                 '-p', 'wait_subscribers:=2', '-p', 'wait_step_subscribers:=1'))

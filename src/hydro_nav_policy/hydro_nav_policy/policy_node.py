@@ -17,15 +17,15 @@ than ``input_timeout`` s ago (or never), it publishes a zero velocity and says s
 inputs are back. Ages are measured in wall time, so a stalled ``/clock`` cannot hide a stall.
 The decision's topics carry no QoS event handlers (each is one more entity in every executor
 wait); the warning names instead a stalled input's publishers whose QoS cannot match.
-A ``std_msgs/String`` on ``checkpoint_topic`` naming a model file makes the node load it in
-a background thread and switch to it when loaded (a bad file is reported, the old model
-stays). Odometry and goals are checked against physical bounds (``max_odom_*``: a
-finite but impossible value is rejected like a NaN, with a zero command). No exception in a
-callback ends the node: it is logged in one line and a zero velocity published; and the
-node publishes a zero velocity as its last words on any exit it can catch (SIGINT, SIGTERM,
-the launcher stopping the stack). Topic names are relative to the node's namespace
-(``-r __ns:=/a``; the checkpoint topic stays absolute: one trainer serves all). It never
-imports the simulator.
+A ``std_msgs/String`` on ``checkpoint_topic`` naming a model file inside ``checkpoint_dir``
+(symbolic links resolved; unset: none) makes the node load it in a background thread and
+switch to it when loaded (a bad file is reported, the old model stays). Odometry and goals
+are checked against physical bounds (``max_odom_*``: a finite but impossible value is
+rejected like a NaN, with a zero command). No exception in a callback ends the node: it is
+logged in one line and a zero velocity published; and the node publishes a zero velocity as
+its last words on any exit it can catch (SIGINT, SIGTERM, the launcher stopping the stack).
+Topic names are relative to the node's namespace (``-r __ns:=/a``; the checkpoint topic
+stays absolute: one trainer serves all). It never imports the simulator.
 """
 
 from __future__ import annotations
@@ -35,6 +35,7 @@ import sys
 import threading
 import time
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 import torch as th
@@ -92,6 +93,8 @@ class PolicyNode(Node):
                     'on a shared machine), >= 1')
         checkpoint_topic = p('checkpoint_topic', '/hydro/checkpoint',
                              'std_msgs/String with a new model file to load')
+        checkpoint_dir = p('checkpoint_dir', '', 'only model files inside this folder are '
+                           'loaded from checkpoint_topic ("" = none: announcements are refused)')
         bounds = (p('max_odom_position', 1.0e4, 'm, |x| and |y| of /odom and /goal_pose, '
                     'beyond it an input is rejected, > 0'),
                   p('max_odom_speed', 10.0, 'm/s, each /odom velocity component, beyond it '
@@ -116,6 +119,7 @@ class PolicyNode(Node):
                        np.array([limits[0], limits[2], limits[3]]))
         self.agent_box = np.array(box, dtype=np.float64)
         self.encoder_files = (fpv_encoder or None, bev_encoder or None)
+        self.checkpoint_dir = Path(checkpoint_dir).resolve() if checkpoint_dir else None
         try:
             self.policy = self.load_policy(self.model_path)
         except (ValueError, OSError, KeyError) as err:
@@ -222,6 +226,11 @@ class PolicyNode(Node):
             self.get_logger().warning(f'/goal_pose rejected: {err}')
 
     def on_checkpoint(self, msg: object) -> None:
+        if self.checkpoint_dir is None or not Path(msg.data).resolve().is_relative_to(
+                self.checkpoint_dir):
+            self.get_logger().error(f'checkpoint {msg.data} refused: not inside checkpoint_dir '
+                                    f'({self.checkpoint_dir or "unset: none are loaded"})')
+            return
         if self.loading is not None and self.loading.is_alive():
             self.get_logger().warning(f'checkpoint {msg.data} ignored: still loading one')
             return
