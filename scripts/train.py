@@ -88,7 +88,7 @@ def main(argv: list[str] | None = None) -> int:
                         hyper_overrides=key_values(args.hyper, '--hyper'), n_envs=args.n_envs,
                         vec_env=args.vec_env, warm_start=warm,
                         keep_checkpoints=args.keep_checkpoints)
-    except (ValueError, TypeError) as err:
+    except (ValueError, TypeError, OSError) as err:
         print(f'train.py: {err}', file=sys.stderr)
         return 2
     label = 'with' if spec.regularization.enabled else 'without'

@@ -4,7 +4,8 @@ A model is an SB3 zip plus a sidecar JSON of the same stem (``model.zip`` + ``mo
 the algorithm, the environment config (observation and action layout), the regularization
 config, library versions, the training command and git revision. ``load_model`` checks the
 sidecar against what it is asked to load into, so a model of another algorithm or
-observation layout fails with a message that says which.
+observation layout fails with a message that says which. Loading runs no code from the
+file (``model_trust``: weights as tensors only, the pickled data through an allowlist).
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ import stable_baselines3
 import torch
 
 from hydro_nav_policy.algorithms import ALGORITHMS
+from hydro_nav_policy.model_trust import safe_objects
 
 FORMAT = 'hydro-nav-model/1'
 
@@ -96,6 +98,7 @@ def load_model(path: Path | str, env: Any = None, algorithm: str | None = None,
             if want != meta[name]:
                 raise ValueError(f'{path}: {name} of the model is {meta[name]}, the '
                                  f'environment has {want}')
-    model = ALGORITHMS[meta['algorithm']].load(Path(path).with_suffix('.zip'), env=env,
-                                               device=device)
+    zip_path = Path(path).with_suffix('.zip')
+    model = ALGORITHMS[meta['algorithm']].load(zip_path, env=env, device=device,
+                                               custom_objects=safe_objects(zip_path))
     return model, meta

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import inspect
 import json
 import os
 import shutil
@@ -94,6 +95,10 @@ class TrainConfig:
             data = yaml.safe_load(path.read_text()) or {}
         except OSError as err:
             raise ValueError(f'{path}: {err}') from None
+        except yaml.YAMLError as err:
+            raise ValueError(f'{path}: not valid YAML: {" ".join(str(err).split())}') from None
+        if not isinstance(data, dict):
+            raise ValueError(f'{path}: expected a map of settings, got {data!r}')
 
         def bad(msg: str) -> ValueError:
             return ValueError(f'{path}: {msg}')
@@ -158,6 +163,45 @@ class RunSpec:
         }
 
 
+def hyperparam_defaults(algorithm: str) -> dict[str, Any]:
+    """The keyword arguments the algorithm's class takes, with their defaults (its own and
+    every base class's ``__init__``; ``inspect.Parameter.empty`` where there is none)."""
+    out: dict[str, Any] = {}
+    for cls in ALGORITHMS[algorithm].__mro__:
+        if '__init__' in vars(cls):
+            for name, param in inspect.signature(cls.__init__).parameters.items():
+                if param.kind in (param.POSITIONAL_OR_KEYWORD, param.KEYWORD_ONLY):
+                    out.setdefault(name, param.default)
+    for name in ('self', 'policy', 'env', 'hydro_reg', 'action_map'):
+        out.pop(name, None)
+    return out
+
+
+def check_hyperparams(algorithm: str, hyperparams: dict[str, Any]) -> None:
+    """ValueError naming a hyperparameter the algorithm does not take, or one whose value is
+    not of its default's type (an int, a number, a bool) or is negative where the default is
+    not (``gradient_steps: -1`` allowed, SB3's "as many as steps")."""
+    defaults = hyperparam_defaults(algorithm)
+    for name, value in hyperparams.items():
+        if name not in defaults:
+            raise ValueError(f'hyperparameter {name!r}: {algorithm} takes none such; known: '
+                             f'{sorted(defaults)}')
+        default = defaults[name]
+        if isinstance(default, bool):
+            ok, kind = isinstance(value, bool), 'true or false'
+        elif isinstance(default, int):
+            ok, kind = isinstance(value, int) and not isinstance(value, bool), 'an integer'
+        elif isinstance(default, float):
+            ok = isinstance(value, int | float) and not isinstance(value, bool)
+            kind = 'a number'
+        else:
+            continue
+        if not ok:
+            raise ValueError(f'hyperparameter {name}: expected {kind}, got {value!r}')
+        if default >= 0 > value and not (name == 'gradient_steps' and value == -1):
+            raise ValueError(f'hyperparameter {name}: must be >= 0, got {value!r}')
+
+
 def run_spec(config: TrainConfig, algorithm: str, seed: int, timesteps: int, hr: bool = True,
              ablate: tuple[str, ...] = (), env_overrides: dict[str, Any] | None = None,
              hyper_overrides: dict[str, Any] | None = None,
@@ -178,6 +222,7 @@ def run_spec(config: TrainConfig, algorithm: str, seed: int, timesteps: int, hr:
         raise ValueError(f'unknown ablation(s) {sorted(unknown)}; known: {sorted(ABLATIONS)}')
     algo = config.algorithms[algorithm]
     algo = replace(algo, hyperparams={**algo.hyperparams, **(hyper_overrides or {})})
+    check_hyperparams(algorithm, algo.hyperparams)
     reg, amap = load_regularization_yaml(config.regularization)
     reg = replace(reg, enabled=hr, **{ABLATIONS[a]: False for a in ablate})
     env = EnvConfig.from_dict({**EnvConfig.load(config.env).to_dict(), **(env_overrides or {})})

@@ -112,6 +112,20 @@ def test_bad_training_input_fails_before_training(tmp_path, encoders):
         load_model(path, env=other)
 
 
+def test_malformed_yaml_and_bad_hyperparameters_are_one_line_errors(tmp_path):
+    bad = tmp_path / 'train.yaml'
+    bad.write_text('algorithms: [\n')
+    with pytest.raises(ValueError, match=r'train\.yaml: not valid YAML: while parsing'):
+        TrainConfig.load(bad)
+    for hyper, message in [({'n_steps': 'abc'}, 'n_steps: expected an integer, got .abc.'),
+                           ({'n_steps': -5}, 'n_steps: must be >= 0, got -5'),
+                           ({'learning_rate': 'fast'}, 'learning_rate: expected a number'),
+                           ({'nosuch': 1}, "'nosuch': ppo takes none such; known: .*'n_steps'")]:
+        with pytest.raises(ValueError, match=f'hyperparameter {message}'):
+            run_spec(CONFIG, 'ppo', 0, 10, hyper_overrides=hyper)
+    assert run_spec(CONFIG, 'sac', 0, 10, hyper_overrides={'gradient_steps': -1})
+
+
 class HydroEnvOfLayout:
     """Just the spaces of an env built from ``config`` (for layout checks)."""
 
