@@ -345,7 +345,7 @@ def train(spec: RunSpec, out: Path, resume: bool = False, progress_bar: bool = T
     meta = spec.meta()
     try:
         if resume and ckpt.exists():
-            model, _ = load_model(ckpt, env=venv, algorithm=spec.algorithm)
+            model = resume_model(out, venv, spec, meta)
             if isinstance(model, OffPolicyAlgorithm) and (out / 'replay_buffer.pkl').exists():
                 model.load_replay_buffer(out / 'replay_buffer.pkl')
         elif resume and (out / f'{FINAL}.zip').exists():
@@ -370,6 +370,51 @@ def train(spec: RunSpec, out: Path, resume: bool = False, progress_bar: bool = T
     finally:
         venv.close()
 
+
+
+#: the settings a resumed run must share with its checkpoint (the budget may grow)
+RESUME_KEYS = ('seed', 'env', 'regularization', 'warm_start', 'policy', 'hyperparams',
+               'n_envs', 'vec_env')
+
+
+def differing_settings(saved: dict[str, Any], wanted: dict[str, Any]) -> list[str]:
+    """The ``RESUME_KEYS`` (``key.subkey`` inside a map) whose values differ."""
+    out = []
+    for key in RESUME_KEYS:
+        a, b = saved.get(key), json.loads(json.dumps(wanted.get(key), default=str))
+        if isinstance(a, dict) and isinstance(b, dict):
+            out += [f'{key}.{k}' for k in sorted(set(a) | set(b)) if a.get(k) != b.get(k)]
+        elif a != b:
+            out.append(key)
+    return out
+
+
+def resume_model(out: Path, venv: VecEnv, spec: RunSpec, meta: dict[str, Any]) -> Any:
+    """The interrupted run's model: OUT/checkpoint, else (truncated, unreadable) the newest
+    intact one of the series, saying so. Settings other than the checkpoint's are refused,
+    naming them (the sidecar would claim what the model is not)."""
+    ckpt = out / f'{CHECKPOINT}.zip'
+    candidates = [ckpt, *sorted((out / 'checkpoints').glob('step_*.zip'), reverse=True)]
+    for path in candidates:
+        try:
+            saved = read_meta(path)
+        except ValueError as err:
+            print(f'[train] {path}: cannot resume from it ({err})')
+            continue
+        differ = differing_settings(saved, meta)
+        if differ:
+            raise ValueError(f'--resume with settings other than {path}\'s: '
+                             f'{", ".join(differ)}; resume with the same settings or train '
+                             'into another --out')
+        try:
+            model, _ = load_model(path, env=venv, algorithm=spec.algorithm)
+        except (ValueError, RuntimeError, EOFError, OSError) as err:  # truncated, unreadable
+            print(f'[train] {path}: cannot resume from it ({err})')
+            continue
+        if path != ckpt:
+            print(f'[train] resuming from {path}, the newest intact checkpoint')
+        return model
+    raise ValueError(f'{out}: no intact checkpoint to resume from')
 
 
 def warm_start(model: Any, venv: VecEnv, spec: RunSpec, out: Path, progress: bool) -> None:

@@ -72,6 +72,27 @@ def test_resume_continues_an_interrupted_run(tmp_path, encoders):
     assert meta['num_timesteps'] == model.num_timesteps >= 60
 
 
+def test_resume_refuses_other_settings_and_falls_back_past_a_truncated_checkpoint(
+        tmp_path, encoders):
+    spec = replace(tiny_spec('maskable_ppo', encoders, timesteps=48), checkpoint_every=16,
+                   keep_checkpoints=2)
+    train(spec, tmp_path, progress_bar=False)
+    for name in ('model.zip', 'model.json'):  # as if killed after the last checkpoint
+        (tmp_path / name).unlink()
+    other = replace(spec, timesteps=64, regularization=replace(spec.regularization,
+                                                               enabled=False),
+                    algo=replace(spec.algo, hyperparams={**spec.algo.hyperparams,
+                                                         'learning_rate': 0.1}))
+    with pytest.raises(ValueError, match=r"--resume with settings other than .*checkpoint\.zip's: "
+                                         r'regularization\.enabled, hyperparams\.learning_rate'):
+        train(other, tmp_path, resume=True, progress_bar=False)
+    ckpt = tmp_path / 'checkpoint.zip'
+    ckpt.write_bytes(ckpt.read_bytes()[:ckpt.stat().st_size // 2])  # a save cut short
+    path = train(replace(spec, timesteps=64), tmp_path, resume=True, progress_bar=False)
+    model, meta = load_model(path)
+    assert meta['num_timesteps'] == model.num_timesteps >= 64
+
+
 def test_a_checkpoint_series_keeps_the_newest_and_each_loads(tmp_path, encoders):
     spec = replace(tiny_spec('maskable_ppo', encoders, timesteps=80), checkpoint_every=16,
                    keep_checkpoints=2)
