@@ -102,7 +102,15 @@ class PolicyNode(Node):
                   p('max_odom_yaw_rate', 10.0, 'rad/s, /odom yaw rate, beyond it the '
                     'observation is rejected, > 0'))
         check = self._check
+        unknown = sorted(set(self._parameter_overrides) - set(self._parameters))
+        check(not unknown, f'unknown parameter(s) {unknown}; known: {sorted(self._parameters)}')
         check(bool(self.model_path), 'parameter model (a trained model file) is required')
+        try:
+            device = th.device(self.device)
+        except RuntimeError as err:
+            check(False, f'device {self.device!r}: {" ".join(str(err).split())}')
+        check(device.type != 'cuda' or th.cuda.is_available(),
+              f'device {self.device!r}: torch sees no CUDA device here')
         check(self.mode in MODES, f'mode must be one of {list(MODES)}')
         check(0.0 < rate <= 1000.0, 'control_rate must be in (0, 1000]')
         check(self.input_timeout > 0.0, 'input_timeout must be > 0')
