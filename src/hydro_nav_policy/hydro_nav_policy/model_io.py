@@ -101,4 +101,8 @@ def load_model(path: Path | str, env: Any = None, algorithm: str | None = None,
     zip_path = Path(path).with_suffix('.zip')
     model = ALGORITHMS[meta['algorithm']].load(zip_path, env=env, device=device,
                                                custom_objects=safe_objects(zip_path))
+    for name in ('observation_space', 'action_space'):  # an edited sidecar must not lie
+        if space_layout(getattr(model, name)) != meta[name]:
+            raise ValueError(f'{sidecar_path(path)}: says {name} {meta[name]}, the model has '
+                             f'{space_layout(getattr(model, name))}')
     return model, meta

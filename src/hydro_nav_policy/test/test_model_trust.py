@@ -63,3 +63,13 @@ def test_not_a_zip_is_one_clear_error(tmp_path):
     path.write_bytes(b'garbage')
     with pytest.raises(ValueError, match='not an SB3 model file'):
         safe_objects(path)
+
+
+def test_a_sidecar_claiming_another_layout_is_refused(tmp_path):
+    path = tmp_path / 'model.zip'
+    shutil.copy(SHIPPED, path)
+    meta = json.loads(sidecar_path(SHIPPED).read_text())
+    meta['observation_space']['obs'] = {'box': [999]}
+    sidecar_path(path).write_text(json.dumps(meta))
+    with pytest.raises(ValueError, match=r"says observation_space .*999.*, the model has"):
+        load_model(path)
