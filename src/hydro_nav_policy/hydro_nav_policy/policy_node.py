@@ -19,10 +19,15 @@ than ``input_timeout`` s ago (or never), it publishes a zero velocity and says s
 inputs are back. Ages are measured in wall time, so a stalled ``/clock`` cannot hide a stall.
 The decision's topics carry no QoS event handlers (each is one more entity in every executor
 wait); the warning names instead a stalled input's publishers whose QoS cannot match.
-A ``std_msgs/String`` on ``checkpoint_topic`` naming a model file makes the node load it in
-a background thread and switch to it when loaded (a bad file is reported, the old model
-stays). Topic names are relative to the node's namespace (``-r __ns:=/a``; the checkpoint
-topic stays absolute: one trainer serves all). It never imports the simulator.
+A ``std_msgs/String`` on ``checkpoint_topic`` naming a model file inside ``checkpoint_dir``
+(symbolic links resolved; unset: none) makes the node load it in a background thread and
+switch to it when loaded (a bad file is reported, the old model stays). Odometry and goals
+are checked against physical bounds (``max_odom_*``: a finite but impossible value is
+rejected like a NaN, with a zero command). No exception in a callback ends the node: it is
+logged in one line and a zero velocity published; and the node publishes a zero velocity as
+its last words on any exit it can catch (SIGINT, SIGTERM, the launcher stopping the stack).
+Topic names are relative to the node's namespace (``-r __ns:=/a``; the checkpoint topic
+stays absolute: one trainer serves all). It never imports the simulator.
 
 ``controller:=planner`` runs the classical sampling-based local planner
 (``hydro_nav_policy.local_planner``, ``planner_config``) in the model's place on the same
@@ -38,10 +43,12 @@ import sys
 import threading
 import time
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 import torch as th
 from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -54,6 +61,7 @@ from hydro_msgs_py.runtime import check, declare, run_node
 from hydro_msgs_py.topics import relative
 from hydro_nav_policy.deployed_policy import DeployedPolicy
 from hydro_nav_policy.frame_sync import RAW_KINDS, SENSOR_INPUTS, FrameSync, PlanInput
+from hydro_nav_policy.input_bounds import InputBounds, check_goal, check_odometry
 from hydro_nav_policy.local_planner import LocalPlanner, PlannerConfig
 
 MODES = ('event', 'timer')
@@ -63,6 +71,7 @@ KEEP_STAMPS = 8  # messages kept per input while waiting for the rest of an obse
 CHECKPOINT_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
 ZERO = VelocityCommand(0.0, 0.0, 0.0)
+STOP_ACK_S = 1.0  # how long the last zero command waits for its subscribers' acknowledgement
 NO_SUBSCRIPTION_EVENTS = SubscriptionEventCallbacks(use_default_callbacks=False)
 NO_PUBLISHER_EVENTS = PublisherEventCallbacks(use_default_callbacks=False)
 
@@ -99,12 +108,28 @@ class PolicyNode(Node):
                     'on a shared machine), >= 1')
         checkpoint_topic = p('checkpoint_topic', '/hydro/checkpoint',
                              'std_msgs/String with a new model file to load')
+        checkpoint_dir = p('checkpoint_dir', '', 'only model files inside this folder are '
+                           'loaded from checkpoint_topic ("" = none: announcements are refused)')
+        bounds = (p('max_odom_position', 1.0e4, 'm, |x| and |y| of /odom and /goal_pose, '
+                    'beyond it an input is rejected, > 0'),
+                  p('max_odom_speed', 10.0, 'm/s, each /odom velocity component, beyond it '
+                    'the observation is rejected, > 0'),
+                  p('max_odom_yaw_rate', 10.0, 'rad/s, /odom yaw rate, beyond it the '
+                    'observation is rejected, > 0'))
         check = self._check
+        unknown = sorted(set(self._parameter_overrides) - set(self._parameters))
+        check(not unknown, f'unknown parameter(s) {unknown}; known: {sorted(self._parameters)}')
         check(self.controller in CONTROLLERS, f'controller must be one of {list(CONTROLLERS)}')
         check(self.controller == 'planner' or bool(self.model_path),
               'parameter model (a trained model file) is required')
         check(bev_resolution > 0 and frame_period > 0, 'bev_resolution and frame_period must '
               'be > 0')
+        try:
+            device = th.device(self.device)
+        except RuntimeError as err:
+            check(False, f'device {self.device!r}: {" ".join(str(err).split())}')
+        check(device.type != 'cuda' or th.cuda.is_available(),
+              f'device {self.device!r}: torch sees no CUDA device here')
         check(self.mode in MODES, f'mode must be one of {list(MODES)}')
         check(0.0 < rate <= 1000.0, 'control_rate must be in (0, 1000]')
         check(self.input_timeout > 0.0, 'input_timeout must be > 0')
@@ -113,10 +138,15 @@ class PolicyNode(Node):
         check(threads >= 1, 'torch_threads must be >= 1')
         th.set_num_threads(threads)
         check(len(box) == 3 and min(box) > 0, 'agent_box must be three extents > 0')
+        try:
+            self.bounds = InputBounds(*bounds)
+        except ValueError as err:
+            check(False, f'odometry bounds: {err}')
         self.limits = (np.array([-limits[1], -limits[2], -limits[3]]),
                        np.array([limits[0], limits[2], limits[3]]))
         self.agent_box = np.array(box, dtype=np.float64)
         self.encoder_files = (fpv_encoder or None, bev_encoder or None)
+        self.checkpoint_dir = Path(checkpoint_dir).resolve() if checkpoint_dir else None
         self.planner: LocalPlanner | None = None  # the classical controller, if chosen
         if self.controller == 'planner':
             try:
@@ -152,18 +182,21 @@ class PolicyNode(Node):
         for name in SENSOR_INPUTS:
             self.create_subscription(RclpyBackend.message_class(topics.BY_NAME[name].type),
                                      relative(name),
-                                     lambda msg, name=name: self.on_input(name, msg),
+                                     self.guarded(lambda msg, name=name:
+                                                  self.on_input(name, msg)),
                                      self.input_qos[name], raw=name in RAW_KINDS,
                                      event_callbacks=NO_SUBSCRIPTION_EVENTS)
         self.goal = None
         self.create_subscription(RclpyBackend.message_class(topics.BY_NAME[topics.GOAL_POSE].type),
-                                 relative(topics.GOAL_POSE), self.on_goal,
+                                 relative(topics.GOAL_POSE), self.guarded(self.on_goal),
                                  qos_for(topics.GOAL_POSE))
         self.plans = PlanInput()
         self.create_subscription(RclpyBackend.message_class(topics.BY_NAME[topics.PLAN].type),
-                                 relative(topics.PLAN), self.on_plan, qos_for(topics.PLAN))
+                                 relative(topics.PLAN), self.guarded(self.on_plan),
+                                 qos_for(topics.PLAN))
         self.create_subscription(RclpyBackend.message_class('std_msgs/msg/String'),
-                                 checkpoint_topic, self.on_checkpoint, CHECKPOINT_QOS)
+                                 checkpoint_topic, self.guarded(self.on_checkpoint),
+                                 CHECKPOINT_QOS)
         self.last_stamp: int | None = None  # stamp of the last observation decided on
         self.last_goal: np.ndarray | None = None
         self.stalled = False
@@ -173,7 +206,7 @@ class PolicyNode(Node):
         self.loading: threading.Thread | None = None
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.wall_clock = Clock(clock_type=ClockType.SYSTEM_TIME)
-        self.create_timer(1.0 / rate, self.tick, clock=steady)
+        self.create_timer(1.0 / rate, self.guarded(self.tick), clock=steady)
         what = ('the local planner' if self.planner else
                 f'model {self.model_path} ({self.policy.config.action_space} actions)')
         self.get_logger().info(f'{what}, mode {self.mode}, watchdog {self.input_timeout:g} s')
@@ -186,6 +219,25 @@ class PolicyNode(Node):
     @staticmethod
     def _check(ok: bool, message: str) -> None:
         check(ok, 'policy', message)
+
+    def guarded(self, callback: Callable[..., None]) -> Callable[..., None]:
+        """``callback`` such that no exception in it ends the node or leaves the last
+        command standing: it is logged in one line and a zero velocity published."""
+        def run(*args: object) -> None:
+            try:
+                callback(*args)
+            except Exception as err:  # any failure stops the robot, not the node
+                self.get_logger().error(f'{type(err).__name__} in a callback: {err}: '
+                                        'publishing zero velocity')
+                self.publish_command(ZERO, self.wall_clock.now().nanoseconds)
+        return run
+
+    def stop_robot(self) -> None:
+        """The last words of the node (``run_node`` calls it on any exit it can catch):
+        a zero velocity, waited for until the command's subscribers acknowledge it."""
+        self.publish_command(ZERO, self.wall_clock.now().nanoseconds)
+        self.cmd_pub.wait_for_all_acked(Duration(seconds=STOP_ACK_S))
+        self.get_logger().info('stopping: published zero velocity')
 
     def load_policy(self, path: str) -> DeployedPolicy:
         """Load a model; then everything alive (torch, the model) leaves the cyclic garbage
@@ -211,7 +263,9 @@ class PolicyNode(Node):
 
     def on_goal(self, msg: object) -> None:
         try:
-            self.goal = convert.goal_from_msg(msg)
+            goal = convert.goal_from_msg(msg)
+            check_goal(goal, self.bounds)
+            self.goal = goal
         except ValueError as err:
             self.get_logger().warning(f'/goal_pose rejected: {err}')
 
@@ -223,6 +277,11 @@ class PolicyNode(Node):
     def on_checkpoint(self, msg: object) -> None:
         if self.planner is not None:
             self.get_logger().warning(f'checkpoint {msg.data} ignored: controller is planner')
+            return
+        if self.checkpoint_dir is None or not Path(msg.data).resolve().is_relative_to(
+                self.checkpoint_dir):
+            self.get_logger().error(f'checkpoint {msg.data} refused: not inside checkpoint_dir '
+                                    f'({self.checkpoint_dir or "unset: none are loaded"})')
             return
         if self.loading is not None and self.loading.is_alive():
             self.get_logger().warning(f'checkpoint {msg.data} ignored: still loading one')
@@ -268,6 +327,7 @@ class PolicyNode(Node):
             self.get_logger().info(missing)
         try:
             frames = self.sync.frames(stamp, self.goal, self.plans.plan)
+            check_odometry(frames.odometry, self.bounds)
         except ValueError as err:
             self.get_logger().warning(f'observation {stamp} rejected: {err}: stopping')
             self.last_stamp = stamp
@@ -294,8 +354,14 @@ class PolicyNode(Node):
         self.decisions += 1
         if self.planner is not None:
             return  # no v_hat: that is the learned policy's regularizer
-        v_hat = self.policy.prediction(frames.pedestrians, frames.odometry)  # after the command
-        self.prediction_pub.publish(convert.prediction_to_msg(v_hat, stamp))
+        try:  # after the command: the action does not depend on the pedestrians
+            v_hat = self.policy.prediction(frames.pedestrians, frames.odometry)
+            prediction = convert.prediction_to_msg(v_hat, stamp)
+        except ValueError as err:
+            self.get_logger().warning(f'pedestrians {stamp} rejected: {err}: no prediction')
+            self.policy.reset_history()
+            return
+        self.prediction_pub.publish(prediction)
 
     def publish_command(self, cmd: VelocityCommand, stamp_ns: int) -> None:
         if self.cmd_stamped:
@@ -378,4 +444,4 @@ def input_qos(topic: str, reliable: bool) -> QoSProfile:
 
 def main(args: list[str] | None = None) -> None:
     """Entry point of the ``policy_node`` executable."""
-    sys.exit(run_node(PolicyNode, args))
+    sys.exit(run_node(PolicyNode, args, last_words=PolicyNode.stop_robot))

@@ -74,6 +74,27 @@ def test_resume_continues_an_interrupted_run(tmp_path, encoders):
     assert meta['num_timesteps'] == model.num_timesteps >= 60
 
 
+def test_resume_refuses_other_settings_and_falls_back_past_a_truncated_checkpoint(
+        tmp_path, encoders):
+    spec = replace(tiny_spec('maskable_ppo', encoders, timesteps=48), checkpoint_every=16,
+                   keep_checkpoints=2)
+    train(spec, tmp_path, progress_bar=False)
+    for name in ('model.zip', 'model.json'):  # as if killed after the last checkpoint
+        (tmp_path / name).unlink()
+    other = replace(spec, timesteps=64, regularization=replace(spec.regularization,
+                                                               enabled=False),
+                    algo=replace(spec.algo, hyperparams={**spec.algo.hyperparams,
+                                                         'learning_rate': 0.1}))
+    with pytest.raises(ValueError, match=r"--resume with settings other than .*checkpoint\.zip's: "
+                                         r'regularization\.enabled, hyperparams\.learning_rate'):
+        train(other, tmp_path, resume=True, progress_bar=False)
+    ckpt = tmp_path / 'checkpoint.zip'
+    ckpt.write_bytes(ckpt.read_bytes()[:ckpt.stat().st_size // 2])  # a save cut short
+    path = train(replace(spec, timesteps=64), tmp_path, resume=True, progress_bar=False)
+    model, meta = load_model(path)
+    assert meta['num_timesteps'] == model.num_timesteps >= 64
+
+
 def test_a_checkpoint_series_keeps_the_newest_and_each_loads(tmp_path, encoders):
     spec = replace(tiny_spec('maskable_ppo', encoders, timesteps=80), checkpoint_every=16,
                    keep_checkpoints=2)
@@ -112,6 +133,20 @@ def test_bad_training_input_fails_before_training(tmp_path, encoders):
     other = HydroEnvOfLayout(tiny_spec('sac', encoders).env)
     with pytest.raises(ValueError, match='action_space of the model is'):
         load_model(path, env=other)
+
+
+def test_malformed_yaml_and_bad_hyperparameters_are_one_line_errors(tmp_path):
+    bad = tmp_path / 'train.yaml'
+    bad.write_text('algorithms: [\n')
+    with pytest.raises(ValueError, match=r'train\.yaml: not valid YAML: while parsing'):
+        TrainConfig.load(bad)
+    for hyper, message in [({'n_steps': 'abc'}, 'n_steps: expected an integer, got .abc.'),
+                           ({'n_steps': -5}, 'n_steps: must be >= 0, got -5'),
+                           ({'learning_rate': 'fast'}, 'learning_rate: expected a number'),
+                           ({'nosuch': 1}, "'nosuch': ppo takes none such; known: .*'n_steps'")]:
+        with pytest.raises(ValueError, match=f'hyperparameter {message}'):
+            run_spec(CONFIG, 'ppo', 0, 10, hyper_overrides=hyper)
+    assert run_spec(CONFIG, 'sac', 0, 10, hyper_overrides={'gradient_steps': -1})
 
 
 class HydroEnvOfLayout:
