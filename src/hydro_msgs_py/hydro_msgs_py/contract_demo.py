@@ -31,6 +31,7 @@ from hydro_msgs_py.data import (
     PedestrianSet,
     SemanticImage,
     StepSignal,
+    VehicleSet,
     VelocityCommand,
 )
 from hydro_msgs_py.qos import qos_for
@@ -48,10 +49,14 @@ def demo_frame(seed: int, index: int) -> dict[str, Any]:
     rng = np.random.default_rng([seed, index])
     stamp = index * PERIOD_NS
     n = int(rng.integers(0, 12))
+    m = n % 4  # vehicles
     return {
         'pedestrians': PedestrianSet(
             stamp_ns=stamp, track_id=rng.permutation(500)[:n], position=rng.normal(0, 5, (n, 2)),
             yaw=rng.uniform(-math.pi, math.pi, n), box=rng.uniform(0.2, 1.9, (n, 3))),
+        topics.VEHICLES: VehicleSet(
+            stamp_ns=stamp, track_id=rng.permutation(50)[:m], position=rng.normal(0, 20, (m, 2)),
+            yaw=rng.uniform(-math.pi, math.pi, m), box=rng.uniform(1.5, 5.0, (m, 3))),
         topics.CAMERA_SEMANTIC: SemanticImage(
             stamp_ns=stamp, labels=rng.integers(0, NUM_CLASSES, (48, 64), dtype=np.uint8)),
         topics.BEV_SEMANTIC: SemanticImage(
@@ -77,6 +82,7 @@ def encode_frame(frame: dict[str, Any]) -> dict[str, Any]:
     return {
         topics.PEDESTRIANS: convert.pedestrians_to_pose_array(peds),
         topics.BOXES: convert.pedestrians_to_markers(peds),
+        topics.VEHICLES: convert.vehicles_to_markers(frame[topics.VEHICLES]),
         topics.CAMERA_SEMANTIC: convert.image_to_msg(frame[topics.CAMERA_SEMANTIC]),
         topics.BEV_SEMANTIC: convert.image_to_msg(frame[topics.BEV_SEMANTIC]),
         topics.ODOM: convert.odometry_to_msg(frame[topics.ODOM]),
@@ -96,6 +102,9 @@ def decode(topic: str, msg: Any) -> tuple[int | None, Any]:
     if topic == topics.BOXES:
         peds = convert.pedestrians_from_markers(msg)
         return peds.stamp_ns, peds.box
+    if topic == topics.VEHICLES:
+        vehicles = convert.vehicles_from_markers(msg)
+        return vehicles.stamp_ns, vehicles.box
     if topic in (topics.CAMERA_SEMANTIC, topics.BEV_SEMANTIC):
         image = convert.image_from_msg(msg, topic=topic)
         return image.stamp_ns, image.labels
@@ -124,6 +133,7 @@ def expected_value(seed: int, topic: str, stamp: int | None) -> Any | None:
     return {
         topics.PEDESTRIANS: peds.position,
         topics.BOXES: peds.box,
+        topics.VEHICLES: frame[topics.VEHICLES].box,
         topics.CAMERA_SEMANTIC: frame[topics.CAMERA_SEMANTIC].labels,
         topics.BEV_SEMANTIC: frame[topics.BEV_SEMANTIC].labels,
         topics.ODOM: frame[topics.ODOM].velocity,

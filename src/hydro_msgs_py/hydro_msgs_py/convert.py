@@ -21,6 +21,7 @@ from hydro_msgs_py.data import (
     PedestrianSet,
     SemanticImage,
     StepSignal,
+    VehicleSet,
     VelocityCommand,
     check_finite,
     quaternion_to_yaw,
@@ -30,6 +31,7 @@ from hydro_msgs_py.data import (
 RCLPY = RclpyBackend()
 
 MARKER_NAMESPACE = 'pedestrians'
+VEHICLE_NAMESPACE = 'vehicles'
 MARKER_CUBE = 1
 MARKER_ADD = 0
 MARKER_DELETEALL = 3
@@ -121,16 +123,25 @@ def vector3_array(v: Any) -> np.ndarray:
     return np.array([v.x, v.y, v.z], dtype=np.float64)
 
 
-# --- /crowd/pedestrians and /crowd/boxes -------------------------------------------------
+# --- /crowd/pedestrians, /crowd/boxes and /crowd/vehicles --------------------------------
 # Two forms each: message objects (any backend: bags, tests) and the CDR bytes the live nodes
 # publish and take (``hydro_msgs_py.cdr``: no Python object a pedestrian). The decoders take
-# either form and share one validation on arrays.
+# either form and share one validation on arrays. /crowd/vehicles is /crowd/boxes' form with
+# the vehicles' namespace and colour: one code path for both.
 
-#: the fields of the markers: the DELETEALL that clears old boxes, then the pedestrians' CUBEs
-_COLOR = dict(zip(('color.r', 'color.g', 'color.b'),
-                  (float(c) / 255.0 for c in PALETTE[CLASS_ID['pedestrian']])), **{'color.a': 0.8})
-_DELETE_ALL = {'ns': MARKER_NAMESPACE, 'action': MARKER_DELETEALL}
-_CUBE = {'ns': MARKER_NAMESPACE, 'type': MARKER_CUBE, 'action': MARKER_ADD, **_COLOR}
+
+def _marker_style(namespace: str, semantic_class: str) -> tuple[dict, dict, dict]:
+    """(colour, DELETEALL, CUBE) fields of a box MarkerArray: the DELETEALL that clears old
+    boxes, then one CUBE a box in ``namespace``, coloured as ``semantic_class``."""
+    color = dict(zip(('color.r', 'color.g', 'color.b'),
+                     (float(c) / 255.0 for c in PALETTE[CLASS_ID[semantic_class]])),
+                 **{'color.a': 0.8})
+    return (color, {'ns': namespace, 'action': MARKER_DELETEALL},
+            {'ns': namespace, 'type': MARKER_CUBE, 'action': MARKER_ADD, **color})
+
+
+_PEDESTRIAN_STYLE = _marker_style(MARKER_NAMESPACE, 'pedestrian')
+_VEHICLE_STYLE = _marker_style(VEHICLE_NAMESPACE, 'vehicle')
 
 
 def _marker_rows(peds: PedestrianSet) -> np.ndarray:
@@ -148,21 +159,35 @@ def pedestrians_to_pose_array(peds: PedestrianSet, backend: MessageBackend = RCL
     )
 
 
+def _box_markers(boxes: PedestrianSet, style: tuple[dict, dict, dict],
+                 backend: MessageBackend) -> Any:
+    """A MarkerArray of ``boxes`` in ``style`` (``_marker_style``)."""
+    colour, delete_all, cube = style
+    header = make_header(boxes.stamp_ns, boxes.frame_id, backend)
+    color = backend.make('std_msgs/msg/ColorRGBA', **{k[6:]: v for k, v in colour.items()})
+    markers = [backend.make('visualization_msgs/msg/Marker', header=header, **delete_all)]
+    fields = {k: v for k, v in cube.items() if not k.startswith('color.')}
+    markers += [backend.make('visualization_msgs/msg/Marker', header=header, id=tid,
+                             pose=pose_msg(row, backend), scale=make_vector3(box, backend),
+                             color=color, **fields)
+                for tid, row, box in zip(boxes.track_id.tolist(), _marker_rows(boxes).tolist(),
+                                         boxes.box.tolist())]
+    return backend.make('visualization_msgs/msg/MarkerArray', markers=markers)
+
+
+def _box_markers_cdr(boxes: PedestrianSet, style: tuple[dict, dict, dict]) -> bytes:
+    """``_box_markers`` serialised (what a publisher takes as ``bytes``)."""
+    _, delete_all, cube = style
+    return cdr.marker_array(divmod(boxes.stamp_ns, 1_000_000_000), boxes.frame_id, delete_all,
+                            cube, boxes.track_id, _marker_rows(boxes), boxes.box)
+
+
 def pedestrians_to_markers(peds: PedestrianSet, backend: MessageBackend = RCLPY) -> Any:
     """visualization_msgs/MarkerArray: a DELETEALL, then one CUBE a pedestrian.
 
     Marker id = track id, scale = (b_x, b_y, b_z), pose at the box centre (z = b_z / 2).
     """
-    header = make_header(peds.stamp_ns, peds.frame_id, backend)
-    color = backend.make('std_msgs/msg/ColorRGBA', **{k[6:]: v for k, v in _COLOR.items()})
-    markers = [backend.make('visualization_msgs/msg/Marker', header=header, **_DELETE_ALL)]
-    cube = {k: v for k, v in _CUBE.items() if not k.startswith('color.')}
-    markers += [backend.make('visualization_msgs/msg/Marker', header=header, id=tid,
-                             pose=pose_msg(row, backend), scale=make_vector3(box, backend),
-                             color=color, **cube)
-                for tid, row, box in zip(peds.track_id.tolist(), _marker_rows(peds).tolist(),
-                                         peds.box.tolist())]
-    return backend.make('visualization_msgs/msg/MarkerArray', markers=markers)
+    return _box_markers(peds, _PEDESTRIAN_STYLE, backend)
 
 
 def pedestrians_to_pose_array_cdr(peds: PedestrianSet) -> bytes:
@@ -173,8 +198,21 @@ def pedestrians_to_pose_array_cdr(peds: PedestrianSet) -> bytes:
 
 def pedestrians_to_markers_cdr(peds: PedestrianSet) -> bytes:
     """``pedestrians_to_markers`` serialised (what a publisher takes as ``bytes``)."""
-    return cdr.marker_array(divmod(peds.stamp_ns, 1_000_000_000), peds.frame_id, _DELETE_ALL,
-                            _CUBE, peds.track_id, _marker_rows(peds), peds.box)
+    return _box_markers_cdr(peds, _PEDESTRIAN_STYLE)
+
+
+def vehicles_to_markers(vehicles: VehicleSet, backend: MessageBackend = RCLPY) -> Any:
+    """``/crowd/vehicles``: a DELETEALL, then one CUBE a vehicle, as ``/crowd/boxes``.
+
+    Marker id = track id, pose = centre + heading (z = height / 2), scale = (length, width,
+    height).
+    """
+    return _box_markers(vehicles, _VEHICLE_STYLE, backend)
+
+
+def vehicles_to_markers_cdr(vehicles: VehicleSet) -> bytes:
+    """``vehicles_to_markers`` serialised (what a publisher takes as ``bytes``)."""
+    return _box_markers_cdr(vehicles, _VEHICLE_STYLE)
 
 
 def _marker_fields(markers: Any) -> cdr.MarkerFields:
@@ -194,24 +232,25 @@ def _marker_fields(markers: Any) -> cdr.MarkerFields:
                        dtype=np.float64).reshape(-1, 3))
 
 
-def _boxes(markers: Any) -> tuple[int, str, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def _boxes(markers: Any, topic: str = '/crowd/boxes'
+           ) -> tuple[int, str, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(stamp, frame_id, track ids, positions, yaws, boxes) of the CUBEs of a MarkerArray,
-    validated."""
+    validated; errors name ``topic``."""
     f = _marker_fields(markers)
     cube = f.action == MARKER_ADD
     wrong = np.flatnonzero(cube & (f.type != MARKER_CUBE))
     if wrong.size:
         i = wrong[0]
-        raise ValueError(f'/crowd/boxes: marker id {f.id[i]} has type {f.type[i]}, expected '
+        raise ValueError(f'{topic}: marker id {f.id[i]} has type {f.type[i]}, expected '
                          'CUBE (1)')
     stamps = np.unique(f.stamp_ns[cube]).tolist()
     if len(stamps) > 1:
-        raise ValueError(f'/crowd/boxes: markers carry different stamps {stamps}')
+        raise ValueError(f'{topic}: markers carry different stamps {stamps}')
     frame_ids = sorted(f.frame_ids[c] for c in np.unique(f.frame_code[cube]).tolist())
     if len(frame_ids) > 1:
-        raise ValueError(f'/crowd/boxes: markers carry different frame ids {frame_ids}')
+        raise ValueError(f'{topic}: markers carry different frame ids {frame_ids}')
     ids = f.id[cube]
-    position, yaw = rows_xy_yaw(f.pose[cube], '/crowd/boxes', ids)
+    position, yaw = rows_xy_yaw(f.pose[cube], topic, ids)
     anything = len(f.id) > 0
     stamp = stamps[0] if stamps else (int(f.stamp_ns[0]) if anything else 0)
     frame_id = frame_ids[0] if frame_ids else (
@@ -225,6 +264,14 @@ def pedestrians_from_markers(markers: Any) -> PedestrianSet:
     stamp, frame_id, ids, position, yaw, box = _boxes(markers)
     return PedestrianSet(stamp_ns=stamp, track_id=ids, position=position, yaw=yaw, box=box,
                          frame_id=frame_id)
+
+
+def vehicles_from_markers(markers: Any) -> VehicleSet:
+    """Decode ``/crowd/vehicles`` (a MarkerArray message or its CDR bytes) as
+    ``pedestrians_from_markers`` decodes ``/crowd/boxes``."""
+    stamp, frame_id, ids, position, yaw, box = _boxes(markers, '/crowd/vehicles')
+    return VehicleSet(stamp_ns=stamp, track_id=ids, position=position, yaw=yaw, box=box,
+                      frame_id=frame_id)
 
 
 def _pose_array_fields(pose_array: Any) -> tuple[int, str, np.ndarray]:

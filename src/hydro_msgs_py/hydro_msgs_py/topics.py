@@ -38,6 +38,7 @@ class TopicSpec:
 CONTRACT: tuple[TopicSpec, ...] = (
     TopicSpec(PEDESTRIANS, 'geometry_msgs/msg/PoseArray', 'sensor'),
     TopicSpec(BOXES, 'visualization_msgs/msg/MarkerArray', 'sensor'),
+    TopicSpec(VEHICLES, 'visualization_msgs/msg/MarkerArray', 'sensor'),
     TopicSpec(CAMERA_SEMANTIC, 'sensor_msgs/msg/Image', 'sensor'),
     TopicSpec(BEV_SEMANTIC, 'sensor_msgs/msg/Image', 'sensor'),
     TopicSpec(ODOM, 'nav_msgs/msg/Odometry', 'sensor'),

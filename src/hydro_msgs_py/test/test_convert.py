@@ -20,6 +20,7 @@ from hydro_msgs_py.data import (
     PedestrianSet,
     SemanticImage,
     StepSignal,
+    VehicleSet,
     VelocityCommand,
 )
 
@@ -66,6 +67,45 @@ def test_marker_layout_is_rviz_ready():
         assert (m.type, m.id, m.ns) == (convert.MARKER_CUBE, tid, 'pedestrians')
         assert (m.scale.x, m.scale.y, m.scale.z) == tuple(box)
         assert m.pose.position.z == box[2] / 2
+
+
+def make_vehicles(n: int = 3, seed: int = 1) -> VehicleSet:
+    p = make_pedestrians(n, seed)
+    return VehicleSet(stamp_ns=p.stamp_ns, track_id=p.track_id, position=p.position, yaw=p.yaw,
+                      box=p.box * np.array([3.0, 1.5, 1.0]))
+
+
+@pytest.mark.parametrize('n', [0, 1, 4])
+def test_vehicles_round_trip(via_cdr, n):
+    """/crowd/vehicles through rclpy and rosbags messages (and their CDR) back to the set."""
+    vehicles = make_vehicles(n)
+    for markers in via_cdr(lambda b: convert.vehicles_to_markers(vehicles, b),
+                           'visualization_msgs/msg/MarkerArray'):
+        back = convert.vehicles_from_markers(markers)
+        assert isinstance(back, VehicleSet)
+        assert_pedestrians_equal(back, vehicles)
+
+
+@pytest.mark.parametrize('n', [0, 1, 5])
+def test_vehicle_cdr_is_rclpys_message(n):
+    """The numpy-written /crowd/vehicles bytes are the rclpy message: CUBEs in the vehicles'
+    namespace, id = track id, scale = (length, width, height)."""
+    vehicles = make_vehicles(n, seed=n)
+    data, msg = convert.vehicles_to_markers_cdr(vehicles), convert.vehicles_to_markers(vehicles)
+    assert deserialize_message(data, MARKER_ARRAY) == deserialize_message(
+        serialize_message(msg), MARKER_ARRAY)
+    assert msg.markers[0].action == convert.MARKER_DELETEALL
+    for m, tid, box in zip(msg.markers[1:], vehicles.track_id, vehicles.box):
+        assert (m.type, m.id, m.ns) == (convert.MARKER_CUBE, tid, convert.VEHICLE_NAMESPACE)
+        assert (m.scale.x, m.scale.y, m.scale.z) == tuple(box)
+    assert_pedestrians_equal(convert.vehicles_from_markers(data), vehicles)
+
+
+def test_bad_vehicle_marker_names_its_topic():
+    msg = convert.vehicles_to_markers(make_vehicles(2))
+    msg.markers[1].type = 2  # a SPHERE
+    with pytest.raises(ValueError, match='/crowd/vehicles: marker id'):
+        convert.vehicles_from_markers(msg)
 
 
 def test_pedestrian_mismatch_between_topics_is_rejected():
