@@ -11,6 +11,7 @@ react_to_agent: true
 dt: 0.1                      # s                                               [0.001, 1]
 perception_range: 8.0        # m                                               [0.5, 100]
 mask_horizon: 0.5            # s, look-ahead of the discrete action mask       [0, 10]
+vehicle_margin: 0.3          # m, vehicles grown by it in the action mask      [0, 5]
 record_trace: false
 reward:                      # Eq. 2
   alpha: -0.1                # [-100, 0]

@@ -1,11 +1,11 @@
 """The simulator node: runs a ``SimSession`` and speaks the topic contract.
 
-Publishes ``/crowd/pedestrians``, ``/crowd/boxes``, ``/camera/semantic``, ``/bev/semantic``
-(``publish_images``), ``/odom``, ``/goal_pose`` (latched, on every reset), ``/clock`` and
-``/sim/step`` (``hydro_msgs_py.data.StepSignal``: step 0 = reset, reward of Eq. 2); takes
-``/cmd_vel`` (Twist, or TwistStamped with ``cmd_stamped``) and offers ``~/reset``
-(std_srvs/Trigger: start the next episode now). NaN/inf or out-of-limit commands are rejected
-with a logged warning and count as a stop.
+Publishes ``/crowd/pedestrians``, ``/crowd/boxes``, ``/crowd/vehicles``, ``/camera/semantic``,
+``/bev/semantic`` (``publish_images``), ``/odom``, ``/goal_pose`` (latched, on every reset),
+``/clock`` and ``/sim/step`` (``hydro_msgs_py.data.StepSignal``: step 0 = reset, reward of
+Eq. 2); takes ``/cmd_vel`` (Twist, or TwistStamped with ``cmd_stamped``) and offers
+``~/reset`` (std_srvs/Trigger: start the next episode now). NaN/inf or out-of-limit commands
+are rejected with a logged warning and count as a stop.
 
 Timing (``timing``):
 
@@ -235,6 +235,7 @@ class SimNode(Node):
         # serialised with numpy (hydro_msgs_py.cdr): no Python message a pedestrian
         p[topics.PEDESTRIANS].publish(convert.pedestrians_to_pose_array_cdr(snap.pedestrians))
         p[topics.BOXES].publish(convert.pedestrians_to_markers_cdr(snap.pedestrians))
+        p[topics.VEHICLES].publish(convert.vehicles_to_markers_cdr(snap.vehicles))
         if snap.fpv is not None:
             p[topics.CAMERA_SEMANTIC].publish(convert.image_to_msg(snap.fpv))
             p[topics.BEV_SEMANTIC].publish(convert.image_to_msg(snap.bev))

@@ -16,6 +16,11 @@ action is the mode of the policy's distribution computed as SB3 computes it, wit
 (the network never sees the "hydro" key), so a node can publish the command before it decodes
 them for ``prediction``.
 
+A MaskablePPO model also gets the env's vehicle mask (``masks.VehicleMask`` on the frames'
+vehicles, velocities by track id against the previous frame): a robot's policy never picks a
+move that meets a perceived vehicle within ``mask_horizon``. The env's static-obstacle mask
+reads the simulator's geometry and stays env-only (a robot has no such map on the contract).
+
 The one difference from the env: the agent's own box (b at t and t+dt, Eq. 4) is not on the
 contract's topics, so the "agent" fluid element uses a fixed ``agent_box`` (a robot is
 rigid); the predicted velocity v_hat is published for inspection, the network never sees it.
@@ -49,6 +54,7 @@ from hydro_msgs_py.data import (
 )
 from hydro_nav_policy.actions import ActionMap
 from hydro_nav_policy.hydro_obs import HYDRO_KEY, build_hydro_obs
+from hydro_nav_policy.masks import VEHICLE_MARGIN, VehicleMask, combine_masks
 from hydro_nav_policy.model_io import beside_model, load_model
 from hydro_nav_policy.observation import SensorEncoders, build_observation, load_sensor_encoders
 from hydro_nav_policy.perception import perception_from_frames
@@ -70,6 +76,7 @@ class AgentFrames:
     goal: GoalPose
     fpv: SemanticImage
     bev: SemanticImage
+    vehicles: VehicleSet | None = None  # None: no vehicle tracker (nothing masked)
 
 
 @dataclass(frozen=True)
@@ -106,6 +113,8 @@ class DeploymentConfig:
     regularization: HydroRegConfig
     fpv_encoder: str | None = None
     bev_encoder: str | None = None
+    mask_horizon: float = 0.0  # s, look-ahead of the vehicle mask (0: none)
+    vehicle_margin: float = VEHICLE_MARGIN  # m
 
     @classmethod
     def from_meta(cls, meta: dict[str, Any], source: str | Path) -> DeploymentConfig:
@@ -129,7 +138,9 @@ class DeploymentConfig:
             return cls(action_space=space, actions=ActionMap.from_dict(env.get('actions') or {}),
                        dt=float(env['dt']), perception_range=float(env['perception_range']),
                        regularization=HydroRegConfig.from_dict(reg),
-                       fpv_encoder=encoder('fpv_encoder'), bev_encoder=encoder('bev_encoder'))
+                       fpv_encoder=encoder('fpv_encoder'), bev_encoder=encoder('bev_encoder'),
+                       mask_horizon=float(env.get('mask_horizon', 0.0)),
+                       vehicle_margin=float(env.get('vehicle_margin', VEHICLE_MARGIN)))
         except (KeyError, TypeError, ValueError) as err:
             raise ValueError(f'{source}: bad env config in the sidecar: {err}') from None
 
@@ -209,6 +220,11 @@ class DeployedPolicy:
                        and isinstance(policy, (ActorCriticPolicy, MaskableActorCriticPolicy))
                        and not isinstance(policy, RecurrentActorCriticPolicy)
                        and isinstance(policy.action_dist, DIRECT_DISTRIBUTIONS))
+        # a model trained with action masks (MaskablePPO) gets the vehicle mask
+        self.vehicle_mask = (VehicleMask(config.actions, config.mask_horizon,
+                                         config.perception_range, config.vehicle_margin)
+                             if isinstance(policy, MaskableActorCriticPolicy)
+                             and config.action_space == 'discrete' else None)
 
     @classmethod
     def load(cls, path: str | Path, agent_box: np.ndarray, device: str = 'cpu',
@@ -224,8 +240,11 @@ class DeployedPolicy:
         return cls(model, config, encoders.frozen(), agent_box, limits, deterministic)
 
     def reset_history(self) -> None:
-        """Forget the previous pedestrian frame (a new episode or a gap in the stream)."""
+        """Forget the previous pedestrian and vehicle frames (a new episode or a gap in the
+        stream)."""
         self.observer.reset_history()
+        if self.vehicle_mask is not None:
+            self.vehicle_mask.reset()
 
     def observe(self, frames: Frames) -> dict[str, np.ndarray]:
         """The env's observation dict {obs: i^t, hydro: the regularizer's inputs}."""
@@ -235,21 +254,35 @@ class DeployedPolicy:
         """The body-frame command of an SB3 action (the env's ``command_of``)."""
         return self.config.actions.command_of(action, self.config.action_space)
 
+    def action_mask(self, frames: AgentFrames | Frames) -> np.ndarray | None:
+        """The vehicle mask of ``frames`` (None: the model takes no masks; never all False);
+        its vehicles become the previous frame."""
+        if self.vehicle_mask is None:
+            return None
+        self.vehicle_mask.update(frames.vehicles)
+        mask = self.vehicle_mask.mask(frames.odometry, self.observer.agent_box)
+        return combine_masks(np.ones_like(mask), mask)
+
     @th.inference_mode()
-    def action(self, observation: np.ndarray) -> np.ndarray:
-        """The model's action on i^t, what ``model.predict`` returns (the "hydro" key is not
-        needed: the network never sees it). For a deterministic actor-critic policy it is the
-        mode of its action distribution computed here as SB3 and torch compute it (a
+    def action(self, observation: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
+        """The model's action on i^t under the action ``mask`` (None: unmasked), what
+        ``model.predict`` returns (the "hydro" key is not needed: the network never sees it).
+        For a deterministic actor-critic policy it is the mode of its action distribution
+        computed here as SB3 and torch compute it (a
         categorical's argmax of softmax(logits - logsumexp(logits)), a Gaussian's mean clipped
         to the action space), without ``predict``'s per-call mode switch, copies and
         distribution objects; else ``model.predict`` itself."""
         if not self.direct:
-            return self.model.predict({OBS_KEY: observation}, deterministic=self.deterministic)[0]
+            masks = {} if mask is None else {'action_masks': mask}
+            return self.model.predict({OBS_KEY: observation}, deterministic=self.deterministic,
+                                      **masks)[0]
         policy = self.model.policy
         obs = {OBS_KEY: th.as_tensor(observation[None], device=policy.device)}
         out = policy.action_net(policy.mlp_extractor.forward_actor(
             policy.pi_features_extractor(obs)))
         if isinstance(policy.action_dist, CATEGORICAL):
+            if mask is not None:  # MaskableCategoricalDistribution's masking
+                out = th.where(th.as_tensor(mask, device=out.device), out, -1e8)
             probs = F.softmax(out - out.logsumexp(-1, keepdim=True), dim=-1)
             return probs.argmax(dim=1).cpu().numpy().reshape(())
         space = policy.action_space
@@ -257,10 +290,11 @@ class DeployedPolicy:
 
     @th.inference_mode()
     def command(self, frames: AgentFrames | Frames) -> tuple[np.ndarray, np.ndarray]:
-        """The command (clipped to ``limits``) and the policy input i^t it was decided on; no
-        pedestrians needed, no autograd bookkeeping (``inference_mode``)."""
+        """The command (clipped to ``limits``; a MaskablePPO model's under the vehicle mask)
+        and the policy input i^t it was decided on; no pedestrians needed, no autograd
+        bookkeeping (``inference_mode``)."""
         observation = self.observer.policy_input(frames)
-        command = self.command_of(self.action(observation))
+        command = self.command_of(self.action(observation, self.action_mask(frames)))
         if self.limits is not None:
             command = np.clip(command, *self.limits)
         return command, observation

@@ -9,7 +9,8 @@ frames (``hydro_crowd_sim.core.frames``), and the observation is built from thos
   regularizer's inputs (``hydro_obs``), which the policy network never sees;
 - action: continuous Box([-1, 1]^3) or a discrete grid of body-frame (v_forward, v_lateral,
   yaw_rate) (``actions.ActionMap``); ``action_masks()`` marks the discrete moves whose swept
-  body would enter a static obstacle or wall within ``mask_horizon`` seconds (MaskablePPO);
+  body would enter a static obstacle or wall, or meet a perceived vehicle (constant velocity,
+  ``masks.VehicleMask``), within ``mask_horizon`` seconds (MaskablePPO);
 - reward: Eq. 2 (``reward.step_reward``); an episode ends on collision or success
   (terminated) or at the scenario's time limit L (truncated); ``info['outcome']`` says which.
 
@@ -36,6 +37,7 @@ from hydro_crowd_sim.core.sensors import SemanticSensors
 from hydro_crowd_sim.core.sensors_config import SensorsConfig
 from hydro_crowd_sim.core.session import SimSession, Snapshot, scenario_for, spawn_density
 from hydro_crowd_sim.core.sim import MODES, SimConfig, Simulator
+from hydro_msgs_py.classes import CLASS_ID
 from hydro_msgs_py.data import Outcome
 from hydro_nav_policy.actions import ActionMap
 from hydro_nav_policy.baselines import BASELINES
@@ -47,6 +49,7 @@ from hydro_nav_policy.deployed_policy import (
     Frames,
 )
 from hydro_nav_policy.hydro_obs import HYDRO_KEY
+from hydro_nav_policy.masks import VEHICLE_MARGIN, VehicleMask, combine_masks
 from hydro_nav_policy.metrics import EpisodeTrace
 from hydro_nav_policy.observation import SensorEncoders, load_sensor_encoders
 from hydro_nav_policy.regularization import HydroRegConfig
@@ -54,6 +57,7 @@ from hydro_nav_policy.reward import RewardConfig
 from hydro_nav_policy.splits import SPLIT_NAMES, ScenarioSpec, split
 
 CONFIG_DIR = Path(__file__).resolve().parents[3] / 'config'
+_VEHICLE = CLASS_ID['vehicle']
 
 
 @dataclass(frozen=True)
@@ -71,6 +75,7 @@ class EnvConfig:
     dt: float = 0.1
     perception_range: float = 8.0  # m, pedestrians farther away are not perceived
     mask_horizon: float = 0.5  # s, look-ahead of the discrete action mask
+    vehicle_margin: float = VEHICLE_MARGIN  # m, vehicles' boxes grown by it in the mask
     record_trace: bool = False  # put an EpisodeTrace in the final step's info
     fpv_encoder: str | None = None  # encoder files; None = the shipped models/encoder_*.pt
     bev_encoder: str | None = None
@@ -90,7 +95,8 @@ class EnvConfig:
         if self.mode not in MODES:
             raise ValueError(f'env.mode: {self.mode!r} is not one of {list(MODES)}')
         for name, lo, hi in (('density', 0.0, 1000.0), ('dt', 1e-3, 1.0),
-                             ('perception_range', 0.5, 100.0), ('mask_horizon', 0.0, 10.0)):
+                             ('perception_range', 0.5, 100.0), ('mask_horizon', 0.0, 10.0),
+                             ('vehicle_margin', 0.0, 5.0)):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int | float) or not (
                     lo <= value <= hi):
@@ -171,8 +177,11 @@ class HydroCrowdNavEnv(gym.Env):
         self._spec_order: list[int] = []  # what is left of this pass over ``specs``
         self.observer = ContractObserver(self.encoders, DeploymentConfig(
             action_space=self.config.action_space, actions=amap, dt=self.config.dt,
-            perception_range=self.config.perception_range, regularization=reg),
+            perception_range=self.config.perception_range, regularization=reg,
+            mask_horizon=self.config.mask_horizon, vehicle_margin=self.config.vehicle_margin),
             agent_box=np.zeros(3))  # the simulator's true boxes are passed to observe()
+        self.vehicle_mask = VehicleMask(amap, self.config.mask_horizon,
+                                        self.config.perception_range, self.config.vehicle_margin)
         self._sessions: dict[tuple, SimSession] = {}
         self._worlds: dict[tuple, tuple[Scenario, SemanticSensors]] = {}  # shared by densities
         self.session: SimSession | None = None
@@ -230,6 +239,7 @@ class HydroCrowdNavEnv(gym.Env):
             self._walls = segments_as_boxes(session.sim.scenario.geometry.walls)
         self.session, self.spec_now = session, spec
         self.observer.reset_history()
+        self.vehicle_mask.reset()
         self._prev_box = session.sim.agent.params.rest_box
         self._trace = {'xy': [], 'ped_xy': [], 'ped_half': [], 'rewards': []}
         obs = self._observe(session.reset(spec.seed))
@@ -253,18 +263,27 @@ class HydroCrowdNavEnv(gym.Env):
         return obs, signal.reward, signal.terminated, signal.truncated, info
 
     def action_masks(self) -> np.ndarray:
-        """Discrete moves whose swept body stays clear of walls and obstacles for
-        ``mask_horizon`` s (all True for a continuous action space; never all False)."""
-        amap = self.config.actions
+        """Discrete moves whose swept body stays clear of walls and static obstacles (the
+        simulator's geometry: env-only) and of the perceived vehicles (``masks.VehicleMask``
+        on the frames, what ``DeployedPolicy`` applies on a robot too) for ``mask_horizon`` s
+        (all True for a continuous action space; never all False: ``combine_masks``)."""
         if self.config.action_space != 'discrete':
             return np.ones(1, dtype=bool)
+        vehicle = self.vehicle_mask.mask(self._snapshot.odometry, self.sim.agent.data.box)
+        return combine_masks(self._static_mask(), vehicle)
+
+    def _static_mask(self) -> np.ndarray:
+        """Discrete moves whose swept body stays clear of walls and obstacles other than
+        vehicles for ``mask_horizon`` s (may be all False)."""
+        amap = self.config.actions
         a = self.sim.agent.data
         box = self.sim.agent.box_row()
         horizon = self.config.mask_horizon
         c, s = math.cos(a.yaw), math.sin(a.yaw)
         o = self.sim.obstacles
         statics = np.concatenate([self._walls, np.compress(
-            o.active, boxes_from_arrays(o.center, o.yaw, o.half_extent), axis=0)])
+            o.active & (o.semantic != _VEHICLE), boxes_from_arrays(o.center, o.yaw,
+                                                                   o.half_extent), axis=0)])
         # only what the body can reach within the horizon can block a move
         reach = self._move_reach + float(np.hypot(box[3], box[4]))
         near = (np.hypot(statics[:, 0] - box[0], statics[:, 1] - box[1])
@@ -277,8 +296,7 @@ class HydroCrowdNavEnv(gym.Env):
         ends[:, 0] += (c * vf - s * vl) * horizon
         ends[:, 1] += (s * vf + c * vl) * horizon
         ends[:, 2] += w * horizon
-        mask = sweeps_clear(box, ends, np.ascontiguousarray(statics))
-        return mask if mask.any() else np.ones_like(mask)
+        return sweeps_clear(box, ends, np.ascontiguousarray(statics))
 
     def render(self):
         """An RGB strip of the current FPV and BEV images (``render_mode='rgb_array'``)."""
@@ -311,6 +329,7 @@ class HydroCrowdNavEnv(gym.Env):
         frames = Frames(pedestrians=peds, odometry=snap.odometry, goal=snap.goal,
                         fpv=snap.fpv, bev=snap.bev, vehicles=snap.vehicles, plan=snap.plan)
         obs = self.observer.observe(frames, (self._prev_box, self.sim.agent.data.box))
+        self.vehicle_mask.update(snap.vehicles)
         if self.config.record_trace:
             self._trace['xy'].append(snap.odometry.position)
             self._trace['ped_xy'].append(peds.position)

@@ -6,6 +6,10 @@ the set sharing one header stamp. ``FrameSync`` keeps the last few messages of e
 stamp, tells which stamps are complete, and decodes a complete set with ``hydro_msgs_py.convert``
 (rclpy or rosbags messages alike; the two pedestrian inputs also as CDR bytes, what a raw
 subscription delivers, decoded with numpy).
+
+``/crowd/vehicles`` is optional (a robot without a vehicle tracker still runs): it is kept by
+stamp like the others and decoded into ``vehicles`` when the set's stamp has it (else None);
+with ``vehicles_required`` it is one of the inputs a complete set needs.
 """
 
 from __future__ import annotations
@@ -14,15 +18,17 @@ from collections import OrderedDict
 from typing import Any
 
 from hydro_msgs_py import cdr, convert, topics
-from hydro_msgs_py.data import GoalPose, PedestrianSet
+from hydro_msgs_py.data import GoalPose, PedestrianSet, VehicleSet
 from hydro_nav_policy.deployed_policy import AgentFrames, Frames
 
 SENSOR_INPUTS = (topics.PEDESTRIANS, topics.BOXES, topics.CAMERA_SEMANTIC, topics.BEV_SEMANTIC,
                  topics.ODOM)
-
+#: inputs a set may lack (a robot without a vehicle tracker); required when configured so
+OPTIONAL_INPUTS = (topics.VEHICLES,)
 
 #: the message kind of the inputs that may arrive as CDR bytes
-RAW_KINDS = {topics.PEDESTRIANS: 'PoseArray', topics.BOXES: 'MarkerArray'}
+RAW_KINDS = {topics.PEDESTRIANS: 'PoseArray', topics.BOXES: 'MarkerArray',
+             topics.VEHICLES: 'MarkerArray'}
 
 
 def stamp_of(topic: str, msg: Any) -> int | None:
@@ -35,14 +41,17 @@ def stamp_of(topic: str, msg: Any) -> int | None:
 
 
 class FrameSync:
-    """The last ``keep`` messages of each sensor input, by stamp."""
+    """The last ``keep`` messages of each sensor input, by stamp; ``required`` are the
+    inputs a complete set needs (``SENSOR_INPUTS``, and ``/crowd/vehicles`` with
+    ``vehicles_required``)."""
 
-    def __init__(self, keep: int = 8) -> None:
+    def __init__(self, keep: int = 8, vehicles_required: bool = False) -> None:
         if keep < 1:
             raise ValueError(f'keep: must be >= 1, got {keep}')
         self.keep = keep
-        self.buffers: dict[str, OrderedDict[int, Any]] = {t: OrderedDict()
-                                                          for t in SENSOR_INPUTS}
+        self.required = SENSOR_INPUTS + (OPTIONAL_INPUTS if vehicles_required else ())
+        self.buffers: dict[str, OrderedDict[int, Any]] = {
+            t: OrderedDict() for t in SENSOR_INPUTS + OPTIONAL_INPUTS}
 
     def add(self, topic: str, msg: Any) -> int | None:
         """Store ``msg`` of input ``topic`` (a message, or CDR bytes of a ``RAW_KINDS``
@@ -60,9 +69,9 @@ class FrameSync:
         return stamp
 
     def complete(self) -> list[int]:
-        """Stamps every input carries, ascending."""
-        common = set(self.buffers[SENSOR_INPUTS[0]])
-        for topic in SENSOR_INPUTS[1:]:
+        """Stamps every required input carries, ascending."""
+        common = set(self.buffers[self.required[0]])
+        for topic in self.required[1:]:
             common &= set(self.buffers[topic])
         return sorted(common)
 
@@ -70,7 +79,7 @@ class FrameSync:
         """Decode the complete set at ``stamp``; a malformed message raises ValueError."""
         agent = self.agent_frames(stamp, goal)
         return Frames(pedestrians=self.pedestrians(stamp), odometry=agent.odometry, goal=goal,
-                      fpv=agent.fpv, bev=agent.bev)
+                      fpv=agent.fpv, bev=agent.bev, vehicles=agent.vehicles)
 
     def agent_frames(self, stamp: int, goal: GoalPose) -> AgentFrames:
         """Decode the set at ``stamp`` but the pedestrians (what the action needs)."""
@@ -81,7 +90,13 @@ class FrameSync:
             fpv=convert.image_from_msg(b[topics.CAMERA_SEMANTIC][stamp],
                                        topic=topics.CAMERA_SEMANTIC),
             bev=convert.image_from_msg(b[topics.BEV_SEMANTIC][stamp],
-                                       topic=topics.BEV_SEMANTIC))
+                                       topic=topics.BEV_SEMANTIC),
+            vehicles=self.vehicles(stamp))
+
+    def vehicles(self, stamp: int) -> VehicleSet | None:
+        """Decode the vehicles at ``stamp`` (None: no ``/crowd/vehicles`` message with it)."""
+        msg = self.buffers[topics.VEHICLES].get(stamp)
+        return None if msg is None else convert.vehicles_from_markers(msg)
 
     def pedestrians(self, stamp: int) -> PedestrianSet:
         """Decode the pedestrian pair at ``stamp`` (ValueError if malformed or mismatched)."""

@@ -4,9 +4,13 @@ Subscribes to ``/crowd/pedestrians``, ``/crowd/boxes``, ``/camera/semantic``, ``
 ``/odom`` (sensor QoS; the two pedestrian topics raw, their CDR bytes decoded with numpy by
 ``hydro_msgs_py.cdr`` instead of one rclpy object a pedestrian) and ``/goal_pose`` (latched).
 A decision is made on a complete observation: the newest stamp that all five sensor topics
-carry. The command is published first; the pedestrians (which the network never sees) are
-decoded after it, for the predicted velocity (a malformed pedestrian pair costs that
-prediction, not the command). ``mode``:
+carry. ``/crowd/vehicles`` (raw too) is optional: a robot without a vehicle tracker still
+runs (no vehicles, nothing masked); where the set's stamp has one, a MaskablePPO model's
+action is masked against the vehicles (``masks.VehicleMask``). With ``vehicles_required`` it
+is a sixth input a complete observation needs, and the watchdog covers it. The command is
+published first; the pedestrians (which the network never sees) are decoded after it, for
+the predicted velocity (a malformed pedestrian pair costs that prediction, not the command).
+``mode``:
 
 - ``event``: decide as soon as a complete observation arrives, each stamp exactly once (what
   a lockstep simulator needs; the command is stamped with the observation's stamp);
@@ -45,7 +49,7 @@ from hydro_msgs_py.qos import qos_for
 from hydro_msgs_py.runtime import check, declare, run_node
 from hydro_msgs_py.topics import relative
 from hydro_nav_policy.deployed_policy import DeployedPolicy
-from hydro_nav_policy.frame_sync import RAW_KINDS, SENSOR_INPUTS, FrameSync
+from hydro_nav_policy.frame_sync import OPTIONAL_INPUTS, RAW_KINDS, SENSOR_INPUTS, FrameSync
 
 MODES = ('event', 'timer')
 KEEP_STAMPS = 8  # messages kept per input while waiting for the rest of an observation
@@ -82,6 +86,8 @@ class PolicyNode(Node):
                      'lockstep simulator; a best-effort publisher then does not match)')
         threads = p('torch_threads', 1, 'CPU threads of torch (small networks: 1 is fastest '
                     'on a shared machine), >= 1')
+        vehicles_required = p('vehicles_required', False, 'a complete observation needs '
+                              '/crowd/vehicles and the watchdog covers it (else optional)')
         checkpoint_topic = p('checkpoint_topic', '/hydro/checkpoint',
                              'std_msgs/String with a new model file to load')
         check = self._check
@@ -114,11 +120,13 @@ class PolicyNode(Node):
             RclpyBackend.message_class(topics.BY_NAME[topics.PREDICTION].type),
             relative(topics.PREDICTION), qos_for(topics.PREDICTION),
             event_callbacks=NO_PUBLISHER_EVENTS)
-        self.sync = FrameSync(KEEP_STAMPS)
-        self.received = dict.fromkeys(SENSOR_INPUTS, -np.inf)  # monotonic receive times
-        # the pedestrian inputs raw: decoded with numpy, not rclpy; no QoS event handlers
-        self.input_qos = {name: input_qos(name, reliable) for name in SENSOR_INPUTS}
-        for name in SENSOR_INPUTS:
+        self.sync = FrameSync(KEEP_STAMPS, vehicles_required)
+        inputs = SENSOR_INPUTS + OPTIONAL_INPUTS
+        self.received = dict.fromkeys(inputs, -np.inf)  # monotonic receive times
+        # the pedestrian and vehicle inputs raw: decoded with numpy, not rclpy; no QoS event
+        # handlers
+        self.input_qos = {name: input_qos(name, reliable) for name in inputs}
+        for name in inputs:
             self.create_subscription(RclpyBackend.message_class(topics.BY_NAME[name].type),
                                      relative(name),
                                      lambda msg, name=name: self.on_input(name, msg),
@@ -210,9 +218,9 @@ class PolicyNode(Node):
         return complete[-1]
 
     def stale_inputs(self) -> list[str]:
-        """Sensor inputs not received for more than ``input_timeout`` s (or never)."""
+        """Required sensor inputs not received for more than ``input_timeout`` s (or never)."""
         now = time.monotonic()
-        return [t for t in SENSOR_INPUTS if now - self.received[t] > self.input_timeout]
+        return [t for t in self.sync.required if now - self.received[t] > self.input_timeout]
 
     def decide(self) -> None:
         if self.goal is None or (self.stalled and self.stale_inputs()):

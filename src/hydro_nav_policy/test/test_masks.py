@@ -1,0 +1,172 @@
+"""Vehicle action masks (``masks``): a move into an approaching car is rejected, waiting is
+kept, bad vehicle values neither crash nor give NaN; the env and the deployed policy use it."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hydro_msgs_py.data import AgentOdometry, VehicleSet
+from hydro_nav_policy.actions import ActionMap
+from hydro_nav_policy.masks import (
+    VehicleMask,
+    boxes_overlap,
+    combine_masks,
+    vehicle_move_mask,
+)
+
+GRID = ActionMap().grid
+AGENT = np.array([0.0, 0.0, 0.0, 0.15, 0.25])  # at the origin, facing +x, 0.3 x 0.5 m
+#: a car 2 m ahead on the left, heading -y at 8 m/s: it crosses the agent's path within 0.5 s
+CAR = np.array([[2.0, 4.5, -math.pi / 2, 2.25, 0.9]])
+CAR_VELOCITY = np.array([[0.0, -8.0]])
+STOP = int(np.flatnonzero((GRID == 0).all(axis=1))[0])
+FULL_AHEAD = (GRID[:, 0] == GRID[:, 0].max()) & (GRID[:, 1] == 0) & (GRID[:, 2] == 0)
+SHIPPED = Path(__file__).resolve().parents[3] / 'models' / 'default_policy' / 'model.zip'
+
+
+def test_boxes_overlap_is_the_separating_axis_test():
+    a = np.array([0.0, 0.0, 0.0, 1.0, 0.5])
+    assert boxes_overlap(a, np.array([1.9, 0.0, 0.0, 1.0, 0.5]))
+    assert not boxes_overlap(a, np.array([2.1, 0.0, 0.0, 1.0, 0.5]))
+    # rotated 45 degrees: its corner reaches 0.5 * sqrt(2) ~ 0.707 towards a
+    assert boxes_overlap(a, np.array([1.6, 0.0, math.pi / 4, 0.5, 0.5]))
+    assert not boxes_overlap(a, np.array([1.8, 0.0, math.pi / 4, 0.5, 0.5]))
+    # the same test both ways round, broadcast over leading axes
+    rng = np.random.default_rng(0)
+    b = np.column_stack([rng.uniform(-3, 3, (200, 2)), rng.uniform(-3, 3, 200),
+                         rng.uniform(0.1, 1.5, (200, 2))])
+    np.testing.assert_array_equal(boxes_overlap(a, b), boxes_overlap(b, a[None]))
+
+
+def test_a_move_into_an_approaching_car_is_rejected_and_waiting_kept():
+    mask = vehicle_move_mask(AGENT, GRID, 0.5, CAR, CAR_VELOCITY, 0.3, 8.0)
+    assert mask[STOP]  # the car passes in front of a waiting agent
+    assert not mask[FULL_AHEAD].any()  # full speed ahead meets it
+    assert mask[GRID[:, 0] <= 0].all()  # standing or backing away never does
+    # the same car standing still, or driving away, blocks nothing
+    assert vehicle_move_mask(AGENT, GRID, 0.5, CAR, np.zeros((1, 2)), 0.3, 8.0).all()
+    assert vehicle_move_mask(AGENT, GRID, 0.5, CAR, -CAR_VELOCITY, 0.3, 8.0).all()
+    # out of range, or no look-ahead: nothing masked
+    assert vehicle_move_mask(AGENT, GRID, 0.5, CAR, CAR_VELOCITY, 0.3, 1.0).all()
+    assert vehicle_move_mask(AGENT, GRID, 0.0, CAR, CAR_VELOCITY, 0.3, 8.0).all()
+
+
+def test_a_fast_car_cannot_pass_between_two_samples():
+    """A car at 30 m/s across the agent's path: sampled finely enough to be caught."""
+    car = np.array([[0.0, 8.0, -math.pi / 2, 2.25, 0.9]])
+    mask = vehicle_move_mask(AGENT, GRID, 0.5, car, np.array([[0.0, -30.0]]), 0.0, 20.0)
+    assert not mask[STOP]  # it runs the standing agent over within 0.5 s
+
+
+def test_the_margin_grows_the_car():
+    car = np.array([[2.0, 0.0, 0.0, 0.5, 0.5]])  # 2 m ahead, standing
+    tight = vehicle_move_mask(AGENT, GRID, 0.5, car, np.zeros((1, 2)), 0.0, 8.0)
+    wide = vehicle_move_mask(AGENT, GRID, 0.5, car, np.zeros((1, 2)), 0.7, 8.0)
+    assert tight[FULL_AHEAD].all() and not wide[FULL_AHEAD].any()
+
+
+def test_non_finite_vehicles_give_no_nan_and_no_crash():
+    bad = np.vstack([CAR, [np.nan, 1.0, 0.0, 2.0, 1.0], [1.0, 1.0, np.inf, 2.0, 1.0]])
+    velocities = np.vstack([CAR_VELOCITY, [[0.0, -8.0], [np.nan, np.nan]]])
+    mask = vehicle_move_mask(AGENT, GRID, 0.5, bad, velocities, 0.3, 8.0)
+    np.testing.assert_array_equal(mask, vehicle_move_mask(AGENT, GRID, 0.5, CAR, CAR_VELOCITY,
+                                                          0.3, 8.0))
+    # a NaN velocity: the car counts as standing where it is
+    mask = vehicle_move_mask(AGENT, GRID, 0.5, CAR, np.full((1, 2), np.nan), 0.3, 8.0)
+    assert mask.dtype == bool and mask.all()
+    assert vehicle_move_mask(AGENT, GRID, 0.5, np.empty((0, 5)), np.empty((0, 2)), 0.3,
+                             8.0).all()
+
+
+def test_combined_masks_are_never_all_false():
+    static = np.array([True, False, False, True])
+    vehicle = np.array([False, True, False, True])
+    np.testing.assert_array_equal(combine_masks(static, vehicle), [False, False, False, True])
+    no_both = np.array([False, True, False, False])
+    np.testing.assert_array_equal(combine_masks(static, no_both), no_both)  # vehicles first
+    np.testing.assert_array_equal(combine_masks(static, np.zeros(4, bool)), np.ones(4, bool))
+
+
+def vehicles_at(stamp_ns: int, position: np.ndarray, track_id: int = 7) -> VehicleSet:
+    return VehicleSet(stamp_ns=stamp_ns, track_id=np.array([track_id]),
+                      position=np.asarray(position, float)[None], yaw=np.array([-math.pi / 2]),
+                      box=np.array([[4.5, 1.8, 1.5]]))
+
+
+def odometry(stamp_ns: int) -> AgentOdometry:
+    return AgentOdometry(stamp_ns=stamp_ns, position=np.zeros(2), yaw=0.0,
+                         velocity=np.zeros(2), yaw_rate=0.0)
+
+
+def test_vehicle_mask_tracks_velocities_by_id_across_frames():
+    """The second frame's velocity (8 m/s towards the path, from the stamps' 0.1 s) makes the
+    full-speed move unsafe; the first frame (no velocity yet), a new track id, a gap in time
+    and no tracker mask nothing."""
+    vm = VehicleMask(ActionMap(), 0.5, 8.0, 0.3)
+    box = np.array([0.3, 0.5, 1.6])
+    vm.update(vehicles_at(0, [2.0, 5.3]))
+    assert vm.mask(odometry(0), box).all()
+    vm.update(vehicles_at(100_000_000, [2.0, 4.5]))
+    np.testing.assert_allclose(vm.velocities, CAR_VELOCITY)
+    mask = vm.mask(odometry(100_000_000), box)
+    assert mask[STOP] and not mask[FULL_AHEAD].any()
+    vm.update(vehicles_at(200_000_000, [2.0, 3.7], track_id=8))  # another track: standing
+    assert vm.mask(odometry(200_000_000), box).all()
+    vm.update(None)
+    assert vm.mask(odometry(300_000_000), box).all()
+    vm.update(vehicles_at(0, [2.0, 4.5]))  # time went backwards: standing
+    np.testing.assert_array_equal(vm.velocities, np.zeros((1, 2)))
+    with pytest.raises(ValueError, match='vehicle mask'):
+        VehicleMask(ActionMap(), -1.0, 8.0)
+
+
+def test_the_deployed_maskable_policy_never_picks_a_move_into_a_car():
+    """The shipped MaskablePPO: a car approaching across the move it picks unmasked makes it
+    pick another, the one ``model.predict`` gives under the same mask; without vehicles
+    nothing changes."""
+    from hydro_crowd_sim.core.reward import RewardConfig
+    from hydro_crowd_sim.core.sensors import SemanticSensors
+    from hydro_crowd_sim.core.sensors_config import SensorsConfig
+    from hydro_crowd_sim.core.session import SimSession, scenario_for
+    from hydro_crowd_sim.core.sim import SimConfig
+    from hydro_nav_policy.deployed_policy import OBS_KEY, AgentFrames, DeployedPolicy
+
+    box = np.array([0.3, 0.5, 1.6])
+    policy = DeployedPolicy.load(SHIPPED, box)
+    amap, horizon = policy.config.actions, policy.config.mask_horizon
+    scenario, density = scenario_for(1, 'SI', 1.0, 0.1, 3)
+    sim = SimSession(scenario, SimConfig(dt=0.1, density=density), RewardConfig(),
+                     SemanticSensors(scenario, SensorsConfig.load()))
+    snap = sim.reset(3)
+    o = snap.odometry
+    command, observation = policy.command(AgentFrames(o, snap.goal, snap.fpv, snap.bev))
+    free = int(amap.velocity_to_discrete(command))
+    v = amap.grid[free]
+    assert np.hypot(v[0], v[1]) > 0  # the policy starts walking
+    heading = o.yaw + math.atan2(v[1], v[0])
+    # a car crossing the move's line 8 m/s from its left, its grown side half way along the
+    # move's reach: on the line all the horizon (a standing agent stays clear of it)
+    ahead = 0.5 * horizon * np.hypot(v[0], v[1]) + 0.15 + 0.9 + policy.config.vehicle_margin
+    target = o.position + ahead * np.array([math.cos(heading), math.sin(heading)])
+    side = np.array([-math.sin(heading), math.cos(heading)])
+    cars = [VehicleSet(stamp_ns=o.stamp_ns + k * 100_000_000, track_id=np.array([3]),
+                       position=(target + side * (2.8 - 0.8 * k))[None],
+                       yaw=np.array([heading - math.pi / 2]), box=np.array([[4.5, 1.8, 1.5]]))
+            for k in range(2)]
+    expected_mask = VehicleMask(amap, horizon, policy.config.perception_range,
+                                policy.config.vehicle_margin)
+    for car in cars:
+        expected_mask.update(car)
+    mask = expected_mask.mask(o, box)
+    assert not mask[free] and mask.any()
+    policy.reset_history()
+    for car in cars:
+        masked, _ = policy.command(AgentFrames(o, snap.goal, snap.fpv, snap.bev, vehicles=car))
+    chosen = int(amap.velocity_to_discrete(masked))
+    expected, _ = policy.model.predict({OBS_KEY: observation}, deterministic=True,
+                                       action_masks=mask)
+    assert chosen != free and mask[chosen] and chosen == int(expected)
