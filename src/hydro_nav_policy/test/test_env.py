@@ -11,6 +11,7 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import hydro_nav_policy  # noqa: F401  (registers HydroCrowdNav-v0)
 from hydro_crowd_sim.core.collision import segments_as_boxes
+from hydro_msgs_py.data import VehicleSet
 from hydro_nav_policy.env import EnvConfig, HydroCrowdNavEnv
 from hydro_nav_policy.feature_extractor import EncoderSpec, SemanticEncoder
 from hydro_nav_policy.hydro_obs import HYDRO_KEY
@@ -132,6 +133,30 @@ def test_mask_blocks_moves_into_a_wall(encoders):
     grid = env.config.actions.grid
     assert not masks[grid[:, 0] >= 1.0].any()  # full speed ahead hits the wall
     assert masks[grid[:, 0] < 0].all()  # backing away is free
+
+
+def test_mask_rejects_moves_into_an_approaching_vehicle(encoders):
+    """The vehicle mask on the frames' vehicles combined with the static one: a car crossing
+    just ahead at 8 m/s blocks full speed ahead, not waiting; a wall behind as well leaves
+    the moves safe from the car."""
+    env = open_env(encoders)
+    env.reset(seed=0)
+    a = env.sim.agent.data
+    heading = np.array([np.cos(a.yaw), np.sin(a.yaw)])
+    side = np.array([-np.sin(a.yaw), np.cos(a.yaw)])
+    grid = env.config.actions.grid
+    for k in range(2):  # two frames 0.1 s apart: 8 m/s towards the agent's path
+        env.vehicle_mask.update(VehicleSet(
+            stamp_ns=k * 100_000_000, track_id=np.array([0]),
+            position=(a.position + 1.8 * heading + (2.8 - 0.8 * k) * side)[None],
+            yaw=np.array([a.yaw - np.pi / 2]), box=np.array([[4.5, 1.8, 1.5]])))
+    masks = env.action_masks()
+    assert not masks[grid[:, 0] >= 1.0].any()
+    assert masks[(grid == 0).all(axis=1)].all()  # waiting is kept
+    behind = a.position - 0.3 * heading  # a wall right behind: backing up is out as well
+    env._walls = segments_as_boxes(np.array([[behind - side, behind + side]]))
+    masks = env.action_masks()
+    assert masks.any() and not masks[grid[:, 0] < 0].any() and not masks[grid[:, 0] >= 1].any()
 
 
 def test_bad_config_fails_naming_the_key(tmp_path):
