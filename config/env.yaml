@@ -11,6 +11,8 @@ react_to_agent: true
 dt: 0.1                      # s                                               [0.001, 1]
 perception_range: 8.0        # m                                               [0.5, 100]
 mask_horizon: 0.5            # s, look-ahead of the discrete action mask       [0, 10]
+vehicle_horizon: 2.0         # s, look-ahead of the vehicle action mask        [0, 10]
+vehicle_range: 30.0          # m, vehicles the mask considers                  [0.5, 200]
 vehicle_margin: 0.3          # m, vehicles grown by it in the action mask      [0, 5]
 record_trace: false
 reward:                      # Eq. 2

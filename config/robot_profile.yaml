@@ -6,6 +6,9 @@ description: >
     tracked people   geometry_msgs/PoseArray (body orientation)       -> /crowd/pedestrians
                      visualization_msgs/MarkerArray, one CUBE each,
                      id = track id, scale = body box (depth, width, height) -> /crowd/boxes
+    tracked vehicles visualization_msgs/MarkerArray, one CUBE each (optional,
+                     vehicles_required:=true to wait for it), id = track id,
+                     scale = (length, width, height)                 -> /crowd/vehicles
     segmentation     sensor_msgs/Image mono8 class ids (hydro_msgs_py.classes), the size
                      the model's encoders expect: first person      -> /camera/semantic
                      and robot-centred bird's-eye view               -> /bev/semantic
@@ -14,7 +17,7 @@ description: >
   segmentation network stamping with the camera frame's time do). Edit the remaps (-r) below
   to the robot's names; limits (m/s, rad/s) clip every command; input_timeout (s) is the
   watchdog: any sensor stream older than that stops the robot. The robot body box is used
-  for the published hydrodynamic prediction only. The policy's output is a body-frame
+  for the published hydrodynamic prediction and the vehicle action mask only. The policy's output is a body-frame
   velocity on /cmd_vel (Twist; cmd_stamped:=true for TwistStamped).
 nodes:
   - name: policy
@@ -27,6 +30,7 @@ nodes:
                -r, /odom:=/robot/odom,
                -r, /crowd/pedestrians:=/tracker/people/poses,
                -r, /crowd/boxes:=/tracker/people/boxes,
+               -r, /crowd/vehicles:=/tracker/vehicles/boxes,
                -r, /camera/semantic:=/front_camera/semantic,
                -r, /bev/semantic:=/mapping/semantic_bev,
                -r, /goal_pose:=/navigation/goal,

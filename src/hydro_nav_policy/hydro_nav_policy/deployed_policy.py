@@ -18,8 +18,9 @@ them for ``prediction``.
 
 A MaskablePPO model also gets the env's vehicle mask (``masks.VehicleMask`` on the frames'
 vehicles, velocities by track id against the previous frame): a robot's policy never picks a
-move that meets a perceived vehicle within ``mask_horizon``. The env's static-obstacle mask
-reads the simulator's geometry and stays env-only (a robot has no such map on the contract).
+move that meets a perceived vehicle within ``vehicle_horizon`` (where some move does not). The
+env's static-obstacle mask reads the simulator's geometry and stays env-only (a robot has no
+such map on the contract).
 
 The one difference from the env: the agent's own box (b at t and t+dt, Eq. 4) is not on the
 contract's topics, so the "agent" fluid element uses a fixed ``agent_box`` (a robot is
@@ -54,7 +55,13 @@ from hydro_msgs_py.data import (
 )
 from hydro_nav_policy.actions import ActionMap
 from hydro_nav_policy.hydro_obs import HYDRO_KEY, build_hydro_obs
-from hydro_nav_policy.masks import VEHICLE_MARGIN, VehicleMask, combine_masks
+from hydro_nav_policy.masks import (
+    VEHICLE_HORIZON,
+    VEHICLE_MARGIN,
+    VEHICLE_RANGE,
+    VehicleMask,
+    combine_masks,
+)
 from hydro_nav_policy.model_io import beside_model, load_model
 from hydro_nav_policy.observation import SensorEncoders, build_observation, load_sensor_encoders
 from hydro_nav_policy.perception import perception_from_frames
@@ -113,7 +120,8 @@ class DeploymentConfig:
     regularization: HydroRegConfig
     fpv_encoder: str | None = None
     bev_encoder: str | None = None
-    mask_horizon: float = 0.0  # s, look-ahead of the vehicle mask (0: none)
+    vehicle_horizon: float = VEHICLE_HORIZON  # s, look-ahead of the vehicle mask
+    vehicle_range: float = VEHICLE_RANGE  # m
     vehicle_margin: float = VEHICLE_MARGIN  # m
 
     @classmethod
@@ -139,7 +147,8 @@ class DeploymentConfig:
                        dt=float(env['dt']), perception_range=float(env['perception_range']),
                        regularization=HydroRegConfig.from_dict(reg),
                        fpv_encoder=encoder('fpv_encoder'), bev_encoder=encoder('bev_encoder'),
-                       mask_horizon=float(env.get('mask_horizon', 0.0)),
+                       vehicle_horizon=float(env.get('vehicle_horizon', VEHICLE_HORIZON)),
+                       vehicle_range=float(env.get('vehicle_range', VEHICLE_RANGE)),
                        vehicle_margin=float(env.get('vehicle_margin', VEHICLE_MARGIN)))
         except (KeyError, TypeError, ValueError) as err:
             raise ValueError(f'{source}: bad env config in the sidecar: {err}') from None
@@ -221,8 +230,8 @@ class DeployedPolicy:
                        and not isinstance(policy, RecurrentActorCriticPolicy)
                        and isinstance(policy.action_dist, DIRECT_DISTRIBUTIONS))
         # a model trained with action masks (MaskablePPO) gets the vehicle mask
-        self.vehicle_mask = (VehicleMask(config.actions, config.mask_horizon,
-                                         config.perception_range, config.vehicle_margin)
+        self.vehicle_mask = (VehicleMask(config.actions, config.vehicle_horizon,
+                                         config.vehicle_range, config.vehicle_margin)
                              if isinstance(policy, MaskableActorCriticPolicy)
                              and config.action_space == 'discrete' else None)
 

@@ -9,8 +9,9 @@ frames (``hydro_crowd_sim.core.frames``), and the observation is built from thos
   regularizer's inputs (``hydro_obs``), which the policy network never sees;
 - action: continuous Box([-1, 1]^3) or a discrete grid of body-frame (v_forward, v_lateral,
   yaw_rate) (``actions.ActionMap``); ``action_masks()`` marks the discrete moves whose swept
-  body would enter a static obstacle or wall, or meet a perceived vehicle (constant velocity,
-  ``masks.VehicleMask``), within ``mask_horizon`` seconds (MaskablePPO);
+  body would enter a static obstacle or wall within ``mask_horizon`` seconds, or meet a
+  perceived vehicle (constant velocity, ``masks.VehicleMask``) within ``vehicle_horizon``
+  (MaskablePPO);
 - reward: Eq. 2 (``reward.step_reward``); an episode ends on collision or success
   (terminated) or at the scenario's time limit L (truncated); ``info['outcome']`` says which.
 
@@ -49,7 +50,13 @@ from hydro_nav_policy.deployed_policy import (
     Frames,
 )
 from hydro_nav_policy.hydro_obs import HYDRO_KEY
-from hydro_nav_policy.masks import VEHICLE_MARGIN, VehicleMask, combine_masks
+from hydro_nav_policy.masks import (
+    VEHICLE_HORIZON,
+    VEHICLE_MARGIN,
+    VEHICLE_RANGE,
+    VehicleMask,
+    combine_masks,
+)
 from hydro_nav_policy.metrics import EpisodeTrace
 from hydro_nav_policy.observation import SensorEncoders, load_sensor_encoders
 from hydro_nav_policy.regularization import HydroRegConfig
@@ -75,6 +82,8 @@ class EnvConfig:
     dt: float = 0.1
     perception_range: float = 8.0  # m, pedestrians farther away are not perceived
     mask_horizon: float = 0.5  # s, look-ahead of the discrete action mask
+    vehicle_horizon: float = VEHICLE_HORIZON  # s, look-ahead of the vehicle mask
+    vehicle_range: float = VEHICLE_RANGE  # m, vehicles farther away are not masked against
     vehicle_margin: float = VEHICLE_MARGIN  # m, vehicles' boxes grown by it in the mask
     record_trace: bool = False  # put an EpisodeTrace in the final step's info
     fpv_encoder: str | None = None  # encoder files; None = the shipped models/encoder_*.pt
@@ -96,6 +105,7 @@ class EnvConfig:
             raise ValueError(f'env.mode: {self.mode!r} is not one of {list(MODES)}')
         for name, lo, hi in (('density', 0.0, 1000.0), ('dt', 1e-3, 1.0),
                              ('perception_range', 0.5, 100.0), ('mask_horizon', 0.0, 10.0),
+                             ('vehicle_horizon', 0.0, 10.0), ('vehicle_range', 0.5, 200.0),
                              ('vehicle_margin', 0.0, 5.0)):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int | float) or not (
@@ -178,10 +188,11 @@ class HydroCrowdNavEnv(gym.Env):
         self.observer = ContractObserver(self.encoders, DeploymentConfig(
             action_space=self.config.action_space, actions=amap, dt=self.config.dt,
             perception_range=self.config.perception_range, regularization=reg,
-            mask_horizon=self.config.mask_horizon, vehicle_margin=self.config.vehicle_margin),
+            vehicle_horizon=self.config.vehicle_horizon, vehicle_range=self.config.vehicle_range,
+            vehicle_margin=self.config.vehicle_margin),
             agent_box=np.zeros(3))  # the simulator's true boxes are passed to observe()
-        self.vehicle_mask = VehicleMask(amap, self.config.mask_horizon,
-                                        self.config.perception_range, self.config.vehicle_margin)
+        self.vehicle_mask = VehicleMask(amap, self.config.vehicle_horizon,
+                                        self.config.vehicle_range, self.config.vehicle_margin)
         self._sessions: dict[tuple, SimSession] = {}
         self._worlds: dict[tuple, tuple[Scenario, SemanticSensors]] = {}  # shared by densities
         self.session: SimSession | None = None
@@ -264,9 +275,10 @@ class HydroCrowdNavEnv(gym.Env):
 
     def action_masks(self) -> np.ndarray:
         """Discrete moves whose swept body stays clear of walls and static obstacles (the
-        simulator's geometry: env-only) and of the perceived vehicles (``masks.VehicleMask``
-        on the frames, what ``DeployedPolicy`` applies on a robot too) for ``mask_horizon`` s
-        (all True for a continuous action space; never all False: ``combine_masks``)."""
+        simulator's geometry: env-only) and of the perceived vehicles (``masks.VehicleMask`` on
+        the frames, what ``DeployedPolicy`` applies on a robot too) for ``mask_horizon``
+        (``vehicle_horizon``) s (all True for a continuous action space; never all False:
+        ``combine_masks``)."""
         if self.config.action_space != 'discrete':
             return np.ones(1, dtype=bool)
         vehicle = self.vehicle_mask.mask(self._snapshot.odometry, self.sim.agent.data.box)

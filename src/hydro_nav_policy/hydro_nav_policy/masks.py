@@ -5,9 +5,12 @@ goes from its pose along the commanded body-frame velocity (as the env's static-
 sweeps it), each vehicle's box (grown by ``margin`` on every side) along its velocity
 (``perception.track_velocities`` against the previous frame). The move is rejected if the two
 boxes overlap at any sampled instant in (0, horizon]; samples are close enough that no box can
-pass through another between two of them. Only vehicles within ``max_range`` of the agent
-count. Pure numpy, no simulator import: the env and the deployed policy
-(``deployed_policy.DeployedPolicy``) run the same ``VehicleMask``.
+pass through another between two of them. Only vehicles within ``max_range`` of the agent count.
+When every move meets a vehicle, the moves that meet it latest are kept (the best escape). The
+vehicle mask has its own horizon and range (``EnvConfig.vehicle_horizon``, ``vehicle_range``): a
+car at 8 m/s covers the static mask's 0.5 s in 4 m, too late to stay off its lane, and a robot's
+vehicle tracker sees farther than the pedestrians' 8 m. Pure numpy, no simulator import: the env
+and the deployed policy (``deployed_policy.DeployedPolicy``) run the same ``VehicleMask``.
 
 Bad input: a vehicle with a non-finite pose or box is ignored, a non-finite velocity is taken as
 standing still; the mask never holds NaN and is never all False (``combine_masks``).
@@ -24,7 +27,10 @@ from hydro_nav_policy.actions import ActionMap
 from hydro_nav_policy.perception import track_velocities
 
 VEHICLE_MARGIN = 0.3  # m, default growth of a vehicle's box on every side
-MAX_SAMPLES = 200  # instants sampled over the horizon, at most
+VEHICLE_HORIZON = 2.0  # s, default look-ahead of the vehicle mask
+VEHICLE_RANGE = 30.0  # m, default range of the vehicles the mask considers
+TIME_STEP = 0.01  # s, the contact times' resolution (the latest escape is told apart by it)
+MAX_SAMPLES = 400  # instants sampled over the horizon, at most
 
 
 def boxes_overlap(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -45,7 +51,19 @@ def vehicle_move_mask(agent: np.ndarray, grid: np.ndarray, horizon: float,
                       max_range: float) -> np.ndarray:
     """(A,) bool: the moves ``grid`` (A, 3) of body-frame (v_forward, v_lateral, yaw_rate)
     whose box, from ``agent`` (cx, cy, yaw, half_x, half_y), meets none of ``vehicles``
-    (N, 5 rows as ``agent``) moving at world ``velocities`` (N, 2) within ``horizon`` s."""
+    (N, 5 rows as ``agent``) moving at world ``velocities`` (N, 2) within ``horizon`` s; if
+    every move meets one, those that meet it latest (never all False)."""
+    times = vehicle_contact_times(agent, grid, horizon, vehicles, velocities, margin,
+                                  max_range)
+    clear = np.isinf(times)
+    return clear if clear.any() else times == times.max()
+
+
+def vehicle_contact_times(agent: np.ndarray, grid: np.ndarray, horizon: float,
+                          vehicles: np.ndarray, velocities: np.ndarray, margin: float,
+                          max_range: float) -> np.ndarray:
+    """(A,) the first sampled instant (s) at which each move meets a vehicle, inf where it
+    meets none within ``horizon`` (arguments as ``vehicle_move_mask``)."""
     n_moves = grid.shape[0]
     vehicles = np.asarray(vehicles, dtype=np.float64).reshape(-1, 5)
     velocities = np.asarray(velocities, dtype=np.float64).reshape(-1, 2)
@@ -61,12 +79,13 @@ def vehicle_move_mask(agent: np.ndarray, grid: np.ndarray, horizon: float,
     near = ((centre_gap - np.hypot(vehicles[:, 3], vehicles[:, 4]) <= max_range)
             & (centre_gap - size <= horizon * (agent_speed + speed)))
     if horizon <= 0.0 or not near.any():
-        return np.ones(n_moves, dtype=bool)
+        return np.full(n_moves, np.inf)
     grown, velocities = grown[near], velocities[near]
     # a step no longer than the thinnest pair of boxes: none can pass through another
     step = max(min(agent[3], agent[4]) + float(np.min(grown[:, 3:])), 1e-3)
     rel_speed = agent_speed + float(np.max(speed[near]))
-    samples = min(MAX_SAMPLES, max(1, math.ceil(horizon * rel_speed / step)))
+    samples = min(MAX_SAMPLES, max(1, math.ceil(horizon * rel_speed / step),
+                                   math.ceil(horizon / TIME_STEP)))
     t = horizon * np.arange(1, samples + 1) / samples  # (S,)
     c, s = math.cos(agent[2]), math.sin(agent[2])
     vx = c * grid[:, 0] - s * grid[:, 1]  # (A,) world velocity of each move
@@ -78,7 +97,8 @@ def vehicle_move_mask(agent: np.ndarray, grid: np.ndarray, horizon: float,
     moved[..., 0, 3:] = agent[3:5]
     others = np.repeat(grown[None], samples, axis=0)  # (S, N, 5)
     others[..., :2] += t[:, None, None] * velocities[None]
-    return ~boxes_overlap(moved, others[None]).any(axis=(1, 2))
+    hit = boxes_overlap(moved, others[None]).any(axis=2)  # (A, S)
+    return np.where(hit.any(axis=1), t[np.argmax(hit, axis=1)], np.inf)
 
 
 def combine_masks(static: np.ndarray, vehicle: np.ndarray) -> np.ndarray:
@@ -94,8 +114,8 @@ class VehicleMask:
     """The vehicle mask of one stream of frames: velocities by track id against the previous
     vehicle frame (its stamp gives the interval), then ``vehicle_move_mask``."""
 
-    def __init__(self, actions: ActionMap, horizon: float, max_range: float,
-                 margin: float = VEHICLE_MARGIN) -> None:
+    def __init__(self, actions: ActionMap, horizon: float = VEHICLE_HORIZON,
+                 max_range: float = VEHICLE_RANGE, margin: float = VEHICLE_MARGIN) -> None:
         if not (horizon >= 0.0 and max_range > 0.0 and margin >= 0.0):
             raise ValueError(f'vehicle mask: horizon >= 0, max_range > 0 and margin >= 0 '
                              f'needed, got {horizon}, {max_range}, {margin}')
@@ -132,3 +152,11 @@ class VehicleMask:
         rows = np.column_stack([v.position, v.yaw, 0.5 * v.box[:, :2]])
         return vehicle_move_mask(agent, self.actions.grid, self.horizon, rows, self.velocities,
                                  self.margin, self.max_range)
+
+
+def nearest_allowed(actions: ActionMap, command: np.ndarray, mask: np.ndarray) -> int:
+    """The allowed discrete move nearest ``command`` (each component scaled by its range):
+    a continuous controller (a baseline) driven through the action mask."""
+    span = actions.high - actions.low
+    cost = np.sum(((actions.grid - np.asarray(command, dtype=np.float64)) / span) ** 2, axis=1)
+    return int(np.argmin(np.where(mask, cost, np.inf)))

@@ -15,6 +15,8 @@ from hydro_nav_policy.masks import (
     VehicleMask,
     boxes_overlap,
     combine_masks,
+    nearest_allowed,
+    vehicle_contact_times,
     vehicle_move_mask,
 )
 
@@ -58,8 +60,19 @@ def test_a_move_into_an_approaching_car_is_rejected_and_waiting_kept():
 def test_a_fast_car_cannot_pass_between_two_samples():
     """A car at 30 m/s across the agent's path: sampled finely enough to be caught."""
     car = np.array([[0.0, 8.0, -math.pi / 2, 2.25, 0.9]])
-    mask = vehicle_move_mask(AGENT, GRID, 0.5, car, np.array([[0.0, -30.0]]), 0.0, 20.0)
-    assert not mask[STOP]  # it runs the standing agent over within 0.5 s
+    times = vehicle_contact_times(AGENT, GRID, 0.5, car, np.array([[0.0, -30.0]]), 0.0, 20.0)
+    assert 0.15 < times[STOP] < 0.25  # it runs the standing agent over at (8 - 2.5) / 30 s
+
+
+def test_when_every_move_meets_a_car_the_latest_contacts_are_kept():
+    """A car coming head on at 8 m/s, 6 m away: no move is clear within 2 s; backing away
+    meets it latest, so only those moves are kept."""
+    car = np.array([[6.0, 0.0, math.pi, 2.25, 0.9]])
+    args = (AGENT, GRID, 2.0, car, np.array([[-8.0, 0.0]]), 0.3, 30.0)
+    times = vehicle_contact_times(*args)
+    mask = vehicle_move_mask(*args)
+    assert np.isfinite(times).all() and mask.any() and not mask[STOP]
+    assert np.all(times[mask] == times.max()) and (GRID[mask, 0] < 0).all()
 
 
 def test_the_margin_grows_the_car():
@@ -137,7 +150,7 @@ def test_the_deployed_maskable_policy_never_picks_a_move_into_a_car():
 
     box = np.array([0.3, 0.5, 1.6])
     policy = DeployedPolicy.load(SHIPPED, box)
-    amap, horizon = policy.config.actions, policy.config.mask_horizon
+    amap = policy.config.actions
     scenario, density = scenario_for(1, 'SI', 1.0, 0.1, 3)
     sim = SimSession(scenario, SimConfig(dt=0.1, density=density), RewardConfig(),
                      SemanticSensors(scenario, SensorsConfig.load()))
@@ -148,17 +161,17 @@ def test_the_deployed_maskable_policy_never_picks_a_move_into_a_car():
     v = amap.grid[free]
     assert np.hypot(v[0], v[1]) > 0  # the policy starts walking
     heading = o.yaw + math.atan2(v[1], v[0])
-    # a car crossing the move's line 8 m/s from its left, its grown side half way along the
-    # move's reach: on the line all the horizon (a standing agent stays clear of it)
-    ahead = 0.5 * horizon * np.hypot(v[0], v[1]) + 0.15 + 0.9 + policy.config.vehicle_margin
+    # a car crossing the move's line 8 m/s from its left, its grown side where the move is
+    # in 0.25 s: on the line until 0.57 s (a standing agent stays clear of it)
+    ahead = 0.25 * np.hypot(v[0], v[1]) + 0.15 + 0.9 + policy.config.vehicle_margin
     target = o.position + ahead * np.array([math.cos(heading), math.sin(heading)])
     side = np.array([-math.sin(heading), math.cos(heading)])
     cars = [VehicleSet(stamp_ns=o.stamp_ns + k * 100_000_000, track_id=np.array([3]),
                        position=(target + side * (2.8 - 0.8 * k))[None],
                        yaw=np.array([heading - math.pi / 2]), box=np.array([[4.5, 1.8, 1.5]]))
             for k in range(2)]
-    expected_mask = VehicleMask(amap, horizon, policy.config.perception_range,
-                                policy.config.vehicle_margin)
+    expected_mask = VehicleMask(amap, policy.config.vehicle_horizon,
+                                policy.config.vehicle_range, policy.config.vehicle_margin)
     for car in cars:
         expected_mask.update(car)
     mask = expected_mask.mask(o, box)
@@ -170,3 +183,14 @@ def test_the_deployed_maskable_policy_never_picks_a_move_into_a_car():
     expected, _ = policy.model.predict({OBS_KEY: observation}, deterministic=True,
                                        action_masks=mask)
     assert chosen != free and mask[chosen] and chosen == int(expected)
+
+
+def test_nearest_allowed_move_of_a_command():
+    amap = ActionMap()
+    command = np.array([1.4, 0.0, 0.1])
+    everything = np.ones(amap.n_discrete, bool)
+    best = nearest_allowed(amap, command, everything)
+    assert best == int(amap.velocity_to_discrete(command))
+    mask = vehicle_move_mask(AGENT, amap.grid, 0.5, CAR, CAR_VELOCITY, 0.3, 8.0)
+    chosen = nearest_allowed(amap, command, mask)
+    assert mask[chosen] and not mask[best] and amap.grid[chosen, 0] == 1.0
