@@ -30,7 +30,7 @@ def test_recording_survives_a_signal_and_loses_nothing(nodes, python, tmp_path, 
                             '-p', 'rate_hz:=50.0', '-p', 'seed:=3')
     recorder = nodes.start(python, str(REPO / 'scripts' / 'record_bag.py'), str(bag),
                            '--storage', storage)
-    wait_for_output(nodes, recorder, 'recording 10 topics')
+    wait_for_output(nodes, recorder, f'recording {len(topics.CONTRACT)} topics')
     # wait until the recorder has matched the publisher (the checker sees the same graph)
     checker = nodes.start(shutil.which('contract_check'), '--topics', topics.SIM_STEP,
                           '--count', '50', '--timeout', '40')

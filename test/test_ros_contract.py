@@ -7,6 +7,8 @@ import signal
 
 import pytest
 
+from hydro_msgs_py import topics
+
 
 def executable(name: str) -> str:
     path = shutil.which(name)
@@ -21,7 +23,7 @@ def test_checker_receives_and_decodes_every_contract_topic(nodes):
     assert checker.wait(timeout=60) == 0, nodes.output(checker)
     report = nodes.output(checker)
     assert 'contract check passed' in report
-    assert report.count('valid  ok') == 10
+    assert report.count('valid  ok') == len(topics.CONTRACT)
     assert publisher.poll() is None, nodes.output(publisher)
 
 
