@@ -126,8 +126,9 @@ def main() -> None:
               'density': args.density, 'model': str(Path(args.model).resolve().relative_to(REPO)),
               'controllers': args.controllers, 'seed': args.seed,
               'mask_horizon': env.config.mask_horizon,
-              'vehicle_margin': env.config.vehicle_margin,
-              'perception_range': env.config.perception_range}
+              'vehicle_horizon': env.config.vehicle_horizon,
+              'vehicle_range': env.config.vehicle_range,
+              'vehicle_margin': env.config.vehicle_margin}
     write_results(args.out, config, summary=summary, episodes=rows)
 
 
