@@ -1,9 +1,10 @@
 """The simulator node: runs a ``SimSession`` and speaks the topic contract.
 
-Publishes ``/crowd/pedestrians``, ``/crowd/boxes``, ``/camera/semantic``, ``/bev/semantic``
-(``publish_images``), ``/odom``, ``/goal_pose`` and ``/plan`` (the episode's route,
-nav_msgs/Path in ``odom``; both latched, on every reset), ``/clock`` and ``/sim/step``
-(``hydro_msgs_py.data.StepSignal``: step 0 = reset, the reward of ``core.reward``); takes
+Publishes ``/crowd/pedestrians``, ``/crowd/boxes``, ``/crowd/vehicles``, ``/camera/semantic``,
+``/bev/semantic`` (``publish_images``), ``/odom``, ``/goal_pose`` and ``/plan`` (the
+episode's route, nav_msgs/Path in ``odom``; both latched, on every reset), ``/clock`` and
+``/sim/step`` (``hydro_msgs_py.data.StepSignal``: step 0 = reset, the reward of
+``core.reward``); takes
 ``/cmd_vel`` (Twist, or TwistStamped with ``cmd_stamped``) and offers ``~/reset``
 (std_srvs/Trigger: start the next episode now). NaN/inf or out-of-limit commands are rejected
 with a logged warning and count as a stop.
@@ -246,6 +247,7 @@ class SimNode(Node):
         # serialised with numpy (hydro_msgs_py.cdr): no Python message a pedestrian
         p[topics.PEDESTRIANS].publish(convert.pedestrians_to_pose_array_cdr(snap.pedestrians))
         p[topics.BOXES].publish(convert.pedestrians_to_markers_cdr(snap.pedestrians))
+        p[topics.VEHICLES].publish(convert.vehicles_to_markers_cdr(snap.vehicles))
         if snap.fpv is not None:
             p[topics.CAMERA_SEMANTIC].publish(convert.image_to_msg(snap.fpv))
             p[topics.BEV_SEMANTIC].publish(convert.image_to_msg(snap.bev))

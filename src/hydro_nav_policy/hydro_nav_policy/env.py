@@ -11,7 +11,9 @@ frames (``hydro_crowd_sim.core.frames``), and the observation is built from thos
   regularizer's inputs (``hydro_obs``), which the policy network never sees;
 - action: continuous Box([-1, 1]^3) or a discrete grid of body-frame (v_forward, v_lateral,
   yaw_rate) (``actions.ActionMap``); ``action_masks()`` marks the discrete moves whose swept
-  body would enter a static obstacle or wall within ``mask_horizon`` seconds (MaskablePPO);
+  body would enter a static obstacle or wall within ``mask_horizon`` seconds, or meet a
+  perceived vehicle (constant velocity, ``masks.VehicleMask``) within ``vehicle_horizon``
+  (MaskablePPO);
 - control period: one ``step`` is one decision; the command holds for ``control_period`` s
   while the simulator sub-steps at ``dt`` (``SimSession.step``: the sub-steps' rewards
   summed, the period cut short by the sub-step that ends the episode), and the frames,
@@ -49,6 +51,7 @@ from hydro_crowd_sim.core.session import (
     substeps_of,
 )
 from hydro_crowd_sim.core.sim import MODES, SimConfig, Simulator
+from hydro_msgs_py.classes import CLASS_ID
 from hydro_msgs_py.data import Outcome
 from hydro_nav_policy.actions import ActionMap
 from hydro_nav_policy.baselines import BASELINES
@@ -63,6 +66,13 @@ from hydro_nav_policy.deployed_policy import (
 )
 from hydro_nav_policy.hydro_obs import HYDRO_KEY
 from hydro_nav_policy.local_planner import LocalPlanner
+from hydro_nav_policy.masks import (
+    VEHICLE_HORIZON,
+    VEHICLE_MARGIN,
+    VEHICLE_RANGE,
+    VehicleMask,
+    combine_masks,
+)
 from hydro_nav_policy.metrics import EpisodeTrace
 from hydro_nav_policy.observation import SensorEncoders, load_sensor_encoders
 from hydro_nav_policy.regularization import HydroRegConfig
@@ -72,6 +82,7 @@ from hydro_nav_policy.splits import SPLIT_NAMES, ScenarioSpec, split
 CONFIG_DIR = Path(__file__).resolve().parents[3] / 'config'
 #: baselines that act on the contract frames only (deployable), by name
 FRAME_BASELINES = (LocalPlanner.name,)
+_VEHICLE = CLASS_ID['vehicle']
 
 
 @dataclass(frozen=True)
@@ -93,7 +104,10 @@ class EnvConfig:
     lookahead: float = 3.0  # m along the plan to the observation's sub-goal
     obs_pedestrians: int = 6  # k nearest perceived pedestrians in the observation (0: none)
     obs_vehicles: int = 4  # k nearest perceived vehicles in the observation (0: none)
-    vehicle_range: float = 20.0  # m, vehicles farther away are not in the observation
+    vehicle_range: float = VEHICLE_RANGE  # m, vehicles farther away are neither observed nor
+    #   masked against
+    vehicle_horizon: float = VEHICLE_HORIZON  # s, look-ahead of the vehicle mask
+    vehicle_margin: float = VEHICLE_MARGIN  # m, vehicles' boxes grown by it in the mask
     record_trace: bool = False  # put an EpisodeTrace in the final step's info
     fpv_encoder: str | None = None  # encoder files; None = the shipped models/encoder_*.pt
     bev_encoder: str | None = None
@@ -113,7 +127,9 @@ class EnvConfig:
         if self.mode not in MODES:
             raise ValueError(f'env.mode: {self.mode!r} is not one of {list(MODES)}')
         for name, lo, hi in (('density', 0.0, 1000.0), ('dt', 1e-3, 1.0),
-                             ('perception_range', 0.5, 100.0), ('mask_horizon', 0.0, 10.0)):
+                             ('perception_range', 0.5, 100.0), ('mask_horizon', 0.0, 10.0),
+                             ('vehicle_horizon', 0.0, 10.0),
+                             ('vehicle_margin', 0.0, 5.0)):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int | float) or not (
                     lo <= value <= hi):
@@ -205,8 +221,12 @@ class HydroCrowdNavEnv(gym.Env):
             action_space=self.config.action_space, actions=amap,
             dt=self.config.control_period,
             perception_range=self.config.perception_range, regularization=reg,
-            **{k: getattr(self.config, k) for k in OBSERVATION_RANGES}),
+            **{k: getattr(self.config, k) for k in OBSERVATION_RANGES},
+            vehicle_horizon=self.config.vehicle_horizon,
+            vehicle_margin=self.config.vehicle_margin),
             agent_box=np.zeros(3))  # the simulator's true boxes are passed to observe()
+        self.vehicle_mask = VehicleMask(amap, self.config.vehicle_horizon,
+                                        self.config.vehicle_range, self.config.vehicle_margin)
         self._sessions: dict[tuple, SimSession] = {}
         self._worlds: dict[tuple, tuple[Scenario, SemanticSensors]] = {}  # shared by densities
         self.session: SimSession | None = None
@@ -266,6 +286,7 @@ class HydroCrowdNavEnv(gym.Env):
         self.session, self.spec_now = session, spec
         self.observer.reset_history()
         self._frame_controllers: dict[str, LocalPlanner] = {}  # one per episode
+        self.vehicle_mask.reset()
         self._prev_box = session.sim.agent.params.rest_box
         self._trace = {'xy': [], 'ped_xy': [], 'ped_half': [], 'rewards': []}
         obs = self._observe(session.reset(spec.seed))
@@ -289,18 +310,28 @@ class HydroCrowdNavEnv(gym.Env):
         return obs, signal.reward, signal.terminated, signal.truncated, info
 
     def action_masks(self) -> np.ndarray:
-        """Discrete moves whose swept body stays clear of walls and obstacles for
-        ``mask_horizon`` s (all True for a continuous action space; never all False)."""
-        amap = self.config.actions
+        """Discrete moves whose swept body stays clear of walls and static obstacles (the
+        simulator's geometry: env-only) and of the perceived vehicles (``masks.VehicleMask`` on
+        the frames, what ``DeployedPolicy`` applies on a robot too) for ``mask_horizon``
+        (``vehicle_horizon``) s (all True for a continuous action space; never all False:
+        ``combine_masks``)."""
         if self.config.action_space != 'discrete':
             return np.ones(1, dtype=bool)
+        vehicle = self.vehicle_mask.mask(self._snapshot.odometry, self.sim.agent.data.box)
+        return combine_masks(self._static_mask(), vehicle)
+
+    def _static_mask(self) -> np.ndarray:
+        """Discrete moves whose swept body stays clear of walls and obstacles other than
+        vehicles for ``mask_horizon`` s (may be all False)."""
+        amap = self.config.actions
         a = self.sim.agent.data
         box = self.sim.agent.box_row()
         horizon = self.config.mask_horizon
         c, s = math.cos(a.yaw), math.sin(a.yaw)
         o = self.sim.obstacles
         statics = np.concatenate([self._walls, np.compress(
-            o.active, boxes_from_arrays(o.center, o.yaw, o.half_extent), axis=0)])
+            o.active & (o.semantic != _VEHICLE), boxes_from_arrays(o.center, o.yaw,
+                                                                   o.half_extent), axis=0)])
         # only what the body can reach within the horizon can block a move
         reach = self._move_reach + float(np.hypot(box[3], box[4]))
         near = (np.hypot(statics[:, 0] - box[0], statics[:, 1] - box[1])
@@ -313,8 +344,7 @@ class HydroCrowdNavEnv(gym.Env):
         ends[:, 0] += (c * vf - s * vl) * horizon
         ends[:, 1] += (s * vf + c * vl) * horizon
         ends[:, 2] += w * horizon
-        mask = sweeps_clear(box, ends, np.ascontiguousarray(statics))
-        return mask if mask.any() else np.ones_like(mask)
+        return sweeps_clear(box, ends, np.ascontiguousarray(statics))
 
     def render(self):
         """An RGB strip of the current FPV and BEV images (``render_mode='rgb_array'``)."""
@@ -360,6 +390,7 @@ class HydroCrowdNavEnv(gym.Env):
         self._snapshot = snap
         peds = snap.pedestrians
         obs = self.observer.observe(self.frames, (self._prev_box, self.sim.agent.data.box))
+        self.vehicle_mask.update(snap.vehicles)
         if self.config.record_trace:
             self._trace['xy'].append(snap.odometry.position)
             self._trace['ped_xy'].append(peds.position)

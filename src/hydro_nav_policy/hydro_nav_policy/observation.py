@@ -23,8 +23,8 @@ slice               size     content
                              period), box length, width (m), present (1; a zero-padded
                              row: all 0)
 ``vehicles``        7 k_v    the same of the k_v = ``obs_vehicles`` nearest perceived
-                             vehicles within ``vehicle_range`` (default 20 m: a car at
-                             10 m/s is seen 2 s ahead); all zeros without a tracker
+                             vehicles within ``vehicle_range`` (default 30 m: a car at
+                             10 m/s is seen 3 s ahead); all zeros without a tracker
 ==================  =======  ===========================================================
 
 Velocities are body frame as on ``/odom`` (REP-105 twist in ``base_link``); the simulator's
