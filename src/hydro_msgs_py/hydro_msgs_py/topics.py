@@ -1,4 +1,4 @@
-"""Topic names and their QoS classes (the table of ``../shared/DESIGN.md``).
+"""Topic names and their QoS classes (the table of ``docs/DESIGN.md``).
 
 Pure data: ``hydro_msgs_py.qos`` turns the QoS class names into rclpy profiles.
 """

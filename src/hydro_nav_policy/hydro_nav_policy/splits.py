@@ -2,6 +2,9 @@
 crowds: each entry's seed is a hash of its name, never drawn at run time.
 
 - ``train``: Environment 1 x SI/USI/RAB/LANE/EOA x rho 0.5/1.0/1.5/2.0 x 100 (2000);
+- ``val``: Environment 1 x the five paths x the four training densities x 100 (2000), seeds of
+  their own (disjoint from ``train``'s entries): for choosing checkpoints and settings, never
+  the test set;
 - ``test``: Environments 2 and 3 x the five paths x rho 1.5 x 100 (1000);
 - ``density_train`` / ``density_test``: rho 0, 0.5, 1.0, 1.5, 2.0 on Environment 1 /
   Environments 2 and 3, five paths, 100 each (Table II, Fig. 6);
@@ -63,6 +66,8 @@ def split(name: str, per_cell: int | None = None) -> list[ScenarioSpec]:
         raise ValueError(f'per_cell: must be an integer in [1, {REPEATS}], got {per_cell!r}')
     if name == 'train':
         return _grid(name, (1,), PATHS, TRAIN_DENSITIES, k)
+    if name == 'val':
+        return _grid(name, (1,), PATHS, TRAIN_DENSITIES, k)
     if name == 'test':
         return _grid(name, (2, 3), PATHS, (1.5,), k)
     if name == 'density_train':
@@ -79,4 +84,5 @@ def split(name: str, per_cell: int | None = None) -> list[ScenarioSpec]:
     raise ValueError(f'unknown scenario set {name!r}; known: {", ".join(SPLIT_NAMES)}')
 
 
-SPLIT_NAMES = ('train', 'test', 'density_train', 'density_test', 'ethucy', 'circle', 'square')
+SPLIT_NAMES = ('train', 'val', 'test', 'density_train', 'density_test', 'ethucy', 'circle',
+               'square')

@@ -55,7 +55,7 @@ def test_every_configuration_trains_and_evaluates(tmp_path, encoders, algorithm,
     assert (path.parent / 'encoders' / 'bev.pt').is_file()
     agent, env_cfg = model_agent(str(path))
     assert env_cfg.regularization.enabled is hr
-    env_cfg = replace(env_cfg, dt=0.5)  # a short episode: the 25 s limit in 50 steps
+    env_cfg = replace(env_cfg, dt=0.5, control_period=0.5)  # a short episode: 50 steps
     rows = evaluate(agent, env_cfg, split('circle', per_cell=1)[:1], progress=False)
     assert len(rows) == 1 and rows[0]['outcome'] in (
         'success', 'collision_pedestrian', 'collision_other', 'timeout')
