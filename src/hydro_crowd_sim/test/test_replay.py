@@ -7,11 +7,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from hydro_crowd_sim.core.params import project_path
 from hydro_crowd_sim.core.replay import build_replay_scenario, load_ethucy, resample
 from hydro_crowd_sim.core.scenario import respawn, spawn_crowd
 from hydro_crowd_sim.core.world import PedestrianSpec
 
-DATA = Path(__file__).resolve().parents[3] / '..' / 'shared' / 'data' / 'eth_ucy'
+DATA = project_path('data/eth_ucy')
 SHIPPED = {'biwi_hotel': (389, 18), 'crowds_zara01': (148, 20), 'uni_examples': (118, 9)}
 
 

@@ -3,21 +3,19 @@
 import dataclasses
 import math
 from functools import cache
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from hydro_crowd_sim.core.crowd import CrowdParams
+from hydro_crowd_sim.core.params import project_path
 from hydro_crowd_sim.core.replay import build_replay_scenario
 from hydro_crowd_sim.core.scenario import build_scenario
 from hydro_crowd_sim.core.sim import SimConfig, Simulator
 from hydro_crowd_sim.core.state import CrowdData, StaticGeometry
 from hydro_msgs_py.classes import CLASS_ID
 
-ETH_UCY = Path(__file__).resolve().parents[4] / 'shared' / 'data' / 'eth_ucy'
-if not ETH_UCY.is_dir():
-    ETH_UCY = Path('/work/shared/data/eth_ucy')
+ETH_UCY = project_path('data/eth_ucy')
 
 
 @cache

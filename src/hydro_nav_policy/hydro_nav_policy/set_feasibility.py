@@ -4,7 +4,7 @@ Each (environment, path, density) cell is checked once with ``core.feasibility``
 scenario's geometry, route and time limit are the same for every entry of the cell (road
 worlds do not change with density or seed, open space only spawns a different crowd), and the
 EOA obstacle is checked at its worst placement, whatever the seed. A set whose data is missing
-(``ethucy`` without ``shared/data/eth_ucy``) is reported as skipped, never as passed.
+(``ethucy`` without ``data/eth_ucy``) is reported as skipped, never as passed.
 """
 
 from __future__ import annotations
@@ -22,6 +22,7 @@ from hydro_crowd_sim.core.feasibility import (
     Feasibility,
     check_scenario,
 )
+from hydro_crowd_sim.core.params import project_path
 from hydro_crowd_sim.core.session import scenario_for
 from hydro_nav_policy import splits
 from hydro_nav_policy.env import EnvConfig
@@ -42,8 +43,9 @@ def check_sets(names: tuple[str, ...] = SPLIT_NAMES, agent_width: float | None =
     checked: dict[tuple[str, str], Feasibility] = {}
     sets: dict[str, Any] = {}
     for name in names:
-        if name == 'ethucy' and not any(splits.ETHUCY_DIR.glob('*.txt')):
-            where = os.path.relpath(splits.ETHUCY_DIR.resolve(), REPO)
+        folder = project_path(splits.ETHUCY_DIR)
+        if name == 'ethucy' and not any(folder.glob('*.txt')):
+            where = os.path.relpath(folder.resolve(), REPO)
             sets[name] = {'status': 'skipped', 'reason': f'no ETH/UCY files in {where}',
                           'infeasible': None}
             continue

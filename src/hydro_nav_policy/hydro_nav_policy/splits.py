@@ -21,12 +21,15 @@ import hashlib
 from dataclasses import dataclass
 from pathlib import Path
 
+from hydro_crowd_sim.core.params import project_path
+
 PATHS = ('SI', 'USI', 'RAB', 'LANE', 'EOA')
 TRAIN_DENSITIES = (0.5, 1.0, 1.5, 2.0)
 SWEEP_DENSITIES = (0.0, 0.5, 1.0, 1.5, 2.0)
 OPEN_SPACE_SIZES = (5, 10, 20)
 REPEATS = 100
-ETHUCY_DIR = Path(__file__).resolve().parents[3] / '..' / 'shared' / 'data' / 'eth_ucy'
+#: the shipped ETH/UCY files, repo-relative (``data/eth_ucy/README.md``: attribution, licence)
+ETHUCY_DIR = Path('data') / 'eth_ucy'
 
 
 @dataclass(frozen=True)
@@ -77,9 +80,12 @@ def split(name: str, per_cell: int | None = None) -> list[ScenarioSpec]:
     if name in ('circle', 'square'):
         return _grid(name, ('open',), (name,), OPEN_SPACE_SIZES, k)
     if name == 'ethucy':
-        files = sorted(str(p.resolve()) for p in ETHUCY_DIR.glob('*.txt'))
+        folder = project_path(ETHUCY_DIR)
+        # entries name their file repo-relative: seeds and results do not depend on where the
+        # repository lies
+        files = sorted(str(ETHUCY_DIR / p.name) for p in folder.glob('*.txt'))
         if not files:
-            raise ValueError(f'ethucy: no ETH/UCY files in {ETHUCY_DIR.resolve()}')
+            raise ValueError(f'ethucy: no ETH/UCY files in {folder}')
         return _grid(name, files, ('ethucy',), (0.0,), k)
     raise ValueError(f'unknown scenario set {name!r}; known: {", ".join(SPLIT_NAMES)}')
 

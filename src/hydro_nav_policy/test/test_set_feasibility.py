@@ -3,13 +3,14 @@ a set whose data is missing."""
 
 from __future__ import annotations
 
+from hydro_crowd_sim.core.params import project_path
 from hydro_nav_policy import set_feasibility, splits
 from hydro_nav_policy.splits import SPLIT_NAMES
 
 
 def test_every_cell_of_every_set_is_feasible():
     report = set_feasibility.check_sets()
-    ethucy_data = any(splits.ETHUCY_DIR.glob('*.txt'))
+    ethucy_data = any(project_path(splits.ETHUCY_DIR).glob('*.txt'))
     for name in SPLIT_NAMES:
         s = report['sets'][name]
         if name == 'ethucy' and not ethucy_data:

@@ -28,6 +28,14 @@ def config_dir() -> Path:
     return Path(root) / 'config' if root else CONFIG_DIR
 
 
+def project_path(path: str | Path) -> Path:
+    """``path`` as given if absolute, else relative to the project root (the folder holding
+    ``config/``: ``$HYDRO_ROOT`` or the source tree), so a results file's repo-relative data
+    path (``data/eth_ucy/...``) opens from any working directory."""
+    path = Path(path)
+    return path if path.is_absolute() else config_dir().parent / path
+
+
 def bounded(default: float, lo: float, hi: float = math.inf) -> Any:
     """A dataclass field with a default and an allowed closed range [lo, hi]."""
     return dataclasses.field(default=default, metadata={'range': (lo, hi)})

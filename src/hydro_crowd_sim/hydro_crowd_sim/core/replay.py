@@ -1,6 +1,6 @@
 """Real crowds: ETH/UCY trajectory files replayed as non-reactive pedestrians.
 
-Format (``shared/data/eth_ucy/README.md``): one observation a line, whitespace (tab)
+Format (``data/eth_ucy/README.md``): one observation a line, whitespace (tab)
 separated ``frame_id ped_id x y``; 10 frames a sample, one sample every 0.4 s; a pedestrian
 is present only where it has a line. Any file of that format is accepted, of any length and
 density; a malformed line raises ``ValueError`` naming the file and the line number.

@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
@@ -31,6 +30,7 @@ from hydro_crowd_sim.core.frames import (
     stamp_of,
     vehicle_set,
 )
+from hydro_crowd_sim.core.params import project_path
 from hydro_crowd_sim.core.replay import build_replay_scenario
 from hydro_crowd_sim.core.reward import EpisodeBounds, RewardConfig, step_reward
 from hydro_crowd_sim.core.scenario import Scenario, build_scenario
@@ -85,7 +85,7 @@ def scenario_for(env: int | str, path_type: str, density: float, dt: float,
     ``env`` 1-3 at rho ``density``; ``'open'`` with ``density`` pedestrians; path type
     ``'ethucy'`` replays the ETH/UCY file ``env`` (its own people, seeded)."""
     if path_type == 'ethucy':
-        scenario = build_replay_scenario(Path(str(env)), dt=dt, seed=seed)
+        scenario = build_replay_scenario(project_path(str(env)), dt=dt, seed=seed)
     elif env == 'open':
         scenario = build_scenario('open', path_type, n_pedestrians=int(density))
     else:
