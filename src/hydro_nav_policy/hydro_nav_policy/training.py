@@ -306,11 +306,18 @@ def keep_in_series(out: Path, steps: int, keep: int) -> Path:
     folder = out / SERIES
     folder.mkdir(exist_ok=True)
     entry = folder / f'step_{steps:010d}.zip'
-    for source, target in ((sidecar_path(out / f'{CHECKPOINT}.zip'), sidecar_path(entry)),
-                           (out / f'{CHECKPOINT}.zip', entry)):
-        tmp = target.with_name(f'.{target.name}.tmp')
-        shutil.copyfile(source, tmp)
-        os.replace(tmp, target)
+    # the sidecar's bundled encoders are relative to ``out``: the entry's folder is one deeper
+    meta = json.loads(sidecar_path(out / f'{CHECKPOINT}.zip').read_text())
+    for key in ('fpv_encoder', 'bev_encoder'):
+        value = meta.get('env', {}).get(key)
+        if value and not Path(value).is_absolute():
+            meta['env'][key] = str(Path('..') / value)
+    tmp = sidecar_path(entry).with_name(f'.{sidecar_path(entry).name}.tmp')
+    tmp.write_text(json.dumps(meta, indent=2) + '\n')
+    os.replace(tmp, sidecar_path(entry))
+    tmp = entry.with_name(f'.{entry.name}.tmp')
+    shutil.copyfile(out / f'{CHECKPOINT}.zip', tmp)
+    os.replace(tmp, entry)
     for old in sorted(folder.glob('step_*.zip'))[:-keep]:
         old.unlink()
         sidecar_path(old).unlink(missing_ok=True)

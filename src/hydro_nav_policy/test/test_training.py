@@ -6,11 +6,13 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
 import torch as th
 
+from hydro_nav_policy.deployed_policy import DeploymentConfig
 from hydro_nav_policy.env import EnvConfig, HydroCrowdNavEnv
 from hydro_nav_policy.evaluation import BaselineAgent, evaluate, model_agent, summarize
 from hydro_nav_policy.feature_extractor import EncoderSpec, SemanticEncoder, save_encoder
@@ -104,6 +106,9 @@ def test_a_checkpoint_series_keeps_the_newest_and_each_loads(tmp_path, encoders)
                                       'step_0000000080.json', 'step_0000000080.zip']
     model, meta = load_model(kept[1], algorithm='maskable_ppo')
     assert meta['num_timesteps'] == model.num_timesteps == 64
+    # the entry finds the run's bundled encoders from its own folder
+    config = DeploymentConfig.from_meta(meta, kept[1])
+    assert Path(config.fpv_encoder).is_file() and Path(config.bev_encoder).is_file()
     # without a series only the latest checkpoint stays
     train(replace(spec, keep_checkpoints=0), tmp_path / 'no_series', progress_bar=False)
     assert not (tmp_path / 'no_series' / 'checkpoints').exists()
