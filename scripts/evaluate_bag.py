@@ -5,7 +5,8 @@ Uses the same metric code as scripts/evaluate.py (hydro_nav_policy.metrics); epi
 from /sim/step, /odom and /crowd/boxes (hydro_nav_policy.bag_episodes). Needs no rclpy.
 Writes a JSON results file (command, config, git revision, per-episode rows, aggregate) and
 a trajectory plot with the global plans of /plan (dashed; a bag without it: none); prints
-the aggregate.
+the aggregate. A bag without metadata.yaml or MCAP footer (a killed recorder) is evaluated
+from its complete chunks, one line (and the results' ``recovered``) saying how much was lost.
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ from results_io import write_results
 
 from hydro_crowd_sim.core.agent import RobotParams
 from hydro_msgs_py import convert, topics
-from hydro_msgs_py.bag import read_bag
+from hydro_msgs_py.bag import check_bag, read_bag
 from hydro_nav_policy.bag_episodes import episodes_from_bag
 from hydro_nav_policy.metrics import PERSONAL_SPACE_M, aggregate, episode_metrics
 
@@ -71,6 +72,9 @@ def main() -> int:
     if half is None:
         half = RobotParams.load().rest_width / 2.0
     try:
+        recovery = check_bag(args.bag)
+        if recovery is not None:
+            print(f'[evaluate_bag] recovered: {recovery.line()}')
         found = episodes_from_bag(args.bag, half)
     except ValueError as err:
         print(f'evaluate_bag: {err}', file=sys.stderr)
@@ -89,7 +93,8 @@ def main() -> int:
                                                                      per_episode)]
     write_results(out, {'bag': str(args.bag), 'agent_half_width': half,
                         'personal_space': args.personal_space},
-                  aggregate=summary, episodes=rows, skipped=found.skipped)
+                  aggregate=summary, episodes=rows, skipped=found.skipped,
+                  recovered=None if recovery is None else recovery.line())
     print(f'[evaluate_bag] {summary["episodes"]} episodes: SR {summary["SR"]:.2f}  '
           f'AR {summary["AR"]:.2f}  TS {summary["TS"]:.1f} decisions '
           f'({summary["TS_s"]:.1f} s)')

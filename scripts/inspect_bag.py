@@ -3,6 +3,8 @@
 
 Every message of a contract topic is decoded with hydro_msgs_py.convert (the same code the
 nodes use); the exit code is 1 if any fails to decode, naming the topic and the reason.
+A bag without metadata.yaml or MCAP footer (a killed recorder) is read from its complete
+chunks, and one line says how much was lost; a file with nothing to read gets one line, exit 1.
 """
 
 from __future__ import annotations
@@ -12,7 +14,7 @@ import sys
 from collections import defaultdict
 from pathlib import Path
 
-from hydro_msgs_py.bag import bag_topics, read_bag
+from hydro_msgs_py.bag import bag_topics, check_bag, read_bag
 from hydro_msgs_py.contract_demo import decode
 from hydro_msgs_py.topics import BY_NAME
 
@@ -22,6 +24,7 @@ def main() -> int:
     parser.add_argument('bag', type=Path, help='rosbag2 folder (MCAP or sqlite3)')
     args = parser.parse_args()
     try:
+        recovery = check_bag(args.bag)
         types = bag_topics(args.bag)
         times: dict[str, list[int]] = defaultdict(list)
         errors: dict[str, str] = {}
@@ -35,6 +38,8 @@ def main() -> int:
     except ValueError as err:
         print(f'inspect_bag: {err}', file=sys.stderr)
         return 1
+    if recovery is not None:
+        print(f'recovered: {recovery.line()}')
     print(f'{args.bag}: {len(types)} topics')
     print(f'{"topic":22s} {"type":38s} {"count":>6s} {"rate Hz":>8s}  contract')
     for topic, (msgtype, count) in types.items():

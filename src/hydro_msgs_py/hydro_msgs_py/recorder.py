@@ -2,7 +2,9 @@
 
 Subscribes with each contract topic's reliability and durability and a deep queue, so a
 best-effort sensor stream is not thinned by the recorder; the bag is closed (readable) on
-SIGINT, SIGTERM or the end of ``duration``.
+SIGINT, SIGTERM or the end of ``duration``. MCAP chunks reach the file as they fill and every
+``flush_period`` s, so a recorder killed with SIGKILL loses at most the last ``flush_period`` s
+or ``hydro_msgs_py.bag.CHUNK_BYTES`` (``hydro_msgs_py.bag.check_bag`` reads the rest).
 """
 
 from __future__ import annotations
@@ -41,7 +43,8 @@ def parse_topic(entry: str) -> tuple[str, str]:
 
 
 class BagRecorder(Node):
-    """Records topics to a bag; parameters: output, storage, topics, duration, max_messages."""
+    """Records topics to a bag; parameters: output, storage, topics, duration, max_messages,
+    flush_period."""
 
     def __init__(self, **node_kwargs: object) -> None:
         super().__init__('bag_recorder', **node_kwargs)
@@ -59,10 +62,17 @@ class BagRecorder(Node):
         self.max_messages = self.declare_parameter(
             'max_messages', 0,
             ParameterDescriptor(description='stop after this many messages, 0 = no limit')).value
+        flush_period = self.declare_parameter(
+            'flush_period', 1.0,
+            ParameterDescriptor(description='MCAP: seconds between chunk flushes (the most a '
+                                            'killed recorder loses)')).value
         if not output:
             raise SystemExit('bag_recorder: parameter output (bag folder) is required')
         if storage not in STORAGE_PLUGINS:
             raise SystemExit(f'bag_recorder: storage must be one of {sorted(STORAGE_PLUGINS)}')
+        if not 0.0 < flush_period <= 3600.0:
+            raise SystemExit(f'bag_recorder: flush_period must be in (0, 3600] s, '
+                             f'got {flush_period}')
         try:
             topics = [parse_topic(e) for e in entries]
         except ValueError as err:
@@ -78,6 +88,8 @@ class BagRecorder(Node):
         self.get_logger().info(f'recording {len(topics)} topics to {output} ({storage})')
         if duration > 0.0:
             self.create_timer(duration, self.stop)
+        if storage == 'mcap':
+            self.create_timer(flush_period, self.writer.flush)
 
     def record(self, topic: str, data: bytes) -> None:
         """Write one serialised message, stamped with the node clock (sim time if used)."""
