@@ -68,3 +68,59 @@ def test_evaluate_bag_script_writes_results_and_plot(tmp_path):
     assert result['git_revision'] and 'evaluate_bag.py' in result['command']
     assert [row['outcome'] for row in result['episodes']] == ['success', 'collision_other']
     assert out.with_suffix('.png').stat().st_size > 1000
+
+
+KILLED_RUN = '''
+import os, signal, sys
+from pathlib import Path
+sys.path.insert(0, sys.argv[2])
+from hydro_msgs_py.bag import BagWriter
+from hydro_msgs_py.data import Outcome
+from bag_fixtures import write_run
+BagWriter.close = lambda self: os.kill(os.getpid(), signal.SIGKILL)  # dies before it closes
+write_run(Path(sys.argv[1]), [(40, Outcome.SUCCESS), (40, Outcome.COLLISION_OTHER)] * 6)
+'''
+
+
+def run_script(name: str, *args: str):
+    import subprocess
+    import sys
+    from pathlib import Path
+    script = Path(__file__).resolve().parents[3] / 'scripts' / name
+    return subprocess.run([sys.executable, str(script), *args], capture_output=True, text=True,
+                          check=False)
+
+
+def test_evaluate_bag_reads_a_killed_recorders_bag_and_states_the_loss(tmp_path):
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+    bag = tmp_path / 'bag'
+    proc = subprocess.run([sys.executable, '-c', KILLED_RUN, str(bag),
+                           str(Path(__file__).resolve().parent)],
+                          capture_output=True, text=True, check=False)
+    assert proc.returncode == -9 and not (bag / 'metadata.yaml').exists(), proc.stderr
+    out = tmp_path / 'eval.json'
+    done = run_script('evaluate_bag.py', str(bag), '--out', str(out))
+    assert done.returncode == 0, done.stderr
+    assert 'recovered: ' in done.stdout and 'the MCAP has no footer' in done.stdout
+    result = json.loads(out.read_text())
+    episodes = result['aggregate']['episodes']
+    assert 0 < episodes < 12  # the episodes of the complete chunks; the last chunk is lost
+    assert [row['episode'] for row in result['episodes']] == list(range(episodes))
+    assert 'lost: ' in result['recovered']
+
+
+@pytest.mark.parametrize(('script', 'content', 'reason'), [
+    ('inspect_bag.py', b'', 'empty file (0 bytes)'),
+    ('inspect_bag.py', b'not a bag at all' * 64, 'not an MCAP file'),
+    ('inspect_bag.py', b'\x89MCAP0\r\n\x01\x10\x00\x00', 'no message to recover'),
+    ('evaluate_bag.py', b'', 'empty file (0 bytes)'),
+])
+def test_unreadable_bags_are_one_line_and_exit_1(tmp_path, script, content, reason):
+    (tmp_path / 'bag').mkdir()
+    (tmp_path / 'bag' / 'bag.mcap').write_bytes(content)
+    done = run_script(script, str(tmp_path / 'bag'))
+    assert done.returncode == 1
+    assert reason in done.stderr and len(done.stderr.strip().splitlines()) == 1, done.stderr
