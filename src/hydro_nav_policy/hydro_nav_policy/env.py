@@ -40,7 +40,8 @@ import numpy as np
 import yaml
 
 from hydro_crowd_sim.core.collision import boxes_from_arrays, segments_as_boxes, sweeps_clear
-from hydro_crowd_sim.core.scenario import PATH_TYPES, Scenario
+from hydro_crowd_sim.core.params import project_path
+from hydro_crowd_sim.core.scenario import PATH_TYPES, PATH_TYPES_OPEN, Scenario
 from hydro_crowd_sim.core.sensors import SemanticSensors
 from hydro_crowd_sim.core.sensors_config import SensorsConfig
 from hydro_crowd_sim.core.session import (
@@ -85,6 +86,26 @@ FRAME_BASELINES = (LocalPlanner.name,)
 _VEHICLE = CLASS_ID['vehicle']
 
 
+#: the keys a named scenario set decides (an explicit override of one needs scenario_set null)
+SET_KEYS = ('env', 'path_type', 'density')
+
+
+def check_env_key(env: int | str, path_type: str) -> None:
+    """Raise ValueError naming env.env unless it is a world ``path_type`` can be built on:
+    1, 2, 3 or a world file (road paths), an ETH/UCY file ('ethucy'); open space ignores it."""
+    if path_type in PATH_TYPES_OPEN:
+        return
+    if path_type == 'ethucy':
+        if not project_path(str(env)).is_file():
+            raise ValueError(f'env.env: {env!r} is not an ETH/UCY file (path_type ethucy)')
+        return
+    if env in (1, 2, 3) and not isinstance(env, bool):
+        return
+    if not (isinstance(env, str) and Path(env).is_file()):
+        raise ValueError(f'env.env: {env!r} is not 1, 2, 3 or an existing world file '
+                         f'(path_type {path_type})')
+
+
 @dataclass(frozen=True)
 class EnvConfig:
     """How ``HydroCrowdNav-v0`` is built (``config/env.yaml``); every key is validated."""
@@ -92,7 +113,7 @@ class EnvConfig:
     env: int | str = 1  # 1, 2, 3, 'open', or an ETH/UCY file
     path_type: str = 'SI'
     density: float = 1.0  # rho (road worlds), pedestrian count (open space), unused (replay)
-    scenario_set: str | None = None  # a named set of splits.py; overrides env/path/density
+    scenario_set: str | None = None  # a named set of splits.py; decides env/path/density
     per_cell: int | None = None  # keep the first k entries of each cell of the set
     action_space: str = 'discrete'
     mode: str = 'free'  # pedestrians deformable ('free') or rigid
@@ -121,6 +142,8 @@ class EnvConfig:
                              f'{list(SPLIT_NAMES)}')
         if self.scenario_set is None and self.path_type not in PATH_TYPES:
             raise ValueError(f'env.path_type: {self.path_type!r} is not one of {list(PATH_TYPES)}')
+        if self.scenario_set is None:
+            check_env_key(self.env, self.path_type)
         if self.action_space not in ACTION_SPACES:
             raise ValueError(f'env.action_space: {self.action_space!r} is not one of '
                              f'{list(ACTION_SPACES)}')

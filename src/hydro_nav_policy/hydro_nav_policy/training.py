@@ -30,7 +30,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 
 from hydro_msgs_py.provenance import provenance
 from hydro_nav_policy.algorithms import ALGORITHMS
-from hydro_nav_policy.env import ACTION_SPACES, EnvConfig, HydroCrowdNavEnv
+from hydro_nav_policy.env import ACTION_SPACES, SET_KEYS, EnvConfig, HydroCrowdNavEnv
 from hydro_nav_policy.feature_extractor import default_encoder_path
 from hydro_nav_policy.imitation import WarmStart, behaviour_clone, collect_demonstrations
 from hydro_nav_policy.model_io import (
@@ -226,6 +226,11 @@ def run_spec(config: TrainConfig, algorithm: str, seed: int, timesteps: int, hr:
     reg, amap = load_regularization_yaml(config.regularization)
     reg = replace(reg, enabled=hr, **{ABLATIONS[a]: False for a in ablate})
     env = EnvConfig.from_dict({**EnvConfig.load(config.env).to_dict(), **(env_overrides or {})})
+    decided = sorted(set(env_overrides or {}) & set(SET_KEYS))
+    if decided and env.scenario_set is not None:
+        raise ValueError(f'env {", ".join(decided)}: the scenario set {env.scenario_set!r} '
+                         f'decides {", ".join(SET_KEYS)}; add scenario_set=null to use '
+                         f'{", ".join(f"{k}={env_overrides[k]!r}" for k in decided)}')
     env = replace(env, action_space=algo.action_space, regularization=reg, actions=amap)
     if vec_env is not None and vec_env not in VEC_ENVS:
         raise ValueError(f'vec_env: {vec_env!r} is not one of {sorted(VEC_ENVS)}')

@@ -110,6 +110,23 @@ def test_a_checkpoint_series_keeps_the_newest_and_each_loads(tmp_path, encoders)
     assert (tmp_path / 'no_series' / 'checkpoint.zip').is_file()
 
 
+def test_an_explicit_world_with_a_scenario_set_is_refused_naming_both():
+    # config/env.yaml names the set 'train': it decides the world, so env=... would be ignored
+    with pytest.raises(ValueError, match=r"env env: the scenario set 'train' decides env, "
+                                         r"path_type, density; add scenario_set=null to use "
+                                         r"env='/nonexistent'"):
+        run_spec(CONFIG, 'ppo', 0, 10, env_overrides={'env': '/nonexistent'})
+    with pytest.raises(ValueError, match=r"env density, path_type: the scenario set 'train'"):
+        run_spec(CONFIG, 'ppo', 0, 10, env_overrides={'path_type': 'LANE', 'density': 0.5})
+    with pytest.raises(ValueError, match=r"env.env: '/nonexistent' is not 1, 2, 3 or an "
+                                         r"existing world file \(path_type SI\)"):
+        run_spec(CONFIG, 'ppo', 0, 10, env_overrides={'scenario_set': None,
+                                                       'env': '/nonexistent'})
+    spec = run_spec(CONFIG, 'ppo', 0, 10, env_overrides={'scenario_set': None, 'env': 2,
+                                                          'path_type': 'LANE'})
+    assert (spec.env.scenario_set, spec.env.env, spec.env.path_type) == (None, 2, 'LANE')
+
+
 def test_bad_training_input_fails_before_training(tmp_path, encoders):
     with pytest.raises(ValueError, match="unknown algorithm 'ppo2'"):
         run_spec(CONFIG, 'ppo2', 0, 10)
