@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from hydro_crowd_sim.core.geometry2d import first_polygon, points_in_polygon
+from hydro_crowd_sim.core.geometry2d import crossing_edges, first_polygon, points_in_polygon
 
 
 def _ray_crossings(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
@@ -44,3 +44,18 @@ def test_first_polygon_is_the_first_containing_one():
     for poly in (square, tri):  # each polygon alone: points_in_polygon's test
         alone = first_polygon(pts, poly, np.array([0, len(poly)]))
         assert ((alone == 0) == points_in_polygon(pts, poly)).all()
+
+
+def test_crossing_edges_finds_self_intersections_only():
+    square = np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 2.0], [0.0, 2.0]])
+    assert crossing_edges(square) is None
+    assert crossing_edges(np.array([[0.0, 0.0], [1.0, 0.0], [0.5, 1.0]])) is None
+    concave = np.array([[0.0, 0.0], [4.0, 0.0], [4.0, 4.0], [2.0, 1.0], [0.0, 4.0]])
+    assert crossing_edges(concave) is None
+    bow_tie = np.array([[0.0, 0.0], [2.0, 2.0], [2.0, 0.0], [0.0, 2.0]])
+    assert crossing_edges(bow_tie) == (0, 2)
+    # a vertex touching a non-adjacent edge, and an edge doubling back over another
+    touch = np.array([[0.0, 0.0], [4.0, 0.0], [4.0, 4.0], [2.0, 0.0], [0.0, 4.0]])
+    assert crossing_edges(touch) == (0, 2)
+    assert crossing_edges(np.array([[0.0, 0.0], [3.0, 0.0], [3.0, 1.0], [1.0, 0.0],
+                                    [0.0, 1.0]])) is not None

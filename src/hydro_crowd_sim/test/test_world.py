@@ -117,6 +117,31 @@ def _error(tmp_path, world, path_type='LANE', **kw) -> str:
     return str(info.value)
 
 
+def test_a_self_intersecting_polygon_fails_naming_it(tmp_path):
+    world = copy.deepcopy(WORLD)
+    world['sites']['LANE']['layers'].append(  # a bow tie: edges 0 and 2 cross at (1, 1)
+        {'class': 'obstacle', 'polygon': [[0.0, 0.5], [2.0, 3.5], [2.0, 0.5], [0.0, 3.5]]})
+    msg = _error(tmp_path, world)
+    assert 'sites.LANE.layers[3].polygon' in msg and 'crosses itself' in msg
+    assert 'edge 0' in msg and 'edge 2' in msg
+    world = copy.deepcopy(WORLD)
+    world['sites']['LANE']['crosswalks'][0] = {
+        'id': 'c', 'polygon': [[2.0, -4.0], [5.0, 0.0], [5.0, -4.0], [2.0, 0.0]]}
+    assert 'sites.LANE.crosswalks[0].polygon' in _error(tmp_path, world)
+
+
+def test_a_shape_outside_the_bounds_fails_naming_it(tmp_path):
+    world = copy.deepcopy(WORLD)
+    world['sites']['LANE']['layers'].append(
+        {'class': 'obstacle', 'polygon': [[8.0, 1.0], [12.0, 1.0], [8.0, 3.0]]})
+    msg = _error(tmp_path, world)
+    assert 'sites.LANE.layers[3]' in msg and 'spans [8, 1, 12, 3]' in msg
+    assert 'outside the site bounds [-10.0, -4.0, 10.0, 6.0]' in msg
+    world = copy.deepcopy(WORLD)
+    world['sites']['LANE']['crosswalks'][0]['rect'] = [2.0, -5.0, 5.0, 0.0]
+    assert 'sites.LANE.crosswalks[0]: the shape spans' in _error(tmp_path, world)
+
+
 def test_missing_key_names_the_key_and_file(tmp_path):
     world = copy.deepcopy(WORLD)
     del world['sites']['LANE']['agent']['time_limit']

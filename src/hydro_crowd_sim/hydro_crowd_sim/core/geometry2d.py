@@ -132,6 +132,32 @@ def obb_overlap(
     return ~separated
 
 
+def crossing_edges(poly: np.ndarray) -> tuple[int, int] | None:
+    """The first pair (i, j) of non-adjacent edges of ``poly`` (V, 2) that cross or touch
+    (edge i joins vertex i to vertex i + 1), or None for a simple polygon."""
+    a = np.asarray(poly, dtype=np.float64)
+    b = np.roll(a, -1, axis=0)
+    n = len(a)
+    i, j = np.triu_indices(n, 2)
+    keep = ~((i == 0) & (j == n - 1))  # the last edge is adjacent to the first
+    i, j = i[keep], j[keep]
+
+    def orient(p, q, r):
+        return np.sign((q[..., 0] - p[..., 0]) * (r[..., 1] - p[..., 1])
+                       - (q[..., 1] - p[..., 1]) * (r[..., 0] - p[..., 0]))
+
+    def on_segment(p, q, r):  # r on segment pq, given the three are collinear
+        return ((np.minimum(p, q) <= r) & (r <= np.maximum(p, q))).all(-1)
+
+    p1, q1, p2, q2 = a[i], b[i], a[j], b[j]
+    o1, o2, o3, o4 = orient(p1, q1, p2), orient(p1, q1, q2), orient(p2, q2, p1), orient(p2, q2, q1)
+    hit = (((o1 * o2) < 0) & ((o3 * o4) < 0)) | (
+        (o1 == 0) & on_segment(p1, q1, p2)) | ((o2 == 0) & on_segment(p1, q1, q2)) | (
+        (o3 == 0) & on_segment(p2, q2, p1)) | ((o4 == 0) & on_segment(p2, q2, q1))
+    k = np.flatnonzero(hit)
+    return (int(i[k[0]]), int(j[k[0]])) if len(k) else None
+
+
 def wrap_angle(a: np.ndarray) -> np.ndarray:
     """Angles wrapped to [-pi, pi)."""
     return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi

@@ -43,7 +43,7 @@ import numpy as np
 from hydro_msgs_py.classes import CLASS_ID, class_id
 
 from .config_check import Node, load_yaml
-from .geometry2d import points_in_polygon
+from .geometry2d import crossing_edges, points_in_polygon
 from .state import StaticGeometry
 
 if TYPE_CHECKING:
@@ -54,6 +54,7 @@ LAYER_CLASSES: tuple[str, ...] = (
     'road', 'sidewalk', 'crosswalk', 'building', 'obstacle', 'vegetation', 'unknown'
 )
 CIRCLE_SEGMENTS = 180
+BOUNDS_TOLERANCE = 1e-6  # m: a layer may end on the bounds, not beyond them
 
 
 @dataclass(frozen=True, eq=False)
@@ -214,7 +215,13 @@ def parse_shape(node: Node) -> Shape:
             raise sub.error(f'expected [xmin, ymin, xmax, ymax] with max > min, got {sub.value}')
         return Shape(np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]]))
     if kind == 'polygon':
-        return Shape(sub.points(3))
+        poly = sub.points(3)
+        crossing = crossing_edges(poly)
+        if crossing is not None:
+            i, j = crossing
+            raise sub.error(f'the polygon crosses itself: edge {i} ({poly[i].tolist()} -> '
+                            f'{poly[(i + 1) % len(poly)].tolist()}) meets edge {j}')
+        return Shape(poly)
     ang = np.linspace(0, 2 * np.pi, CIRCLE_SEGMENTS, endpoint=False)
     unit = np.stack([np.cos(ang), np.sin(ang)], 1)
     if kind == 'circle':
@@ -226,6 +233,15 @@ def parse_shape(node: Node) -> Shape:
     r_in = sub.get('r_in').number(0, lo_open=True)
     r_out = sub.get('r_out').number(r_in, lo_open=True)
     return Shape(c + r_out * unit, c, r_in, r_out)
+
+
+def _inside(shape: Shape, bounds: np.ndarray, node: Node) -> Shape:
+    """``shape`` if its outline lies within the site's bounds, else a ConfigError naming it."""
+    lo, hi = shape.polygon.min(0), shape.polygon.max(0)
+    if (lo < bounds[:2] - BOUNDS_TOLERANCE).any() or (hi > bounds[2:] + BOUNDS_TOLERANCE).any():
+        raise node.error(f'the shape spans [{lo[0]:g}, {lo[1]:g}, {hi[0]:g}, {hi[1]:g}], outside '
+                         f'the site bounds {bounds.tolist()}')
+    return shape
 
 
 def rasterize(bounds: np.ndarray, res: float, layers: list[tuple[int, Shape]]) -> LabelMap:
@@ -452,12 +468,12 @@ def build_road_scenario(path: str | Path, path_type: str, **overrides: object) -
                 raise layer.error(str(exc), 'class') from None
             raise layer.error(f'class {name!r} is not a map layer; layers: {list(LAYER_CLASSES)}',
                               'class')
-        layers.append((CLASS_ID[name], parse_shape(layer)))
+        layers.append((CLASS_ID[name], _inside(parse_shape(layer), bounds, layer)))
     cw_nodes = site.get('crosswalks', []).seq()
     cw_polys = []
     for cw in cw_nodes:
         cw.mapping(['id', 'rect', 'polygon', 'signal'])
-        cw_polys.append(parse_shape(cw).polygon)
+        cw_polys.append(_inside(parse_shape(cw), bounds, cw).polygon)
     layers += [(CLASS_ID['crosswalk'], Shape(p)) for p in cw_polys]
     label_map = rasterize(bounds, res, layers)
     walkable_area = float(label_map.walkable().sum()) * res * res
