@@ -33,6 +33,7 @@ ROSDEP_KEYS = {
     'gymnasium': 'python3-gymnasium-pip',
     'rosbags': 'python3-rosbags-pip',
     'mcap': 'python3-mcap-pip',
+    'pyrvo': 'python3-pyrvo-pip',
 }
 INTERFACE_NAME = re.compile(r'^(\w+)/(?:msg|srv|action)/\w+$')
 ROS_PACKAGE = re.compile(r'^(rclpy|rcl_interfaces|builtin_interfaces|hydro_\w+|\w+_msgs|\w+_srvs)$')

@@ -20,6 +20,8 @@
   <exec_depend>python3-stable-baselines3-pip</exec_depend>
   <exec_depend>python3-sb3-contrib-pip</exec_depend>
   <exec_depend>python3-gymnasium-pip</exec_depend>
+  <exec_depend>python3-pyrvo-pip</exec_depend>
+  <exec_depend>python3-opencv</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
