@@ -9,17 +9,19 @@ import json
 from pathlib import Path
 from typing import Any
 
-from hydro_msgs_py.provenance import provenance
+from hydro_msgs_py.provenance import provenance, repo_relative
 
 REPO = Path(__file__).resolve().parents[1]
 
 
 def write_results(path: Path | str, config: dict[str, Any], **sections: Any) -> Path:
-    """Write ``{provenance..., config, **sections}`` as JSON, atomically (temp, then rename)."""
+    """Write ``{provenance..., config, **sections}`` as JSON, atomically (temp, then rename);
+    absolute paths inside the repository are written repo-relative."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(path.suffix + '.tmp')
-    tmp.write_text(json.dumps({**provenance(config), **sections}, indent=2, default=float)
+    tmp.write_text(json.dumps(repo_relative({**provenance(config), **sections}, REPO), indent=2,
+                              default=float)
                    + '\n')
     tmp.replace(path)
     return path

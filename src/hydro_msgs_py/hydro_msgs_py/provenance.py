@@ -6,6 +6,7 @@ Every results file and every saved model records these (see ``scripts/results_io
 
 from __future__ import annotations
 
+import os
 import platform
 import shlex
 import subprocess
@@ -41,3 +42,22 @@ def provenance(config: dict[str, Any] | None = None) -> dict[str, Any]:
     if config is not None:
         out['config'] = config
     return out
+
+
+def repo_relative(value: Any, root: Path) -> Any:
+    """``value`` (nested dicts, lists, strings) with every absolute path inside ``root``
+    written relative to it (a whole-string path normalised, a path inside a command line
+    stripped of the root), so a results file's paths (models, encoders, bags) hold on any
+    machine; other values unchanged."""
+    if isinstance(value, dict):
+        return {k: repo_relative(v, root) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [repo_relative(v, root) for v in value]
+    if not isinstance(value, str):
+        return value
+    base = os.path.normpath(str(root))
+    if os.path.isabs(value):
+        path = os.path.normpath(value)
+        if path == base or path.startswith(base + os.sep):
+            return os.path.relpath(path, base)
+    return value.replace(base + os.sep, '')

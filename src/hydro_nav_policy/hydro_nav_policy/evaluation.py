@@ -8,6 +8,7 @@ same code that evaluates a recorded bag.
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections import defaultdict
 from collections.abc import Iterable, Sequence
 from dataclasses import replace
@@ -121,3 +122,15 @@ def summarize(rows: Iterable[dict], by: tuple[str, ...] = ()) -> dict[str, dict[
         for key in by:
             groups[f'{key}={row[key]}'].append(metrics)
     return {name: aggregate(ms) for name, ms in groups.items()}
+
+
+def choose_checkpoint(candidates: dict[str, dict[str, float]]) -> str:
+    """The candidate (name -> its validation-set aggregate ``{'SR', 'AR', ...}``) with the
+    highest success rate, ties broken by the highest average return: how a model is chosen
+    from a run's checkpoint series on the validation set, never on the test set."""
+    if not candidates:
+        raise ValueError('choose_checkpoint: no candidates')
+    for name, agg in candidates.items():
+        if not all(math.isfinite(agg.get(k, math.nan)) for k in ('SR', 'AR')):
+            raise ValueError(f'choose_checkpoint: {name} has no finite SR and AR')
+    return max(candidates, key=lambda n: (candidates[n]['SR'], candidates[n]['AR']))

@@ -94,3 +94,16 @@ def test_bad_traces_are_rejected():
         straight_trace(3, Outcome.RUNNING)
     with pytest.raises(ValueError, match='no episodes'):
         aggregate([])
+
+
+def test_a_checkpoint_is_chosen_by_validation_sr_then_return():
+    from hydro_nav_policy.evaluation import choose_checkpoint
+
+    candidates = {'a': {'SR': 0.3, 'AR': 14.0}, 'b': {'SR': 0.3, 'AR': 9.0},
+                  'c': {'SR': 0.25, 'AR': 40.0}}
+    assert choose_checkpoint(candidates) == 'a'
+    assert choose_checkpoint({**candidates, 'd': {'SR': 0.35, 'AR': -5.0}}) == 'd'
+    with pytest.raises(ValueError, match='no finite SR'):
+        choose_checkpoint({'e': {'SR': float('nan'), 'AR': 0.0}})
+    with pytest.raises(ValueError, match='no candidates'):
+        choose_checkpoint({})
