@@ -116,8 +116,9 @@ connect_timeout: 30
 """)
     proc = launch(nodes, python, path, '--until', 'check', '--ros-args', '-r',
                   '/clock:=/remapped_clock')
+    # the check's exit status (the launcher's, with --until check) says it saw /clock on the
+    # remapped name: the remap reached it
     assert proc.wait(timeout=60) == 0, nodes.output(proc)
-    assert 'graph connected after' in nodes.output(proc)
 
 
 def test_bad_launch_files_fail_with_the_key(nodes, python, tmp_path):

@@ -257,9 +257,11 @@ def test_bad_parameters_fail_at_start_naming_them(nodes, model):
     mode = nodes.start(*policy_args(model, '-p', 'mode:=sometimes'))
     assert mode.wait(timeout=60) == 1
     assert "mode must be one of ['event', 'timer']" in nodes.output(mode)
-    for extra, message in [('device:=tpu', "device 'tpu': Expected one of"),
-                            ('max_forward_sped:=3.0', "unknown parameter(s) ['max_forward_sped']")]:
-        bad = nodes.start(*policy_args(model, '-p', extra))
-        assert bad.wait(timeout=60) == 1
-        out = nodes.output(bad)
-        assert message in out and 'Traceback' not in out, out
+    bad = nodes.start(*policy_args(model, '-p', 'device:=tpu'))
+    assert bad.wait(timeout=60) == 1
+    out = nodes.output(bad)
+    assert "device 'tpu': Expected one of" in out and 'Traceback' not in out, out
+    # an unknown parameter (a typo, or a launch file's keys for other nodes) is said, not fatal
+    typo = nodes.start(*policy_args(model, '-p', 'max_forward_sped:=3.0'))
+    out = wait_for_text(nodes, typo, "ignoring unknown parameter(s) ['max_forward_sped']", 60)
+    assert typo.poll() is None and 'Traceback' not in out, out

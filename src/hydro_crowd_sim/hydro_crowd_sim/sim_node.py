@@ -44,7 +44,6 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_srvs.srv import Trigger
 
 from hydro_crowd_sim.core.agent import RobotParams
-from hydro_crowd_sim.core.params import config_dir
 from hydro_crowd_sim.core.reward import RewardConfig
 from hydro_crowd_sim.core.sensors import SemanticSensors
 from hydro_crowd_sim.core.sensors_config import SensorsConfig
@@ -52,6 +51,7 @@ from hydro_crowd_sim.core.session import SimSession, Snapshot, command_violation
 from hydro_crowd_sim.core.sim import SimConfig
 from hydro_msgs_py import convert, topics
 from hydro_msgs_py.backend import RclpyBackend
+from hydro_msgs_py.params import config_dir
 from hydro_msgs_py.qos import qos_for
 from hydro_msgs_py.runtime import check, declare, run_node
 from hydro_msgs_py.topics import relative

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from hydro_crowd_sim.core.agent import HumanoidAgent, RobotParams
-from hydro_crowd_sim.core.params import config_dir
+from hydro_msgs_py.params import config_dir
 
 P = RobotParams.load()
 

@@ -8,8 +8,8 @@ import pytest
 
 from hydro_crowd_sim.core.collision import obb_gap, segments_as_boxes
 from hydro_crowd_sim.core.crowd import CrowdParams, body_boxes, step_crowd
-from hydro_crowd_sim.core.params import config_dir
 from hydro_crowd_sim.core.state import CrowdData
+from hydro_msgs_py.params import config_dir
 
 P = CrowdParams.load()
 REST = (0.3, 0.5, 1.7)

@@ -7,10 +7,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hydro_crowd_sim.core.params import project_path
 from hydro_crowd_sim.core.replay import build_replay_scenario, load_ethucy, resample
 from hydro_crowd_sim.core.scenario import respawn, spawn_crowd
 from hydro_crowd_sim.core.world import PedestrianSpec
+from hydro_msgs_py.params import project_path
 
 DATA = project_path('data/eth_ucy')
 SHIPPED = {'biwi_hotel': (389, 18), 'crowds_zara01': (148, 20), 'uni_examples': (118, 9)}

@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 
 from hydro_crowd_sim.core.crowd import CrowdParams
-from hydro_crowd_sim.core.params import project_path
 from hydro_crowd_sim.core.replay import build_replay_scenario
 from hydro_crowd_sim.core.scenario import build_scenario
 from hydro_crowd_sim.core.sim import SimConfig, Simulator
 from hydro_crowd_sim.core.state import CrowdData, StaticGeometry
 from hydro_msgs_py.classes import CLASS_ID
+from hydro_msgs_py.params import project_path
 
 ETH_UCY = project_path('data/eth_ucy')
 

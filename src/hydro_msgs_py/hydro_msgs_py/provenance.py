@@ -61,3 +61,4 @@ def repo_relative(value: Any, root: Path) -> Any:
         if path == base or path.startswith(base + os.sep):
             return os.path.relpath(path, base)
     return value.replace(base + os.sep, '')
+

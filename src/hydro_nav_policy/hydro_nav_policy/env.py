@@ -40,7 +40,6 @@ import numpy as np
 import yaml
 
 from hydro_crowd_sim.core.collision import boxes_from_arrays, segments_as_boxes, sweeps_clear
-from hydro_crowd_sim.core.params import project_path
 from hydro_crowd_sim.core.scenario import PATH_TYPES, PATH_TYPES_OPEN, Scenario
 from hydro_crowd_sim.core.sensors import SemanticSensors
 from hydro_crowd_sim.core.sensors_config import SensorsConfig
@@ -54,6 +53,7 @@ from hydro_crowd_sim.core.session import (
 from hydro_crowd_sim.core.sim import MODES, SimConfig, Simulator
 from hydro_msgs_py.classes import CLASS_ID
 from hydro_msgs_py.data import Outcome
+from hydro_msgs_py.params import project_path
 from hydro_nav_policy.actions import ActionMap
 from hydro_nav_policy.baselines import BASELINES
 from hydro_nav_policy.deployed_policy import (

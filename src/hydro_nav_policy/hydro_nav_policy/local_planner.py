@@ -49,9 +49,9 @@ import cv2
 import numpy as np
 from numba import njit
 
-from hydro_crowd_sim.core.params import bounded, config_dir, load_params
 from hydro_msgs_py.classes import CLASS_ID
 from hydro_msgs_py.data import PedestrianSet, SemanticImage
+from hydro_msgs_py.params import bounded, config_dir, load_params
 from hydro_msgs_py.route import locate
 from hydro_nav_policy.deployed_policy import Frames
 from hydro_nav_policy.perception import track_velocities

@@ -129,8 +129,12 @@ class PolicyNode(Node):
                   p('max_odom_yaw_rate', 10.0, 'rad/s, /odom yaw rate, beyond it the '
                     'observation is rejected, > 0'))
         check = self._check
+        # a launch file's --ros-args reach every node (the simulator's scenario keys too), so
+        # an unknown parameter is said, not fatal
         unknown = sorted(set(self._parameter_overrides) - set(self._parameters))
-        check(not unknown, f'unknown parameter(s) {unknown}; known: {sorted(self._parameters)}')
+        if unknown:
+            self.get_logger().warning(f'ignoring unknown parameter(s) {unknown}; known: '
+                                      f'{sorted(self._parameters)}')
         check(self.controller in CONTROLLERS, f'controller must be one of {list(CONTROLLERS)}')
         check(self.controller == 'planner' or bool(self.model_path),
               'parameter model (a trained model file) is required')

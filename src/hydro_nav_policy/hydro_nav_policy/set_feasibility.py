@@ -22,8 +22,8 @@ from hydro_crowd_sim.core.feasibility import (
     Feasibility,
     check_scenario,
 )
-from hydro_crowd_sim.core.params import project_path
 from hydro_crowd_sim.core.session import scenario_for
+from hydro_msgs_py.params import project_path
 from hydro_nav_policy import splits
 from hydro_nav_policy.env import EnvConfig
 from hydro_nav_policy.splits import SPLIT_NAMES, split

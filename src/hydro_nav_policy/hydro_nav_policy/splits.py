@@ -21,7 +21,7 @@ import hashlib
 from dataclasses import dataclass
 from pathlib import Path
 
-from hydro_crowd_sim.core.params import project_path
+from hydro_msgs_py.params import project_path
 
 PATHS = ('SI', 'USI', 'RAB', 'LANE', 'EOA')
 TRAIN_DENSITIES = (0.5, 1.0, 1.5, 2.0)

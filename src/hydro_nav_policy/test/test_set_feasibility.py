@@ -3,7 +3,7 @@ a set whose data is missing."""
 
 from __future__ import annotations
 
-from hydro_crowd_sim.core.params import project_path
+from hydro_msgs_py.params import project_path
 from hydro_nav_policy import set_feasibility, splits
 from hydro_nav_policy.splits import SPLIT_NAMES
 

@@ -14,9 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
-from hydro_crowd_sim.core.params import bounded, check_ranges, config_dir, load_params
 from hydro_crowd_sim.core.posture import advance_gait, posture_box, twist_of
 from hydro_crowd_sim.core.state import AgentData
+from hydro_msgs_py.params import bounded, check_ranges, config_dir, load_params
 
 
 @dataclass(frozen=True)

@@ -48,9 +48,9 @@ from hydro_crowd_sim.core.collision import (
     point_segment,
     support,
 )
-from hydro_crowd_sim.core.params import bounded, check_ranges, config_dir, load_params
 from hydro_crowd_sim.core.posture import advance_gait, posture_box, twist_of
 from hydro_crowd_sim.core.state import CrowdData
+from hydro_msgs_py.params import bounded, check_ranges, config_dir, load_params
 
 
 @dataclass(frozen=True)

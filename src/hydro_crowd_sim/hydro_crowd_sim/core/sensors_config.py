@@ -13,8 +13,8 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-from hydro_crowd_sim.core.params import bounded, check_ranges, config_dir, load_params
 from hydro_msgs_py.classes import CLASS_ID
+from hydro_msgs_py.params import bounded, check_ranges, config_dir, load_params
 
 
 def _check_ints(obj: object, where: str, names: tuple[str, ...]) -> None:

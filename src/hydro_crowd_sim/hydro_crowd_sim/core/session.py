@@ -30,7 +30,6 @@ from hydro_crowd_sim.core.frames import (
     stamp_of,
     vehicle_set,
 )
-from hydro_crowd_sim.core.params import project_path
 from hydro_crowd_sim.core.replay import build_replay_scenario
 from hydro_crowd_sim.core.reward import EpisodeBounds, RewardConfig, step_reward
 from hydro_crowd_sim.core.scenario import Scenario, build_scenario
@@ -47,6 +46,7 @@ from hydro_msgs_py.data import (
     StepSignal,
     VehicleSet,
 )
+from hydro_msgs_py.params import project_path
 from hydro_msgs_py.route import project, route_length
 
 #: relative slack on the command limits before a command counts as out of limits

@@ -39,10 +39,10 @@ from hydro_crowd_sim.core.collision import (
     segments_as_boxes,
 )
 from hydro_crowd_sim.core.crowd import CrowdParams, body_boxes, step_crowd
-from hydro_crowd_sim.core.params import bounded, check_ranges, config_dir, load_params
 from hydro_crowd_sim.core.spawn import KEEP_CLEAR_RADIUS
 from hydro_crowd_sim.core.state import CrowdData, DynamicObstacles
 from hydro_msgs_py.classes import CLASS_ID
+from hydro_msgs_py.params import bounded, check_ranges, config_dir, load_params
 
 MODES: tuple[str, ...] = ('free', 'rigid')
 COLLISION_KINDS: tuple[str, ...] = ('pedestrian', 'other')

@@ -19,7 +19,7 @@ T = TypeVar('T')
 
 #: The repository's config folder (``<repo>/config``), found from this file's location or
 #: the ``HYDRO_ROOT`` environment variable set by scripts/env.sh.
-CONFIG_DIR = Path(__file__).resolve().parents[4] / 'config'
+CONFIG_DIR = Path(__file__).resolve().parents[3] / 'config'
 
 
 def config_dir() -> Path:
@@ -30,8 +30,8 @@ def config_dir() -> Path:
 
 def project_path(path: str | Path) -> Path:
     """``path`` as given if absolute, else relative to the project root (the folder holding
-    ``config/``: ``$HYDRO_ROOT`` or the source tree), so a results file's repo-relative data
-    path (``data/eth_ucy/...``) opens from any working directory."""
+    ``config/``), so a results file's repo-relative data path (``data/eth_ucy/...``) opens
+    from any working directory."""
     path = Path(path)
     return path if path.is_absolute() else config_dir().parent / path
 
