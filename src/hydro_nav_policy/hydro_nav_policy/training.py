@@ -389,6 +389,17 @@ RESUME_KEYS = ('seed', 'env', 'regularization', 'warm_start', 'policy', 'hyperpa
                'n_envs', 'vec_env')
 
 
+def run_relative_encoders(meta: dict[str, Any], folder: Path, out: Path) -> dict[str, Any]:
+    """``meta`` of a model in ``folder`` with its bundled encoder paths relative to the run
+    folder ``out`` (how the run's own config names them; a series entry's are ``../``)."""
+    env = dict(meta.get('env') or {})
+    for key in ('fpv_encoder', 'bev_encoder'):
+        value = env.get(key)
+        if value and not Path(value).is_absolute():
+            env[key] = os.path.relpath(os.path.normpath(folder / value), out)
+    return {**meta, 'env': env}
+
+
 def differing_settings(saved: dict[str, Any], wanted: dict[str, Any]) -> list[str]:
     """The ``RESUME_KEYS`` (``key.subkey`` inside a map) whose values differ."""
     out = []
@@ -413,7 +424,7 @@ def resume_model(out: Path, venv: VecEnv, spec: RunSpec, meta: dict[str, Any]) -
         except ValueError as err:
             print(f'[train] {path}: cannot resume from it ({err})')
             continue
-        differ = differing_settings(saved, meta)
+        differ = differing_settings(run_relative_encoders(saved, path.parent, out), meta)
         if differ:
             raise ValueError(f'--resume with settings other than {path}\'s: '
                              f'{", ".join(differ)}; resume with the same settings or train '
