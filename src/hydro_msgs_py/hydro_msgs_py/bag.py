@@ -11,6 +11,7 @@ from its complete chunks with the ``mcap`` stream reader; ``check_bag`` says wha
 
 from __future__ import annotations
 
+import contextlib
 import struct
 from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
@@ -240,11 +241,10 @@ def check_bag(path: Path | str) -> Recovery | None:
         return None
     tally = Recovery(path, problem)
     if (path / 'metadata.yaml').is_file():
-        try:
+        # a metadata.yaml without a readable count: the loss is given in bytes only
+        with contextlib.suppress(yaml.YAMLError, OSError, ValueError, KeyError, TypeError):
             info = yaml.safe_load((path / 'metadata.yaml').read_text())
             tally.recorded = int(info['rosbag2_bagfile_information']['message_count'])
-        except (yaml.YAMLError, OSError, ValueError, KeyError, TypeError):
-            pass  # a metadata.yaml without a count: the loss is given in bytes only
     for file in _mcap_files(path, problem):
         for _ in _scan(file, set(), tally):
             pass
