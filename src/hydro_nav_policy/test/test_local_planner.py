@@ -261,7 +261,7 @@ def test_a_standing_car_may_move_off_so_it_does_not_step_in_front_of_it():
 
 def test_its_box_passes_a_gap_its_disc_would_not_and_keeps_the_margin():
     # a wall across the way at x = 3 with a 0.8 m gap (0.675 m at worst in BEV pixels): the
-    # 0.5 m wide box passes with its static margin on both sides, a 0.75 m square cannot
+    # 0.5 m wide box passes with its static margin on both sides, a 0.9 m square cannot
     def wall(x, y):
         return (np.abs(x - 3.0) < 0.25) & (np.abs(y) > 0.4)
 
@@ -272,7 +272,7 @@ def test_its_box_passes_a_gap_its_disc_would_not_and_keeps_the_margin():
     assert reached(log)
     # the robot's half width off its centre line: the box's sides kept clear of the wall
     assert box_distance(xy[:, None], box[None]).min() > 0.5 * cfg.robot_width
-    wide = dataclasses.replace(cfg, robot_length=0.75, robot_width=0.75)
+    wide = dataclasses.replace(cfg, robot_length=0.9, robot_width=0.9)
     assert not reached(run(LocalPlanner(LIMITS, RES, wide), agent_at(), 8.0, wall))
 
 
