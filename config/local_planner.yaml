@@ -9,20 +9,13 @@ n_yaw: 9                  #                                                     
 forward_accel: 1.5        # m/s^2, the robot model (robot.yaml's humanoid)       [0.1, 20]
 lateral_accel: 1.0        # m/s^2                                               [0.1, 20]
 yaw_accel: 4.0            # rad/s^2                                             [0.1, 50]
-robot_radius: 0.3         # m, the robot as a disc (against people, vehicles)    [0.05, 2]
-robot_length: 0.4         # m, the robot's box against the static map (full     [0.05, 3]
-robot_width: 0.5          #   stride 0.38 x 0.5: wider than long)               [0.05, 3]
+robot_radius: 0.3         # m, the robot as a disc                              [0.05, 2]
 pedestrian_margin: 0.05   # m, clearance a safe rollout keeps to a person       [0, 2]
 vehicle_margin: 0.5       # m, ... to a vehicle                                 [0, 5]
-static_margin: 0.06       # m, ... to the BEV's lethal pixels                   [0, 2]
+static_margin: 0.02       # m, ... to the BEV's lethal pixels                   [0, 2]
 comfort_distance: 0.6     # m, clearance below which the cost grows             [0, 5]
 perception_range: 6.0     # m, pedestrians farther away are ignored             [0.5, 100]
 vehicle_range: 30.0       # m, vehicles farther away are ignored                [0.5, 200]
-vehicle_speed: 8.0        # m/s, a slower vehicle (standing, a new track) may   [0, 30]
-                          #   speed up to it along its heading any moment: its
-                          #   front is pushed ahead by the difference x t
-vehicle_turn: 0.0         # rad, each vehicle is also predicted turned by -/+   [0, pi]
-                          #   this (leaving a roundabout, turning off its lane)
 lookahead: 3.0            # m along the plan to the sub-goal (~ reach)          [0.1, 20]
 plan_goal_tolerance: 1.0  # m, a plan ending farther from the goal is stale     [0, 100]
 max_frame_gap: 0.5        # s, an older previous frame gives no velocities      [0.01, 10]

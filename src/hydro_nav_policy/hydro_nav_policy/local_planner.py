@@ -8,17 +8,13 @@ integrates on the mid-step heading), and checks the rollouts against
 
 - the perceived pedestrians and vehicles (oriented boxes of ``Frames.pedestrians`` /
   ``Frames.vehicles``) moving at constant velocity (``perception.track_velocities`` against
-  the previous frame), the robot a disc of ``robot_radius``; a vehicle slower than
-  ``vehicle_speed`` along its heading (standing at a stop line, a new track) may move off at
-  any moment (its box's front is pushed ahead at the difference), and each vehicle may also
-  turn by -/+ ``vehicle_turn`` (leaving a roundabout, a kink of its lane);
+  the previous frame), the robot a disc of ``robot_radius``;
 - the static obstacles of the BEV semantic map (``Frames.bev``, agent-centred and aligned,
   ``core/bev.py``'s pixel placement): every class but sidewalk, crosswalk and the painted
   pedestrian / agent / goal pixels is lethal. The simulated agent collides with the walls
   around the walkable area S_ped (sidewalk + crosswalk: road outside crosswalks, buildings,
   obstacles, vegetation and the map's edge, 'unknown'), with obstacles and with vehicles.
-  Points beyond the BEV read its nearest border pixel. The robot is a ``robot_length`` x
-  ``robot_width`` box here (its outline's points at the rollout's poses; wider than long).
+  Points beyond the BEV read its nearest border pixel.
 
 A rollout is *safe* when it keeps ``pedestrian_margin`` / ``vehicle_margin`` / ``static_margin``
 of clearance at every step. The best safe command minimises
@@ -77,17 +73,13 @@ class PlannerConfig:
     forward_accel: float = bounded(1.5, 0.1, 20.0)  # m/s^2, the robot model's limits
     lateral_accel: float = bounded(1.0, 0.1, 20.0)  # m/s^2
     yaw_accel: float = bounded(4.0, 0.1, 50.0)  # rad/s^2
-    robot_radius: float = bounded(0.3, 0.05, 2.0)  # m, the robot's disc (moving objects)
-    robot_length: float = bounded(0.4, 0.05, 3.0)  # m, the robot's box (the static map)
-    robot_width: float = bounded(0.5, 0.05, 3.0)
+    robot_radius: float = bounded(0.3, 0.05, 2.0)  # m, the robot's disc
     pedestrian_margin: float = bounded(0.05, 0.0, 2.0)  # m, safe clearance to a person
     vehicle_margin: float = bounded(0.5, 0.0, 5.0)  # m, safe clearance to a vehicle
     static_margin: float = bounded(0.02, 0.0, 2.0)  # m, safe clearance to the BEV's lethal
     comfort_distance: float = bounded(0.6, 0.0, 5.0)  # m, clearance below which cost grows
     perception_range: float = bounded(6.0, 0.5, 100.0)  # m, pedestrians farther are ignored
     vehicle_range: float = bounded(30.0, 0.5, 200.0)  # m, vehicles farther are ignored
-    vehicle_speed: float = bounded(8.0, 0.0, 30.0)  # m/s a slower vehicle may speed up to
-    vehicle_turn: float = bounded(1.3, 0.0, math.pi)  # rad, a vehicle may also turn by +-
     lookahead: float = bounded(2.0, 0.1, 20.0)  # m along the plan to the sub-goal
     plan_goal_tolerance: float = bounded(1.0, 0.0, 100.0)  # m, plan end to goal (else stale)
     max_frame_gap: float = bounded(0.5, 0.01, 10.0)  # s, older previous frame: no velocities
@@ -147,19 +139,6 @@ def static_distance(bev: SemanticImage, resolution: float) -> np.ndarray | None:
     return np.maximum(dist * resolution - 0.5 * resolution, 0.0) * free
 
 
-def box_outline(length: float, width: float, spacing: float) -> np.ndarray:
-    """(P, 2) body-frame points on the outline of a ``length`` x ``width`` box centred at
-    the origin, corners included, no farther than ``spacing`` apart."""
-    hx, hy = 0.5 * length, 0.5 * width
-    ex = np.linspace(-hx, hx, max(2, math.ceil(length / spacing) + 1))
-    ey = np.linspace(-hy, hy, max(2, math.ceil(width / spacing) + 1))
-    pts = np.vstack([np.column_stack([ex, np.full_like(ex, -hy)]),
-                     np.column_stack([ex, np.full_like(ex, hy)]),
-                     np.column_stack([np.full_like(ey, -hx), ey]),
-                     np.column_stack([np.full_like(ey, hx), ey])])
-    return np.unique(pts, axis=0)
-
-
 @njit(cache=True)
 def geodesic(passable: np.ndarray, si: int, sj: int) -> np.ndarray:
     """(H, W) 8-connected path length in pixels from (si, sj) over ``passable`` pixels
@@ -197,22 +176,18 @@ def geodesic(passable: np.ndarray, si: int, sj: int) -> np.ndarray:
 @njit(cache=True)
 def predicted_clearance(pos: np.ndarray, rows: np.ndarray, times: np.ndarray) -> np.ndarray:
     """(C, T) distance from rollout points ``pos`` (C, T, 2) to the nearest of the oriented
-    boxes ``rows`` (N, 8: x, y, yaw, half_x, half_y, vx, vy, stretch) moved at constant
-    velocity to ``times`` (T,), each box's front pushed ahead along its yaw at ``stretch``
-    m/s more (the box at t spans every place between moving on and speeding up: a vehicle
-    that may move off; ``box_distance`` of each, the minimum over N; inf when N = 0)."""
+    boxes ``rows`` (N, 7: x, y, yaw, half_x, half_y, vx, vy) moved at constant velocity to
+    ``times`` (T,) (``box_distance`` of each, the minimum over N; inf when N = 0)."""
     n_c, n_t = pos.shape[0], pos.shape[1]
     out = np.full((n_c, n_t), np.inf)
     for k in range(rows.shape[0]):
         c, s = math.cos(rows[k, 2]), math.sin(rows[k, 2])
         for t in range(n_t):
-            grow = 0.5 * rows[k, 7] * times[t]
-            cx = rows[k, 0] + rows[k, 5] * times[t] + c * grow
-            cy = rows[k, 1] + rows[k, 6] * times[t] + s * grow
-            half_x = rows[k, 3] + grow
+            cx = rows[k, 0] + rows[k, 5] * times[t]
+            cy = rows[k, 1] + rows[k, 6] * times[t]
             for i in range(n_c):
                 dx, dy = pos[i, t, 0] - cx, pos[i, t, 1] - cy
-                qx = abs(c * dx + s * dy) - half_x
+                qx = abs(c * dx + s * dy) - rows[k, 3]
                 qy = abs(-s * dx + c * dy) - rows[k, 4]
                 d = math.hypot(max(qx, 0.0), max(qy, 0.0)) + min(max(qx, qy), 0.0)
                 if d < out[i, t]:
@@ -245,7 +220,6 @@ class LocalPlanner:
         self.grid = np.stack([f.ravel(), lat.ravel(), w.ravel()], -1)
         self.accel = np.array([c.forward_accel, c.lateral_accel, c.yaw_accel])
         self.times = np.arange(1, c.steps + 1) * (c.horizon / c.steps)  # (T,)
-        self.outline = box_outline(c.robot_length, c.robot_width, bev_resolution)
         self.reset_history()
 
     def reset_history(self) -> None:
@@ -276,16 +250,12 @@ class LocalPlanner:
         return Decision(np.zeros(3), self._say(reasons), safe=False)
 
     def _objects(self, cur: PedestrianSet | None, prev: PedestrianSet | None,
-                 odom_xy: np.ndarray, rng: float, what: str, reasons: list[str],
-                 may_move: float = 0.0, turn: float = 0.0) -> np.ndarray:
-        """(M, 8) rows x, y, yaw, half_x, half_y, vx, vy, stretch of ``cur``'s objects
-        within ``rng`` (world frame here; turned into the body frame by the caller); an
-        object slower than ``may_move`` along its yaw (standing, or a new track) may speed
-        up to it: its front is stretched by the difference (``predicted_clearance``); with
-        ``turn`` > 0 each object also appears turned by -turn and +turn (box and velocity:
-        a vehicle leaving a roundabout or turning off its lane), so M = 3 N."""
+                 odom_xy: np.ndarray, rng: float, what: str, reasons: list[str]
+                 ) -> np.ndarray:
+        """(N, 7) body-frame rows x, y, yaw, half_x, half_y, vx, vy of ``cur``'s objects
+        within ``rng`` (world frame here; turned into the body frame by the caller)."""
         if cur is None or not len(cur):
-            return np.zeros((0, 8))
+            return np.zeros((0, 7))
         pose_ok = (np.isfinite(cur.position).all(1) & np.isfinite(cur.yaw)
                    & np.isfinite(cur.box[:, :2]).all(1))
         if not pose_ok.all():
@@ -303,20 +273,7 @@ class LocalPlanner:
         vel = np.where(vel_ok[:, None], vel, 0.0)
         keep = pose_ok.copy()
         keep[pose_ok] = np.hypot(*(cur.position[pose_ok] - odom_xy).T) <= rng
-        along = np.cos(cur.yaw) * vel[:, 0] + np.sin(cur.yaw) * vel[:, 1]
-        stretch = np.maximum(may_move - np.nan_to_num(along), 0.0)
-        rows = np.column_stack([cur.position, cur.yaw, 0.5 * cur.box[:, :2], vel,
-                                stretch])[keep]
-        if turn <= 0.0:
-            return rows
-        turned = [rows]
-        for a in (-turn, turn):
-            r = rows.copy()
-            r[:, 2] += a
-            r[:, 5:7] = rows[:, 5:7] @ np.array([[math.cos(a), math.sin(a)],
-                                                 [-math.sin(a), math.cos(a)]])
-            turned.append(r)
-        return np.vstack(turned)
+        return np.column_stack([cur.position, cur.yaw, 0.5 * cur.box[:, :2], vel])[keep]
 
     def _subgoal(self, frames: Frames, reasons: list[str]) -> np.ndarray:
         """World-frame sub-goal: ``lookahead`` along the plan, or towards the goal."""
@@ -363,8 +320,7 @@ class LocalPlanner:
         peds = self._objects(frames.pedestrians, self._prev_peds, odom.position,
                              cfg.perception_range, 'pedestrians', reasons)
         cars = self._objects(frames.vehicles, self._prev_vehicles, odom.position,
-                             cfg.vehicle_range, 'vehicles', reasons, cfg.vehicle_speed,
-                             cfg.vehicle_turn)
+                             cfg.vehicle_range, 'vehicles', reasons)
         self._prev_peds, self._prev_vehicles = frames.pedestrians, frames.vehicles
 
         # everything in the body frame at the decision time
@@ -393,15 +349,7 @@ class LocalPlanner:
         res = self.bev_resolution
         rows = np.clip(np.floor(0.5 * h - pos[..., 0] / res), 0, h - 1).astype(np.intp)
         cols = np.clip(np.floor(0.5 * w - pos[..., 1] / res), 0, w - 1).astype(np.intp)
-        # the static map against the robot's box outline at each rollout pose (the box is
-        # wider than long: a disc would not pass a gap the box passes, nor cover its corners)
-        c_y, s_y = np.cos(yaw)[..., None], np.sin(yaw)[..., None]
-        ox, oy = self.outline[:, 0], self.outline[:, 1]
-        px = pos[..., 0, None] + c_y * ox - s_y * oy  # (C, T, P)
-        py = pos[..., 1, None] + s_y * ox + c_y * oy
-        d_static = dist_map[np.clip(np.floor(0.5 * h - px / res), 0, h - 1).astype(np.intp),
-                            np.clip(np.floor(0.5 * w - py / res), 0, w - 1).astype(np.intp)
-                            ].min(-1)
+        d_static = dist_map[rows, cols] - cfg.robot_radius
         hit = ((d_ped < cfg.pedestrian_margin) | (d_car < cfg.vehicle_margin)
                | (d_static < cfg.static_margin))  # (C, T)
         first_hit = np.where(hit.any(1), hit.argmax(1), len(self.times))
@@ -415,7 +363,7 @@ class LocalPlanner:
         target = unit * max(aim_dist, cfg.lookahead)  # no braking for the goal (it ends)
         ti, tj = (int(np.clip(math.floor(0.5 * n - x / res), 0, n - 1))
                   for x, n in ((target[0], h), (target[1], w)))
-        passable = dist_map >= 0.5 * cfg.robot_width + cfg.static_margin
+        passable = dist_map >= cfg.robot_radius
         passable[ti, tj] = True
         path = geodesic(passable, ti, tj)[rows[:, -1], cols[:, -1]] * res
         end = pos[:, -1]

@@ -210,19 +210,13 @@ def test_the_predicted_clearance_kernel_is_box_distance_at_the_predicted_poses()
     rng = np.random.default_rng(0)
     pos = rng.uniform(-3, 3, (6, 4, 2))
     rows = np.column_stack([rng.uniform(-3, 3, (5, 2)), rng.uniform(-3, 3, 5),
-                            rng.uniform(0.1, 1, (5, 2)), rng.uniform(-1, 1, (5, 2)),
-                            rng.uniform(0, 8, 5)])
+                            rng.uniform(0.1, 1, (5, 2)), rng.uniform(-1, 1, (5, 2))])
     times = np.array([0.2, 0.4, 0.6, 0.8])
     boxes = np.repeat(rows[None, :, :5], 4, 0)
     boxes[..., :2] += times[:, None, None] * rows[None, :, 5:7]
-    # the stretched box spans the rear at constant velocity to the front at + stretch x t
-    grow = 0.5 * times[:, None] * rows[None, :, 7]  # (T, N)
-    boxes[..., 0] += grow * np.cos(rows[:, 2])
-    boxes[..., 1] += grow * np.sin(rows[:, 2])
-    boxes[..., 3] += grow
     want = box_distance(pos[:, :, None, :], boxes[None]).min(2)
     np.testing.assert_allclose(predicted_clearance(pos, rows, times), want, atol=1e-12)
-    assert np.isinf(predicted_clearance(pos, np.zeros((0, 8)), times)).all()
+    assert np.isinf(predicted_clearance(pos, np.zeros((0, 7)), times)).all()
 
 
 def test_the_env_runs_it_on_its_contract_frames_one_instance_per_episode():
@@ -240,48 +234,3 @@ def test_the_env_runs_it_on_its_contract_frames_one_instance_per_episode():
     env.reset(seed=4)
     env.baseline_command('local_planner')
     assert env._frame_controllers['local_planner'] is not planner
-
-
-def test_a_standing_car_may_move_off_so_it_does_not_step_in_front_of_it():
-    def cars(k: int) -> VehicleSet:  # stands with its front 1.6 m short of the robot's way,
-        # heading across it, and drives off at 8 m/s at 1.8 s
-        y = -3.85 + 8.0 * max(k * DT - 1.8, 0.0)
-        v = people(k * NS, [2.5, y], [7], VehicleSet, (4.5, 1.8, 1.5))
-        return VehicleSet(v.stamp_ns, v.track_id, v.position, np.full(1, np.pi / 2), v.box)
-
-    def min_gap(cfg: PlannerConfig) -> float:
-        log = run(LocalPlanner(LIMITS, RES, cfg), agent_at(), 3.5,
-                  lambda x, y: np.zeros_like(x, bool), cars_at=cars)
-        return min(clearance(e['xy'], e['cars']) for e in log)
-
-    cfg = PlannerConfig.load()
-    assert min_gap(dataclasses.replace(cfg, vehicle_speed=0.0)) < 0.1  # held still: hit
-    assert min_gap(cfg) > 0.3  # may move off: it waited
-
-
-def test_its_box_passes_a_gap_its_disc_would_not_and_keeps_the_margin():
-    # a wall across the way at x = 3 with a 0.8 m gap (0.675 m at worst in BEV pixels): the
-    # 0.5 m wide box passes with its static margin on both sides, a 0.9 m square cannot
-    def wall(x, y):
-        return (np.abs(x - 3.0) < 0.25) & (np.abs(y) > 0.4)
-
-    box = np.array([[3.0, 0.65, 0.0, 0.25, 0.25], [3.0, -0.65, 0.0, 0.25, 0.25]])
-    cfg = PlannerConfig.load()
-    log = run(LocalPlanner(LIMITS, RES, cfg), agent_at(), 8.0, wall)
-    xy = np.array([e['xy'] for e in log])
-    assert reached(log)
-    # the robot's half width off its centre line: the box's sides kept clear of the wall
-    assert box_distance(xy[:, None], box[None]).min() > 0.5 * cfg.robot_width
-    wide = dataclasses.replace(cfg, robot_length=0.9, robot_width=0.9)
-    assert not reached(run(LocalPlanner(LIMITS, RES, wide), agent_at(), 8.0, wall))
-
-
-def test_the_box_outline_is_its_boundary_points_no_farther_apart_than_asked():
-    from hydro_nav_policy.local_planner import box_outline
-
-    pts = box_outline(0.4, 0.5, 0.125)
-    assert np.allclose(np.max(np.abs(pts), 0), [0.2, 0.25])  # corners included
-    on_edge = np.isclose(np.abs(pts[:, 0]), 0.2) | np.isclose(np.abs(pts[:, 1]), 0.25)
-    assert on_edge.all()
-    for side in (pts[np.isclose(pts[:, 0], 0.2), 1], pts[np.isclose(pts[:, 1], 0.25), 0]):
-        assert np.diff(np.sort(side)).max() <= 0.125 + 1e-12
