@@ -17,6 +17,7 @@ mask_horizon: 0.5            # s, look-ahead of the discrete action mask  [contr
 lookahead: 3.0               # m along the plan to the observation's sub-goal  [0.5, 20]
 obs_pedestrians: 6           # k nearest perceived pedestrians observed, 0 off [0, 32]
 obs_vehicles: 4              # k nearest perceived vehicles observed, 0 off    [0, 32]
+obs_scan_rays: 32            # rays of the BEV range scan observed, 0 off     [0, 360]
 vehicle_horizon: 2.0         # s, look-ahead of the vehicle action mask        [0, 10]
 vehicle_range: 30.0         # m, vehicles observed and masked against (10 m/s: 3 s) [0.5, 100]
 vehicle_margin: 0.3          # m, vehicles grown by it in the action mask      [0, 5]

@@ -37,6 +37,9 @@ CLASSES: tuple[SemanticClass, ...] = (
 
 NUM_CLASSES: int = len(CLASSES)
 CLASS_ID: dict[str, int] = {c.name: c.id for c in CLASSES}
+#: classes of a robot-centred BEV map a robot may stand on (the rest block it: kerbs and road,
+#: buildings, obstacles, vehicles, off the map): the walkable ground, and what is painted on it
+BEV_FREE_CLASSES: tuple[str, ...] = ('sidewalk', 'crosswalk', 'pedestrian', 'agent', 'goal')
 CLASS_NAME: dict[int, str] = {c.id: c.name for c in CLASSES}
 
 #: (NUM_CLASSES, 3) uint8 colour lookup table, indexed by class id.
@@ -73,3 +76,8 @@ def validate_labels(labels: np.ndarray, what: str = 'label image') -> np.ndarray
 def colorize(labels: np.ndarray) -> np.ndarray:
     """Map a class-id image (H, W) to an RGB image (H, W, 3) with the class palette."""
     return PALETTE[validate_labels(labels)]
+
+
+def bev_free(labels: np.ndarray) -> np.ndarray:
+    """Bool array of ``labels``' shape: the pixels of ``BEV_FREE_CLASSES``."""
+    return np.isin(labels, [CLASS_ID[c] for c in BEV_FREE_CLASSES])

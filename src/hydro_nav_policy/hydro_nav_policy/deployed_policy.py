@@ -88,7 +88,9 @@ DIRECT_DISTRIBUTIONS = (*CATEGORICAL, DiagGaussianDistribution)
 #: allowed ranges of the route observation's keys (``EnvConfig`` validates them as well)
 OBSERVATION_RANGES: dict[str, tuple[float, float]] = {
     'lookahead': (0.5, 20.0), 'vehicle_range': (0.5, 100.0),
-    'obs_pedestrians': (0, 32), 'obs_vehicles': (0, 32)}
+    'obs_pedestrians': (0, 32), 'obs_vehicles': (0, 32), 'obs_scan_rays': (0, 360)}
+#: keys of ``OBSERVATION_RANGES`` a sidecar may lack, with the value a model without them had
+OPTIONAL_OBSERVATION_KEYS: dict[str, int] = {'obs_scan_rays': 0}
 
 
 def check_observation_keys(values: dict[str, Any]) -> None:
@@ -157,6 +159,7 @@ class DeploymentConfig:
     lookahead: float = 3.0  # m along the plan to the sub-goal
     obs_pedestrians: int = 6  # k nearest pedestrians in the observation
     obs_vehicles: int = 4  # k nearest vehicles in the observation
+    obs_scan_rays: int = 0  # rays of the BEV range scan in the observation
     vehicle_range: float = VEHICLE_RANGE  # m, vehicles farther away: not observed nor masked
     fpv_encoder: str | None = None
     bev_encoder: str | None = None
@@ -180,6 +183,7 @@ class DeploymentConfig:
         def encoder(key: str) -> str | None:
             return beside_model(env.get(key), folder)
 
+        env = {**OPTIONAL_OBSERVATION_KEYS, **env}
         missing = [k for k in OBSERVATION_RANGES if k not in env]
         if missing:
             raise ValueError(f'{source}: the sidecar has no env.{", env.".join(missing)}: the '
@@ -243,7 +247,8 @@ class ContractObserver:
         return build_observation(self.encoders, frames.fpv.labels[None], frames.bev.labels[None],
                                  o.position[None], np.array([o.yaw]), o.velocity[None],
                                  np.array([o.yaw_rate]), point.subgoal[None],
-                                 np.array([point.remaining]), rows[None])[0]
+                                 np.array([point.remaining]), rows[None],
+                                 c.obs_scan_rays)[0]
 
     def _objects(self, prev: PedestrianSet | None, cur: PedestrianSet | None,
                  odometry: AgentOdometry, k: int, max_range: float) -> np.ndarray:
@@ -281,11 +286,12 @@ def load_encoders_for(config: DeploymentConfig, observation_size: int, source: s
     the sidecar's object rows they must give the model's observation size."""
     encoders = load_sensor_encoders(fpv_encoder or config.fpv_encoder,
                                     bev_encoder or config.bev_encoder)
-    size = encoders.layout(config.obs_pedestrians, config.obs_vehicles).size
+    size = encoders.layout(config.obs_pedestrians, config.obs_vehicles,
+                           config.obs_scan_rays).size
     if size != observation_size:
         raise ValueError(f'{source}: the model expects an observation of size '
-                         f'{observation_size}, the encoders and the sidecar\'s object rows give '
-                         f'{size}')
+                         f'{observation_size}, the encoders and the sidecar\'s object rows and '
+                         f'scan rays give {size}')
     return encoders
 
 

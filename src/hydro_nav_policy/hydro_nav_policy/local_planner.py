@@ -49,15 +49,13 @@ import cv2
 import numpy as np
 from numba import njit
 
-from hydro_msgs_py.classes import CLASS_ID
+from hydro_msgs_py.classes import bev_free
 from hydro_msgs_py.data import PedestrianSet, SemanticImage
 from hydro_msgs_py.params import bounded, config_dir, load_params
 from hydro_msgs_py.route import locate
 from hydro_nav_policy.deployed_policy import Frames
 from hydro_nav_policy.perception import track_velocities
 
-#: BEV classes the robot may stand on (the rest are lethal): S_ped, plus what is painted on it
-FREE_CLASSES = ('sidewalk', 'crosswalk', 'pedestrian', 'agent', 'goal')
 INTEGER_KEYS = ('steps', 'n_forward', 'n_lateral', 'n_yaw')
 
 
@@ -130,7 +128,7 @@ def box_distance(points: np.ndarray, boxes: np.ndarray) -> np.ndarray:
 def static_distance(bev: SemanticImage, resolution: float) -> np.ndarray | None:
     """(H, W) distance in m from each pixel centre to the nearest lethal pixel's edge (0 on
     lethal pixels); None when the map has no free pixel."""
-    free = np.isin(bev.labels, [CLASS_ID[c] for c in FREE_CLASSES])
+    free = bev_free(bev.labels)
     if not free.any():
         return None
     if free.all():

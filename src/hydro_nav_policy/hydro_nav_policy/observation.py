@@ -25,6 +25,14 @@ slice               size     content
 ``vehicles``        7 k_v    the same of the k_v = ``obs_vehicles`` nearest perceived
                              vehicles within ``vehicle_range`` (default 30 m: a car at
                              10 m/s is seen 3 s ahead); all zeros without a tracker
+``scan``            n_s      a range scan read off the BEV map m^t (``bev_scan``): along
+                             n_s = ``obs_scan_rays`` rays from the agent (ray k at yaw
+                             2 pi k / n_s in the body frame, 0 forward, counter-clockwise)
+                             the distance to the first pixel the robot cannot stand on
+                             (``hydro_msgs_py.classes.BEV_FREE_CLASSES``), as a fraction
+                             of the map's reach (half its smaller side; 1: nothing within
+                             it): the kerbs, buildings and obstacles as a laser scan
+                             shows them (what the encoders' features blur)
 ==================  =======  ===========================================================
 
 Velocities are body frame as on ``/odom`` (REP-105 twist in ``base_link``); the simulator's
@@ -34,13 +42,14 @@ class ids) with errors naming the expected shape and dtype.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import torch as th
 
-from hydro_msgs_py.classes import validate_labels
+from hydro_msgs_py.classes import bev_free, validate_labels
 from hydro_nav_policy.feature_extractor import (
     FrozenEncoder,
     SemanticEncoder,
@@ -61,23 +70,27 @@ OBJECT_SIZE = len(OBJECT_FIELDS)
 @dataclass(frozen=True)
 class ObservationLayout:
     """Sizes of the parts of i^t: r features of each encoder, ``pedestrians`` and
-    ``vehicles`` object rows (module docstring)."""
+    ``vehicles`` object rows, ``scan`` rays (module docstring)."""
 
     features: int
     pedestrians: int = 6
     vehicles: int = 4
+    scan: int = 0
 
     @property
     def size(self) -> int:
-        """Length of the policy input vector, 2 r + 8 + 7 (k_p + k_v)."""
-        return 2 * self.features + STATE_SIZE + OBJECT_SIZE * (self.pedestrians + self.vehicles)
+        """Length of the policy input vector, 2 r + 8 + 7 (k_p + k_v) + n_s."""
+        return (2 * self.features + STATE_SIZE + OBJECT_SIZE * (self.pedestrians + self.vehicles)
+                + self.scan)
 
     def slices(self) -> dict[str, slice]:
         """Where each part lies in the vector."""
         r, s = self.features, 2 * self.features + STATE_SIZE
         p = s + OBJECT_SIZE * self.pedestrians
+        v = p + OBJECT_SIZE * self.vehicles
         return {'fpv': slice(0, r), 'bev': slice(r, 2 * r), 'state': slice(2 * r, s),
-                'pedestrians': slice(s, p), 'vehicles': slice(p, self.size)}
+                'pedestrians': slice(s, p), 'vehicles': slice(p, v),
+                'scan': slice(v, self.size)}
 
 
 @dataclass(frozen=True)
@@ -106,9 +119,9 @@ class SensorEncoders:
         return SensorEncoders(*(e if isinstance(e, FrozenEncoder) else FrozenEncoder(e)
                                 for e in (self.fpv, self.bev)))  # fmt: skip
 
-    def layout(self, pedestrians: int, vehicles: int) -> ObservationLayout:
-        """The observation layout of these encoders with that many object rows."""
-        return ObservationLayout(self.features, pedestrians, vehicles)
+    def layout(self, pedestrians: int, vehicles: int, scan: int = 0) -> ObservationLayout:
+        """The observation layout of these encoders with that many object rows and rays."""
+        return ObservationLayout(self.features, pedestrians, vehicles, scan)
 
 
 def load_sensor_encoders(
@@ -225,6 +238,35 @@ def object_vectors(
     return out.reshape(-1)
 
 
+@functools.lru_cache(maxsize=8)
+def _scan_samples(height: int, width: int, rays: int) -> tuple[np.ndarray, np.ndarray,
+                                                                np.ndarray]:
+    """Pixel rows and columns (rays, S) of the samples along each ray, every half pixel
+    from the centre out to the reach, and their distances as a fraction of the reach (S,)
+    (``core/bev.py``'s placement: row i's centre lies (H/2 - i - 1/2) px ahead, column j's
+    (W/2 - j - 1/2) px to the left)."""
+    reach = 0.5 * min(height, width)
+    radii = np.arange(0.5, reach, 0.5)
+    yaw = 2.0 * np.pi * np.arange(rays) / rays
+    ahead, left = radii[None] * np.cos(yaw)[:, None], radii[None] * np.sin(yaw)[:, None]
+    rows = np.clip(np.floor(0.5 * height - ahead), 0, height - 1).astype(np.intp)
+    cols = np.clip(np.floor(0.5 * width - left), 0, width - 1).astype(np.intp)
+    return rows, cols, radii / reach
+
+
+def bev_scan(labels: np.ndarray, rays: int) -> np.ndarray:
+    """(B, rays) float32 range scan of BEV maps (B, H, W) of class ids (module docstring,
+    ``scan``): per ray the distance to its first blocked sample as a fraction of the map's
+    reach, 1 where the ray stays free out to the reach."""
+    b, height, width = labels.shape
+    if rays == 0:
+        return np.zeros((b, 0), np.float32)
+    rows, cols, fraction = _scan_samples(height, width, rays)
+    blocked = ~bev_free(labels[:, rows, cols])  # (B, rays, S)
+    first = blocked.argmax(axis=2)
+    return np.where(blocked.any(axis=2), fraction[first], 1.0).astype(np.float32)
+
+
 def build_observation(
     encoders: SensorEncoders,
     fpv: np.ndarray,
@@ -236,11 +278,12 @@ def build_observation(
     subgoal: np.ndarray,
     remaining: np.ndarray,
     objects: np.ndarray | None = None,
+    scan_rays: int = 0,
 ) -> np.ndarray:
     """i^t (B, size) float32 of B agents: images (B, H, W) uint8, world position (B, 2),
     yaw (B,), body velocity (B, 2), yaw rate (B,), world sub-goal (B, 2), remaining
-    distance along the plan (B,), and the pedestrian and vehicle rows (B, 7 (k_p + k_v))
-    of ``object_vectors`` (None: no object rows)."""
+    distance along the plan (B,), the pedestrian and vehicle rows (B, 7 (k_p + k_v))
+    of ``object_vectors`` (None: no object rows) and ``scan_rays`` rays of ``bev_scan``."""
     fpv = _images(fpv, encoders.fpv, 'fpv image')
     bev = _images(bev, encoders.bev, 'bev image')
     if fpv.shape[0] != bev.shape[0]:
@@ -257,4 +300,5 @@ def build_observation(
     with th.inference_mode():
         f = encoders.fpv(th.from_numpy(np.ascontiguousarray(fpv))).numpy()
         m = encoders.bev(th.from_numpy(np.ascontiguousarray(bev))).numpy()
-    return np.concatenate([f, m, state, rows], axis=1, dtype=np.float32)
+    return np.concatenate([f, m, state, rows, bev_scan(bev, scan_rays)], axis=1,
+                          dtype=np.float32)

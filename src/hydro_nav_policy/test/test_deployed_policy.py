@@ -107,8 +107,11 @@ def test_a_sidecar_without_env_config_is_refused(model_path):
     with pytest.raises(ValueError, match=r'm\.json: the sidecar has no env.lookahead: the model '
                                          r'was trained on the old observation'):
         DeploymentConfig.from_meta(old, 'm.json')
+    # a model from before the scan (no obs_scan_rays in its sidecar) had none
+    before_scan = dict(meta, env={k: v for k, v in meta['env'].items() if k != 'obs_scan_rays'})
+    assert DeploymentConfig.from_meta(before_scan, 'm.json').obs_scan_rays == 0
     for key, value in (('lookahead', 0.1), ('lookahead', float('nan')), ('obs_vehicles', 2.5),
-                       ('vehicle_range', 500.0)):
+                       ('vehicle_range', 500.0), ('obs_scan_rays', -1), ('obs_scan_rays', 1.5)):
         bad = dict(meta, env=dict(meta['env'], **{key: value}))
         with pytest.raises(ValueError, match=rf'm\.json: bad env config in the sidecar: '
                                              rf'env.{key}: .* allowed range'):
@@ -221,7 +224,8 @@ def test_the_shipped_policy_loads_or_names_the_observation_mismatch():
     if 'lookahead' in meta['env']:
         policy = DeployedPolicy.load(SHIPPED, BOX)
         assert policy.model.observation_space[OBS_KEY].shape[0] == policy.encoders.layout(
-            policy.config.obs_pedestrians, policy.config.obs_vehicles).size
+            policy.config.obs_pedestrians, policy.config.obs_vehicles,
+            policy.config.obs_scan_rays).size
         return
     with pytest.raises(ValueError, match=r'no env.lookahead.*old observation \(goal_x, goal_y'):
         DeployedPolicy.load(SHIPPED, BOX)

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import torch as th
 
-from hydro_msgs_py.classes import NUM_CLASSES
+from hydro_msgs_py.classes import CLASS_ID, NUM_CLASSES
 from hydro_nav_policy.feature_extractor import EncoderSpec, SemanticEncoder
 from hydro_nav_policy.observation import (
     OBJECT_FIELDS,
@@ -19,6 +19,7 @@ from hydro_nav_policy.observation import (
     ObservationLayout,
     SensorEncoders,
     agent_state_vector,
+    bev_scan,
     build_observation,
     object_vectors,
     world_to_body,
@@ -79,6 +80,33 @@ def test_layout_and_batching(encoders):
     np.testing.assert_allclose(obs[:, sl['vehicles']], x['objects'][:, 2 * OBJECT_SIZE:],
                                rtol=1e-6)
     assert ObservationLayout(R, 0, 0).size == 2 * R + STATE_SIZE
+
+
+def test_bev_scan_reads_the_distance_to_what_blocks_each_ray():
+    # 32 x 32 px sidewalk, reach 16 px; a building row 8 px ahead of the centre (rows <= 7),
+    # road from 4 px to the right (columns >= 20); a pedestrian painted 3 px behind: free
+    bev = np.full((1, 32, 32), CLASS_ID['sidewalk'], np.uint8)
+    bev[0, :8] = CLASS_ID['building']
+    bev[0, :, 20:] = CLASS_ID['road']
+    bev[0, 18:20, 15:17] = CLASS_ID['pedestrian']
+    scan = bev_scan(bev, 4)  # forward, left, back, right
+    assert scan.shape == (1, 4) and scan.dtype == np.float32
+    # samples every half pixel: the first one on row 7 lies beyond 8 px ahead (8.5), the
+    # first on column 20 at 4 px to the right (its edge)
+    np.testing.assert_allclose(scan[0], [8.5 / 16, 1.0, 1.0, 4.0 / 16])
+    assert bev_scan(bev, 0).shape == (1, 0)
+    everything_blocked = np.full((2, 32, 32), CLASS_ID['obstacle'], np.uint8)
+    np.testing.assert_allclose(bev_scan(everything_blocked, 8), 0.5 / 16)
+
+
+def test_the_scan_is_the_last_part_of_the_observation(encoders):
+    x = inputs(3)
+    layout = encoders.layout(2, 1, 8)
+    obs = build_observation(encoders, **x, scan_rays=8)
+    assert obs.shape == (3, layout.size) and layout.size == encoders.layout(2, 1).size + 8
+    sl = layout.slices()
+    np.testing.assert_allclose(obs[:, sl['scan']], bev_scan(x['bev'], 8))
+    np.testing.assert_allclose(obs[:, :sl['scan'].start], build_observation(encoders, **x))
 
 
 def test_state_vector_subgoal_in_the_body_frame():
