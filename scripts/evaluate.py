@@ -27,6 +27,7 @@ from hydro_nav_policy.evaluation import (
     BASELINE_NAMES,
     BaselineAgent,
     evaluate,
+    hit_counts,
     model_agent,
     summarize,
 )
@@ -82,12 +83,13 @@ def main(argv: list[str] | None = None) -> int:
                            if args.model else args.baseline)
     write_results(args.out, {'set': args.scenario_set, 'per_cell': args.per_cell,
                              'env': env_cfg.to_dict()},
-                  method={**method, 'label': label}, aggregate=summary, episodes=rows)
+                  method={**method, 'label': label}, aggregate=summary, hits=hit_counts(rows),
+                  episodes=rows)
     a = summary['all']
     print(f'[evaluate] {label} on {args.scenario_set} ({a["episodes"]} episodes): '
           f'SR {a["SR"]:.3f}  AR {a["AR"]:.2f}  TS {a["TS"]:.1f} decisions '
           f'({a["TS_s"]:.1f} s)  ped-collision {a["collision_pedestrian_rate"]:.3f}  '
-          f'timeout {a["timeout_rate"]:.3f}')
+          f'timeout {a["timeout_rate"]:.3f}  hit {hit_counts(rows) or "nothing"}')
     print(f'[evaluate] results: {args.out}')
     return 0
 

@@ -51,7 +51,7 @@ from hydro_crowd_sim.core.session import (
     substeps_of,
 )
 from hydro_crowd_sim.core.sim import MODES, SimConfig, Simulator
-from hydro_msgs_py.classes import CLASS_ID
+from hydro_msgs_py.classes import CLASS_ID, CLASS_NAME
 from hydro_msgs_py.data import Outcome
 from hydro_msgs_py.params import project_path
 from hydro_nav_policy.actions import ActionMap
@@ -330,6 +330,8 @@ class HydroCrowdNavEnv(gym.Env):
                                 'is_success': signal.outcome == Outcome.SUCCESS,
                                 'command': command, 't': self.sim.t,
                                 'scenario': self.spec_now.cell}
+        if self.session.collision_class is not None:
+            info['hit'] = CLASS_NAME[self.session.collision_class]
         if snap.done and self.config.record_trace:
             info['trace'] = self._episode_trace(signal.outcome)
         return obs, signal.reward, signal.terminated, signal.truncated, info

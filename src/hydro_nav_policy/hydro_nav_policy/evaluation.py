@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections import defaultdict
+from collections import Counter, defaultdict
 from collections.abc import Iterable, Sequence
 from dataclasses import replace
 from pathlib import Path
@@ -107,7 +107,8 @@ def evaluate(agent: Agent, env_config: EnvConfig, specs: Sequence[ScenarioSpec],
                 break
         m = episode_metrics(info['trace'])
         rows.append({'cell': spec.cell, 'env': str(spec.env), 'path_type': spec.path_type,
-                     'density': spec.density, 'seed': spec.seed, **dataclasses.asdict(m)})
+                     'density': spec.density, 'seed': spec.seed, **dataclasses.asdict(m),
+                     'hit': info.get('hit')})
     return rows
 
 
@@ -122,6 +123,11 @@ def summarize(rows: Iterable[dict], by: tuple[str, ...] = ()) -> dict[str, dict[
         for key in by:
             groups[f'{key}={row[key]}'].append(metrics)
     return {name: aggregate(ms) for name, ms in groups.items()}
+
+
+def hit_counts(rows: Iterable[dict]) -> dict[str, int]:
+    """How many episodes ended hitting each class (``hit`` of the rows), most first."""
+    return dict(Counter(r['hit'] for r in rows if r.get('hit')).most_common())
 
 
 def choose_checkpoint(candidates: dict[str, dict[str, float]]) -> str:

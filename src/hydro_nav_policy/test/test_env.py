@@ -86,6 +86,25 @@ def test_scenario_set_and_explicit_spec(encoders):
     assert len(trace.rewards) + 1 == len(trace.agent_xy)
 
 
+def test_a_collision_says_what_the_agent_hit(encoders):
+    """Sidestepping left at full speed off an Environment-1 sidewalk ends in a collision with
+    the kerb or a building: the final step's info names the class hit; no earlier step has
+    a ``hit``."""
+    env = HydroCrowdNavEnv(EnvConfig(env=1, path_type='SI', density=0.2, scenario_set=None),
+                           encoders=encoders)
+    env.reset(seed=3)
+    grid = env.config.actions.grid
+    left = int(np.flatnonzero((grid[:, 0] == grid[:, 0].max()) & (grid[:, 1] == grid[:, 1].max())
+                              & (grid[:, 2] == 0))[0])
+    for _ in range(2000):
+        _, _, term, trunc, info = env.step(left)
+        if term or trunc:
+            break
+        assert 'hit' not in info
+    assert info['outcome'] == 'collision_other'
+    assert info['hit'] in ('road', 'building', 'obstacle', 'vegetation', 'unknown')
+
+
 def test_a_step_is_one_control_period(encoders):
     """One env step holds the action for the control period: the sim advances its sub-steps
     (fewer only in the step that ends the episode), the trace counts decisions and seconds."""

@@ -107,3 +107,11 @@ def test_a_checkpoint_is_chosen_by_validation_sr_then_return():
         choose_checkpoint({'e': {'SR': float('nan'), 'AR': 0.0}})
     with pytest.raises(ValueError, match='no candidates'):
         choose_checkpoint({})
+
+
+def test_hit_counts_tally_what_episodes_ended_against():
+    from hydro_nav_policy.evaluation import hit_counts
+
+    rows = [{'hit': 'vehicle'}, {'hit': None}, {'hit': 'road'}, {'hit': 'vehicle'}, {}]
+    assert hit_counts(rows) == {'vehicle': 2, 'road': 1}
+    assert list(hit_counts(rows)) == ['vehicle', 'road'] and hit_counts([]) == {}

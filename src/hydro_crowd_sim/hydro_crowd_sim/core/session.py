@@ -151,6 +151,8 @@ class SimSession:
         self.substeps = 1 if control_period is None else substeps_of(control_period,
                                                                      sim_config.dt)
         self.decisions = 0  # decisions of this episode so far
+        #: semantic class id of what the agent hit in the last decision (None: nothing)
+        self.collision_class: int | None = None
         self.pedestrian_range = pedestrian_range
         self.reward_config = reward
         self.sensors = sensors
@@ -195,6 +197,7 @@ class SimSession:
             if result.terminated or result.truncated:
                 break
         self.decisions += 1
+        self.collision_class = result.collision_class
         return self._snapshot(reward, outcome_of(result), result.terminated, result.truncated)
 
     def _substep(self, command: np.ndarray) -> tuple[float, StepResult]:
