@@ -59,7 +59,9 @@ def main(argv: list[str] | None = None) -> int:
                              'before RL (on-policy actor-critic algorithms)')
     parser.add_argument('--warm-set', action='append', default=[], metavar='KEY=VALUE',
                         help='a warm-start setting: steps, epochs, batch_size, learning_rate, '
-                             'value_weight')
+                             'value_weight; DAgger after the cloning: dagger_rounds (default 0), '
+                             'dagger_steps (per round; default steps), dagger_beta (round k '
+                             'executes the expert with probability beta**k; default 0.5)')
     parser.add_argument('--n-envs', type=int, default=None, help='override n_envs')
     parser.add_argument('--vec-env', choices=['subproc', 'dummy'], default=None,
                         help='override vec_env (dummy: all envs in this process)')

@@ -6,12 +6,15 @@ same for SB3's actor-critic policies. ``collect_demonstrations`` runs a baseline
 ``baselines.BASELINES`` in the training envs (privileged state, the same controller the
 evaluation reports), ``behaviour_clone`` fits the policy's action distribution to the
 demonstrated actions (negative log-likelihood, action masks applied) and its value head to
-the demonstrations' discounted returns. Reinforcement learning (with or without the
-Hydrodynamics Regularization) then starts from that policy.
+the demonstrations' discounted returns. ``dagger`` adds DAgger (Ross et al. 2011) rounds
+after that cloning: the cloned policy (the student) drives, the expert labels the states it
+visits, and the policy is cloned again on all the data so far. Reinforcement learning (with
+or without the Hydrodynamics Regularization) then starts from that policy.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -36,14 +39,21 @@ class WarmStart:
     batch_size: int = 256    #                                               [1, 1e6]
     learning_rate: float = 1.0e-3  #                                         (0, 1]
     value_weight: float = 0.5      # weight of the value-regression term     [0, 100]
+    dagger_rounds: int = 0   # DAgger rounds after the cloning (0: cloning only) [0, 100]
+    dagger_steps: int | None = None  # env steps per DAgger round (None: steps)   [1, 1e8]
+    dagger_beta: float = 0.5  # round k executes the expert's action with        [0, 1]
+    #                           probability dagger_beta**k, else the student's
 
     def __post_init__(self) -> None:
         if self.expert not in BASELINES:
             raise ValueError(f'warm_start.expert: unknown baseline {self.expert!r}; known: '
                              f'{sorted(BASELINES)}')
         for name, low, high in (('steps', 1, 10**8), ('epochs', 1, 1000),
-                                ('batch_size', 1, 10**6)):
+                                ('batch_size', 1, 10**6), ('dagger_rounds', 0, 100),
+                                ('dagger_steps', 1, 10**8)):
             value = getattr(self, name)
+            if name == 'dagger_steps' and value is None:
+                continue
             if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
                 raise ValueError(f'warm_start.{name}: {value!r} is outside the allowed range '
                                  f'[{low}, {high}]')
@@ -53,6 +63,15 @@ class WarmStart:
         if not 0.0 <= self.value_weight <= 100.0:
             raise ValueError(f'warm_start.value_weight: {self.value_weight!r} is outside '
                              '[0, 100]')
+        beta = self.dagger_beta
+        if isinstance(beta, bool) or not isinstance(beta, int | float) or not 0 <= beta <= 1:
+            raise ValueError(f'warm_start.dagger_beta: {beta!r} is outside the allowed range '
+                             '[0, 1]')
+
+    @property
+    def round_steps(self) -> int:
+        """Env steps of one DAgger round (all envs together)."""
+        return self.steps if self.dagger_steps is None else self.dagger_steps
 
     @classmethod
     def from_settings(cls, expert: str, settings: dict[str, Any]) -> WarmStart:
@@ -98,6 +117,20 @@ class Demonstrations:
         return len(self.actions)
 
 
+def aggregate(parts: Sequence[Demonstrations]) -> Demonstrations:
+    """The steps of all ``parts`` in order (DAgger's aggregated dataset); episodes and
+    successes add up."""
+    if len(parts) == 1:
+        return parts[0]
+    return Demonstrations(
+        obs={key: np.concatenate([p.obs[key] for p in parts]) for key in parts[0].obs},
+        actions=np.concatenate([p.actions for p in parts]),
+        masks=(None if parts[0].masks is None
+               else np.concatenate([p.masks for p in parts])),
+        returns=np.concatenate([p.returns for p in parts]),
+        episodes=sum(p.episodes for p in parts), successes=sum(p.successes for p in parts))
+
+
 def discounted_returns(rewards: np.ndarray, dones: np.ndarray, gamma: float) -> np.ndarray:
     """(T, N) per-env streams -> (T, N) returns sum_k gamma^k r_{t+k} up to each episode's end
     (NaN after the last finished episode of a stream, where the return is unknown)."""
@@ -110,9 +143,18 @@ def discounted_returns(rewards: np.ndarray, dones: np.ndarray, gamma: float) -> 
 
 
 def collect_demonstrations(venv: VecEnv, warm: WarmStart, gamma: float,
-                           progress: bool = True) -> Demonstrations:
-    """Run the expert in every env of ``venv`` for ``warm.steps`` steps in all; steps after a
-    stream's last finished episode are dropped (their return is unknown)."""
+                           progress: bool = True, *,
+                           policy: ActorCriticPolicy | MaskableActorCriticPolicy | None = None,
+                           beta: float = 1.0, steps: int | None = None,
+                           rng: np.random.Generator | None = None) -> Demonstrations:
+    """Run ``venv`` for ``steps`` (default ``warm.steps``) env steps in all, every step
+    labelled with the expert's action. Without ``policy`` the expert drives every env; with
+    it (a DAgger student), each env executes the expert's action with probability ``beta``,
+    else the student's deterministic (masked) one, drawn from ``rng``. Episodes, successes and
+    returns are those of the executed stream (the mixture's); steps after a stream's last
+    finished episode are dropped (their return is unknown)."""
+    if policy is not None and rng is None:
+        raise ValueError('a student-driven collection needs a seeded rng')
     n = venv.num_envs
     (space,) = venv.get_attr('action_space', [0])
     action_space = 'discrete' if hasattr(space, 'n') else 'continuous'
@@ -120,20 +162,23 @@ def collect_demonstrations(venv: VecEnv, warm: WarmStart, gamma: float,
     obs_steps, act_steps, mask_steps, rewards, dones = [], [], [], [], []
     episodes = successes = 0
     obs = venv.reset()
-    horizon = -(-warm.steps // n)
-    for _ in tqdm(range(horizon), desc=f'demonstrations ({warm.expert})', unit='step',
-                  unit_scale=n, disable=not progress):
+    horizon = -(-(warm.steps if steps is None else steps) // n)
+    desc = (f'demonstrations ({warm.expert})' if policy is None
+            else f'DAgger ({warm.expert} labels, beta {beta:.3g})')
+    for _ in tqdm(range(horizon), desc=desc, unit='step', unit_scale=n, disable=not progress):
         commands = venv.env_method('baseline_command', warm.expert)
         masks = (np.stack(venv.env_method('action_masks')) if action_space == 'discrete'
                  else None)
         acts = np.array([expert_action(c, actions, action_space,
                                        None if masks is None else masks[i])
                          for i, c in enumerate(commands)])
+        executed = (acts if policy is None
+                    else mixed_actions(policy, obs, acts, masks, beta, rng))
         obs_steps.append(obs)
         act_steps.append(acts)
         if masks is not None:
             mask_steps.append(masks)
-        obs, reward, done, infos = venv.step(acts)
+        obs, reward, done, infos = venv.step(executed)
         rewards.append(reward)
         dones.append(done)
         episodes += int(done.sum())
@@ -153,6 +198,21 @@ def collect_demonstrations(venv: VecEnv, warm: WarmStart, gamma: float,
         masks=flatten(mask_steps) if mask_steps else None,
         returns=returns.reshape(-1)[flat].astype(np.float32),
         episodes=episodes, successes=successes)
+
+
+def mixed_actions(policy: ActorCriticPolicy | MaskableActorCriticPolicy,
+                  obs: dict[str, np.ndarray], expert: np.ndarray, masks: np.ndarray | None,
+                  beta: float, rng: np.random.Generator) -> np.ndarray:
+    """Per env, the ``expert`` action with probability ``beta``, else the student's
+    deterministic action (masked for a maskable policy, as ``sb3_contrib`` predicts)."""
+    from_expert = rng.random(len(expert)) < beta
+    if from_expert.all():
+        return expert
+    kwargs = ({'action_masks': masks}
+              if masks is not None and isinstance(policy, MaskableActorCriticPolicy) else {})
+    own, _ = policy.predict(obs, deterministic=True, **kwargs)
+    return np.where(from_expert.reshape(-1, *[1] * (expert.ndim - 1)), expert,
+                    own.astype(expert.dtype))
 
 
 def behaviour_clone(policy: ActorCriticPolicy | MaskableActorCriticPolicy,
@@ -218,3 +278,34 @@ def imitation_score(policy: ActorCriticPolicy | MaskableActorCriticPolicy,
     if discrete:
         return {'agreement': float(1.0 - errors.mean())}
     return {'mean_max_abs_error': float(errors.mean())}
+
+
+def dagger(policy: ActorCriticPolicy | MaskableActorCriticPolicy, venv: VecEnv,
+           warm: WarmStart, gamma: float, seed: int,
+           progress: bool = True) -> list[dict[str, Any]]:
+    """Behaviour cloning followed by ``warm.dagger_rounds`` DAgger rounds (Ross et al. 2011).
+    Round 0 clones ``warm.steps`` of the expert's own driving (``behaviour_clone``, seed
+    ``seed``). Round k = 1, 2, ... collects ``warm.round_steps`` more, driven by the mixture
+    that executes the expert's action with probability ``warm.dagger_beta ** k`` and the
+    student's otherwise (mixing seeded by ``(seed, k)``), all labelled by the expert; the
+    policy is then cloned again (from its current weights, a fresh optimizer, seed
+    ``seed + k``) on the aggregate of every round so far. Returns per-round statistics:
+    ``student_*`` is the policy's score on the round's new data before that round's cloning,
+    ``epochs`` that cloning's per-epoch losses, the rest of the last epoch as top level."""
+    rounds, parts = [], []
+    for k in range(warm.dagger_rounds + 1):
+        beta, steps = (warm.dagger_beta ** k, warm.round_steps) if k else (1.0, warm.steps)
+        new = collect_demonstrations(
+            venv, warm, gamma, progress, steps=steps, beta=beta,
+            policy=policy if k else None, rng=np.random.default_rng([seed, k]))
+        before = imitation_score(policy, new) if len(new) else {}
+        parts.append(new)
+        data = aggregate(parts)
+        history = behaviour_clone(policy, data, warm, seed + k, progress)
+        rounds.append({'round': k, 'beta': beta, 'env_steps': -(-steps // venv.num_envs)
+                       * venv.num_envs, 'steps': len(new), 'dataset_steps': len(data),
+                       'episodes': new.episodes, 'successes': new.successes,
+                       **{f'student_{key}': value for key, value in before.items()},
+                       **{key: value for key, value in history[-1].items() if key != 'epoch'},
+                       'epochs': history})
+    return rounds

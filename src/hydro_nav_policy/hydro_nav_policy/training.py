@@ -32,7 +32,7 @@ from hydro_msgs_py.provenance import provenance
 from hydro_nav_policy.algorithms import ALGORITHMS
 from hydro_nav_policy.env import ACTION_SPACES, SET_KEYS, EnvConfig, HydroCrowdNavEnv
 from hydro_nav_policy.feature_extractor import default_encoder_path
-from hydro_nav_policy.imitation import WarmStart, behaviour_clone, collect_demonstrations
+from hydro_nav_policy.imitation import WarmStart, dagger
 from hydro_nav_policy.model_io import (
     beside_model,
     load_model,
@@ -441,19 +441,31 @@ def resume_model(out: Path, venv: VecEnv, spec: RunSpec, meta: dict[str, Any]) -
 
 
 def warm_start(model: Any, venv: VecEnv, spec: RunSpec, out: Path, progress: bool) -> None:
-    """Behaviour-clone the run's ``warm_start.expert`` into a new model (``imitation``), saved
-    as ``out/imitation.zip`` (the policy before RL, to evaluate what RL adds); the
-    demonstrations' statistics and the per-epoch losses go to ``out/warm_start.json``."""
+    """Behaviour-clone the run's ``warm_start.expert`` into a new model (``imitation``), then
+    its DAgger rounds (``imitation.dagger``), saved as ``out/imitation.zip`` (the policy before
+    RL, to evaluate what RL adds); the expert's demonstrations' statistics and the per-epoch
+    losses of their cloning go to ``out/warm_start.json`` (``student_*``: the untrained
+    policy's score on them), each DAgger round's under ``rounds``."""
     warm, start = spec.warm_start, time.monotonic()
-    demos = collect_demonstrations(venv, warm, model.gamma, progress=progress)
-    history = behaviour_clone(model.policy, demos, warm, spec.seed, progress=progress)
+    first, *later = dagger(model.policy, venv, warm, model.gamma, spec.seed, progress=progress)
     save_model(model, out / IMITATION, spec.algorithm, spec.meta())
-    record = {'warm_start': warm.to_dict(), 'demonstration_steps': len(demos),
-              'episodes': demos.episodes, 'expert_successes': demos.successes,
-              'seconds': round(time.monotonic() - start, 1), 'epochs': history}
+    record = {'warm_start': warm.to_dict(), 'demonstration_steps': first['steps'],
+              'episodes': first['episodes'], 'expert_successes': first['successes'],
+              **{key: value for key, value in first.items() if key.startswith('student_')},
+              'seconds': round(time.monotonic() - start, 1), 'epochs': first['epochs'],
+              'rounds': later}
     (out / 'warm_start.json').write_text(json.dumps(record, indent=1) + '\n')
-    last = history[-1]
-    print(f'[train] warm start: {len(demos)} steps of {warm.expert} ({demos.episodes} episodes, '
-          f'{demos.successes} successes), {warm.epochs} epochs, final nll {last["nll"]:.3f}, '
-          + ', '.join(f'{k} {last[k]:.3f}' for k in ('agreement', 'mean_max_abs_error')
-                      if k in last), flush=True)
+    print(f'[train] warm start: {first["steps"]} steps of {warm.expert} ({first["episodes"]} '
+          f'episodes, {first["successes"]} successes), {warm.epochs} epochs, '
+          f'final nll {first["nll"]:.3f}, {scores(first)}', flush=True)
+    for r in later:
+        print(f'[train] DAgger round {r["round"]}: {r["steps"]} steps (beta {r["beta"]:.3g}, '
+              f'{r["episodes"]} episodes, {r["successes"]} successes), student before: '
+              f'{scores(r, "student_")}; {r["dataset_steps"]} steps in all, '
+              f'final nll {r["nll"]:.3f}, {scores(r)}', flush=True)
+
+
+def scores(stats: dict[str, Any], prefix: str = '') -> str:
+    """'agreement 0.912' (discrete) or 'mean_max_abs_error 0.081' (continuous) of ``stats``."""
+    return ', '.join(f'{key} {stats[prefix + key]:.3f}'
+                     for key in ('agreement', 'mean_max_abs_error') if prefix + key in stats)

@@ -1,4 +1,5 @@
-"""Warm start by imitation: expert actions, returns, behaviour cloning and its use in train()."""
+"""Warm start by imitation: expert actions, returns, behaviour cloning, DAgger and their use in
+train()."""
 
 from __future__ import annotations
 
@@ -7,20 +8,27 @@ import json
 import numpy as np
 import pytest
 import torch as th
+from stable_baselines3.common.vec_env import VecEnvWrapper
 from test_training import CONFIG, encoders, tiny_spec  # noqa: F401 (fixture)
 
 from hydro_nav_policy.actions import ActionMap
 from hydro_nav_policy.algorithms import ALGORITHMS
 from hydro_nav_policy.imitation import (
+    Demonstrations,
     WarmStart,
+    aggregate,
     behaviour_clone,
     collect_demonstrations,
+    dagger,
     discounted_returns,
     expert_action,
     imitation_score,
 )
 from hydro_nav_policy.model_io import load_model
 from hydro_nav_policy.training import make_env, run_spec, train
+
+#: decisions every 0.5 s: episodes of at most about 50 steps, so short collections keep steps
+SHORT = {'dt': 0.5, 'control_period': 0.5}
 
 
 def test_discounted_returns_stop_at_episode_ends_and_are_unknown_after_the_last():
@@ -52,7 +60,15 @@ def test_expert_action_is_the_nearest_allowed_grid_cell():
                                              ({'steps': 0}, 'steps'),
                                              ({'epochs': 2.5}, 'epochs'),
                                              ({'learning_rate': 0.0}, 'learning_rate'),
-                                             ({'value_weight': -1.0}, 'value_weight')])
+                                             ({'value_weight': -1.0}, 'value_weight'),
+                                             ({'dagger_rounds': -1}, 'dagger_rounds'),
+                                             ({'dagger_rounds': 101}, 'dagger_rounds'),
+                                             ({'dagger_rounds': 1.0}, 'dagger_rounds'),
+                                             ({'dagger_steps': 0}, 'dagger_steps'),
+                                             ({'dagger_steps': True}, 'dagger_steps'),
+                                             ({'dagger_beta': -0.1}, 'dagger_beta'),
+                                             ({'dagger_beta': 1.5}, 'dagger_beta'),
+                                             ({'dagger_beta': '0.5'}, 'dagger_beta')])
 def test_a_bad_warm_start_setting_names_its_key(kwargs, key):
     with pytest.raises(ValueError, match=f'warm_start.{key}'):
         WarmStart(**kwargs)
@@ -65,6 +81,26 @@ def test_warm_start_settings_reject_unknown_keys():
         WarmStart.from_settings('straight_to_goal', {'epoch': 3})
     with pytest.raises(ValueError, match='unknown key'):
         WarmStart.from_settings('straight_to_goal', {'expert': 'social_force'})
+
+
+def test_a_dagger_round_is_as_long_as_the_demonstrations_unless_set():
+    assert WarmStart(steps=70).round_steps == 70
+    warm = WarmStart.from_settings('orca', {'steps': 70, 'dagger_rounds': 3, 'dagger_steps': 20,
+                                            'dagger_beta': 1})
+    assert (warm.round_steps, warm.dagger_rounds, warm.dagger_beta) == (20, 3, 1)
+
+
+def demos_of(actions, episodes):
+    return Demonstrations(obs={'x': np.asarray(actions, dtype=np.float32)[:, None]},
+                          actions=np.asarray(actions), masks=None,
+                          returns=np.zeros(len(actions), dtype=np.float32),
+                          episodes=episodes, successes=1)
+
+
+def test_aggregation_appends_the_steps_in_order_and_adds_the_counts():
+    data = aggregate([demos_of([1, 2], 3), demos_of([3], 1), demos_of([4, 5, 6], 2)])
+    assert data.actions.tolist() == [1, 2, 3, 4, 5, 6] == data.obs['x'][:, 0].tolist()
+    assert (len(data), data.episodes, data.successes, data.masks) == (6, 6, 3, None)
 
 
 @pytest.mark.parametrize('algorithm', ['sac', 'recurrent_ppo', 'dqn'])
@@ -95,10 +131,127 @@ def test_behaviour_cloning_makes_the_policy_act_as_the_expert(tmp_path, encoders
     assert untrained['agreement'] < 0.5 < 0.9 < history[-1]['agreement']
 
 
-@pytest.mark.parametrize('algorithm', ['maskable_ppo', 'ppo'])
-def test_training_with_a_warm_start_records_it(tmp_path, encoders, algorithm):  # noqa: F811
+class Recorder(VecEnvWrapper):
+    """Records the actions the envs execute and the expert's commands."""
+
+    def __init__(self, venv):
+        super().__init__(venv)
+        self.executed, self.commands = [], []
+
+    def reset(self):
+        return self.venv.reset()
+
+    def step_async(self, actions):
+        self.executed.append(np.array(actions))
+        self.venv.step_async(actions)
+
+    def step_wait(self):
+        return self.venv.step_wait()
+
+    def env_method(self, method_name, *args, **kwargs):
+        out = self.venv.env_method(method_name, *args, **kwargs)
+        if method_name == 'baseline_command':
+            self.commands.append(out)
+        return out
+
+
+def student_and_env(spec, tmp_path, seed=0):
+    venv = make_env(spec, seed, tmp_path)
+    model = ALGORITHMS[spec.algorithm](spec.algo.policy, venv, seed=seed,
+                                       hydro_reg=spec.regularization, action_map=spec.env.actions)
+    return model.policy, venv
+
+
+def test_with_beta_0_the_student_drives_and_the_expert_labels(tmp_path, encoders):  # noqa: F811
     th.set_num_threads(1)
-    warm = WarmStart(steps=300, epochs=2)
+    spec = tiny_spec('maskable_ppo', encoders, env_overrides=SHORT)
+    policy, venv = student_and_env(spec, tmp_path)
+    recorder = Recorder(venv)
+    try:
+        demos = collect_demonstrations(recorder, WarmStart(steps=10**6), 0.99, progress=False,
+                                       policy=policy, beta=0.0, steps=80,
+                                       rng=np.random.default_rng(0))
+    finally:
+        venv.close()
+    assert len(recorder.executed) == 80 and 0 < len(demos) <= 80 and demos.episodes >= 1
+    executed = np.concatenate(recorder.executed)[:len(demos)]  # one env: kept steps come first
+    own, _ = policy.predict(demos.obs, deterministic=True, action_masks=demos.masks)
+    assert np.array_equal(executed, own)
+    labels = [expert_action(commands[0], spec.env.actions, 'discrete', mask)
+              for commands, mask in zip(recorder.commands, demos.masks, strict=False)]
+    assert np.array_equal(demos.actions, labels)
+    assert np.any(demos.actions != executed)  # the labels are not what was executed
+
+
+def test_with_beta_1_a_student_changes_nothing(tmp_path, encoders):  # noqa: F811
+    th.set_num_threads(1)
+    spec = tiny_spec('maskable_ppo', encoders)
+    warm = WarmStart(steps=60)
+    policy, venv = student_and_env(spec, tmp_path)
+    try:
+        mixed = collect_demonstrations(venv, warm, 0.99, progress=False, policy=policy,
+                                       beta=1.0, rng=np.random.default_rng(0))
+    finally:
+        venv.close()
+    venv = make_env(spec, 0, tmp_path)
+    try:
+        expert = collect_demonstrations(venv, warm, 0.99, progress=False)
+    finally:
+        venv.close()
+    assert len(expert) > 0 and (mixed.episodes, mixed.successes) == (expert.episodes,
+                                                                       expert.successes)
+    for a, b in [(mixed.actions, expert.actions), (mixed.masks, expert.masks),
+                 (mixed.returns, expert.returns), *((mixed.obs[k], expert.obs[k])
+                                                    for k in expert.obs)]:
+        assert np.array_equal(a, b)
+
+
+def run_dagger(spec, tmp_path, warm):
+    policy, venv = student_and_env(spec, tmp_path)
+    try:
+        rounds = dagger(policy, venv, warm, 0.99, seed=3, progress=False)
+    finally:
+        venv.close()
+    return rounds, [p.detach().clone() for p in policy.parameters()]
+
+
+def test_dagger_aggregates_each_round_and_reproduces_with_its_seed(tmp_path, encoders):  # noqa: F811
+    th.set_num_threads(1)
+    spec = tiny_spec('maskable_ppo', encoders, env_overrides=SHORT)
+    # a tiny learning rate keeps the student unlike the expert, so the mixing matters
+    warm = WarmStart(steps=60, epochs=1, batch_size=64, learning_rate=1e-6, dagger_rounds=2,
+                     dagger_steps=80)
+    rounds, weights = run_dagger(spec, tmp_path, warm)
+    assert [r['round'] for r in rounds] == [0, 1, 2]
+    assert [r['beta'] for r in rounds] == [1.0, 0.5, 0.25]
+    assert [r['env_steps'] for r in rounds] == [60, 80, 80]
+    assert all(0 < r['steps'] <= r['env_steps'] for r in rounds)
+    assert [r['dataset_steps'] for r in rounds] == np.cumsum([r['steps'] for r in rounds]).tolist()
+    assert all(r['student_agreement'] < 0.5 and len(r['epochs']) == 1 for r in rounds)
+    again, weights_again = run_dagger(spec, tmp_path, warm)
+    assert again == rounds
+    assert all(th.equal(a, b) for a, b in zip(weights, weights_again, strict=True))
+
+
+def test_dagger_without_rounds_is_behaviour_cloning(tmp_path, encoders):  # noqa: F811
+    th.set_num_threads(1)
+    spec = tiny_spec('maskable_ppo', encoders)
+    warm = WarmStart(steps=60, epochs=2, batch_size=32)
+    (only,), weights = run_dagger(spec, tmp_path, warm)
+    policy, venv = student_and_env(spec, tmp_path)
+    try:
+        demos = collect_demonstrations(venv, warm, 0.99, progress=False)
+        history = behaviour_clone(policy, demos, warm, seed=3, progress=False)
+    finally:
+        venv.close()
+    assert only['epochs'] == history and only['steps'] == len(demos)
+    assert all(th.equal(a, b) for a, b in zip(weights, policy.parameters(), strict=True))
+
+
+@pytest.mark.parametrize(('algorithm', 'rounds'), [('maskable_ppo', 0), ('ppo', 1)])
+def test_training_with_a_warm_start_records_it(tmp_path, encoders, algorithm, rounds):  # noqa: F811
+    th.set_num_threads(1)
+    warm = WarmStart(steps=300, epochs=2, dagger_rounds=rounds, dagger_steps=100)
     path = train(tiny_spec(algorithm, encoders, warm_start=warm), tmp_path / 'run',
                  progress_bar=False)
     meta = json.loads(path.with_suffix('.json').read_text())
@@ -106,7 +259,11 @@ def test_training_with_a_warm_start_records_it(tmp_path, encoders, algorithm):  
     record = json.loads((tmp_path / 'run' / 'warm_start.json').read_text())
     assert 0 < record['demonstration_steps'] <= 300 and len(record['epochs']) == 2
     key = 'agreement' if algorithm == 'maskable_ppo' else 'mean_max_abs_error'
-    assert key in record['epochs'][-1]
+    assert key in record['epochs'][-1] and f'student_{key}' in record
+    assert len(record['rounds']) == rounds
+    for entry in record['rounds']:
+        assert entry['env_steps'] == 100 and key in entry and f'student_{key}' in entry
+        assert entry['dataset_steps'] == record['demonstration_steps'] + entry['steps']
     before_rl = json.loads((tmp_path / 'run' / 'imitation.json').read_text())
     assert before_rl['num_timesteps'] == 0 and before_rl['warm_start'] == warm.to_dict()
     cloned, _ = load_model(tmp_path / 'run' / 'imitation.zip', algorithm=algorithm)

@@ -39,8 +39,9 @@ def encoders(tmp_path_factory):
     return {'fpv_encoder': str(folder / 'fpv.pt'), 'bev_encoder': str(folder / 'bev.pt')}
 
 
-def tiny_spec(algorithm, encoders, hr=True, timesteps=32, **kw):
-    env = {'scenario_set': None, 'env': 'open', 'path_type': 'circle', 'density': 2, **encoders}
+def tiny_spec(algorithm, encoders, hr=True, timesteps=32, env_overrides=None, **kw):
+    env = {'scenario_set': None, 'env': 'open', 'path_type': 'circle', 'density': 2, **encoders,
+           **(env_overrides or {})}
     return run_spec(CONFIG, algorithm, seed=1, timesteps=timesteps, hr=hr, env_overrides=env,
                     hyper_overrides=TINY[algorithm], n_envs=1, vec_env='dummy', **kw)
 
