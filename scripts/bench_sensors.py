@@ -49,12 +49,12 @@ def rate(fn, items: list, rounds: int) -> float:
 
 
 def snapshot_states(sc, density: float, n: int, seed: int) -> list[dict]:
-    """``n`` scene states of a walk: agent copy, crowd copy, obstacles and boxes."""
+    """``n`` scene states of a walk: agent copy, crowd copy, obstacles, boxes and time."""
     sim = Simulator(sc, SimConfig(density=density))
     states = []
     for s in walk_episode(sim, seed, steps=4 * n, every=2, look_around=0.8, restart_on_end=True):
         states.append({'agent': s.agent.data.copy(), 'crowd': s.crowd.copy(),
-                       'obstacles': s.obstacles,
+                       'obstacles': s.obstacles, 't': s.t,
                        'boxes': scene_boxes(s.crowd, s.obstacles)})  # fmt: skip
         if len(states) == n:
             break
@@ -83,21 +83,24 @@ def main() -> None:
             sc = build_scenario(1, path_type)
             sensors = SemanticSensors(sc, cfg)
             states = snapshot_states(sc, density, args.states, args.seed)
-            sensors.render(states[0]['agent'], states[0]['crowd'], states[0]['obstacles'])
+            sensors.render(states[0]['agent'], states[0]['crowd'], states[0]['obstacles'],
+                           states[0]['t'])
             row = {
                 'density': density, 'scenario': sc.name, 'states': len(states),
                 'pedestrians': int(states[0]['crowd'].active.sum()),
-                'fpv_renders_per_s': rate(lambda s, z=sensors: z.fpv(s['agent'], s['boxes']),
-                                          states, args.rounds),
-                'bev_renders_per_s': rate(lambda s, z=sensors: z.bev(s['agent'], s['boxes']),
-                                          states, args.rounds),
+                'fpv_renders_per_s': rate(
+                    lambda s, z=sensors: z.fpv(s['agent'], s['boxes'], s['t']),
+                    states, args.rounds),
+                'bev_renders_per_s': rate(
+                    lambda s, z=sensors: z.bev(s['agent'], s['boxes'], s['t']),
+                    states, args.rounds),
                 'both_from_state_per_s': rate(
-                    lambda s, z=sensors: z.render(s['agent'], s['crowd'], s['obstacles']),
+                    lambda s, z=sensors: z.render(s['agent'], s['crowd'], s['obstacles'], s['t']),
                     states, args.rounds),
             }  # fmt: skip
             rows.append(row)
             for s in states[:16]:
-                f, b = sensors.render(s['agent'], s['crowd'], s['obstacles'])
+                f, b = sensors.render(s['agent'], s['crowd'], s['obstacles'], s['t'])
                 fpv_all.append(f)
                 bev_all.append(b)
                 states_all.append(s['agent'])

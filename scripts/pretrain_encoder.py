@@ -63,7 +63,7 @@ def collect(args: argparse.Namespace, cfg: SensorsConfig) -> dict[str, dict[str,
             seed = args.seed * 100_000 + ci * 100 + ep
             for s in walk_episode(sim, seed, args.steps, args.every, args.look_around,
                                   restart_on_end=args.restart_episodes):
-                fpv, bev = sensors.render(s.agent.data, s.crowd, s.obstacles)
+                fpv, bev = sensors.render(s.agent.data, s.crowd, s.obstacles, s.t)
                 data[split]['fpv'].append(fpv)
                 data[split]['bev'].append(bev)
             bar.update()

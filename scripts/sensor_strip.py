@@ -89,7 +89,7 @@ def main() -> None:
         for _ in walk_episode(sim, args.seed, args.steps, args.steps, restart_on_end=True):
             pass
         sensors = SemanticSensors(sc, cfg)
-        fpv, bev = sensors.render(sim.agent.data, sim.crowd, sim.obstacles)
+        fpv, bev = sensors.render(sim.agent.data, sim.crowd, sim.obstacles, sim.t)
         rows.append((sc.name, top_down(sim, cfg, args.half, 384), colorize(fpv), colorize(bev)))
 
     fig, axes = plt.subplots(len(rows), 3, figsize=(11, 3.6 * len(rows)), squeeze=False)

@@ -89,7 +89,7 @@ def test_scenario_sensors_render_valid_class_images():
     obs = obstacles_at(start_episode(sc, 3), 0.0)
     sensors = SemanticSensors(sc, SensorsConfig.load())
     agent = AgentData(position=sc.agent_start[:2].copy(), yaw=float(sc.agent_start[2]))
-    fpv, bev = sensors.render(agent, crowd, obs)
+    fpv, bev = sensors.render(agent, crowd, obs, 0.0)
     for img in (fpv, bev):
         assert img.shape == (64, 64) and img.dtype == np.uint8 and img.max() < NUM_CLASSES
     assert (bev == AGENT).any() and (bev == GOAL).any()

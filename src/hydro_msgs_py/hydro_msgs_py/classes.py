@@ -2,6 +2,9 @@
 
 Class ids are the pixel values of the mono8 images on ``/camera/semantic`` and
 ``/bev/semantic``. A real robot's segmentation network must be remapped onto these ids.
+New classes are appended; existing ids are never renumbered. 'crosswalk' is a crosswalk
+pedestrians may enter now (walk signal or unsignalized), 'crosswalk_closed' one whose
+pedestrian signal is red (don't walk).
 """
 
 from __future__ import annotations
@@ -33,9 +36,12 @@ CLASSES: tuple[SemanticClass, ...] = (
     SemanticClass(9, 'goal', (0, 255, 0)),
     SemanticClass(10, 'sky', (70, 130, 180)),
     SemanticClass(11, 'vegetation', (107, 142, 35)),
+    SemanticClass(12, 'crosswalk_closed', (255, 96, 96)),
 )
 
 NUM_CLASSES: int = len(CLASSES)
+#: the class names in id order: what an encoder file records and must match
+CLASS_NAMES: tuple[str, ...] = tuple(c.name for c in CLASSES)
 CLASS_ID: dict[str, int] = {c.name: c.id for c in CLASSES}
 #: classes of a robot-centred BEV map a robot may stand on (the rest block it: kerbs and road,
 #: buildings, obstacles, vehicles, off the map): the walkable ground, and what is painted on it
@@ -81,3 +87,24 @@ def colorize(labels: np.ndarray) -> np.ndarray:
 def bev_free(labels: np.ndarray) -> np.ndarray:
     """Bool array of ``labels``' shape: the pixels of ``BEV_FREE_CLASSES``."""
     return np.isin(labels, [CLASS_ID[c] for c in BEV_FREE_CLASSES])
+
+
+#: what a class newer than a consumer's table reads as there (an encoder trained on the first
+#: N classes sees the walk signal's closed crosswalk as a crosswalk)
+CLASS_FALLBACK: dict[str, str] = {'crosswalk_closed': 'crosswalk'}
+
+
+def within_classes(labels: np.ndarray, num_classes: int) -> np.ndarray:
+    """``labels`` with every id >= ``num_classes`` replaced by its ``CLASS_FALLBACK`` (the
+    same array when none is that high); ValueError for an id that has no fallback below."""
+    if not labels.size or int(labels.max()) < num_classes:
+        return labels
+    table = np.arange(NUM_CLASSES, dtype=np.uint8)
+    for new, old in CLASS_FALLBACK.items():
+        table[CLASS_ID[new]] = CLASS_ID[old]
+    out = table[labels]
+    if int(out.max()) >= num_classes:
+        bad = sorted(CLASS_NAME[int(i)] for i in np.unique(labels[out >= num_classes]))
+        raise ValueError(f'class(es) {bad} have no fallback within the first {num_classes} '
+                         'classes')
+    return out

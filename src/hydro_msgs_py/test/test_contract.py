@@ -57,3 +57,19 @@ def test_pure_modules_import_nothing_from_ros():
             '("rclpy", "rosbags", "geometry_msgs", "std_msgs")]; '
             'assert not bad, bad')
     subprocess.run([sys.executable, '-c', code], check=True)
+
+
+def test_newer_classes_read_as_their_fallback_under_a_shorter_table():
+    import numpy as np
+
+    from hydro_msgs_py.classes import CLASS_ID, NUM_CLASSES, within_classes
+
+    closed, crosswalk = CLASS_ID['crosswalk_closed'], CLASS_ID['crosswalk']
+    labels = np.array([[closed, crosswalk, CLASS_ID['road']]], np.uint8)
+    assert closed == NUM_CLASSES - 1  # appended: the older ids are unchanged
+    assert within_classes(labels, NUM_CLASSES) is labels
+    np.testing.assert_array_equal(within_classes(labels, closed), [[crosswalk, crosswalk,
+                                                                    CLASS_ID['road']]])
+    with pytest.raises(ValueError, match=r"\['crosswalk', 'crosswalk_closed'\] have no "
+                                         r'fallback within the first 3'):
+        within_classes(labels, 3)

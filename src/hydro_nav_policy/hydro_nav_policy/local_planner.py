@@ -11,7 +11,8 @@ integrates on the mid-step heading), and checks the rollouts against
   the previous frame), the robot a disc of ``robot_radius``;
 - the static obstacles of the BEV semantic map (``Frames.bev``, agent-centred and aligned,
   ``core/bev.py``'s pixel placement): every class but sidewalk, crosswalk and the painted
-  pedestrian / agent / goal pixels is lethal. The simulated agent collides with the walls
+  pedestrian / agent / goal pixels is lethal, a closed crosswalk (red walk signal) too unless
+  the robot already stands on it. The simulated agent collides with the walls
   around the walkable area S_ped (sidewalk + crosswalk: road outside crosswalks, buildings,
   obstacles, vegetation and the map's edge, 'unknown'), with obstacles and with vehicles.
   Points beyond the BEV read its nearest border pixel.
@@ -49,7 +50,7 @@ import cv2
 import numpy as np
 from numba import njit
 
-from hydro_msgs_py.classes import bev_free
+from hydro_msgs_py.classes import CLASS_ID, bev_free
 from hydro_msgs_py.data import PedestrianSet, SemanticImage
 from hydro_msgs_py.params import bounded, config_dir, load_params
 from hydro_msgs_py.route import locate
@@ -127,14 +128,31 @@ def box_distance(points: np.ndarray, boxes: np.ndarray) -> np.ndarray:
 
 def static_distance(bev: SemanticImage, resolution: float) -> np.ndarray | None:
     """(H, W) distance in m from each pixel centre to the nearest lethal pixel's edge (0 on
-    lethal pixels); None when the map has no free pixel."""
+    lethal pixels); None when the map has no free pixel. A closed crosswalk (red walk signal)
+    is lethal, unless the robot stands on one (``on_closed_crosswalk``): then it is free, so
+    that a signal turning red mid-crossing lets the robot finish the crossing."""
     free = bev_free(bev.labels)
+    if on_closed_crosswalk(bev.labels):
+        free |= bev.labels == CLASS_ID['crosswalk_closed']
     if not free.any():
         return None
     if free.all():
         return np.full(free.shape, np.inf)
     dist = cv2.distanceTransform(free.astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
     return np.maximum(dist * resolution - 0.5 * resolution, 0.0) * free
+
+
+def on_closed_crosswalk(labels: np.ndarray) -> bool:
+    """Whether at least half the pixels around the robot's painted box (its 1-pixel ring;
+    the centre 2 x 2 pixels without a painted box) are a closed crosswalk."""
+    agent = labels == CLASS_ID['agent']
+    if agent.any():
+        ring = cv2.dilate(agent.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool) & ~agent
+    else:
+        ring = np.zeros(labels.shape, bool)
+        h, w = labels.shape
+        ring[h // 2 - 1:h // 2 + 1, w // 2 - 1:w // 2 + 1] = True
+    return bool(ring.any() and (labels[ring] == CLASS_ID['crosswalk_closed']).mean() >= 0.5)
 
 
 @njit(cache=True)

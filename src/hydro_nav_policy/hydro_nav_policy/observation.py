@@ -49,7 +49,7 @@ from pathlib import Path
 import numpy as np
 import torch as th
 
-from hydro_msgs_py.classes import bev_free, validate_labels
+from hydro_msgs_py.classes import bev_free, validate_labels, within_classes
 from hydro_nav_policy.feature_extractor import (
     FrozenEncoder,
     SemanticEncoder,
@@ -298,7 +298,8 @@ def build_observation(
     if not np.isfinite(rows).all():
         raise ValueError('objects: non-finite values')
     with th.inference_mode():
-        f = encoders.fpv(th.from_numpy(np.ascontiguousarray(fpv))).numpy()
-        m = encoders.bev(th.from_numpy(np.ascontiguousarray(bev))).numpy()
+        f, m = (encoder(th.from_numpy(np.ascontiguousarray(
+            within_classes(images, encoder.spec.num_classes)))).numpy()
+            for encoder, images in ((encoders.fpv, fpv), (encoders.bev, bev)))
     return np.concatenate([f, m, state, rows, bev_scan(bev, scan_rays)], axis=1,
                           dtype=np.float32)

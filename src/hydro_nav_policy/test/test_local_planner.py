@@ -234,3 +234,20 @@ def test_the_env_runs_it_on_its_contract_frames_one_instance_per_episode():
     env.reset(seed=4)
     env.baseline_command('local_planner')
     assert env._frame_controllers['local_planner'] is not planner
+
+
+def test_a_closed_crosswalk_is_lethal_unless_the_robot_stands_on_it():
+    from hydro_nav_policy.local_planner import on_closed_crosswalk, static_distance
+
+    closed, agent = CLASS_ID['crosswalk_closed'], CLASS_ID['agent']
+    labels = np.full((SIZE, SIZE), CLASS_ID['sidewalk'], np.uint8)
+    labels[:20] = closed  # a red crossing ahead, the robot waits on the sidewalk
+    labels[30:34, 30:34] = agent
+    bev = SemanticImage(0, labels, 'base_link')
+    assert not on_closed_crosswalk(labels)
+    dist = static_distance(bev, RES)
+    assert (dist[:20] == 0).all() and dist[30, 32] > 1.0
+    labels[:40] = closed  # the robot on the crossing when it turned red
+    labels[30:34, 30:34] = agent
+    assert on_closed_crosswalk(labels)
+    assert (static_distance(SemanticImage(0, labels, 'base_link'), RES) > 0).all()

@@ -95,6 +95,8 @@ def test_bev_scan_reads_the_distance_to_what_blocks_each_ray():
     # first on column 20 at 4 px to the right (its edge)
     np.testing.assert_allclose(scan[0], [8.5 / 16, 1.0, 1.0, 4.0 / 16])
     assert bev_scan(bev, 0).shape == (1, 0)
+    bev[0, 24:] = CLASS_ID['crosswalk_closed']  # a red crossing from 8 px behind blocks that ray
+    assert bev_scan(bev, 4)[0, 2] == pytest.approx(8.0 / 16)
     everything_blocked = np.full((2, 32, 32), CLASS_ID['obstacle'], np.uint8)
     np.testing.assert_allclose(bev_scan(everything_blocked, 8), 0.5 / 16)
 
@@ -107,6 +109,19 @@ def test_the_scan_is_the_last_part_of_the_observation(encoders):
     sl = layout.slices()
     np.testing.assert_allclose(obs[:, sl['scan']], bev_scan(x['bev'], 8))
     np.testing.assert_allclose(obs[:, :sl['scan'].start], build_observation(encoders, **x))
+
+
+def test_an_encoder_of_the_older_class_table_reads_a_closed_crosswalk_as_a_crosswalk():
+    th.manual_seed(1)
+    older = SensorEncoders(*(SemanticEncoder(EncoderSpec(
+        sensor=s, height=32, width=w, features=R, channels=(8, 8),
+        num_classes=CLASS_ID['crosswalk_closed'])) for s, w in (('fpv', 48), ('bev', 32))))
+    x = inputs(2)
+    x['fpv'][:, :5] = x['bev'][:, :5] = CLASS_ID['crosswalk_closed']
+    as_open = {**x, 'fpv': np.where(x['fpv'] == CLASS_ID['crosswalk_closed'],
+                                    CLASS_ID['crosswalk'], x['fpv']).astype(np.uint8)}
+    np.testing.assert_allclose(build_observation(older.frozen(), **x),
+                               build_observation(older.frozen(), **as_open), atol=1e-6)
 
 
 def test_state_vector_subgoal_in_the_body_frame():

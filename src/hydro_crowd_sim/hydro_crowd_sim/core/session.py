@@ -235,7 +235,7 @@ class SimSession:
         fpv = bev = None
         if self.sensors is not None:
             fpv_labels, bev_labels = self.sensors.render(sim.agent.data, sim.crowd,
-                                                         sim.obstacles)
+                                                         sim.obstacles, sim.t)
             fpv = SemanticImage(stamp, fpv_labels, frames.CAMERA)
             bev = SemanticImage(stamp, bev_labels, frames.BEV)
         signal = StepSignal(episode=self.episode, step=self.decisions, stamp_ns=stamp,
