@@ -6,7 +6,9 @@
 - ``command VX VY WZ --count N``: wait until ``/cmd_vel`` is matched, publish N Twist commands
   at 20 Hz (``nan``/``inf`` allowed), exit 0;
 - ``reset``: call the simulator's ``/sim/reset`` Trigger service, print its answer;
-- ``announce PATH``: publish PATH on ``/hydro/checkpoint`` (latched) until a subscriber acks.
+- ``announce PATH [--sha256 HEX]``: publish PATH on ``/hydro/checkpoint`` (latched) until a
+  subscriber acks: with its digest as the trainer does (``model_trust.Announcement``), else the
+  plain path.
 """
 
 from __future__ import annotations
@@ -68,6 +70,7 @@ def main() -> int:
     sub.add_parser('reset')
     announce = sub.add_parser('announce')
     announce.add_argument('path')
+    announce.add_argument('--sha256')
     parser.add_argument('--timeout', type=float, default=30.0)
     opts = parser.parse_args()
     rclpy.init()
@@ -101,13 +104,16 @@ def main() -> int:
             print('sent', flush=True)
             return 0
         if opts.what == 'announce':
+            from hydro_nav_policy.model_trust import Announcement
             from hydro_nav_policy.policy_node import CHECKPOINT_QOS
 
             pub = node.create_publisher(RclpyBackend.message_class('std_msgs/msg/String'),
                                         '/hydro/checkpoint', CHECKPOINT_QOS)
             if not spin_until(node, lambda: pub.get_subscription_count() > 0, opts.timeout):
                 return 1
-            pub.publish(RclpyBackend.message_class('std_msgs/msg/String')(data=opts.path))
+            text = (Announcement(opts.path, opts.sha256).encode() if opts.sha256
+                    else opts.path)
+            pub.publish(RclpyBackend.message_class('std_msgs/msg/String')(data=text))
             pub.wait_for_all_acked()
             print('announced', flush=True)
             return 0

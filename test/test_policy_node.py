@@ -1,14 +1,20 @@
-"""policy_node as a real process: watchdog, a killed policy, checkpoint reload, no simulator."""
+"""policy_node as a real process: watchdog, a killed policy, checkpoint reload (and its digest),
+no simulator."""
 
 from __future__ import annotations
 
 import json
+import shutil
 import signal
 import subprocess
 import sys
+import zipfile
 
 import pytest
 from node_helpers import PROBE, executable, policy_args, sim_args, tiny_model, wait_for_text
+
+from hydro_nav_policy.model_io import sidecar_path
+from hydro_nav_policy.model_trust import sha256_of
 
 
 @pytest.fixture(scope='module')
@@ -57,9 +63,40 @@ def test_a_new_checkpoint_is_loaded_when_announced_and_a_bad_one_is_not(nodes, p
     assert outside.wait(timeout=30) == 0, nodes.output(outside)
     wait_for_text(nodes, policy, f'checkpoint {model.parent}/../elsewhere/model.zip refused: '
                                  f'not inside checkpoint_dir ({model.parent})')
-    good = nodes.start(python, PROBE, 'announce', str(model))
+    plain = nodes.start(python, PROBE, 'announce', str(model))  # no digest: refused
+    assert plain.wait(timeout=30) == 0, nodes.output(plain)
+    wait_for_text(nodes, policy, f'checkpoint {model} refused: {model}: announced without a '
+                                 'sha256')
+    good = nodes.start(python, PROBE, 'announce', str(model),
+                       '--sha256', sha256_of(model.read_bytes()))
     assert good.wait(timeout=30) == 0, nodes.output(good)
     wait_for_text(nodes, policy, f'switched to checkpoint {model}')
+    assert policy.poll() is None
+
+
+def test_a_checkpoint_altered_after_its_digest_is_refused_and_the_robot_drives_on(
+        nodes, python, model, tmp_path):
+    checkpoint = tmp_path / 'out' / 'checkpoint.zip'
+    checkpoint.parent.mkdir()
+    shutil.copy(model, checkpoint)
+    shutil.copy(sidecar_path(model), sidecar_path(checkpoint))
+    digest = sha256_of(checkpoint.read_bytes())  # as the trainer announces it
+    nodes.start(*sim_args('-p', 'real_time_factor:=2.0'))
+    policy = nodes.start(*policy_args(checkpoint, '-p',
+                                      f'checkpoint_dir:={checkpoint.parent}'))
+    wait_for_text(nodes, policy, 'first decision')
+    with zipfile.ZipFile(checkpoint, 'a') as archive:  # still a loadable model, other bytes
+        archive.writestr('extra.txt', 'tampered')
+    announce = nodes.start(python, PROBE, 'announce', str(checkpoint), '--sha256', digest)
+    assert announce.wait(timeout=30) == 0, nodes.output(announce)
+    wait_for_text(nodes, policy, f'checkpoint {checkpoint} refused: {checkpoint}: sha256 '
+                                 f'{sha256_of(checkpoint.read_bytes())}, announced {digest}: '
+                                 'keeping the running model')
+    listener = nodes.start(python, PROBE, 'listen', '/cmd_vel', '--count', '10')
+    assert listener.wait(timeout=30) == 0, nodes.output(listener)
+    commands = [json.loads(x)['command'] for x in nodes.output(listener).splitlines()]
+    assert any(c != [0.0, 0.0, 0.0] for c in commands), commands  # decisions, not stops
+    assert 'switched to checkpoint' not in nodes.output(policy)
     assert policy.poll() is None
 
 

@@ -317,10 +317,10 @@ class DeployedPolicy:
     def load(cls, path: str | Path, agent_box: np.ndarray, device: str = 'cpu',
              limits: tuple[np.ndarray, np.ndarray] | None = None,
              fpv_encoder: str | None = None, bev_encoder: str | None = None,
-             deterministic: bool = True) -> DeployedPolicy:
-        """Load ``path`` (.zip + .json sidecar); encoder files: given, else the sidecar's,
-        else the shipped ones."""
-        model, meta = load_model(path, device=device)
+             deterministic: bool = True, data: bytes | None = None) -> DeployedPolicy:
+        """Load ``path`` (.zip + .json sidecar; ``data``: the zip's bytes, already read and
+        checked); encoder files: given, else the sidecar's, else the shipped ones."""
+        model, meta = load_model(path, device=device, data=data)
         config = DeploymentConfig.from_meta(meta, Path(path))
         encoders = load_encoders_for(config, model.observation_space[OBS_KEY].shape[0], path,
                                      fpv_encoder, bev_encoder)

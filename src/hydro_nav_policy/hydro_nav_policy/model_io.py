@@ -10,6 +10,7 @@ file (``model_trust``: weights as tensors only, the pickled data through an allo
 
 from __future__ import annotations
 
+import io
 import json
 import os
 from pathlib import Path
@@ -87,8 +88,10 @@ def read_meta(path: Path | str) -> dict[str, Any]:
 
 
 def load_model(path: Path | str, env: Any = None, algorithm: str | None = None,
-               device: str = 'cpu') -> tuple[Any, dict[str, Any]]:
-    """(model, sidecar). ``algorithm`` and ``env``'s spaces, when given, must match."""
+               device: str = 'cpu', data: bytes | None = None) -> tuple[Any, dict[str, Any]]:
+    """(model, sidecar). ``algorithm`` and ``env``'s spaces, when given, must match. The zip
+    is read once (or is ``data``, its bytes already read and checked:
+    ``model_trust.verified_bytes``): the allowlist and SB3 see the same bytes."""
     meta = read_meta(path)
     if algorithm is not None and algorithm != meta['algorithm']:
         raise ValueError(f'{path}: is a {meta["algorithm"]} model, not {algorithm}')
@@ -99,8 +102,10 @@ def load_model(path: Path | str, env: Any = None, algorithm: str | None = None,
                 raise ValueError(f'{path}: {name} of the model is {meta[name]}, the '
                                  f'environment has {want}')
     zip_path = Path(path).with_suffix('.zip')
-    model = ALGORITHMS[meta['algorithm']].load(zip_path, env=env, device=device,
-                                               custom_objects=safe_objects(zip_path))
+    if data is None:
+        data = zip_path.read_bytes()
+    model = ALGORITHMS[meta['algorithm']].load(io.BytesIO(data), env=env, device=device,
+                                               custom_objects=safe_objects(zip_path, data))
     for name in ('observation_space', 'action_space'):  # an edited sidecar must not lie
         if space_layout(getattr(model, name)) != meta[name]:
             raise ValueError(f'{sidecar_path(path)}: says {name} {meta[name]}, the model has '

@@ -9,15 +9,25 @@ sb3-contrib, gymnasium spaces and torch layers; numpy's array, dtype and random-
 builders; the run's last rollout state loads as None where it needs more); SB3 then takes
 them as ``custom_objects`` and unpickles nothing. What remains trusted is what those classes
 do with their pickled state (no file, process or import).
+
+A checkpoint announced on ``/hydro/checkpoint`` (a ``std_msgs/String``) carries the SHA-256 of
+its model file: ``Announcement`` encodes it as the JSON object ``{"path": ..., "sha256": ...}``
+(any text that is not a JSON object is the older form, a plain path with no digest).
+``verified_bytes`` reads the announced file once and returns those bytes only when they hash
+to the announced digest, so what is loaded (``model_io.load_model(data=...)``) is what was
+checked: a file swapped after the check is not read again.
 """
 
 from __future__ import annotations
 
 import base64
+import hashlib
 import io
 import json
 import pickle
+import re
 import zipfile
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -62,12 +72,13 @@ class ValuesOnlyUnpickler(pickle.Unpickler):
         raise pickle.UnpicklingError(f'{module}.{name} is not a value a model may hold')
 
 
-def safe_objects(path: Path | str) -> dict[str, Any]:
+def safe_objects(path: Path | str, content: bytes | None = None) -> dict[str, Any]:
     """The pickled entries of the SB3 zip ``path``'s ``data``, unpickled by
     ``ValuesOnlyUnpickler`` (for SB3's ``load(custom_objects=...)``); ValueError naming the
-    entry and the global when the file asks for anything else."""
+    entry and the global when the file asks for anything else. ``content``: the zip's bytes,
+    already read (``path`` then only names it)."""
     try:
-        with zipfile.ZipFile(path) as archive:
+        with zipfile.ZipFile(path if content is None else io.BytesIO(content)) as archive:
             data = json.loads(archive.read('data'))
     except (OSError, KeyError, zipfile.BadZipFile, json.JSONDecodeError) as err:
         raise ValueError(f'{path}: not an SB3 model file: {err}') from None
@@ -83,3 +94,65 @@ def safe_objects(path: Path | str) -> dict[str, Any]:
                     continue
                 raise ValueError(f'{path}: data entry {key!r} refused: {err}') from None
     return objects
+
+
+SHA256_HEX = re.compile(r'[0-9a-f]{64}')
+
+
+class DigestError(ValueError):
+    """A checkpoint whose model file does not hash to its announced digest, or that came
+    without one where a digest is required."""
+
+
+@dataclass(frozen=True)
+class Announcement:
+    """A checkpoint announcement: the model file and the SHA-256 (lowercase hex) of its bytes
+    as the trainer wrote them (None: the older plain-path form)."""
+
+    path: str
+    sha256: str | None = None
+
+    def encode(self) -> str:
+        """The ``std_msgs/String`` data: ``{"path": ..., "sha256": ...}`` (``decode``'s)."""
+        return json.dumps({'path': self.path, 'sha256': self.sha256})
+
+    @classmethod
+    def decode(cls, text: str) -> Announcement:
+        """An announcement from a ``std_msgs/String``'s data: a JSON object with a string
+        ``path`` and a ``sha256`` of 64 lowercase hex digits (absent or null: no digest), or
+        a plain path (no digest); ValueError naming what is wrong with a JSON one."""
+        if not text.lstrip().startswith('{'):
+            return cls(text)
+        try:
+            fields = json.loads(text)
+        except json.JSONDecodeError as err:
+            raise ValueError(f'not a JSON announcement: {err}') from None
+        path, digest = fields.get('path'), fields.get('sha256')
+        if not isinstance(path, str) or not path:
+            raise ValueError('"path" must be a non-empty string')
+        if digest is not None and not (isinstance(digest, str)
+                                       and SHA256_HEX.fullmatch(digest)):
+            raise ValueError(f'"sha256" must be 64 lowercase hex digits, got {digest!r}')
+        return cls(path, digest)
+
+
+def sha256_of(data: bytes) -> str:
+    """The SHA-256 of ``data``, lowercase hex."""
+    return hashlib.sha256(data).hexdigest()
+
+
+def verified_bytes(announcement: Announcement, require_digest: bool) -> bytes:
+    """The bytes of the announced model file (``path`` with the suffix .zip, the file
+    ``model_io.load_model`` reads), read once; DigestError naming the file and both digests
+    when they hash to another digest than the announced one, or when the announcement has
+    none and ``require_digest``."""
+    model_file = Path(announcement.path).with_suffix('.zip')
+    data = model_file.read_bytes()
+    actual = sha256_of(data)
+    if announcement.sha256 is None:
+        if require_digest:
+            raise DigestError(f'{model_file}: announced without a sha256 (require_digest '
+                              f'is true); the file\'s is {actual}')
+    elif actual != announcement.sha256:
+        raise DigestError(f'{model_file}: sha256 {actual}, announced {announcement.sha256}')
+    return data

@@ -24,12 +24,16 @@ inputs are back. Ages are measured in wall time, so a stalled ``/clock`` cannot 
 The decision's topics carry no QoS event handlers (each is one more entity in every executor
 wait); the warning names instead a stalled input's publishers whose QoS cannot match.
 A ``std_msgs/String`` on ``checkpoint_topic`` naming a model file inside ``checkpoint_dir``
-(symbolic links resolved; unset: none) makes the node load it in a background thread and
-switch to it when loaded (a bad file is reported, the old model stays). Odometry and goals
-are checked against physical bounds (``max_odom_*``: a finite but impossible value is
-rejected like a NaN, with a zero command). No exception in a callback ends the node: it is
-logged in one line and a zero velocity published; and the node publishes a zero velocity as
-its last words on any exit it can catch (SIGINT, SIGTERM, the launcher stopping the stack).
+(symbolic links resolved; unset: none), with the SHA-256 of that file (JSON
+``{"path": ..., "sha256": ...}``: ``model_trust.Announcement``), makes the node load it in a
+background thread and switch to it when loaded: the file is read once, hashed and loaded from
+those bytes; a digest that differs, or none (unless ``require_digest:=false``, which also
+takes a plain path), is refused with a warning, and a bad file is reported; the old model
+stays. Odometry and goals are checked against physical bounds (``max_odom_*``: a finite but
+impossible value is rejected like a NaN, with a zero command). No exception in a callback
+ends the node: it is logged in one line and a zero velocity published; and the node publishes
+a zero velocity as its last words on any exit it can catch (SIGINT, SIGTERM, the launcher
+stopping the stack).
 Topic names are relative to the node's namespace (``-r __ns:=/a``; the checkpoint topic
 stays absolute: one trainer serves all). It never imports the simulator.
 
@@ -73,6 +77,7 @@ from hydro_nav_policy.frame_sync import (
 )
 from hydro_nav_policy.input_bounds import InputBounds, check_goal, check_odometry
 from hydro_nav_policy.local_planner import LocalPlanner, PlannerConfig
+from hydro_nav_policy.model_trust import Announcement, DigestError, verified_bytes
 
 MODES = ('event', 'timer')
 CONTROLLERS = ('model', 'planner')  # the learned policy or the classical local planner
@@ -122,6 +127,9 @@ class PolicyNode(Node):
                              'std_msgs/String with a new model file to load')
         checkpoint_dir = p('checkpoint_dir', '', 'only model files inside this folder are '
                            'loaded from checkpoint_topic ("" = none: announcements are refused)')
+        self.require_digest = p('require_digest', True, 'a checkpoint announcement must carry '
+                                'the SHA-256 of its model file (false: a plain path is loaded '
+                                'too; a digest given is always checked)')
         bounds = (p('max_odom_position', 1.0e4, 'm, |x| and |y| of /odom and /goal_pose, '
                     'beyond it an input is rejected, > 0'),
                   p('max_odom_speed', 10.0, 'm/s, each /odom velocity component, beyond it '
@@ -257,12 +265,14 @@ class PolicyNode(Node):
         self.cmd_pub.wait_for_all_acked(Duration(seconds=STOP_ACK_S))
         self.get_logger().info('stopping: published zero velocity')
 
-    def load_policy(self, path: str) -> DeployedPolicy:
-        """Load a model; then everything alive (torch, the model) leaves the cyclic garbage
-        collector's full passes (``gc.freeze``: ~0.2-0.3 s each on this heap of ~350k
-        objects, a stalled decision whenever one runs)."""
+    def load_policy(self, path: str, data: bytes | None = None) -> DeployedPolicy:
+        """Load a model (``data``: its zip's bytes, already checked); then everything alive
+        (torch, the model) leaves the cyclic garbage collector's full passes (``gc.freeze``:
+        ~0.2-0.3 s each on this heap of ~350k objects, a stalled decision whenever one
+        runs)."""
         policy = DeployedPolicy.load(path, self.agent_box, self.device, self.limits,
-                                     *self.encoder_files, deterministic=self.deterministic)
+                                     *self.encoder_files, deterministic=self.deterministic,
+                                     data=data)
         gc.freeze()
         return policy
 
@@ -296,22 +306,33 @@ class PolicyNode(Node):
         if self.planner is not None:
             self.get_logger().warning(f'checkpoint {msg.data} ignored: controller is planner')
             return
-        if self.checkpoint_dir is None or not Path(msg.data).resolve().is_relative_to(
+        try:
+            announced = Announcement.decode(msg.data)
+        except ValueError as err:
+            self.get_logger().error(f'checkpoint announcement {msg.data!r} refused: {err}')
+            return
+        path = announced.path
+        if self.checkpoint_dir is None or not Path(path).resolve().is_relative_to(
                 self.checkpoint_dir):
-            self.get_logger().error(f'checkpoint {msg.data} refused: not inside checkpoint_dir '
+            self.get_logger().error(f'checkpoint {path} refused: not inside checkpoint_dir '
                                     f'({self.checkpoint_dir or "unset: none are loaded"})')
             return
         if self.loading is not None and self.loading.is_alive():
-            self.get_logger().warning(f'checkpoint {msg.data} ignored: still loading one')
+            self.get_logger().warning(f'checkpoint {path} ignored: still loading one')
             return
-        self.loading = threading.Thread(target=self.reload, args=(msg.data,), daemon=True)
+        self.loading = threading.Thread(target=self.reload, args=(announced,), daemon=True)
         self.loading.start()
 
-    def reload(self, path: str) -> None:
-        """Load ``path`` off the executor thread and switch to it (the old model stays on
-        failure)."""
+    def reload(self, announced: Announcement) -> None:
+        """Check and load the announced file off the executor thread and switch to it (the
+        old model stays on failure)."""
+        path = announced.path
         try:
-            policy = self.load_policy(path)
+            policy = self.load_policy(path, verified_bytes(announced, self.require_digest))
+        except DigestError as err:
+            self.get_logger().warning(f'checkpoint {path} refused: {err}: keeping the '
+                                      'running model')
+            return
         except Exception as err:  # any failure keeps the running model
             self.get_logger().error(f'checkpoint {path} not loaded: {err}')
             return

@@ -12,10 +12,12 @@ the model's replay buffer. A worker thread (not a ROS callback) runs ``model.tra
 ``learning_starts`` transitions are in, ``gradient_steps`` updates per ``train_every`` new
 transitions; every ``checkpoint_every`` updates it saves ``out/checkpoint.zip`` + sidecar
 atomically (``model_io.save_model``: temporary file, then rename, so a kill mid-save leaves
-the previous checkpoint whole) and announces its path on ``checkpoint_topic`` (latched), where
-policy nodes pick it up. Off-policy algorithms only (SAC, TD3, DDPG, TQC, DQN, QR-DQN): an
-on-policy one learns from rollouts of its current policy, which topics from several
-policies of other versions are not.
+the previous checkpoint whole) and announces its path with the SHA-256 of the zip it wrote on
+``checkpoint_topic`` (latched; ``model_trust.Announcement``: the JSON ``{"path": ...,
+"sha256": ...}`` in a ``std_msgs/String``), where policy nodes pick it up and load it only
+if the file still hashes to that digest. Off-policy algorithms only (SAC, TD3, DDPG, TQC,
+DQN, QR-DQN): an on-policy one learns from rollouts of its current policy, which topics from
+several policies of other versions are not.
 """
 
 from __future__ import annotations
@@ -44,6 +46,7 @@ from hydro_nav_policy.deployed_policy import (
 from hydro_nav_policy.experience import StepAligner, Transition, action_of
 from hydro_nav_policy.frame_sync import RAW_KINDS, SENSOR_INPUTS, FrameSync, PlanInput
 from hydro_nav_policy.model_io import load_model, save_model
+from hydro_nav_policy.model_trust import Announcement, sha256_of
 from hydro_nav_policy.policy_node import CHECKPOINT_QOS, input_qos
 
 CHECKPOINT = 'checkpoint'
@@ -251,14 +254,16 @@ class TrainerNode(Node):
                     self.saved += 1
                     path = save_model(self.model, self.out / CHECKPOINT, self.algorithm,
                                       {**self.meta, 'trainer_updates': self.updates})
+                    announced = Announcement(str(path), sha256_of(path.read_bytes()))
                 else:
-                    path = None
-            if path is not None:
+                    announced = None
+            if announced is not None:
                 self.announce_pub.publish(
-                    RclpyBackend.message_class('std_msgs/msg/String')(data=str(path)))
+                    RclpyBackend.message_class('std_msgs/msg/String')(data=announced.encode()))
                 by_ns = {ns or '/': s.transitions for ns, s in self.streams.items()}
                 self.get_logger().info(f'checkpoint {self.saved} ({self.updates} gradient '
-                                       f'steps, {self.added} transitions {by_ns}): {path}')
+                                       f'steps, {self.added} transitions {by_ns}): '
+                                       f'{announced.path}')
 
     def destroy_node(self) -> None:
         with self.wake:

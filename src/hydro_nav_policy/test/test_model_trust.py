@@ -1,8 +1,10 @@
-"""A model file cannot run code when loaded: its pickled data goes through an allowlist."""
+"""A model file cannot run code when loaded: its pickled data goes through an allowlist; an
+announced checkpoint is loaded only when its bytes hash to the announced digest."""
 
 from __future__ import annotations
 
 import base64
+import hashlib
 import json
 import os
 import pickle
@@ -13,7 +15,13 @@ from pathlib import Path
 import pytest
 
 from hydro_nav_policy.model_io import load_model, sidecar_path
-from hydro_nav_policy.model_trust import safe_objects
+from hydro_nav_policy.model_trust import (
+    Announcement,
+    DigestError,
+    safe_objects,
+    sha256_of,
+    verified_bytes,
+)
 
 SHIPPED = Path(__file__).resolve().parents[3] / 'models' / 'default_policy' / 'model.zip'
 
@@ -73,3 +81,60 @@ def test_a_sidecar_claiming_another_layout_is_refused(tmp_path):
     sidecar_path(path).write_text(json.dumps(meta))
     with pytest.raises(ValueError, match=r"says observation_space .*999.*, the model has"):
         load_model(path)
+
+
+def copied(tmp_path) -> Path:
+    """A copy of the shipped model (zip + sidecar) in ``tmp_path``."""
+    path = tmp_path / 'checkpoint.zip'
+    shutil.copy(SHIPPED, path)
+    shutil.copy(sidecar_path(SHIPPED), sidecar_path(path))
+    return path
+
+
+def test_an_announcement_round_trips_and_the_plain_path_form_has_no_digest():
+    digest = sha256_of(b'model')
+    assert digest == hashlib.sha256(b'model').hexdigest()
+    announced = Announcement('/out/checkpoint.zip', digest)
+    assert json.loads(announced.encode()) == {'path': '/out/checkpoint.zip', 'sha256': digest}
+    assert Announcement.decode(announced.encode()) == announced
+    assert Announcement.decode('/out/checkpoint.zip') == Announcement('/out/checkpoint.zip')
+    assert Announcement.decode('{"path": "/out/c.zip"}') == Announcement('/out/c.zip')
+
+
+@pytest.mark.parametrize(('text', 'said'), [
+    ('{"path": "/out/c.zip", ', 'not a JSON announcement'),
+    ('{"sha256": null}', '"path" must be a non-empty string'),
+    ('{"path": "/out/c.zip", "sha256": "ABC"}', '"sha256" must be 64 lowercase hex digits'),
+])
+def test_a_malformed_announcement_is_one_clear_error(text, said):
+    with pytest.raises(ValueError, match=said):
+        Announcement.decode(text)
+
+
+def test_a_file_matching_its_digest_is_accepted_and_loads_from_the_bytes_read(tmp_path):
+    path = copied(tmp_path)
+    data = verified_bytes(Announcement(str(path), sha256_of(path.read_bytes())), True)
+    assert data == SHIPPED.read_bytes()
+    path.write_bytes(b'swapped after the check')  # never read again: the checked bytes load
+    model, _ = load_model(path, data=data)
+    assert model.observation_space is not None
+
+
+@pytest.mark.parametrize('require_digest', [True, False])
+def test_an_altered_file_is_refused_naming_both_digests(tmp_path, require_digest):
+    path = copied(tmp_path)
+    announced = Announcement(str(path), sha256_of(path.read_bytes()))
+    with zipfile.ZipFile(path, 'a') as archive:  # still a loadable model, other bytes
+        archive.writestr('extra.txt', 'tampered')
+    altered = sha256_of(path.read_bytes())
+    with pytest.raises(DigestError, match=f'{path}: sha256 {altered}, announced '
+                                          f'{announced.sha256}'):
+        verified_bytes(announced, require_digest)
+
+
+def test_a_missing_digest_is_refused_when_required_and_accepted_when_not(tmp_path):
+    path = copied(tmp_path)
+    with pytest.raises(DigestError, match=f'{path}: announced without a sha256 .*the file\'s '
+                                          f'is {sha256_of(path.read_bytes())}'):
+        verified_bytes(Announcement(str(path)), True)
+    assert verified_bytes(Announcement(str(path)), False) == path.read_bytes()
