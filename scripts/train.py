@@ -22,7 +22,7 @@ from pathlib import Path
 import torch
 import yaml
 
-from hydro_nav_policy.imitation import WarmStart
+from hydro_nav_policy.imitation import EXPERTS, WarmStart
 from hydro_nav_policy.training import ABLATIONS, REPO, TrainConfig, run_spec, train
 
 
@@ -55,8 +55,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--hyper', action='append', default=[], metavar='KEY=VALUE',
                         help='override a hyperparameter (e.g. n_steps=256)')
     parser.add_argument('--warm-start', metavar='BASELINE', default=None,
-                        help='behaviour-clone this baseline (straight_to_goal, social_force) '
-                             'before RL (on-policy actor-critic algorithms)')
+                        help='behaviour-clone this controller before RL (on-policy '
+                             f'actor-critic algorithms): {", ".join(EXPERTS)}')
     parser.add_argument('--warm-set', action='append', default=[], metavar='KEY=VALUE',
                         help='a warm-start setting: steps, epochs, batch_size, learning_rate, '
                              'value_weight; DAgger after the cloning: dagger_rounds (default 0), '

@@ -3,7 +3,8 @@
 The CrowdNav line of work (Chen et al. 2019, SARL) pretrains its value network on
 demonstrations of a hand-made controller before reinforcement learning; this module does the
 same for SB3's actor-critic policies. ``collect_demonstrations`` runs a baseline of
-``baselines.BASELINES`` in the training envs (privileged state, the same controller the
+``EXPERTS`` in the training envs (a baseline of ``baselines.BASELINES`` on privileged
+state, or the local planner on the contract frames: the same controller the
 evaluation reports), ``behaviour_clone`` fits the policy's action distribution to the
 demonstrated actions (negative log-likelihood, action masks applied) and its value head to
 the demonstrations' discounted returns. ``dagger`` adds DAgger (Ross et al. 2011) rounds
@@ -27,6 +28,10 @@ from tqdm import tqdm
 
 from hydro_nav_policy.actions import ActionMap
 from hydro_nav_policy.baselines import BASELINES
+from hydro_nav_policy.local_planner import LocalPlanner
+
+#: the controllers a warm start can imitate (``HydroCrowdNavEnv.baseline_command`` names)
+EXPERTS = (*BASELINES, LocalPlanner.name)
 
 
 @dataclass(frozen=True)
@@ -45,9 +50,9 @@ class WarmStart:
     #                           probability dagger_beta**k, else the student's
 
     def __post_init__(self) -> None:
-        if self.expert not in BASELINES:
+        if self.expert not in EXPERTS:
             raise ValueError(f'warm_start.expert: unknown baseline {self.expert!r}; known: '
-                             f'{sorted(BASELINES)}')
+                             f'{sorted(EXPERTS)}')
         for name, low, high in (('steps', 1, 10**8), ('epochs', 1, 1000),
                                 ('batch_size', 1, 10**6), ('dagger_rounds', 0, 100),
                                 ('dagger_steps', 1, 10**8)):

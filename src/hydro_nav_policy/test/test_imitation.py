@@ -81,6 +81,10 @@ def test_warm_start_settings_reject_unknown_keys():
         WarmStart.from_settings('straight_to_goal', {'epoch': 3})
     with pytest.raises(ValueError, match='unknown key'):
         WarmStart.from_settings('straight_to_goal', {'expert': 'social_force'})
+    assert WarmStart(expert='local_planner').expert == 'local_planner'  # on contract frames
+    with pytest.raises(ValueError, match=r"warm_start.expert: unknown baseline 'planner'; "
+                                         r"known: \['local_planner', 'orca'"):
+        WarmStart(expert='planner')
 
 
 def test_a_dagger_round_is_as_long_as_the_demonstrations_unless_set():
