@@ -11,7 +11,11 @@ lateral_accel: 1.0        # m/s^2                                               
 yaw_accel: 4.0            # rad/s^2                                             [0.1, 50]
 robot_radius: 0.3         # m, the robot as a disc                              [0.05, 2]
 pedestrian_margin: 0.05   # m, clearance a safe rollout keeps to a person       [0, 2]
+pedestrian_horizon: 1.0   # s, a contact with a person vetoes a rollout only    [0, 10]
+                          #   this soon (later: a cost; people react)
 vehicle_margin: 0.5       # m, ... to a vehicle                                 [0, 5]
+vehicle_horizon: 4.0      # s, vehicles checked this long, the robot held at a   [0.2, 20]
+                          #   rollout's end after the horizon (gap acceptance)
 static_margin: 0.02       # m, ... to the BEV's lethal pixels                   [0, 2]
 comfort_distance: 0.6     # m, clearance below which the cost grows             [0, 5]
 perception_range: 6.0     # m, pedestrians farther away are ignored             [0.5, 100]

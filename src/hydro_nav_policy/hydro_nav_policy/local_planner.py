@@ -18,8 +18,13 @@ integrates on the mid-step heading), and checks the rollouts against
   Points beyond the BEV read its nearest border pixel.
 
 A rollout is *safe* when it keeps ``pedestrian_margin`` / ``vehicle_margin`` / ``static_margin``
-of clearance at every step. The best safe command minimises
-``w_progress`` * path length from the rollout's end to the sub-goal (``lookahead`` m along
+of clearance at every step (to pedestrians: within ``pedestrian_horizon``; the people react
+to the robot, so a contact predicted later at constant velocity only costs, through the
+clearance term: vetoing it froze the robot in a dense counter-flow) and, to vehicles, until
+``vehicle_horizon`` with the robot held where the rollout ends (gap acceptance: the robot does
+not step onto a lane a car will reach before it is across; vehicles on unsignalized roads
+yield to nobody). The best safe command
+minimises ``w_progress`` * path length from the rollout's end to the sub-goal (``lookahead`` m along
 ``Frames.plan`` by ``route.locate``, else along the straight segment to the goal) through the
 BEV's free space (a wavefront, so the planner steers around what blocks the straight line) +
 ``w_heading`` * heading error at the end + ``w_clearance`` / ``w_static`` * clearance inside
@@ -55,9 +60,10 @@ from hydro_msgs_py.data import PedestrianSet, SemanticImage
 from hydro_msgs_py.params import bounded, config_dir, load_params
 from hydro_msgs_py.route import locate
 from hydro_nav_policy.deployed_policy import Frames
-from hydro_nav_policy.perception import track_velocities
+from hydro_nav_policy.perception import track_velocities, track_yaw_rates
 
 INTEGER_KEYS = ('steps', 'n_forward', 'n_lateral', 'n_yaw')
+MAX_YAW_RATE = 1.5  # rad/s, a tracked vehicle's yaw rate is clipped to it (a noisy heading)
 
 
 @dataclass(frozen=True)
@@ -74,7 +80,13 @@ class PlannerConfig:
     yaw_accel: float = bounded(4.0, 0.1, 50.0)  # rad/s^2
     robot_radius: float = bounded(0.3, 0.05, 2.0)  # m, the robot's disc
     pedestrian_margin: float = bounded(0.05, 0.0, 2.0)  # m, safe clearance to a person
+    #: s, a predicted contact with a person vetoes a rollout only this soon (people react:
+    #: later contacts are a cost, not a veto; a dense counter-flow does not freeze the robot)
+    pedestrian_horizon: float = bounded(1.0, 0.0, 10.0)
     vehicle_margin: float = bounded(0.5, 0.0, 5.0)  # m, safe clearance to a vehicle
+    #: s, vehicles are checked this long (>= horizon): the robot held where a rollout ends
+    #: until then must stay clear too (gap acceptance: no crossing a lane a car reaches first)
+    vehicle_horizon: float = bounded(4.0, 0.2, 20.0)
     static_margin: float = bounded(0.02, 0.0, 2.0)  # m, safe clearance to the BEV's lethal
     comfort_distance: float = bounded(0.6, 0.0, 5.0)  # m, clearance below which cost grows
     perception_range: float = bounded(6.0, 0.5, 100.0)  # m, pedestrians farther are ignored
@@ -192,15 +204,21 @@ def geodesic(passable: np.ndarray, si: int, sj: int) -> np.ndarray:
 @njit(cache=True)
 def predicted_clearance(pos: np.ndarray, rows: np.ndarray, times: np.ndarray) -> np.ndarray:
     """(C, T) distance from rollout points ``pos`` (C, T, 2) to the nearest of the oriented
-    boxes ``rows`` (N, 7: x, y, yaw, half_x, half_y, vx, vy) moved at constant velocity to
-    ``times`` (T,) (``box_distance`` of each, the minimum over N; inf when N = 0)."""
+    boxes ``rows`` (N, 8: x, y, yaw, half_x, half_y, vx, vy, yaw rate w) moved to ``times``
+    (T,) at constant speed and yaw rate (the velocity turning at w, the box with it; w = 0:
+    constant velocity) (``box_distance`` of each, the minimum over N; inf when N = 0)."""
     n_c, n_t = pos.shape[0], pos.shape[1]
     out = np.full((n_c, n_t), np.inf)
     for k in range(rows.shape[0]):
-        c, s = math.cos(rows[k, 2]), math.sin(rows[k, 2])
+        vx, vy, w = rows[k, 5], rows[k, 6], rows[k, 7]
         for t in range(n_t):
-            cx = rows[k, 0] + rows[k, 5] * times[t]
-            cy = rows[k, 1] + rows[k, 6] * times[t]
+            tau = times[t]
+            if abs(w) < 1e-6:
+                cx, cy = rows[k, 0] + vx * tau, rows[k, 1] + vy * tau
+            else:  # p0 + int_0^tau R(w s) v ds
+                a, b = math.sin(w * tau) / w, (1.0 - math.cos(w * tau)) / w
+                cx, cy = rows[k, 0] + a * vx - b * vy, rows[k, 1] + b * vx + a * vy
+            c, s = math.cos(rows[k, 2] + w * tau), math.sin(rows[k, 2] + w * tau)
             for i in range(n_c):
                 dx, dy = pos[i, t, 0] - cx, pos[i, t, 1] - cy
                 qx = abs(c * dx + s * dy) - rows[k, 3]
@@ -236,6 +254,9 @@ class LocalPlanner:
         self.grid = np.stack([f.ravel(), lat.ravel(), w.ravel()], -1)
         self.accel = np.array([c.forward_accel, c.lateral_accel, c.yaw_accel])
         self.times = np.arange(1, c.steps + 1) * (c.horizon / c.steps)  # (T,)
+        step = c.horizon / c.steps  # the vehicle check's times after the horizon
+        self.hold_times = c.horizon + step * np.arange(
+            1, max(0, math.ceil((c.vehicle_horizon - c.horizon) / step - 1e-9)) + 1)
         self.reset_history()
 
     def reset_history(self) -> None:
@@ -266,20 +287,25 @@ class LocalPlanner:
         return Decision(np.zeros(3), self._say(reasons), safe=False)
 
     def _objects(self, cur: PedestrianSet | None, prev: PedestrianSet | None,
-                 odom_xy: np.ndarray, rng: float, what: str, reasons: list[str]
-                 ) -> np.ndarray:
-        """(N, 7) body-frame rows x, y, yaw, half_x, half_y, vx, vy of ``cur``'s objects
-        within ``rng`` (world frame here; turned into the body frame by the caller)."""
+                 odom_xy: np.ndarray, rng: float, what: str, reasons: list[str],
+                 turning: bool = False) -> np.ndarray:
+        """(N, 8) rows x, y, yaw, half_x, half_y, vx, vy, yaw rate of ``cur``'s objects
+        within ``rng`` (world frame here; turned into the body frame by the caller); the yaw
+        rate from the headings across the frames when ``turning`` (vehicles: a pedestrian's
+        yaw is its body's, not its path's), else 0."""
         if cur is None or not len(cur):
-            return np.zeros((0, 7))
+            return np.zeros((0, 8))
         pose_ok = (np.isfinite(cur.position).all(1) & np.isfinite(cur.yaw)
                    & np.isfinite(cur.box[:, :2]).all(1))
         if not pose_ok.all():
             reasons.append(f'{int((~pose_ok).sum())} {what} with non-finite pose dropped')
         dt = None if prev is None else (cur.stamp_ns - prev.stamp_ns) * 1e-9
+        rate = np.zeros(len(cur.position))
         if dt is not None and 0.0 < dt <= self.config.max_frame_gap:
             with np.errstate(invalid='ignore'):
                 vel = track_velocities(prev, cur, dt)
+                if turning:
+                    rate = np.nan_to_num(track_yaw_rates(prev, cur, dt), nan=0.0)
         else:
             vel = np.zeros_like(cur.position)
         vel_ok = np.isfinite(vel).all(1)
@@ -289,7 +315,8 @@ class LocalPlanner:
         vel = np.where(vel_ok[:, None], vel, 0.0)
         keep = pose_ok.copy()
         keep[pose_ok] = np.hypot(*(cur.position[pose_ok] - odom_xy).T) <= rng
-        return np.column_stack([cur.position, cur.yaw, 0.5 * cur.box[:, :2], vel])[keep]
+        return np.column_stack([cur.position, cur.yaw, 0.5 * cur.box[:, :2], vel,
+                                np.clip(rate, -MAX_YAW_RATE, MAX_YAW_RATE)])[keep]
 
     def _subgoal(self, frames: Frames, reasons: list[str]) -> np.ndarray:
         """World-frame sub-goal: ``lookahead`` along the plan, or towards the goal."""
@@ -336,7 +363,7 @@ class LocalPlanner:
         peds = self._objects(frames.pedestrians, self._prev_peds, odom.position,
                              cfg.perception_range, 'pedestrians', reasons)
         cars = self._objects(frames.vehicles, self._prev_vehicles, odom.position,
-                             cfg.vehicle_range, 'vehicles', reasons)
+                             cfg.vehicle_range, 'vehicles', reasons, turning=True)
         self._prev_peds, self._prev_vehicles = frames.pedestrians, frames.vehicles
 
         # everything in the body frame at the decision time
@@ -359,14 +386,22 @@ class LocalPlanner:
         pos, yaw = self.rollouts(cands, v0)  # (C, T, 2), (C, T)
 
         # clearances (C, T) to the moving objects and to the static map
-        d_ped, d_car = (predicted_clearance(pos, np.ascontiguousarray(rows), self.times)
-                        - cfg.robot_radius for rows in (peds, cars))
+        d_ped = predicted_clearance(pos, np.ascontiguousarray(peds), self.times) \
+            - cfg.robot_radius
+        # vehicles over the longer vehicle_horizon, the robot held at each rollout's end
+        held = np.concatenate([pos, np.repeat(pos[:, -1:], len(self.hold_times), 1)], 1)
+        d_car_all = predicted_clearance(held, np.ascontiguousarray(cars), np.concatenate(
+            [self.times, self.hold_times])) - cfg.robot_radius
+        d_car = d_car_all[:, :len(self.times)].copy()
+        late = (d_car_all[:, len(self.times):] < cfg.vehicle_margin).any(1)
+        d_car[late, -1] = np.minimum(d_car[late, -1], -1.0)  # unsafe at the horizon's end
         h, w = dist_map.shape
         res = self.bev_resolution
         rows = np.clip(np.floor(0.5 * h - pos[..., 0] / res), 0, h - 1).astype(np.intp)
         cols = np.clip(np.floor(0.5 * w - pos[..., 1] / res), 0, w - 1).astype(np.intp)
         d_static = dist_map[rows, cols] - cfg.robot_radius
-        hit = ((d_ped < cfg.pedestrian_margin) | (d_car < cfg.vehicle_margin)
+        soon = self.times <= cfg.pedestrian_horizon + 1e-9
+        hit = ((soon & (d_ped < cfg.pedestrian_margin)) | (d_car < cfg.vehicle_margin)
                | (d_static < cfg.static_margin))  # (C, T)
         first_hit = np.where(hit.any(1), hit.argmax(1), len(self.times))
 

@@ -19,21 +19,44 @@ def rotation(yaw: float) -> np.ndarray:
     return np.array([[c, -s], [s, c]])
 
 
+def matched_rows(prev: PedestrianSet | None, cur: PedestrianSet) -> tuple[np.ndarray,
+                                                                          np.ndarray]:
+    """(found (N,) bool, row in ``prev`` (N,)) of each track of ``cur`` matched by track id
+    (``prev`` None: nothing found)."""
+    n = len(cur.track_id)
+    if prev is None or not len(prev) or not n:
+        return np.zeros(n, bool), np.zeros(n, np.intp)
+    if np.array_equal(prev.track_id, cur.track_id):
+        return np.ones(n, bool), np.arange(n)  # the same tracks in the same rows
+    order = np.argsort(prev.track_id)
+    idx = np.minimum(np.searchsorted(prev.track_id[order], cur.track_id), len(order) - 1)
+    return prev.track_id[order][idx] == cur.track_id, order[idx]
+
+
 def track_velocities(prev: PedestrianSet | None, cur: PedestrianSet, dt: float) -> np.ndarray:
     """(N, 2) world-frame velocities of the tracks of ``cur`` (pedestrians or vehicles:
     ``VehicleSet`` is a ``PedestrianSet``) from their positions ``dt`` s earlier in ``prev``,
     matched by track id; a track first seen in ``cur`` gets zero velocity."""
     if dt <= 0:
         raise ValueError(f'dt: must be > 0, got {dt}')
-    if prev is not None and np.array_equal(prev.track_id, cur.track_id):
-        return (cur.position - prev.position) / dt  # the same tracks in the same rows
+    found, row = matched_rows(prev, cur)
     vel = np.zeros_like(cur.position)
-    if prev is not None and len(prev) and len(cur):
-        order = np.argsort(prev.track_id)
-        idx = np.minimum(np.searchsorted(prev.track_id[order], cur.track_id), len(order) - 1)
-        found = prev.track_id[order][idx] == cur.track_id
-        vel[found] = (cur.position[found] - prev.position[order[idx[found]]]) / dt
+    if found.any():
+        vel[found] = (cur.position[found] - prev.position[row[found]]) / dt
     return vel
+
+
+def track_yaw_rates(prev: PedestrianSet | None, cur: PedestrianSet, dt: float) -> np.ndarray:
+    """(N,) yaw rates (rad/s) of the tracks of ``cur`` from their headings ``dt`` s earlier in
+    ``prev`` (the change wrapped to (-pi, pi]); zero for a track first seen in ``cur``. Of a
+    vehicle's heading: a car turning through a roundabout or a junction."""
+    if dt <= 0:
+        raise ValueError(f'dt: must be > 0, got {dt}')
+    found, row = matched_rows(prev, cur)
+    rate = np.zeros(len(cur.track_id))
+    if found.any():
+        rate[found] = np.angle(np.exp(1j * (cur.yaw[found] - prev.yaw[row[found]]))) / dt
+    return rate
 
 
 def perception_from_frames(prev: PedestrianSet | None, cur: PedestrianSet, odom: AgentOdometry,

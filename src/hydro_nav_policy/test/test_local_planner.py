@@ -210,13 +210,30 @@ def test_the_predicted_clearance_kernel_is_box_distance_at_the_predicted_poses()
     rng = np.random.default_rng(0)
     pos = rng.uniform(-3, 3, (6, 4, 2))
     rows = np.column_stack([rng.uniform(-3, 3, (5, 2)), rng.uniform(-3, 3, 5),
-                            rng.uniform(0.1, 1, (5, 2)), rng.uniform(-1, 1, (5, 2))])
+                            rng.uniform(0.1, 1, (5, 2)), rng.uniform(-1, 1, (5, 2)),
+                            np.zeros(5)])
     times = np.array([0.2, 0.4, 0.6, 0.8])
     boxes = np.repeat(rows[None, :, :5], 4, 0)
     boxes[..., :2] += times[:, None, None] * rows[None, :, 5:7]
     want = box_distance(pos[:, :, None, :], boxes[None]).min(2)
     np.testing.assert_allclose(predicted_clearance(pos, rows, times), want, atol=1e-12)
-    assert np.isinf(predicted_clearance(pos, np.zeros((0, 7)), times)).all()
+    assert np.isinf(predicted_clearance(pos, np.zeros((0, 8)), times)).all()
+    # turning at a constant yaw rate: the box follows the arc (Euler-integrated here) and
+    # turns with it
+    rows[:, 7] = rng.uniform(-1, 1, 5)
+    h = 1e-4
+    steps = np.arange(round(times[-1] / h)) * h
+    boxes = np.repeat(rows[None, :, :5], 4, 0)
+    for t, tau in enumerate(times):
+        s_ = steps[steps < tau - 1e-12]
+        angle = rows[None, :, 7] * s_[:, None]  # (S, N)
+        vx = np.cos(angle) * rows[:, 5] - np.sin(angle) * rows[:, 6]
+        vy = np.sin(angle) * rows[:, 5] + np.cos(angle) * rows[:, 6]
+        boxes[t, :, 0] += vx.sum(0) * h
+        boxes[t, :, 1] += vy.sum(0) * h
+        boxes[t, :, 2] += rows[:, 7] * tau
+    want = box_distance(pos[:, :, None, :], boxes[None]).min(2)
+    np.testing.assert_allclose(predicted_clearance(pos, rows, times), want, atol=1e-3)
 
 
 def test_the_env_runs_it_on_its_contract_frames_one_instance_per_episode():
@@ -251,3 +268,43 @@ def test_a_closed_crosswalk_is_lethal_unless_the_robot_stands_on_it():
     labels[30:34, 30:34] = agent
     assert on_closed_crosswalk(labels)
     assert (static_distance(SemanticImage(0, labels, 'base_link'), RES) > 0).all()
+
+
+def test_gap_acceptance_keeps_it_off_a_lane_a_fast_car_reaches_first():
+    """A car at 10 m/s, 28 m up a lane that crosses the path 2 m ahead, reaches the crossing
+    in about 2.8 s: beyond the 2 s rollouts, within the 4 s vehicle check. With the check the
+    robot waits short of the lane, well clear of the car; checked over the rollouts alone, it
+    walks on towards the lane and the car passes within half a metre."""
+    def cars(k: int) -> VehicleSet:
+        v = people(k * NS, [2.0, -28.0 + 10.0 * k * DT], [7], VehicleSet, (4.5, 1.8, 1.5))
+        return VehicleSet(v.stamp_ns, v.track_id, v.position, np.full(1, np.pi / 2), v.box)
+
+    free = lambda x, y: np.zeros_like(x, bool)  # noqa: E731
+    cfg = PlannerConfig.load()
+    assert cfg.vehicle_horizon > cfg.horizon
+    careful = run(LocalPlanner(LIMITS, RES, cfg), agent_at(), 3.0, free, cars_at=cars)
+    assert max(e['xy'][0] for e in careful) < 2.0 - 0.9 - 0.5
+    assert min(clearance(e['xy'], e['cars']) for e in careful) > 0.6
+    rash = run(LocalPlanner(LIMITS, RES, dataclasses.replace(cfg, vehicle_horizon=cfg.horizon)),
+               agent_at(), 3.0, free, cars_at=cars)
+    assert min(clearance(e['xy'], e['cars']) for e in rash) < 0.5
+
+
+def test_a_person_coming_later_than_the_pedestrian_horizon_does_not_hold_it_back():
+    """In a 1.1 m corridor someone walks at the robot from 6 m at 1 m/s. A contact predicted
+    beyond the 1 s pedestrian horizon costs, it does not veto: the robot walks on until the
+    contact is imminent and never touches; vetoing over the whole 2 s horizon (the old rule)
+    stops it a metre further back."""
+    corridor = lambda x, y: np.abs(y) > 0.55  # noqa: E731
+
+    def person(k: int) -> PedestrianSet:
+        return people(k * NS, [6.0 - 1.0 * k * DT, 0.0])
+
+    cfg = PlannerConfig.load()
+    logs = [run(LocalPlanner(LIMITS, RES, dataclasses.replace(cfg, pedestrian_horizon=h)),
+                agent_at(), 3.0, corridor, peds_at=person)
+            for h in (cfg.pedestrian_horizon, cfg.horizon)]
+    ahead = [max(e['xy'][0] for e in log) for log in logs]
+    assert ahead[0] > ahead[1] + 0.5
+    for log in logs:
+        assert min(clearance(e['xy'], e['peds']) for e in log) > RobotParams().rest_depth / 2

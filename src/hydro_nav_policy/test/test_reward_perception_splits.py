@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from hydro_msgs_py.data import AgentOdometry, PedestrianSet
-from hydro_nav_policy.perception import perception_from_frames
+from hydro_nav_policy.perception import perception_from_frames, track_yaw_rates
 from hydro_nav_policy.reward import EpisodeBounds, RewardConfig, step_reward, terminal_rewards
 from hydro_nav_policy.splits import split
 
@@ -180,6 +180,17 @@ def test_perception_of_the_same_people_in_the_same_rows_equals_matching_by_id():
     matched = perception_from_frames(swapped, cur, odom, np.ones(3), np.ones(3), 0.1)
     np.testing.assert_array_equal(same.ped_velocity, matched.ped_velocity)
     assert np.abs(same.ped_velocity).max() > 0
+
+
+def test_yaw_rates_of_tracks_matched_by_id_wrap_across_pi():
+    prev = peds(0, [3, 5], [[0.0, 0.0], [1.0, 0.0]], [3.1, 0.0])
+    cur = peds(1, [5, 8, 3], [[1.0, 0.0], [2.0, 0.0], [0.0, 0.0]], [0.05, 1.0, -3.1])
+    # 5 turned 0.05 rad in 0.1 s; 3 turned from 3.1 to -3.1 rad, 0.083 rad through pi; 8 new
+    np.testing.assert_allclose(track_yaw_rates(prev, cur, 0.1),
+                               [0.5, 0.0, (2 * math.pi - 6.2) / 0.1], atol=1e-9)
+    assert (track_yaw_rates(None, cur, 0.1) == 0).all()
+    with pytest.raises(ValueError, match='dt: must be > 0'):
+        track_yaw_rates(prev, cur, 0.0)
 
 
 def test_the_paper_splits_have_the_paper_sizes_and_fixed_unique_seeds():
