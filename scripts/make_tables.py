@@ -23,270 +23,12 @@ files, whose command and git revision are listed under each table.
 from __future__ import annotations
 
 import argparse
-import json
-import math
 import sys
-from collections import defaultdict
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use('Agg')
-import matplotlib.pyplot as plt
-import numpy as np
+from hydro_nav_policy.tables import load, write_tables
 
 REPO = Path(__file__).resolve().parents[1]
-#: two-sided 95% Student t critical values, degrees of freedom 1..30
-T95 = (12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179,
-       2.160, 2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064,
-       2.060, 2.056, 2.052, 2.048, 2.045, 2.042)
-TERMS = ('trans', 'deform', 'rotate', 'posture')
-
-
-def mean_ci(values: list[float]) -> tuple[float, float]:
-    """(mean, 95% half-width); half-width 0 for a single value."""
-    arr = np.asarray([v for v in values if v is not None and math.isfinite(v)], float)
-    if arr.size == 0:
-        return math.nan, math.nan
-    if arr.size == 1:
-        return float(arr[0]), 0.0
-    t = T95[arr.size - 2] if arr.size - 1 <= len(T95) else 1.96
-    return float(arr.mean()), float(t * arr.std(ddof=1) / math.sqrt(arr.size))
-
-
-def cell(values: list[float], fmt: str) -> str:
-    m, h = mean_ci(values)
-    if math.isnan(m):
-        return '-'
-    return fmt.format(m) + (f' ± {fmt.format(h)}' if h > 0 else '')
-
-
-def load(paths: list[Path]) -> list[dict]:
-    runs = []
-    for path in paths:
-        data = json.loads(path.read_text())
-        if 'aggregate' not in data or 'method' not in data:
-            print(f'[make_tables] skipping {path}: not an evaluate.py results file')
-            continue
-        data['path'] = str(path.relative_to(REPO) if path.is_relative_to(REPO) else path)
-        runs.append(data)
-    return runs
-
-
-def method_key(run: dict) -> tuple:
-    m = run['method']
-    if 'baseline' in m:
-        return ('baseline', m['baseline'], None, None)
-    if m.get('warm_start') and m.get('rl_timesteps') == 0:  # behaviour cloning, no RL
-        return ('imitation', f'{m["algorithm"]} BC({m["warm_start"]})', None, None)
-    terms = tuple(sorted(t for t, on in m.get('terms', {}).items() if not on))
-    name = m['algorithm'] + (f' + BC({m["warm_start"]})' if m.get('warm_start') else '')
-    return ('model', name, bool(m['hydro_regularization']), terms)
-
-
-def method_label(key: tuple) -> str:
-    """A ``method_key`` as a legend or row label: the name, '+ HR' and the terms switched off."""
-    if key[0] != 'model':
-        return key[1]
-    return key[1] + (' + HR' if key[2] else '') + (f' (no {", ".join(key[3])})'
-                                                   if key[3] else '')
-
-
-def table_one(runs: list[dict]) -> str:
-    test = [r for r in runs if r['config']['set'] == 'test']
-    groups: dict[tuple, list[dict]] = defaultdict(list)
-    for r in test:
-        key = method_key(r)
-        if key[0] != 'model' or not key[3]:  # full HR or plain; ablations go to Table II
-            groups[key].append(r)
-    lines = ['| method | HR | Env 2 SR | Env 2 AR | Env 2 TS | Env 3 SR | Env 3 AR | Env 3 TS |'
-             ' SR (both) | seeds |', '|---|---|---|---|---|---|---|---|---|---|']
-    algos = sorted({k[1] for k in groups if k[0] == 'model'})
-    for algo in algos:
-        for hr in (False, True):
-            rs = groups.get(('model', algo, hr, ()), [])
-            if not rs:
-                continue
-            row = [algo, 'yes' if hr else 'no']
-            for env in ('2', '3'):
-                agg = [r['aggregate'].get(f'env={env}', {}) for r in rs]
-                row += [cell([a.get('SR') for a in agg], '{:.2f}'),
-                        cell([a.get('AR') for a in agg], '{:.1f}'),
-                        cell([a.get('TS') for a in agg], '{:.1f}')]
-            row.append(cell([r['aggregate']['all']['SR'] for r in rs], '{:.3f}'))
-            lines.append('| ' + ' | '.join([*row, str(len(rs))]) + ' |')
-        plain = groups.get(('model', algo, False, ()))
-        hr_runs = groups.get(('model', algo, True, ()))
-        if plain and hr_runs:
-            row = [algo, 'change']
-            for env in ('2', '3'):
-                for metric, fmt in (('SR', '{:+.2f}'), ('AR', '{:+.1f}'), ('TS', '{:+.1f}')):
-                    a = mean_ci([r['aggregate'][f'env={env}'][metric] for r in hr_runs])[0]
-                    b = mean_ci([r['aggregate'][f'env={env}'][metric] for r in plain])[0]
-                    row.append(fmt.format(a - b))
-            row.append('{:+.3f}'.format(mean_ci([r['aggregate']['all']['SR'] for r in hr_runs])[0]
-                                        - mean_ci([r['aggregate']['all']['SR'] for r in plain])[0]))
-            lines.append('| ' + ' | '.join([*row, '']) + ' |')
-    others = sorted(((k, v) for k, v in groups.items() if k[0] != 'model'),
-                    key=lambda kv: (kv[0][0] == 'baseline', kv[0][1]))
-    for key, rs in others:
-        kind = 'baseline' if key[0] == 'baseline' else 'imitation only, no RL'
-        row = [f'{key[1]} ({kind})', '-']
-        for env in ('2', '3'):
-            agg = [r['aggregate'].get(f'env={env}', {}) for r in rs]
-            row += [cell([a.get(m) for a in agg], f) for m, f in
-                    (('SR', '{:.2f}'), ('AR', '{:.1f}'), ('TS', '{:.1f}'))]
-        row.append(cell([r['aggregate']['all']['SR'] for r in rs], '{:.3f}'))
-        lines.append('| ' + ' | '.join([*row, str(len(rs))]) + ' |')
-    return '\n'.join(lines)
-
-
-def mcnemar_p(only_a: int, only_b: int) -> float:
-    """Exact two-sided McNemar p: the binomial(only_a + only_b, 1/2) tail of the smaller."""
-    n = only_a + only_b
-    tail = sum(math.comb(n, i) for i in range(min(only_a, only_b) + 1)) / 2 ** n
-    return min(1.0, 2.0 * tail)
-
-
-def successes(run: dict) -> dict[tuple, bool]:
-    return {(e['env'], e['path_type'], e['density'], e['seed']): bool(e['success'])
-            for e in run['episodes']}
-
-
-def paired_table(runs: list[dict]) -> str:
-    test = [r for r in runs if r['config']['set'] == 'test' and r['episodes']]
-    baselines = [r for r in test if method_key(r)[0] == 'baseline']
-    lines = ['| method | seed | against | scenarios | SR | SR against | only method | '
-             'only against | McNemar p |', '|---|---|---|---|---|---|---|---|---|']
-    for r in sorted((r for r in test if method_key(r)[0] != 'baseline'), key=lambda r: r['path']):
-        key = method_key(r)
-        name = method_label(key)
-        mine = successes(r)
-        for b in baselines:
-            if b['git_revision'] != r['git_revision']:  # other code may meet other crowds
-                continue
-            theirs = successes(b)
-            common = sorted(mine.keys() & theirs.keys())
-            if not common:
-                continue
-            only_a = sum(mine[k] and not theirs[k] for k in common)
-            only_b = sum(theirs[k] and not mine[k] for k in common)
-            lines.append(f'| {name} | {r["method"].get("seed", "-")} | {method_key(b)[1]} | '
-                         f'{len(common)} | {np.mean([mine[k] for k in common]):.3f} | '
-                         f'{np.mean([theirs[k] for k in common]):.3f} | {only_a} | {only_b} | '
-                         f'{mcnemar_p(only_a, only_b):.3f} |')
-    return '\n'.join(lines) if len(lines) > 2 else ''
-
-
-def densities_of(runs: list[dict]) -> list[str]:
-    keys = {k for r in runs for k in r['aggregate'] if k.startswith('density=')}
-    return sorted((k.split('=')[1] for k in keys), key=float)
-
-
-def table_two(runs: list[dict]) -> str:
-    sweep = [r for r in runs if r['config']['set'] in ('density_train', 'density_test')
-             and method_key(r)[0] == 'model' and method_key(r)[2]
-             and r['method']['algorithm'] == 'maskable_ppo']
-    if not sweep:
-        return '(no MaskablePPO density-sweep results yet)'
-    dens = densities_of(sweep)
-    header = ['method', 'v_Trans', 'v_Deform', 'v_Rotate', 'posture']
-    sets = ('density_train', 'density_test')
-    cols = [f'{"train" if s == "density_train" else "test"} ρ={d}' for s in sets for d in dens]
-    lines = ['| ' + ' | '.join(header + cols) + ' |', '|' + '---|' * (len(header) + len(cols))]
-    # a warm-started model is its own method here too: its ablations are its own rows
-    rows = sorted({(method_key(r)[1], method_key(r)[3]) for r in sweep},
-                  key=lambda k: (k[0], len(k[1]), k[1]))
-    for name, off in rows:
-        row = [name, *('✗' if t in off else '✓' for t in TERMS)]
-        for s in sets:
-            rs = [r for r in sweep if r['config']['set'] == s
-                  and method_key(r)[1::2] == (name, off)]
-            for d in dens:
-                row.append(cell([r['aggregate'].get(f'density={d}', {}).get('SR') for r in rs],
-                                '{:.2f}') if rs else '-')
-        lines.append('| ' + ' | '.join(row) + ' |')
-    return '\n'.join(lines)
-
-
-def figure_six(runs: list[dict], png: Path) -> bool:
-    sweep = [r for r in runs if r['config']['set'] in ('density_train', 'density_test')
-             and (method_key(r)[0] != 'model' or not method_key(r)[3])]
-    if not sweep:
-        return False
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4), sharey=True)
-    for ax, s in zip(axes, ('density_train', 'density_test')):
-        by_method: dict[tuple, list[dict]] = defaultdict(list)
-        for r in sweep:
-            if r['config']['set'] == s:
-                by_method[method_key(r)].append(r)
-        for key, rs in sorted(by_method.items(), key=lambda kv: str(kv[0])):
-            dens = densities_of(rs)
-            stats = [mean_ci([r['aggregate'][f'density={d}']['SR'] for r in rs
-                              if f'density={d}' in r['aggregate']]) for d in dens]
-            label = method_label(key)
-            ax.errorbar([float(d) for d in dens], [m for m, _ in stats],
-                        yerr=[h for _, h in stats], marker='o', capsize=3, label=label)
-        ax.set_title('training set (Env 1)' if s == 'density_train' else 'test set (Env 2, 3)')
-        ax.set_xlabel('crowd density ρ [1/m²]')
-        ax.grid(alpha=0.3)
-        if by_method:
-            ax.legend(fontsize=8)
-        else:
-            ax.text(0.5, 0.5, f'no {s} results', ha='center', transform=ax.transAxes)
-    axes[0].set_ylabel('success rate')
-    fig.tight_layout()
-    png.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(png, dpi=110)
-    plt.close(fig)
-    return True
-
-
-CURVES = ('rollout/success_rate', 'rollout/ep_rew_mean')
-
-
-def read_curves(run: Path) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]:
-    """``tag -> (steps, values, wall times)`` of a training run's TensorBoard scalars of
-    ``CURVES``, over all its event files (a resumed run writes more), sorted by step; runs
-    without both are left out of the curves."""
-    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
-    rows: dict[str, list[tuple[int, float, float]]] = defaultdict(list)
-    for events in sorted(run.glob('tensorboard/**/events.out.tfevents.*')):
-        acc = EventAccumulator(str(events), size_guidance={'scalars': 0})
-        acc.Reload()
-        for tag in set(CURVES) & set(acc.Tags()['scalars']):
-            rows[tag] += [(e.step, e.value, e.wall_time) for e in acc.Scalars(tag)]
-    return {tag: tuple(np.array(col) for col in zip(*sorted(r), strict=True))
-            for tag, r in rows.items()}
-
-
-def training_table(curves: dict[str, dict]) -> str:
-    lines = ['| run | env steps | last rollout SR | last mean return | wall-clock min |',
-             '|---|---|---|---|---|']
-    for name, c in curves.items():
-        (steps, sr, wall), ret = c[CURVES[0]], c[CURVES[1]][1]
-        lines.append(f'| {name} | {int(steps[-1])} | {sr[-1]:.2f} | {ret[-1]:.1f} | '
-                     f'{(wall[-1] - wall[0]) / 60:.0f} |')
-    return '\n'.join(lines)
-
-
-def training_figure(curves: dict[str, dict], png: Path) -> None:
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
-    for ax, tag in zip(axes, CURVES, strict=True):
-        for name, c in curves.items():
-            ax.plot(c[tag][0], c[tag][1], label=name)
-        ax.set_title(tag)
-        ax.set_xlabel('env steps')
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(png, dpi=110)
-    plt.close(fig)
-
-
-def sources(runs: list[dict]) -> str:
-    return '\n'.join(f'- `{r["path"]}`: `{r["command"]}` (git {r["git_revision"][:12]})'
-                     for r in runs)
 
 
 def main() -> int:
@@ -300,31 +42,17 @@ def main() -> int:
     parser.add_argument('--out', type=Path, default=REPO / 'results' / 'tables')
     args = parser.parse_args()
     paths = args.results or sorted((REPO / 'results' / 'eval').rglob('*.json'))
-    runs = load([p.resolve() for p in paths])
+    runs, skipped = load([p.resolve() for p in paths], REPO)
+    for path in skipped:
+        print(f'[make_tables] skipping {path}: not an evaluate.py results file')
     if not runs:
         print('make_tables: no evaluate.py results files found', file=sys.stderr)
         return 1
-    args.out.mkdir(parents=True, exist_ok=True)
-    t1, t2 = table_one(runs), table_two(runs)
     train_dirs = (args.train if args.train is not None
                   else sorted(p for p in (REPO / 'results' / 'train').glob('*') if p.is_dir()))
-    curves = {d.name: c for d in train_dirs if set(CURVES) <= set(c := read_curves(d))}
-    text = (f'# Table I: test set (Environments 2 and 3)\n\n{t1}\n\n'
-            f'# Table II: MaskablePPO ablation, success rate per density\n\n{t2}\n\n'
-            + (f'# Paired against the baselines (test set, same scenarios, same git '
-               f'revision)\n\n{pairs}\n\n' if (pairs := paired_table(runs)) else '')
-            + (f'# Training runs (TensorBoard logs)\n\n{training_table(curves)}\n\n'
-               if curves else '')
-            + f'# Sources\n\n{sources(runs)}\n')
-    (args.out / 'tables.md').write_text(text)
-    written = [args.out / 'tables.md']
-    if figure_six(runs, args.out / 'fig6_density.png'):
-        written.append(args.out / 'fig6_density.png')
-    if curves:
-        training_figure(curves, args.out / 'fig_training.png')
-        written.append(args.out / 'fig_training.png')
-    print(text)
-    print(f'[make_tables] wrote {", ".join(map(str, written))}')
+    tables = write_tables(runs, train_dirs, args.out)
+    print(tables.text)
+    print(f'[make_tables] wrote {", ".join(map(str, tables.written))}')
     return 0
 
 

@@ -1,4 +1,5 @@
-"""make_tables.py: Table I / II cells are the mean +- 95% CI of the results files' numbers."""
+"""scripts/make_tables.py, the command line over hydro_nav_policy.tables: exit codes and files
+(the tables themselves are tested in src/hydro_nav_policy/test/test_tables.py)."""
 
 from __future__ import annotations
 
@@ -8,128 +9,23 @@ import sys
 
 from conftest import REPO
 
-
-def write(path, scenario_set, method, aggregate):
-    path.write_text(json.dumps({'command': 'evaluate.py ...', 'git_revision': 'abc123',
-                                'config': {'set': scenario_set}, 'method': method,
-                                'aggregate': aggregate, 'episodes': []}))
+SCRIPT = str(REPO / 'scripts' / 'make_tables.py')
 
 
-def agg(sr, ar=10.0, ts=50.0):
-    return {'SR': sr, 'AR': ar, 'TS': ts}
-
-
-def test_tables_from_results_files(tmp_path):
-    terms = {'trans': True, 'deform': True, 'rotate': True, 'posture': True}
-    for seed, (sr_plain, sr_hr) in enumerate([(0.4, 0.5), (0.5, 0.7)]):
-        for hr, sr in ((False, sr_plain), (True, sr_hr)):
-            write(tmp_path / f'mppo_{hr}_{seed}.json', 'test',
-                  {'algorithm': 'maskable_ppo', 'hydro_regularization': hr, 'seed': seed,
-                   'terms': terms}, {'all': agg(sr), 'env=2': agg(sr), 'env=3': agg(sr / 2)})
-    write(tmp_path / 'mppo_bc.json', 'test',
-          {'algorithm': 'maskable_ppo', 'hydro_regularization': True, 'seed': 0, 'terms': terms,
-           'warm_start': 'straight_to_goal', 'rl_timesteps': 5000},
-          {'all': agg(0.33), 'env=2': agg(0.3), 'env=3': agg(0.36)})
-    write(tmp_path / 'mppo_bc_only.json', 'test',
-          {'algorithm': 'maskable_ppo', 'hydro_regularization': True, 'seed': 0, 'terms': terms,
-           'warm_start': 'straight_to_goal', 'rl_timesteps': 0},
-          {'all': agg(0.21), 'env=2': agg(0.2), 'env=3': agg(0.22)})
-    write(tmp_path / 'sf.json', 'test', {'baseline': 'social_force'},
-          {'all': agg(0.1), 'env=2': agg(0.1), 'env=3': agg(0.2)})
-    no_deform = {**terms, 'deform': False}
-    for name, t, srs in (('full', terms, (0.9, 0.6)), ('nodeform', no_deform, (0.8, 0.4))):
-        write(tmp_path / f'sweep_{name}.json', 'density_train',
-              {'algorithm': 'maskable_ppo', 'hydro_regularization': True, 'seed': 0,
-               'terms': t}, {'all': agg(0.7), 'density=0.5': agg(srs[0]),
-                             'density=2': agg(srs[1])})
-    write(tmp_path / 'sweep_bc.json', 'density_train',
-          {'algorithm': 'maskable_ppo', 'hydro_regularization': True, 'seed': 0, 'terms': terms,
-           'warm_start': 'straight_to_goal', 'rl_timesteps': 5000},
-          {'all': agg(0.4), 'density=0.5': agg(0.5), 'density=2': agg(0.3)})
+def test_writes_the_tables_of_the_given_files_and_fails_without_any(tmp_path):
+    (tmp_path / 'sf.json').write_text(json.dumps({
+        'command': 'evaluate.py ...', 'git_revision': 'abc123', 'config': {'set': 'test'},
+        'method': {'baseline': 'social_force'}, 'episodes': [],
+        'aggregate': {'all': {'SR': 0.1}, 'env=2': {'SR': 0.1}}}))
+    (tmp_path / 'bench.json').write_text(json.dumps({'bench': 1}))
     out = tmp_path / 'tables'
-    proc = subprocess.run([sys.executable, str(REPO / 'scripts' / 'make_tables.py'),
-                           *map(str, sorted(tmp_path.glob('*.json'))), '--train', '--out',
-                           str(out)],
+    proc = subprocess.run([sys.executable, SCRIPT, str(tmp_path / 'sf.json'),
+                           str(tmp_path / 'bench.json'), '--train', '--out', str(out)],
                           capture_output=True, text=True, check=False)
     assert proc.returncode == 0, proc.stderr
-    text = (out / 'tables.md').read_text()
-    # two seeds: mean 0.45, half-width t(1) * sd / sqrt(2) = 12.706 * 0.0707 / 1.414 = 0.635
-    assert '| maskable_ppo | no | 0.45 ± 0.64 |' in text
-    assert '| maskable_ppo | yes | 0.60 ± 1.27 |' in text
-    assert '| maskable_ppo | change | +0.15 | +0.0 | +0.0 | +0.07 |' in text
-    assert ('| social_force (baseline) | - | 0.10 | 10.0 | 50.0 | 0.20 | 10.0 | 50.0 | 0.100 | 1 |'
-            in text)  # the last SR is over both environments
-    # a warm-started model is its own method, not a third seed of maskable_ppo
-    assert '| maskable_ppo + BC(straight_to_goal) | yes | 0.30 |' in text
-    assert '| 0.36 | 10.0 | 50.0 | 0.330 | 1 |' in text
-    # its policy before RL is a row of its own
-    assert ('| maskable_ppo BC(straight_to_goal) (imitation only, no RL) | - | 0.20 | 10.0 | 50.0 '
-            '| 0.22 | 10.0 | 50.0 | 0.210 | 1 |') in text
-    assert '| maskable_ppo | ✓ | ✓ | ✓ | ✓ | 0.90 | 0.60 |' in text
-    assert '| maskable_ppo | ✓ | ✗ | ✓ | ✓ | 0.80 | 0.40 |' in text
-    # a warm-started model's sweep is a row of its own, not a second seed of maskable_ppo
-    assert '| maskable_ppo + BC(straight_to_goal) | ✓ | ✓ | ✓ | ✓ | 0.50 | 0.30 |' in text
-    assert (out / 'fig6_density.png').stat().st_size > 1000
-
-
-def test_training_curves_from_tensorboard_logs(tmp_path):
-    from torch.utils.tensorboard import SummaryWriter
-
-    run = tmp_path / 'train' / 'mppo_x'
-    # a resumed run writes a second event file; both are read, in step order
-    for sub, points in (('maskable_ppo_1', [(2048, 0.1, 5.0), (4096, 0.3, 12.5)]),
-                        ('maskable_ppo_2', [(6144, 0.45, 20.0)])):
-        writer = SummaryWriter(str(run / 'tensorboard' / sub))
-        for step, sr, ret in points:
-            writer.add_scalar('rollout/success_rate', sr, step)
-            writer.add_scalar('rollout/ep_rew_mean', ret, step)
-        writer.close()
-    write(tmp_path / 'sf.json', 'test', {'baseline': 'social_force'},
-          {'all': agg(0.1), 'env=2': agg(0.1), 'env=3': agg(0.2)})
-    out = tmp_path / 'tables'
-    proc = subprocess.run([sys.executable, str(REPO / 'scripts' / 'make_tables.py'),
-                           str(tmp_path / 'sf.json'), '--train', str(run), '--out', str(out)],
-                          capture_output=True, text=True, check=False)
-    assert proc.returncode == 0, proc.stderr
-    text = (out / 'tables.md').read_text()
-    assert '| mppo_x | 6144 | 0.45 | 20.0 | 0 |' in text
-    assert (out / 'fig_training.png').stat().st_size > 1000
-    # no training logs: no training section and no figure
-    proc = subprocess.run([sys.executable, str(REPO / 'scripts' / 'make_tables.py'),
-                           str(tmp_path / 'sf.json'), '--train', '--out', str(tmp_path / 't2')],
-                          capture_output=True, text=True, check=False)
-    assert proc.returncode == 0, proc.stderr
-    assert 'Training runs' not in (tmp_path / 't2' / 'tables.md').read_text()
-    assert not (tmp_path / 't2' / 'fig_training.png').exists()
-
-
-def test_paired_comparison_against_the_baselines(tmp_path):
-    def episodes(wins):
-        return [{'env': 2, 'path_type': 'SI', 'density': 1.5, 'seed': s, 'success': w}
-                for s, w in enumerate(wins)]
-
-    model = [True] * 5 + [False] * 5 + [True] * 2  # 12 scenarios, 7 successes
-    base = [True] * 3 + [False] * 9  # 3 successes, all shared with the model
-    for name, method, wins in (('m.json', {'algorithm': 'maskable_ppo', 'seed': 0,
-                                           'hydro_regularization': True, 'terms': {}}, model),
-                               ('b.json', {'baseline': 'straight_to_goal'}, base)):
-        (tmp_path / name).write_text(json.dumps({
-            'command': 'evaluate.py ...', 'git_revision': 'abc123', 'config': {'set': 'test'},
-            'method': method, 'aggregate': {'all': agg(0.5), 'env=2': agg(0.5)},
-            'episodes': episodes(wins)}))
-    out = tmp_path / 'tables'
-    proc = subprocess.run([sys.executable, str(REPO / 'scripts' / 'make_tables.py'),
-                           str(tmp_path / 'm.json'), str(tmp_path / 'b.json'), '--train',
-                           '--out', str(out)], capture_output=True, text=True, check=False)
-    assert proc.returncode == 0, proc.stderr
-    # 4 successes of the model only, 0 of the baseline only: p = 2 * (1/2)^4 = 0.125
-    assert ('| maskable_ppo + HR | 0 | straight_to_goal | 12 | 0.583 | 0.250 | 4 | 0 | 0.125 |'
-            in (out / 'tables.md').read_text())
-    # a baseline evaluated at another revision is not paired (other code, other crowds)
-    data = json.loads((tmp_path / 'b.json').read_text())
-    (tmp_path / 'b.json').write_text(json.dumps(dict(data, git_revision='def456')))
-    proc = subprocess.run([sys.executable, str(REPO / 'scripts' / 'make_tables.py'),
-                           str(tmp_path / 'm.json'), str(tmp_path / 'b.json'), '--train',
-                           '--out', str(out)], capture_output=True, text=True, check=False)
-    assert proc.returncode == 0, proc.stderr
-    assert 'Paired against' not in (out / 'tables.md').read_text()
+    assert sorted(p.name for p in out.iterdir()) == ['tables.md']
+    assert '| social_force (baseline) |' in (out / 'tables.md').read_text()
+    proc = subprocess.run([sys.executable, SCRIPT, str(tmp_path / 'bench.json'), '--train',
+                           '--out', str(tmp_path / 'none')], capture_output=True, text=True,
+                          check=False)
+    assert proc.returncode == 1 and not (tmp_path / 'none').exists()

@@ -28,6 +28,8 @@ ROSDEP_KEYS = {
     'torch': 'python3-torch',
     'tqdm': 'python3-tqdm',
     'matplotlib': 'python3-matplotlib',
+    'scipy': 'python3-scipy',
+    'tensorboard': 'python3-tensorboard-pip',
     'stable_baselines3': 'python3-stable-baselines3-pip',
     'sb3_contrib': 'python3-sb3-contrib-pip',
     'gymnasium': 'python3-gymnasium-pip',

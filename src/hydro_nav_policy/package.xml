@@ -23,6 +23,9 @@
   <exec_depend>python3-pyrvo-pip</exec_depend>
   <exec_depend>python3-opencv</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-tensorboard-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -1,0 +1,46 @@
+"""hydro_nav_policy.statistics: Student-t intervals and the exact McNemar test."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from hydro_nav_policy.statistics import mcnemar_p, mean_ci
+
+
+def test_mean_ci_is_the_student_t_half_width():
+    # t(0.975, 1) = 12.7062, t(0.975, 4) = 2.7764 (printed tables)
+    m, h = mean_ci([0.4, 0.5])
+    assert m == pytest.approx(0.45) and h == pytest.approx(12.7062 * 0.0707107 / math.sqrt(2),
+                                                           rel=1e-4)
+    values = [1.0, 2.0, 4.0, 8.0, 16.0]
+    m, h = mean_ci(values)
+    assert h == pytest.approx(2.7764 * np.std(values, ddof=1) / math.sqrt(5), rel=1e-4)
+    # beyond any printed table: df = 99, t = 1.9842
+    m, h = mean_ci(np.arange(100.0))
+    assert h == pytest.approx(1.9842 * np.std(np.arange(100.0), ddof=1) / 10.0, rel=1e-4)
+    _, h90 = mean_ci(values, level=0.90)
+    assert h90 == pytest.approx(2.1318 * np.std(values, ddof=1) / math.sqrt(5), rel=1e-4)
+
+
+def test_mean_ci_leaves_out_missing_values_and_states_a_bad_level():
+    assert mean_ci([3.0, None, math.nan]) == (3.0, 0.0)
+    m, h = mean_ci([None, math.inf])
+    assert math.isnan(m) and math.isnan(h)
+    with pytest.raises(ValueError, match=r'level: 1\.5 is outside the allowed range \(0, 1\)'):
+        mean_ci([1.0, 2.0], level=1.5)
+
+
+@pytest.mark.parametrize(('only_a', 'only_b'), [(4, 0), (0, 4), (3, 7), (10, 2), (5, 5), (1, 0)])
+def test_mcnemar_p_is_the_two_sided_binomial_tail(only_a, only_b):
+    n = only_a + only_b
+    tail = sum(math.comb(n, i) for i in range(min(only_a, only_b) + 1)) / 2**n
+    assert mcnemar_p(only_a, only_b) == pytest.approx(min(1.0, 2.0 * tail), rel=1e-12)
+
+
+def test_mcnemar_p_without_discordant_pairs_is_one_and_negative_counts_raise():
+    assert mcnemar_p(0, 0) == 1.0
+    with pytest.raises(ValueError, match='only_a, only_b'):
+        mcnemar_p(-1, 3)
