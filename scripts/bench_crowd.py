@@ -43,6 +43,7 @@ from hydro_crowd_sim.core.collision import crowd_contacts, segments_as_boxes  # 
 from hydro_crowd_sim.core.crowd import CrowdParams, body_boxes, step_crowd  # noqa: E402
 from hydro_crowd_sim.core.state import CrowdData  # noqa: E402
 from hydro_msgs_py.provenance import git_revision  # noqa: E402
+from hydro_msgs_py.timing import rate_within  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -109,11 +110,7 @@ def time_pysocialforce(crowd: CrowdData, side: float, dt: float, budget_s: float
     sim = psf.Simulator(state, obstacles=obstacles)
     sim.peds.step_width = dt
     sim.step(1)  # first call: numba compile inside pysocialforce
-    n, t0 = 0, time.perf_counter()
-    while n < max_steps and (n < 2 or time.perf_counter() - t0 < budget_s):
-        sim.step(1)
-        n += 1
-    return n / (time.perf_counter() - t0)
+    return rate_within(lambda: sim.step(1), budget_s, max_steps)
 
 
 def time_pyrvo(crowd: CrowdData, side: float, dt: float, budget_s: float,
@@ -140,11 +137,7 @@ def time_pyrvo(crowd: CrowdData, side: float, dt: float, budget_s: float,
         rvo.do_step()
 
     step()
-    n, t0 = 0, time.perf_counter()
-    while n < max_steps and (n < 2 or time.perf_counter() - t0 < budget_s):
-        step()
-        n += 1
-    return n / (time.perf_counter() - t0)
+    return rate_within(step, budget_s, max_steps)
 
 
 def main() -> None:

@@ -25,13 +25,10 @@ Where the time goes, in the same run:
 from __future__ import annotations
 
 import argparse
-import collections
 import functools
 import os
 import sys
 import time
-from collections.abc import Iterator
-from contextlib import contextmanager
 from dataclasses import replace
 from pathlib import Path
 
@@ -42,6 +39,7 @@ from results_io import REPO, write_results
 from stable_baselines3.common.vec_env import SubprocVecEnv
 
 from hydro_crowd_sim.core import session, sim
+from hydro_msgs_py.timing import timed_parts
 from hydro_nav_policy import deployed_policy
 from hydro_nav_policy.env import EnvConfig, HydroCrowdNavEnv
 from hydro_nav_policy.splits import PATHS, REPEATS, ScenarioSpec
@@ -61,36 +59,6 @@ PARTS = (
     (deployed_policy.ContractObserver, 'policy_input', 'encoders FE_r (Eq. 1)'),
     (deployed_policy.ContractObserver, 'hydro', 'hydrodynamic features (Eqs. 3-9)'),
 )
-
-
-@contextmanager
-def timed_parts(parts: tuple = PARTS) -> Iterator[collections.Counter]:
-    """Wrap ``parts`` for the block; yields the own time (s) of each label, children out."""
-    own: collections.Counter = collections.Counter()
-    stack: list[float] = []  # children's time of each open call
-
-    def wrap(fn, label):
-        @functools.wraps(fn)
-        def timed(*args, **kwargs):
-            stack.append(0.0)
-            start = time.perf_counter()
-            try:
-                return fn(*args, **kwargs)
-            finally:
-                spent = time.perf_counter() - start
-                own[label] += spent - stack.pop()
-                if stack:
-                    stack[-1] += spent
-        return timed
-
-    saved = [(owner, name, getattr(owner, name)) for owner, name, _ in parts]
-    for (owner, name, fn), (_, _, label) in zip(saved, parts):
-        setattr(owner, name, wrap(fn, label))
-    try:
-        yield own
-    finally:
-        for owner, name, fn in saved:
-            setattr(owner, name, fn)
 
 
 def single(cfg: EnvConfig, steps: int, seed: int) -> tuple[float, float]:
@@ -159,7 +127,7 @@ def breakdown(cfg: EnvConfig, density: float, steps: int, seed: int) -> dict:
     env = path_mix(cfg, density)
     env.reset(seed=seed)
     rng = np.random.default_rng(seed)
-    with timed_parts() as own:
+    with timed_parts(PARTS) as own:
         start = time.perf_counter()
         for _ in range(steps):
             env.unwrapped.action_masks()

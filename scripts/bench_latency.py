@@ -59,6 +59,7 @@ from hydro_crowd_sim.core.sim import SimConfig
 from hydro_msgs_py import cdr, convert, topics
 from hydro_msgs_py.backend import RclpyBackend
 from hydro_msgs_py.qos import qos_for
+from hydro_msgs_py.timing import summary_ms
 from hydro_msgs_py.topics import relative
 
 PING, PONG = '/bench/ping', '/bench/pong'
@@ -100,13 +101,6 @@ def run_peer(kind: str) -> None:
                                      qos_for(name), raw=name in RAW_KINDS)
     with contextlib.suppress(KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
         rclpy.spin(node)
-
-
-def percentiles(values: list[float]) -> dict[str, float]:
-    """Median and p99 in milliseconds."""
-    arr = np.asarray(values) * 1e3
-    return {'median_ms': float(np.median(arr)), 'p99_ms': float(np.percentile(arr, 99)),
-            'mean_ms': float(arr.mean()), 'samples': len(values)}
 
 
 def wait(node: Node, done, timeout: float) -> bool:
@@ -389,7 +383,7 @@ def main() -> int:
             stop(proc)
         node.destroy_node()
         rclpy.try_shutdown()
-    stats = {kind: percentiles(values) for kind, values in times.items()}
+    stats = {kind: summary_ms(values) for kind, values in times.items()}
     lat, ping, echo = stats['policy'], stats['ping'], stats['observation']
     ratio = lat['median_ms'] / ping['median_ms']
     config = {**vars(args), 'model': str(model), 'out': str(args.out),

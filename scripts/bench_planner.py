@@ -23,6 +23,7 @@ import numpy as np
 import torch
 from results_io import REPO, write_results
 
+from hydro_msgs_py.timing import summary_ms
 from hydro_nav_policy.env import EnvConfig, HydroCrowdNavEnv
 from hydro_nav_policy.local_planner import LocalPlanner, PlannerConfig
 from hydro_nav_policy.splits import split
@@ -55,13 +56,14 @@ def main(argv: list[str] | None = None) -> int:
             *_, terminated, truncated, _ = env.step(env.config.actions.velocity_to_box(command))
             if terminated or truncated:
                 break
-    ms = np.array(times[1:]) * 1e3  # the first call compiles the wavefront (numba cache)
-    summary = {'decisions': len(ms), 'median_ms': float(np.median(ms)),
-               'p99_ms': float(np.percentile(ms, 99)), 'max_ms': float(ms.max()),
+    stats = summary_ms(times[1:])  # the first call compiles the wavefront (numba cache)
+    summary = {'decisions': stats['samples'], 'median_ms': stats['median_ms'],
+               'p99_ms': stats['p99_ms'], 'max_ms': stats['max_ms'],
                'pedestrians_mean': float(np.mean(crowd)), 'load_average': os.getloadavg()}
     write_results(args.out, {'scenarios': [s.cell for s in specs], 'steps': args.steps,
                              'planner': dataclasses.asdict(cfg)}, decision_time=summary)
-    print(f'[bench_planner] {len(ms)} decisions: median {summary["median_ms"]:.1f} ms, '
+    print(f'[bench_planner] {summary["decisions"]} decisions: median '
+          f'{summary["median_ms"]:.1f} ms, '
           f'p99 {summary["p99_ms"]:.1f} ms ({summary["pedestrians_mean"]:.0f} pedestrians '
           f'on the contract frames); {args.out}')
     return 0

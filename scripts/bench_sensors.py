@@ -15,37 +15,22 @@ from __future__ import annotations
 
 import argparse
 import os
-import statistics
-import sys
-import time
 from pathlib import Path
 
 import numpy as np
 import torch as th
+from results_io import REPO, write_results
 from tqdm import tqdm
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from results_io import REPO, write_results
-from sensor_scenes import TRAIN_PATH_TYPES, walk_episode
-
 from hydro_crowd_sim.core.camera import scene_boxes
+from hydro_crowd_sim.core.route_walk import walk_episode
 from hydro_crowd_sim.core.scenario import build_scenario
 from hydro_crowd_sim.core.sensors import SemanticSensors
 from hydro_crowd_sim.core.sensors_config import SensorsConfig
 from hydro_crowd_sim.core.sim import SimConfig, Simulator
+from hydro_msgs_py.timing import median_rate
 from hydro_nav_policy.observation import build_observation, load_sensor_encoders, world_to_body
-
-
-def rate(fn, items: list, rounds: int) -> float:
-    """Median calls per second of ``fn(item)`` over ``rounds`` passes through ``items``."""
-    times = []
-    for _ in range(rounds):
-        t = time.perf_counter()
-        for it in items:
-            fn(it)
-        times.append(time.perf_counter() - t)
-    return len(items) / statistics.median(times)
+from hydro_nav_policy.splits import PATHS
 
 
 def snapshot_states(sc, density: float, n: int, seed: int) -> list[dict]:
@@ -65,7 +50,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument('--densities', type=float, nargs='+', default=[0.5, 2.0])
-    ap.add_argument('--path-types', nargs='+', default=list(TRAIN_PATH_TYPES))
+    ap.add_argument('--path-types', nargs='+', default=list(PATHS))
     ap.add_argument('--states', type=int, default=200, help='scene states per scenario')
     ap.add_argument('--rounds', type=int, default=5)
     ap.add_argument('--seed', type=int, default=0)
@@ -87,11 +72,11 @@ def main() -> None:
             row = {
                 'density': density, 'scenario': sc.name, 'states': len(states),
                 'pedestrians': int(states[0]['crowd'].active.sum()),
-                'fpv_renders_per_s': rate(lambda s, z=sensors: z.fpv(s['agent'], s['boxes']),
+                'fpv_renders_per_s': median_rate(lambda s, z=sensors: z.fpv(s['agent'], s['boxes']),
                                           states, args.rounds),
-                'bev_renders_per_s': rate(lambda s, z=sensors: z.bev(s['agent'], s['boxes']),
+                'bev_renders_per_s': median_rate(lambda s, z=sensors: z.bev(s['agent'], s['boxes']),
                                           states, args.rounds),
-                'both_from_state_per_s': rate(
+                'both_from_state_per_s': median_rate(
                     lambda s, z=sensors: z.render(s['agent'], s['crowd'], s['obstacles']),
                     states, args.rounds),
             }  # fmt: skip
@@ -131,7 +116,7 @@ def main() -> None:
                                      remaining[sl])  # fmt: skip
 
         call(batches[0])
-        obs_rates[f'batch_{batch}'] = batch * rate(call, batches, args.rounds)
+        obs_rates[f'batch_{batch}'] = batch * median_rate(call, batches, args.rounds)
         print(f'observation builder, batch {batch}: {obs_rates[f"batch_{batch}"]:.0f} obs/s')
 
     config = {'sensors': {'camera': vars(cfg.camera), 'bev': vars(cfg.bev),

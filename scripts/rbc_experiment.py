@@ -1,221 +1,58 @@
 #!/usr/bin/env python3
-"""The Rigid Body Collision experiment (paper Sec. IV-B, Fig. 4).
+"""The Rigid Body Collision experiment (paper Sec. IV-B, Fig. 4): the command line over
+``hydro_crowd_sim.rbc`` (its docstring says what runs and what is written to ``--out``).
 
-For each environment and crowd density, ``n_repeat`` pairs of runs start from IDENTICAL
-initial conditions (the same spawned crowd, vehicles, signal phases and respawn stream, one
-seed a pair): the free group (deformable pedestrians: torso turns, posture and gait change
-the box) and the rigid group (yaw locked to the velocity heading, box fixed at rest size);
-everything else (force model, speeds, routes) is the same. Each run lasts ``t_test``
-seconds with no agent; n_free and n_rigid count pedestrian-pedestrian collisions (contact
-onsets: a contact that lasts counts once). Then n_rbc = mean(n_rigid) - mean(n_free) and
-its share of the rigid collisions, n_rbc / mean(n_rigid).
-
-Repeat r of an environment uses path type ``path_types[r % len(path_types)]`` (the five
-road maps of the environment in turn; each map its own S_ped and n = rho S_ped).
-
-Outputs in ``--out`` (default ``results/rbc/``): ``repeats.csv`` (one row per pair, appended
-and flushed as it completes: rerunning skips the pairs already there, so the experiment is
-resumable and can be extended with a larger ``--n-repeat``), ``summary.csv``, ``meta.json``
-(command, configuration, git revision) and ``fig4_rbc.png`` (box + violin plots of the
-per-pair n_rigid - n_free by density, one panel per environment, and all environments).
+Resumable: a second call with the same settings runs only the pairs not yet in
+``--out/repeats.csv``; a larger ``--n-repeat`` extends it.
 """
 
 from __future__ import annotations
 
 import argparse
-import csv
-import json
 import sys
 from pathlib import Path
 
-import numpy as np
-from tqdm import tqdm
-
-from hydro_crowd_sim.core.scenario import PATH_TYPES_ROAD, build_scenario, spawn_crowd
-from hydro_crowd_sim.core.sim import SimConfig, Simulator
-from hydro_msgs_py.provenance import git_revision
+from hydro_crowd_sim.core.scenario import PATH_TYPES_ROAD
+from hydro_crowd_sim.rbc import RbcConfig, run_experiment
 
 ROOT = Path(__file__).resolve().parents[1]
-FIELDS = ['env', 'density', 'repeat', 'path_type', 'seed', 'n_ped', 'n_free', 'n_rigid']
-#: settings that must match between runs appended to the same repeats.csv
-RUN_KEYS = ('t_test', 'dt', 'path_types', 'seed', 'max_waypoints')
+D = RbcConfig  # the defaults
 
 
-def pair_seed(base: int, env: int, density: float, repeat: int) -> int:
-    """The seed of one free/rigid pair, fixed by (base seed, env, density, repeat)."""
-    ss = np.random.SeedSequence([base, env, round(density * 1000), repeat])
-    return int(ss.generate_state(1, dtype=np.uint32)[0])
-
-
-def run_pair(scenario, density: float, seed: int, steps: int, dt: float, max_waypoints: int):
-    """(n_ped, n_free, n_rigid) for one pair of runs from the same initial crowd."""
-    rng = np.random.default_rng(seed)
-    crowd = spawn_crowd(scenario, density, rng, max_waypoints=max_waypoints)
-    counts = {}
-    for mode in ('free', 'rigid'):
-        cfg = SimConfig(dt=dt, mode=mode, with_agent=False, react_to_agent=False,
-                        density=density, max_waypoints=max_waypoints,
-                        count_crowd_contacts=True)  # fmt: skip
-        sim = Simulator(scenario, cfg)
-        sim.reset(seed, crowd=crowd)
-        for _ in range(steps):
-            sim.step()
-        counts[mode] = sim.crowd_contact_total
-    return crowd.n, counts['free'], counts['rigid']
-
-
-def read_done(path: Path) -> list[dict]:
-    if not path.exists():
-        return []
-    with path.open() as fh:
-        return list(csv.DictReader(fh))
-
-
-def summarize(rows: list[dict]) -> list[dict]:
-    """Per (env, density): means, n_rbc, its share, and a 95% CI of n_rbc (paired)."""
-    out = []
-    keys = sorted({(int(r['env']), float(r['density'])) for r in rows})
-    for env, dens in keys:
-        sel = [r for r in rows if int(r['env']) == env and float(r['density']) == dens]
-        free = np.array([int(r['n_free']) for r in sel], dtype=float)
-        rigid = np.array([int(r['n_rigid']) for r in sel], dtype=float)
-        diff = rigid - free
-        n_rbc = rigid.mean() - free.mean()
-        half = 1.96 * diff.std(ddof=1) / np.sqrt(len(diff)) if len(diff) > 1 else float('nan')
-        out.append({
-            'env': env, 'density': dens, 'n_repeat': len(sel),
-            'mean_n_ped': float(np.mean([int(r['n_ped']) for r in sel])),
-            'mean_n_free': free.mean(), 'mean_n_rigid': rigid.mean(), 'n_rbc': n_rbc,
-            'n_rbc_ci95': half,
-            'rbc_share': n_rbc / rigid.mean() if rigid.mean() > 0 else float('nan'),
-        })  # fmt: skip
-    return out
-
-
-def plot(rows: list[dict], path: Path) -> None:
-    """Fig. 4: box + violin plots of per-pair n_rigid - n_free by density, per env + all."""
-    import matplotlib
-
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
-
-    envs = sorted({int(r['env']) for r in rows})
-    dens = sorted({float(r['density']) for r in rows})
-    fig, axes = plt.subplots(1, len(envs) + 1, figsize=(4.2 * (len(envs) + 1), 4), squeeze=False)
-    axes = axes[0]
-
-    def diff(sel):
-        return np.array([int(r['n_rigid']) - int(r['n_free']) for r in sel], dtype=float)
-
-    for ax, env in zip(axes, envs, strict=False):
-        data = [diff([r for r in rows if int(r['env']) == env and float(r['density']) == d])
-                for d in dens]  # fmt: skip
-        pos = np.arange(1, len(dens) + 1)
-        keep = [k for k, v in enumerate(data) if len(v)]
-        if any(len(data[k]) > 1 for k in keep):
-            ax.violinplot([data[k] for k in keep], positions=pos[keep], showextrema=False)
-        ax.boxplot([data[k] for k in keep], positions=pos[keep], widths=0.25)
-        ax.set_xticks(pos, [f'{d:g}' for d in dens])
-        ax.set_yscale('symlog', linthresh=10.0)  # counts span orders of magnitude
-        ax.set_xlabel('crowd density rho (1/m^2)')
-        ax.set_title(f'Environment {env}')
-    axes[0].set_ylabel('Rigid Body Collisions per run (n_rigid - n_free)')
-    ax = axes[-1]
-    data = [diff([r for r in rows if int(r['env']) == env]) for env in envs]
-    pos = np.arange(1, len(envs) + 1)
-    if all(len(v) > 1 for v in data):
-        ax.violinplot(data, positions=pos, showextrema=False)
-    ax.boxplot(data, positions=pos, widths=0.25)
-    ax.set_xticks(pos, [f'Env {e}' for e in envs])
-    ax.set_yscale('symlog', linthresh=10.0)
-    ax.set_title('All densities')
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-
-
-
-def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
-    ap.add_argument('--n-repeat', type=int, default=1000, help='pairs per cell (default 1000)')
-    ap.add_argument('--envs', type=int, nargs='+', default=[1, 2, 3])
-    ap.add_argument('--densities', type=float, nargs='+', default=[0.5, 1.0, 1.5, 2.0])
-    ap.add_argument('--path-types', nargs='+', default=list(PATH_TYPES_ROAD),
+    ap.add_argument('--n-repeat', type=int, default=D.n_repeat,
+                    help=f'pairs per cell (default {D.n_repeat})')
+    ap.add_argument('--envs', type=int, nargs='+', default=list(D.envs))
+    ap.add_argument('--densities', type=float, nargs='+', default=list(D.densities))
+    ap.add_argument('--path-types', nargs='+', default=list(D.path_types),
                     choices=PATH_TYPES_ROAD, help='maps cycled over the repeats')  # fmt: skip
-    ap.add_argument('--t-test', type=float, default=30.0, help='seconds per run (default 30)')
-    ap.add_argument('--dt', type=float, default=0.1)
-    ap.add_argument('--max-waypoints', type=int, default=8)
-    ap.add_argument('--seed', type=int, default=0, help='base seed')
+    ap.add_argument('--t-test', type=float, default=D.t_test,
+                    help=f'seconds per run (default {D.t_test:g})')
+    ap.add_argument('--dt', type=float, default=D.dt)
+    ap.add_argument('--max-waypoints', type=int, default=D.max_waypoints)
+    ap.add_argument('--seed', type=int, default=D.seed, help='base seed')
     ap.add_argument('--out', type=Path, default=ROOT / 'results' / 'rbc')
-    args = ap.parse_args(argv)
-    if args.n_repeat < 1:
-        ap.error(f'--n-repeat must be >= 1, got {args.n_repeat}')
-    if not args.t_test > 0 or not args.dt > 0:
-        ap.error(f'--t-test and --dt must be > 0, got {args.t_test}, {args.dt}')
-    return args
-
-
-def main(argv: list[str] | None = None) -> list[dict]:
-    args = parse_args(argv)
-    rev = git_revision()  # the code that runs the pairs of this call
-    out: Path = args.out
-    out.mkdir(parents=True, exist_ok=True)
-    run_cfg = {k: getattr(args, k) for k in RUN_KEYS}
-    meta_path = out / 'meta.json'
-    if meta_path.exists():
-        old = json.loads(meta_path.read_text())['run']
-        if old != run_cfg:
-            raise SystemExit(f'{meta_path}: existing results were made with {old}, not '
-                             f'{run_cfg}; use another --out to start afresh')  # fmt: skip
-    repeats_path = out / 'repeats.csv'
-    done = {(int(r['env']), float(r['density']), int(r['repeat']))
-            for r in read_done(repeats_path)}  # fmt: skip
-    todo = [(e, d, r) for e in args.envs for d in args.densities for r in range(args.n_repeat)
-            if (e, d, r) not in done]  # fmt: skip
-    steps = round(args.t_test / args.dt)
-    scenarios = {}
-    new_file = not repeats_path.exists()
-    with repeats_path.open('a', newline='') as fh:
-        writer = csv.DictWriter(fh, fieldnames=FIELDS)
-        if new_file:
-            writer.writeheader()
-        for env, dens, rep in tqdm(todo, desc='RBC pairs', disable=not todo):
-            path_type = args.path_types[rep % len(args.path_types)]
-            key = (env, path_type)
-            if key not in scenarios:
-                scenarios[key] = build_scenario(env, path_type)
-            seed = pair_seed(args.seed, env, dens, rep)
-            n_ped, n_free, n_rigid = run_pair(scenarios[key], dens, seed, steps, args.dt,
-                                              args.max_waypoints)  # fmt: skip
-            writer.writerow({'env': env, 'density': dens, 'repeat': rep, 'path_type': path_type,
-                             'seed': seed, 'n_ped': n_ped, 'n_free': n_free,
-                             'n_rigid': n_rigid})  # fmt: skip
-            fh.flush()
-
-    rows = [r for r in read_done(repeats_path)
-            if int(r['env']) in args.envs and float(r['density']) in args.densities
-            and int(r['repeat']) < args.n_repeat]  # fmt: skip
-    summary = summarize(rows)
-    with (out / 'summary.csv').open('w', newline='') as fh:
-        writer = csv.DictWriter(fh, fieldnames=list(summary[0]))
-        writer.writeheader()
-        writer.writerows(summary)
-    meta = {
-        'command': ' '.join([Path(sys.argv[0]).name, *(sys.argv[1:] if argv is None else argv)]),
-        'git_rev': rev,
-        'run': run_cfg,
-        'last_call': {'n_repeat': args.n_repeat, 'envs': args.envs, 'densities': args.densities},
-        'crowd_config': str(ROOT / 'config' / 'crowd.yaml'),
-    }
-    meta_path.write_text(json.dumps(meta, indent=2) + '\n')
-    plot(rows, out / 'fig4_rbc.png')
+    args = ap.parse_args()
+    try:
+        cfg = RbcConfig(n_repeat=args.n_repeat, envs=args.envs, densities=args.densities,
+                        path_types=args.path_types, t_test=args.t_test, dt=args.dt,
+                        max_waypoints=args.max_waypoints, seed=args.seed)
+    except ValueError as err:
+        ap.error(str(err))
+    command = ' '.join([Path(sys.argv[0]).name, *sys.argv[1:]])
+    try:
+        summary = run_experiment(cfg, args.out, command)
+    except ValueError as err:  # results of other settings in --out
+        print(f'rbc_experiment: {err}', file=sys.stderr)
+        return 2
     for s in summary:
         print(f'env {s["env"]} rho {s["density"]:.1f}: n_ped {s["mean_n_ped"]:.0f}  '
               f'n_free {s["mean_n_free"]:.2f}  n_rigid {s["mean_n_rigid"]:.2f}  '
               f'n_rbc {s["n_rbc"]:+.2f} +- {s["n_rbc_ci95"]:.2f}  '
               f'share {100 * s["rbc_share"]:.1f}%  ({s["n_repeat"]} pairs)')  # fmt: skip
-    return summary
+    return 0
 
 
 if __name__ == '__main__':
-    main()
+    sys.exit(main())

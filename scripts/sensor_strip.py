@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import sys
 from pathlib import Path
 
 import cv2
@@ -19,12 +18,11 @@ import matplotlib
 import numpy as np
 
 matplotlib.use('Agg')
-sys.path.insert(0, str(Path(__file__).resolve().parent))
 import matplotlib.pyplot as plt
-from sensor_scenes import walk_episode
 
 from hydro_crowd_sim.core.camera import scene_boxes
 from hydro_crowd_sim.core.geometry2d import box_corners
+from hydro_crowd_sim.core.route_walk import walk_episode
 from hydro_crowd_sim.core.scenario import build_scenario
 from hydro_crowd_sim.core.sensors import SemanticSensors
 from hydro_crowd_sim.core.sensors_config import SensorsConfig

@@ -1,24 +1,14 @@
-"""The Rigid Body Collision script at a tiny n_repeat: outputs, identical starts, resuming."""
+"""The Rigid Body Collision experiment at a tiny n_repeat: outputs, identical starts, resuming."""
 
 import csv
-import importlib.util
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
 
+from hydro_crowd_sim import rbc
 from hydro_crowd_sim.core.scenario import build_scenario
-
-SCRIPT = Path(__file__).resolve().parents[3] / 'scripts' / 'rbc_experiment.py'
-
-
-@pytest.fixture(scope='module')
-def rbc():
-    spec = importlib.util.spec_from_file_location('rbc_experiment', SCRIPT)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+from hydro_crowd_sim.rbc import RbcConfig, run_experiment
 
 
 def rows(path):
@@ -26,12 +16,14 @@ def rows(path):
         return list(csv.DictReader(fh))
 
 
-ARGS = ['--envs', '2', '--densities', '0.5', '1.0', '--path-types', 'EOA', '--t-test', '1.5']
+def config(n_repeat: int, t_test: float = 1.5) -> RbcConfig:
+    return RbcConfig(n_repeat=n_repeat, envs=(2,), densities=(0.5, 1.0), path_types=('EOA',),
+                     t_test=t_test)
 
 
-def test_runs_writes_results_and_resumes(rbc, tmp_path):
+def test_runs_writes_results_and_resumes(tmp_path):
     out = tmp_path / 'rbc'
-    summary = rbc.main([*ARGS, '--n-repeat', '2', '--out', str(out)])
+    summary = run_experiment(config(2), out, 'rbc_experiment.py --n-repeat 2', progress=False)
     reps = rows(out / 'repeats.csv')
     assert len(reps) == 4 and {r['path_type'] for r in reps} == {'EOA'}
     for s in summary:
@@ -44,20 +36,32 @@ def test_runs_writes_results_and_resumes(rbc, tmp_path):
     assert (out / 'fig4_rbc.png').stat().st_size > 1000
     meta = json.loads((out / 'meta.json').read_text())
     assert meta['run']['t_test'] == 1.5 and len(meta['git_rev']) >= 7
+    assert meta['command'] == 'rbc_experiment.py --n-repeat 2'
+    assert meta['crowd_config'] == 'config/crowd.yaml'  # repo-relative
 
     # resume: nothing to redo; extend: only the new repeats run
-    rbc.main([*ARGS, '--n-repeat', '2', '--out', str(out)])
+    run_experiment(config(2), out, 'again', progress=False)
     assert rows(out / 'repeats.csv') == reps
-    rbc.main([*ARGS, '--n-repeat', '3', '--out', str(out)])
+    run_experiment(config(3), out, 'extend', progress=False)
     again = rows(out / 'repeats.csv')
     assert again[:4] == reps and len(again) == 6
     assert sorted(int(r['repeat']) for r in again[4:]) == [2, 2]
 
-    with pytest.raises(SystemExit, match='t_test'):
-        rbc.main([*ARGS[:-1], '3.0', '--n-repeat', '1', '--out', str(out)])
+    with pytest.raises(ValueError, match=r"existing results were made with .*'t_test': 1\.5"):
+        run_experiment(config(1, t_test=3.0), out, 'other', progress=False)
 
 
-def test_a_pair_starts_identically_and_is_reproducible(rbc):
+@pytest.mark.parametrize(('key', 'value', 'message'), [
+    ('n_repeat', 0, 'n_repeat: must be >= 1, got 0'),
+    ('t_test', 0.0, 't_test: must be > 0, got 0.0'),
+    ('path_types', ('circle',), r"path_types: \['circle'\] must be a non-empty subset"),
+])
+def test_the_configuration_names_a_bad_key(key, value, message):
+    with pytest.raises(ValueError, match=message):
+        RbcConfig(**{key: value})
+
+
+def test_a_pair_starts_identically_and_is_reproducible():
     sc = build_scenario(2, 'EOA')
     seed = rbc.pair_seed(0, 2, 1.0, 0)
     a = rbc.run_pair(sc, 1.0, seed, 15, 0.1, 8)

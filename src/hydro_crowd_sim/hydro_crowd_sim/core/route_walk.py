@@ -1,7 +1,7 @@
-"""Scene states for the sensor scripts: a Simulator episode walked along the agent's route.
+"""Scene states for the sensors: a Simulator episode walked along the agent's route.
 
-Imported by ``sensor_strip.py``, ``bench_sensors.py`` and ``pretrain_encoder.py`` (the
-scripts folder is on ``sys.path`` when one of them runs).
+The images the encoders are pre-trained on (``hydro_nav_policy.encoder_training``), the
+sensor benchmark and the sensor strip picture come from these walks.
 """
 
 from __future__ import annotations
@@ -12,9 +12,6 @@ from collections.abc import Iterator
 import numpy as np
 
 from hydro_crowd_sim.core.sim import Simulator
-
-TRAIN_PATH_TYPES: tuple[str, ...] = ('SI', 'USI', 'RAB', 'LANE', 'EOA')
-TRAIN_DENSITIES: tuple[float, ...] = (0.5, 1.0, 1.5, 2.0)
 
 
 def route_command(sim: Simulator, speed: float = 1.0, yaw_bias: float = 0.0) -> np.ndarray:

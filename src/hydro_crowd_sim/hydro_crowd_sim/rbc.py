@@ -1,0 +1,223 @@
+"""The Rigid Body Collision experiment (paper Sec. IV-B, Fig. 4); ``scripts/rbc_experiment.py``
+is its command line.
+
+For each environment and crowd density, ``n_repeat`` pairs of runs start from IDENTICAL
+initial conditions (the same spawned crowd, vehicles, signal phases and respawn stream, one
+seed a pair): the free group (deformable pedestrians: torso turns, posture and gait change
+the box) and the rigid group (yaw locked to the velocity heading, box fixed at rest size);
+everything else (force model, speeds, routes) is the same. Each run lasts ``t_test``
+seconds with no agent; n_free and n_rigid count pedestrian-pedestrian collisions (contact
+onsets: a contact that lasts counts once). Then n_rbc = mean(n_rigid) - mean(n_free) and
+its share of the rigid collisions, n_rbc / mean(n_rigid).
+
+Repeat r of an environment uses path type ``path_types[r % len(path_types)]`` (the five
+road maps of the environment in turn; each map its own S_ped and n = rho S_ped).
+
+Outputs in ``out`` (the command line's default ``results/rbc/``): ``repeats.csv`` (one row
+per pair, appended and flushed as it completes: rerunning skips the pairs already there, so
+the experiment is resumable and can be extended with a larger ``n_repeat``),
+``summary.csv``, ``meta.json`` (command, configuration, git revision) and ``fig4_rbc.png``
+(box + violin plots of the per-pair n_rigid - n_free by density, one panel per environment,
+and all environments).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+from tqdm import tqdm
+
+from hydro_crowd_sim.core.scenario import PATH_TYPES_ROAD, Scenario, build_scenario, spawn_crowd
+from hydro_crowd_sim.core.sim import SimConfig, Simulator
+from hydro_msgs_py.params import config_dir
+from hydro_msgs_py.provenance import git_revision, repo_relative
+
+FIELDS = ['env', 'density', 'repeat', 'path_type', 'seed', 'n_ped', 'n_free', 'n_rigid']
+#: settings that must match between runs appended to the same repeats.csv
+RUN_KEYS = ('t_test', 'dt', 'path_types', 'seed', 'max_waypoints')
+
+
+@dataclass(frozen=True)
+class RbcConfig:
+    """One call of the experiment: which cells, how many pairs, and the run settings."""
+
+    n_repeat: int = 1000  # pairs per (env, density) cell
+    envs: tuple[int, ...] = (1, 2, 3)
+    densities: tuple[float, ...] = (0.5, 1.0, 1.5, 2.0)
+    path_types: tuple[str, ...] = PATH_TYPES_ROAD  # maps cycled over the repeats
+    t_test: float = 30.0  # seconds per run
+    dt: float = 0.1
+    max_waypoints: int = 8
+    seed: int = 0  # base seed
+
+    def __post_init__(self) -> None:
+        for name in ('envs', 'densities', 'path_types'):
+            object.__setattr__(self, name, tuple(getattr(self, name)))
+        if self.n_repeat < 1:
+            raise ValueError(f'n_repeat: must be >= 1, got {self.n_repeat}')
+        for name in ('t_test', 'dt'):
+            if not getattr(self, name) > 0:
+                raise ValueError(f'{name}: must be > 0, got {getattr(self, name)!r}')
+        unknown = sorted(set(self.path_types) - set(PATH_TYPES_ROAD))
+        if unknown or not self.path_types:
+            raise ValueError(f'path_types: {list(self.path_types)} must be a non-empty subset '
+                             f'of {list(PATH_TYPES_ROAD)}')
+
+    def run_settings(self) -> dict:
+        """The settings of ``RUN_KEYS``, as ``meta.json`` records them."""
+        return {k: list(v) if isinstance(v := getattr(self, k), tuple) else v for k in RUN_KEYS}
+
+
+def pair_seed(base: int, env: int, density: float, repeat: int) -> int:
+    """The seed of one free/rigid pair, fixed by (base seed, env, density, repeat)."""
+    ss = np.random.SeedSequence([base, env, round(density * 1000), repeat])
+    return int(ss.generate_state(1, dtype=np.uint32)[0])
+
+
+def run_pair(scenario: Scenario, density: float, seed: int, steps: int, dt: float,
+             max_waypoints: int) -> tuple[int, int, int]:
+    """(n_ped, n_free, n_rigid) for one pair of runs from the same initial crowd."""
+    rng = np.random.default_rng(seed)
+    crowd = spawn_crowd(scenario, density, rng, max_waypoints=max_waypoints)
+    counts = {}
+    for mode in ('free', 'rigid'):
+        cfg = SimConfig(dt=dt, mode=mode, with_agent=False, react_to_agent=False,
+                        density=density, max_waypoints=max_waypoints,
+                        count_crowd_contacts=True)  # fmt: skip
+        sim = Simulator(scenario, cfg)
+        sim.reset(seed, crowd=crowd)
+        for _ in range(steps):
+            sim.step()
+        counts[mode] = sim.crowd_contact_total
+    return crowd.n, counts['free'], counts['rigid']
+
+
+def read_done(path: Path) -> list[dict]:
+    """The rows of a ``repeats.csv`` (none if it does not exist yet)."""
+    if not path.exists():
+        return []
+    with path.open() as fh:
+        return list(csv.DictReader(fh))
+
+
+def summarize(rows: list[dict]) -> list[dict]:
+    """Per (env, density): means, n_rbc, its share, and a 95% CI of n_rbc (paired)."""
+    out = []
+    keys = sorted({(int(r['env']), float(r['density'])) for r in rows})
+    for env, dens in keys:
+        sel = [r for r in rows if int(r['env']) == env and float(r['density']) == dens]
+        free = np.array([int(r['n_free']) for r in sel], dtype=float)
+        rigid = np.array([int(r['n_rigid']) for r in sel], dtype=float)
+        diff = rigid - free
+        n_rbc = rigid.mean() - free.mean()
+        half = 1.96 * diff.std(ddof=1) / np.sqrt(len(diff)) if len(diff) > 1 else float('nan')
+        out.append({
+            'env': env, 'density': dens, 'n_repeat': len(sel),
+            'mean_n_ped': float(np.mean([int(r['n_ped']) for r in sel])),
+            'mean_n_free': free.mean(), 'mean_n_rigid': rigid.mean(), 'n_rbc': n_rbc,
+            'n_rbc_ci95': half,
+            'rbc_share': n_rbc / rigid.mean() if rigid.mean() > 0 else float('nan'),
+        })  # fmt: skip
+    return out
+
+
+def plot(rows: list[dict], path: Path) -> None:
+    """Fig. 4: box + violin plots of per-pair n_rigid - n_free by density, per env + all."""
+    envs = sorted({int(r['env']) for r in rows})
+    dens = sorted({float(r['density']) for r in rows})
+    fig = Figure(figsize=(4.2 * (len(envs) + 1), 4))
+    axes = fig.subplots(1, len(envs) + 1, squeeze=False)
+    axes = axes[0]
+
+    def diff(sel):
+        return np.array([int(r['n_rigid']) - int(r['n_free']) for r in sel], dtype=float)
+
+    for ax, env in zip(axes, envs, strict=False):
+        data = [diff([r for r in rows if int(r['env']) == env and float(r['density']) == d])
+                for d in dens]  # fmt: skip
+        pos = np.arange(1, len(dens) + 1)
+        keep = [k for k, v in enumerate(data) if len(v)]
+        if any(len(data[k]) > 1 for k in keep):
+            ax.violinplot([data[k] for k in keep], positions=pos[keep], showextrema=False)
+        ax.boxplot([data[k] for k in keep], positions=pos[keep], widths=0.25)
+        ax.set_xticks(pos, [f'{d:g}' for d in dens])
+        ax.set_yscale('symlog', linthresh=10.0)  # counts span orders of magnitude
+        ax.set_xlabel('crowd density rho (1/m^2)')
+        ax.set_title(f'Environment {env}')
+    axes[0].set_ylabel('Rigid Body Collisions per run (n_rigid - n_free)')
+    ax = axes[-1]
+    data = [diff([r for r in rows if int(r['env']) == env]) for env in envs]
+    pos = np.arange(1, len(envs) + 1)
+    if all(len(v) > 1 for v in data):
+        ax.violinplot(data, positions=pos, showextrema=False)
+    ax.boxplot(data, positions=pos, widths=0.25)
+    ax.set_xticks(pos, [f'Env {e}' for e in envs])
+    ax.set_yscale('symlog', linthresh=10.0)
+    ax.set_title('All densities')
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+
+
+def run_experiment(cfg: RbcConfig, out: Path, command: str, progress: bool = True) -> list[dict]:
+    """Run the pairs of ``cfg`` not yet in ``out/repeats.csv`` (appended and flushed one by
+    one), then write ``summary.csv``, ``meta.json`` (``command``, the git revision, the
+    settings) and ``fig4_rbc.png`` over the cells of ``cfg``; the summary rows. Raises
+    ValueError when ``out`` holds results of other run settings."""
+    rev = git_revision()  # the code that runs the pairs of this call
+    out.mkdir(parents=True, exist_ok=True)
+    run_cfg = cfg.run_settings()
+    meta_path = out / 'meta.json'
+    if meta_path.exists():
+        old = json.loads(meta_path.read_text())['run']
+        if old != run_cfg:
+            raise ValueError(f'{meta_path}: existing results were made with {old}, not '
+                             f'{run_cfg}; use another output folder to start afresh')
+    repeats_path = out / 'repeats.csv'
+    done = {(int(r['env']), float(r['density']), int(r['repeat']))
+            for r in read_done(repeats_path)}  # fmt: skip
+    todo = [(e, d, r) for e in cfg.envs for d in cfg.densities for r in range(cfg.n_repeat)
+            if (e, d, r) not in done]  # fmt: skip
+    steps = round(cfg.t_test / cfg.dt)
+    scenarios = {}
+    new_file = not repeats_path.exists()
+    with repeats_path.open('a', newline='') as fh:
+        writer = csv.DictWriter(fh, fieldnames=FIELDS)
+        if new_file:
+            writer.writeheader()
+        for env, dens, rep in tqdm(todo, desc='RBC pairs', disable=not (todo and progress)):
+            path_type = cfg.path_types[rep % len(cfg.path_types)]
+            key = (env, path_type)
+            if key not in scenarios:
+                scenarios[key] = build_scenario(env, path_type)
+            seed = pair_seed(cfg.seed, env, dens, rep)
+            n_ped, n_free, n_rigid = run_pair(scenarios[key], dens, seed, steps, cfg.dt,
+                                              cfg.max_waypoints)  # fmt: skip
+            writer.writerow({'env': env, 'density': dens, 'repeat': rep, 'path_type': path_type,
+                             'seed': seed, 'n_ped': n_ped, 'n_free': n_free,
+                             'n_rigid': n_rigid})  # fmt: skip
+            fh.flush()
+
+    rows = [r for r in read_done(repeats_path)
+            if int(r['env']) in cfg.envs and float(r['density']) in cfg.densities
+            and int(r['repeat']) < cfg.n_repeat]  # fmt: skip
+    summary = summarize(rows)
+    with (out / 'summary.csv').open('w', newline='') as fh:
+        writer = csv.DictWriter(fh, fieldnames=list(summary[0]))
+        writer.writeheader()
+        writer.writerows(summary)
+    meta = {
+        'command': command,
+        'git_rev': rev,
+        'run': run_cfg,
+        'last_call': {'n_repeat': cfg.n_repeat, 'envs': list(cfg.envs),
+                      'densities': list(cfg.densities)},
+        'crowd_config': repo_relative(str(config_dir() / 'crowd.yaml'), config_dir().parent),
+    }
+    meta_path.write_text(json.dumps(meta, indent=2) + '\n')
+    plot(rows, out / 'fig4_rbc.png')
+    return summary
