@@ -9,6 +9,12 @@ node dies, when the ``--until`` node exits (its exit code becomes ours) or after
 parameters). ``${run_dir}`` in the file is the run folder (HYDRO_RUN_DIR), ``${repo}`` the
 repository root, and ``${name}`` any value given with ``--set name=value``.
 
+``--events PATH`` writes what happens as JSON lines, one object a line with its ``event``:
+``started`` (node, pid), ``connected`` (after_s), ``done_before_connected`` (node),
+``not_connected`` (missing topics), ``stopping`` (reason: until, required, duration, signal
+or not_connected; node and code where a node's exit is the reason) and ``exited`` (node,
+code) for every node at the end. Tests and tools read these instead of the log's wording.
+
 Launch file keys: ``nodes`` (list of: name, cmd (list), ros_args (list), required (bool),
 env (map)), ``connected`` (list of: topic, publishers, subscribers), ``connect_timeout`` (s).
 """
@@ -17,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import ctypes
+import json
 import os
 import signal
 import string
@@ -26,6 +33,7 @@ import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any, TextIO
 
 import rclpy
 import yaml
@@ -135,14 +143,20 @@ def load_launch_file(path: Path, variables: dict[str, str]) -> LaunchFile:
 class Stack:
     """The running processes and their output pumps."""
 
-    def __init__(self, spec: LaunchFile, extra_ros_args: list[str]) -> None:
+    def __init__(self, spec: LaunchFile, extra_ros_args: list[str],
+                 events: TextIO | None = None) -> None:
         self.spec = spec
         self.extra_ros_args = extra_ros_args
         self.procs: dict[str, subprocess.Popen] = {}
         self.pumps: list[threading.Thread] = []
+        self.events = events
 
-    def log(self, message: str) -> None:
+    def log(self, message: str, event: str | None = None, **fields: Any) -> None:
+        """Print ``message``; with ``event``, also write it and ``fields`` as a JSON line."""
         print(f'[launch] {message}', flush=True)
+        if event is not None and self.events is not None:
+            self.events.write(json.dumps({'event': event, **fields}) + '\n')
+            self.events.flush()
 
     def start(self) -> None:
         for node in self.spec.nodes:
@@ -161,7 +175,8 @@ class Stack:
             pump = threading.Thread(target=self._pump, args=(node.name, proc), daemon=True)
             pump.start()
             self.pumps.append(pump)
-            self.log(f'started {node.name} (pid {proc.pid}): {" ".join(argv)}')
+            self.log(f'started {node.name} (pid {proc.pid}): {" ".join(argv)}', 'started',
+                     node=node.name, pid=proc.pid)
 
     @staticmethod
     def _pump(name: str, proc: subprocess.Popen) -> None:
@@ -192,7 +207,8 @@ class Stack:
         for pump in self.pumps:
             pump.join(timeout=2.0)
         for name, proc in self.procs.items():
-            self.log(f'{name} exited with {proc.returncode}')
+            self.log(f'{name} exited with {proc.returncode}', 'exited', node=name,
+                     code=proc.returncode)
 
 
 def wait_connected(stack: Stack, stop: threading.Event, until: str | None = None) -> bool:
@@ -210,10 +226,13 @@ def wait_connected(stack: Stack, stop: threading.Event, until: str | None = None
                        if node.count_publishers(c.topic) < c.publishers
                        or node.count_subscribers(c.topic) < c.subscribers]
             if not missing:
-                stack.log(f'graph connected after {time.monotonic() - start:.2f} s')
+                after = time.monotonic() - start
+                stack.log(f'graph connected after {after:.2f} s', 'connected',
+                          after_s=round(after, 3))
                 return True
             if until is not None and stack.procs[until].poll() is not None:
-                stack.log(f'{until} finished before the graph was seen connected')
+                stack.log(f'{until} finished before the graph was seen connected',
+                          'done_before_connected', node=until)
                 return True
             if (dead := stack.dead_required()) is not None:
                 stack.log(f'required node {dead[0]} exited with {dead[1]} before the graph '
@@ -223,7 +242,8 @@ def wait_connected(stack: Stack, stop: threading.Event, until: str | None = None
                 stack.log('graph not connected after '
                           f'{stack.spec.connect_timeout:.0f} s; missing: '
                           + ', '.join(f'{c.topic} ({node.count_publishers(c.topic)} pub, '
-                                      f'{node.count_subscribers(c.topic)} sub)' for c in missing))
+                                      f'{node.count_subscribers(c.topic)} sub)' for c in missing),
+                          'not_connected', missing=[c.topic for c in missing])
                 return False
             time.sleep(0.05)
         return False
@@ -244,6 +264,8 @@ def main() -> int:
                         help='stop the stack after this many seconds (0 = run until stopped)')
     parser.add_argument('--set', action='append', default=[], metavar='NAME=VALUE',
                         help='a ${NAME} variable of the launch file')
+    parser.add_argument('--events', type=Path, metavar='PATH',
+                        help='write what happens as JSON lines to PATH (module docstring)')
     opts = parser.parse_args(argv[:len(argv) - len(ros_args)])
     variables = {'run_dir': os.environ.get('HYDRO_RUN_DIR', str(REPO / 'runs' / 'launch')),
                  'repo': str(REPO)}
@@ -256,31 +278,50 @@ def main() -> int:
     if opts.until and opts.until not in {n.name for n in spec.nodes}:
         parser.error(f'--until {opts.until}: no such node in {opts.launch_file}')
 
+    events = None
+    if opts.events is not None:
+        opts.events.parent.mkdir(parents=True, exist_ok=True)
+        events = opts.events.open('w')
+    try:
+        return run(spec, ros_args, opts.until, opts.duration, events)
+    finally:
+        if events is not None:
+            events.close()
+
+
+def run(spec: LaunchFile, ros_args: list[str], until: str | None, duration: float,
+        events: TextIO | None) -> int:
+    """Start the stack, wait for its graph, run until a stop condition, stop it; the exit code
+    (the ``until`` node's, a dead required node's, 1 when the graph never connected)."""
     stop = threading.Event()
     signal.signal(signal.SIGINT, lambda *_: stop.set())
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
-    stack = Stack(spec, ros_args)
+    stack = Stack(spec, ros_args, events)
     stack.start()
-    code = 0
-    if not wait_connected(stack, stop, opts.until):
-        code = 0 if stop.is_set() else 1
-        stop.set()
-    deadline = time.monotonic() + opts.duration if opts.duration > 0 else None
-    while not stop.is_set():
-        if opts.until and (until_code := stack.procs[opts.until].poll()) is not None:
-            stack.log(f'{opts.until} finished with {until_code}')
+    code, done = 0, False
+    if not wait_connected(stack, stop, until) and not stop.is_set():
+        stack.log('the graph did not connect: stopping the stack', 'stopping',
+                  reason='not_connected')
+        code, done = 1, True
+    deadline = time.monotonic() + duration if duration > 0 else None
+    while not done:
+        if stop.is_set():
+            stack.log('signal received: stopping the stack', 'stopping', reason='signal')
+            break
+        if until and (until_code := stack.procs[until].poll()) is not None:
+            stack.log(f'{until} finished with {until_code}', 'stopping', reason='until',
+                      node=until, code=until_code)
             code = until_code
             break
         if (dead := stack.dead_required()) is not None:
-            stack.log(f'required node {dead[0]} exited with {dead[1]}: stopping the stack')
+            stack.log(f'required node {dead[0]} exited with {dead[1]}: stopping the stack',
+                      'stopping', reason='required', node=dead[0], code=dead[1])
             code = dead[1] or 1
             break
         if deadline is not None and time.monotonic() > deadline:
-            stack.log(f'duration of {opts.duration:g} s reached')
+            stack.log(f'duration of {duration:g} s reached', 'stopping', reason='duration')
             break
         time.sleep(0.05)
-    if stop.is_set():
-        stack.log('signal received: stopping the stack')
     stack.stop()
     return code
 

@@ -16,10 +16,9 @@ echo "[test] ruff check"
 ruff check . || status=1
 
 echo "[test] pytest test/ (integration: real nodes on ROS_DOMAIN_ID=$ROS_DOMAIN_ID)"
-# real processes on a shared 2-core machine: a test that fails is run again (at most twice);
-# reruns show as R in the output and in the JUnit file
-python -m pytest test --junit-xml="$results/integration.xml" -q --reruns 2 --reruns-delay 1 \
-  || status=1
+# real processes, each test run once: a test waits on structured signals (exit codes, JSON
+# lines, topics) with generous deadlines, never on wall-clock thresholds or log wording
+python -m pytest test --junit-xml="$results/integration.xml" -q || status=1
 
 echo "[test] colcon test (unit tests of each package)"
 rm -rf build/*/pytest.xml

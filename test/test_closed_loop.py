@@ -20,6 +20,7 @@ from node_helpers import SIM_ARGS, TRAIN_CONFIG, policy_args, sim_args, tiny_mod
 
 from hydro_msgs_py import convert, topics
 from hydro_msgs_py.bag import read_bag
+from hydro_msgs_py.data import Outcome
 from hydro_nav_policy.deployed_policy import DeployedPolicy
 from hydro_nav_policy.env import HydroCrowdNavEnv
 from hydro_nav_policy.metrics import episode_metrics
@@ -89,11 +90,11 @@ def test_lockstep_episode_matches_the_gym_episode_and_its_bag(nodes, python, tmp
 
     commands, poses, info = in_process_episode(model)
     steps, bag_poses, bag_commands = bag_run(bag)
-    # the outcome the simulator reports, on its log and on /sim/step, is the Gym episode's
-    assert (f'episode 0 ended: {info["outcome"]} after {len(commands)} decisions '
-            f'({info["t"]:g} s)') in nodes.output(sim)
+    # the outcome the simulator reports on /sim/step, after as many decisions and as much
+    # simulated time, is the Gym episode's
     assert [s.step for s in steps] == list(range(len(commands) + 1))
     assert steps[-1].outcome.name.lower() == info['outcome']
+    assert steps[-1].stamp_ns - steps[0].stamp_ns == round(info['t'] * 1e9)
     # one command advances one control period (3 sub-steps of dt; the last may end early)
     gaps = np.diff([s.stamp_ns for s in steps])
     assert np.all(gaps[:-1] == 300_000_000) and 0 < gaps[-1] <= 300_000_000, gaps
@@ -130,10 +131,10 @@ def test_the_record_launch_file_runs_episodes_into_an_evaluable_bag(nodes, pytho
                         '--set', f'control_period={TRAIN_CONFIG.control_period}',
                         '--until', 'sim', '--ros-args', *SIM_SCENARIO)
     assert stack.wait(timeout=90) == 0, nodes.output(stack)
-    out = nodes.output(stack)
-    ended = [line.split('ended: ')[1].split(' after')[0] for line in out.splitlines()
-             if ']: episode ' in line and ' ended: ' in line]
-    assert len(ended) == 2, out
+    # the outcomes the simulator published on /sim/step (the last step of each episode)
+    ended = [s.outcome.name.lower() for s in bag_run(tmp_path / 'bag')[0]
+             if s.outcome is not Outcome.RUNNING]
+    assert len(ended) == 2, nodes.output(stack)
     evaluation = tmp_path / 'evaluation.json'
     done = nodes.start(python, str(REPO / 'scripts' / 'evaluate_bag.py'), str(tmp_path / 'bag'),
                        '--out', str(evaluation))
@@ -157,12 +158,18 @@ def test_the_robot_profile_drives_the_policy_from_remapped_topics(nodes, python,
 
 def test_the_realtime_launch_file_closes_the_loop(nodes, python, tmp_path, model):
     nodes.env['HYDRO_RUN_DIR'] = str(tmp_path)
+    events = tmp_path / 'events.jsonl'
     stack = nodes.start(python, LAUNCH, str(REPO / 'config' / 'launch' / 'sim_policy.yaml'),
+                        '--events', str(events),
                         '--set', f'model={model}', '--set', 'seed=4', '--until', 'sim',
                         '--set', f'control_period={TRAIN_CONFIG.control_period}',
                         '--ros-args',
                         *SIM_SCENARIO, '-p', 'real_time_factor:=4.0', '-p', 'episodes:=1')
     assert stack.wait(timeout=90) == 0, nodes.output(stack)
-    out = nodes.output(stack)
-    assert 'graph connected after' in out and 'first decision' in out
-    assert ']: episode 0 ended: ' in out and '[launch] sim finished with 0' in out
+    # the graph connected, then the simulator ended after its one episode with 0
+    happened = [e for e in map(json.loads, events.read_text().splitlines())
+                if e['event'] in ('connected', 'stopping')]
+    assert [e['event'] for e in happened] == ['connected', 'stopping']
+    assert happened[1] == {'event': 'stopping', 'reason': 'until', 'node': 'sim', 'code': 0}
+    # the policy node says nothing else that it decided (a watchdog's zero is a command too)
+    assert 'first decision' in nodes.output(stack)

@@ -1,9 +1,14 @@
-"""The plain-Python launcher: graph readiness, prefixes, signals, required nodes, remaps."""
+"""The plain-Python launcher: graph readiness, prefixes, signals, required nodes, remaps.
+
+What happened is read from the launcher's ``--events`` JSON lines and exit codes, not from the
+wording of its log; only the one-line errors of bad launch files are read as text (that the
+message names the key is what those tests check).
+"""
 
 from __future__ import annotations
 
+import json
 import os
-import re
 import signal
 import sys
 import time
@@ -17,18 +22,39 @@ from conftest import REPO
 LAUNCH = str(REPO / 'scripts' / 'launch_stack.py')
 
 
-def launch(nodes, python, *args: str, run_dir=None):
+def launch(nodes, python, *args: str, run_dir=None, events: Path | None = None):
     if run_dir is not None:
         nodes.env['HYDRO_RUN_DIR'] = str(run_dir)
+    if events is not None:
+        args = (args[0], '--events', str(events), *args[1:])
     return nodes.start(python, LAUNCH, *args)
 
 
-def wait_for(nodes, proc, text: str, timeout: float = 40.0) -> None:
+def events(path: Path) -> list[dict]:
+    """The launcher's events so far (a line still being written is left for the next read)."""
+    if not path.exists():
+        return []
+    return [json.loads(line) for line in path.read_text().splitlines(keepends=True)
+            if line.endswith('\n')]
+
+
+def named(path: Path, event: str) -> list[dict]:
+    return [e for e in events(path) if e['event'] == event]
+
+
+def wait_for_event(nodes, proc, path: Path, event: str, timeout: float = 60.0) -> dict:
+    """The first ``event`` of the launcher, waiting for it while the launcher runs."""
     deadline = time.monotonic() + timeout
-    while text not in nodes.output(proc):
+    while not (found := named(path, event)):
         assert proc.poll() is None, nodes.output(proc)
-        assert time.monotonic() < deadline, nodes.output(proc)
+        assert time.monotonic() < deadline, f'no {event!r} event in {events(path)}'
         time.sleep(0.05)
+    return found[0]
+
+
+def exits(path: Path) -> dict[str, int]:
+    """node -> exit code, from the launcher's ``exited`` events."""
+    return {e['node']: e['code'] for e in named(path, 'exited')}
 
 
 def write(tmp_path, text: str):
@@ -38,15 +64,21 @@ def write(tmp_path, text: str):
 
 
 def test_contract_demo_stack_runs_until_the_checker_ends(nodes, python, tmp_path):
+    log = tmp_path / 'events.jsonl'
     proc = launch(nodes, python, str(REPO / 'config' / 'launch' / 'contract_demo.yaml'),
-                  '--set', 'seed=2', '--until', 'check', run_dir=tmp_path)
+                  '--set', 'seed=2', '--until', 'check', run_dir=tmp_path, events=log)
+    # the checker's exit code is the launcher's: 0, the contract check passed
     assert proc.wait(timeout=90) == 0, nodes.output(proc)
-    out = nodes.output(proc)
     # on a loaded machine the checker can be done before the launcher's probe sees the graph
-    assert 'graph connected after' in out or 'check finished before the graph' in out
-    assert '[check] ' in out and '[demo] ' not in out.replace('started demo', '')
-    assert 'contract check passed' in out
-    assert '[launch] recorder exited with 0' in out
+    assert named(log, 'connected') or named(log, 'done_before_connected') == [
+        {'event': 'done_before_connected', 'node': 'check'}]
+    assert named(log, 'stopping') == [{'event': 'stopping', 'reason': 'until', 'node': 'check',
+                                       'code': 0}]
+    assert exits(log)['recorder'] == 0
+    # each node's output lines carry its name (the demo publisher prints none)
+    lines = nodes.output(proc).splitlines()
+    assert any(line.startswith('[check] ') for line in lines)
+    assert not any(line.startswith('[demo] ') for line in lines)
     assert set(bag_topics(tmp_path / 'bag')) == {t.name for t in topics.CONTRACT}
 
 
@@ -61,11 +93,14 @@ connected:
   - {{topic: /nobody/publishes/this, publishers: 1, subscribers: 0}}
 connect_timeout: 60
 """)
-    start = time.monotonic()
-    proc = launch(nodes, python, path, '--until', 'quick')
-    assert proc.wait(timeout=50) == 0, nodes.output(proc)
-    assert time.monotonic() - start < 45
-    assert 'quick finished before the graph was seen connected' in nodes.output(proc)
+    log = tmp_path / 'events.jsonl'
+    proc = launch(nodes, python, path, '--until', 'quick', events=log)
+    # the connect timeout would end the run with 1 and a not_connected event
+    assert proc.wait(timeout=90) == 0, nodes.output(proc)
+    assert [e['event'] for e in events(log)] == ['started', 'done_before_connected', 'stopping',
+                                                 'exited']
+    assert named(log, 'stopping')[0] == {'event': 'stopping', 'reason': 'until', 'node': 'quick',
+                                         'code': 0}
 
 
 def test_a_dead_required_node_stops_the_stack(nodes, python, tmp_path):
@@ -76,11 +111,12 @@ nodes:
   - name: crasher
     cmd: [{sys.executable}, -c, "import time, sys; time.sleep(1.0); sys.exit(3)"]
 """)
-    proc = launch(nodes, python, path)
+    log = tmp_path / 'events.jsonl'
+    proc = launch(nodes, python, path, events=log)
     assert proc.wait(timeout=60) == 3, nodes.output(proc)
-    out = nodes.output(proc)
-    assert 'required node crasher exited with 3: stopping the stack' in out
-    assert '[launch] demo exited with 0' in out
+    assert named(log, 'stopping') == [{'event': 'stopping', 'reason': 'required',
+                                       'node': 'crasher', 'code': 3}]
+    assert exits(log) == {'demo': 0, 'crasher': 3}
 
 
 def test_signals_are_forwarded_and_everything_stops_cleanly(nodes, python, tmp_path):
@@ -93,13 +129,13 @@ nodes:
 connected:
   - {topic: /clock, publishers: 1, subscribers: 1}
 """)
-    proc = launch(nodes, python, path)
-    wait_for(nodes, proc, 'graph connected after')
+    log = tmp_path / 'events.jsonl'
+    proc = launch(nodes, python, path, events=log)
+    wait_for_event(nodes, proc, log, 'connected')
     proc.send_signal(signal.SIGTERM)
     assert proc.wait(timeout=30) == 0, nodes.output(proc)
-    out = nodes.output(proc)
-    assert 'signal received: stopping the stack' in out
-    assert '[launch] demo exited with 0' in out
+    assert named(log, 'stopping') == [{'event': 'stopping', 'reason': 'signal'}]
+    assert exits(log)['demo'] == 0
 
 
 def test_ros_args_pass_through_to_every_node(nodes, python, tmp_path):
@@ -165,9 +201,10 @@ nodes:
 connected:
   - {topic: /clock, publishers: 1, subscribers: 0}
 """)
-    proc = launch(nodes, python, path)
-    wait_for(nodes, proc, 'graph connected after')
-    pid = int(re.search(r'started demo \(pid (\d+)\)', nodes.output(proc)).group(1))
+    log = tmp_path / 'events.jsonl'
+    proc = launch(nodes, python, path, events=log)
+    wait_for_event(nodes, proc, log, 'connected')
+    pid = named(log, 'started')[0]['pid']
     assert alive(pid)
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait(timeout=30)

@@ -38,7 +38,7 @@ def test_recording_survives_a_signal_and_loses_nothing(nodes, python, tmp_path, 
     assert checker.wait(timeout=60) == 0, nodes.output(checker)
     recorder.send_signal(sig)
     assert recorder.wait(timeout=20) == 0, nodes.output(recorder)
-    assert 'bag closed' in nodes.output(recorder)
+    assert (bag / 'metadata.yaml').is_file()  # closed: rosbag2 writes it on close
     assert publisher.poll() is None
 
     counts = bag_topics(bag)

@@ -48,8 +48,8 @@ def test_replay_reproduces_the_bag(nodes, python, tmp_path):
     replayer = nodes.start(python, str(REPO / 'scripts' / 'replay_bag.py'), str(source),
                            '--topics', *REPLAYED, '--rate', '4')
     assert replayer.wait(timeout=60) == 0, nodes.output(replayer)
-    assert f'replay finished: {FRAMES * len(REPLAYED)} messages' in nodes.output(replayer)
-    assert recorder.wait(timeout=20) == 0, nodes.output(recorder)  # it got them all
+    # the recorder stops at --max-messages: it got them all (and below, byte for byte)
+    assert recorder.wait(timeout=20) == 0, nodes.output(recorder)
     for name in REPLAYED:
         original = [m.data for m in read_raw(source, [name])]
         replayed = [m.data for m in read_raw(copy, [name])]
