@@ -39,7 +39,7 @@ from hydro_msgs_py.route import project, route_length
 from .traffic import EOA_END_MARGIN, EOA_MIN_AHEAD, Episode, pack_vehicles, place_eoa
 
 if TYPE_CHECKING:
-    from .scenario import Scenario
+    from .scenario_types import Scenario
 
 MARGIN = 0.1  # m of clearance beyond the agent's width
 TIME_FACTOR = 3.0  # L >= TIME_FACTOR x route length / v*

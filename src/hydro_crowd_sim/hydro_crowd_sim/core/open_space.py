@@ -10,17 +10,13 @@ for the square.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import numpy as np
 
 from hydro_msgs_py.classes import CLASS_ID
 
+from .scenario_types import Scenario
 from .state import StaticGeometry
 from .world import LabelMap, PedestrianSpec
-
-if TYPE_CHECKING:
-    from .scenario import Scenario
 
 ROBOT_OFFSET = 4.0  # CrowdNav: robot at (0, -circle_radius), goal (0, circle_radius)
 
@@ -36,8 +32,6 @@ def build_open_space(
     resolution: float = 0.05,
 ) -> Scenario:
     """The 'circle' or 'square' crossing scenario (see module docstring)."""
-    from .scenario import Scenario
-
     checks = {'n_pedestrians': (n_pedestrians, 0, 100000), 'radius': (radius, 0.5, 100.0),
               'width': (width, 0.5, 200.0), 'time_limit': (time_limit, 1e-3, 3600.0),
               'goal_radius': (goal_radius, 0.01, 10.0), 'dt': (dt, 1e-4, 1.0),

@@ -26,6 +26,7 @@ import numpy as np
 from hydro_msgs_py.classes import CLASS_ID
 
 from .feasibility import TIME_FACTOR
+from .scenario_types import Scenario
 from .state import CrowdData
 from .world import LabelMap, PedestrianSpec, wall_segments
 
@@ -217,10 +218,8 @@ def build_replay_scenario(
     time_limit: float | None = None,
     goal_radius: float = 0.5,
     resolution: float = 0.05,
-):
+) -> Scenario:
     """A crossing task through the replayed crowd of ``path`` (path_type 'ethucy')."""
-    from .scenario import Scenario
-
     if margin < 0:
         raise ValueError(f'margin must be >= 0, got {margin}')
     tracks = load_ethucy(path)

@@ -30,7 +30,7 @@ from .state import CrowdData
 from .traffic import crossing_allowed
 
 if TYPE_CHECKING:
-    from .scenario import Scenario
+    from .scenario_types import Scenario
 
 GRID_AXES = np.array([0.0, 0.5 * np.pi, np.pi, -0.5 * np.pi])
 CANDIDATES = 64  # per respawned pedestrian

@@ -22,7 +22,7 @@ from .state import AgentData, CrowdData, DynamicObstacles
 from .traffic import crossing_allowed
 
 if TYPE_CHECKING:
-    from .scenario import Scenario
+    from .scenario_types import Scenario
 
 _SHIFT = 4
 _S = float(1 << _SHIFT)

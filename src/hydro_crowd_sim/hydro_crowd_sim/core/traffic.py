@@ -33,7 +33,7 @@ from .geometry2d import (
 from .state import DynamicObstacles
 
 if TYPE_CHECKING:
-    from .scenario import Scenario
+    from .scenario_types import Scenario
 
 TRAFFIC_STEP = 0.05  # s, grid of the pre-computed vehicle motion
 OFF_MAP = 25.0  # m of virtual road after the end of an open lane
