@@ -30,7 +30,7 @@ def executable(name: str) -> str:
 
 def tiny_model(folder: Path) -> Path:
     """A tiny PPO trained for a few hundred steps, built once per test session."""
-    from hydro_nav_policy.tiny_model import make_tiny_model
+    from tiny_model import make_tiny_model
 
     if 'model' not in _MODELS:
         threads = th.get_num_threads()

@@ -12,7 +12,8 @@ import torch as th
 from node_helpers import TRAIN_CONFIG, executable, policy_args, sim_args, wait_for_text
 
 from hydro_nav_policy.model_io import load_model
-from hydro_nav_policy.tiny_model import make_tiny_model
+
+from tiny_model import make_tiny_model
 
 
 @pytest.fixture(scope='module')

@@ -29,7 +29,8 @@ from hydro_nav_policy.env import EnvConfig, HydroCrowdNavEnv
 from hydro_nav_policy.frame_sync import PlanInput
 from hydro_nav_policy.model_io import read_meta
 from hydro_nav_policy.splits import ScenarioSpec
-from hydro_nav_policy.tiny_model import make_tiny_model
+
+from tiny_model import make_tiny_model
 
 CONFIG = EnvConfig(scenario_set=None, env=1, path_type='SI', density=1.0,
                    action_space='continuous', control_period=0.3)

@@ -1,4 +1,4 @@
-"""A tiny trained policy for the node tests and the latency benchmark (seconds to build).
+"""A tiny trained policy for the node and deployed-policy tests (seconds to build; a test helper).
 
 Small random-initialised encoders (seeded ``torch.Generator``), then a regularized PPO (or
 SAC) trained for a few hundred steps of ``HydroCrowdNav-v0`` and saved with ``model_io`` and the
