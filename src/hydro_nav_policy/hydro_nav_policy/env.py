@@ -40,6 +40,7 @@ import numpy as np
 import yaml
 
 from hydro_crowd_sim.core.collision import boxes_from_arrays, segments_as_boxes, sweeps_clear
+from hydro_crowd_sim.core.reward import RewardConfig
 from hydro_crowd_sim.core.scenario import PATH_TYPES, PATH_TYPES_OPEN, Scenario
 from hydro_crowd_sim.core.sensors import SemanticSensors
 from hydro_crowd_sim.core.sensors_config import SensorsConfig
@@ -77,7 +78,6 @@ from hydro_nav_policy.masks import (
 from hydro_nav_policy.metrics import EpisodeTrace
 from hydro_nav_policy.observation import SensorEncoders, load_sensor_encoders
 from hydro_nav_policy.regularization import HydroRegConfig
-from hydro_nav_policy.reward import RewardConfig
 from hydro_nav_policy.splits import SPLIT_NAMES, ScenarioSpec, split
 
 CONFIG_DIR = Path(__file__).resolve().parents[3] / 'config'

@@ -8,9 +8,9 @@ import math
 import numpy as np
 import pytest
 
+from hydro_crowd_sim.core.reward import EpisodeBounds, RewardConfig, step_reward, terminal_rewards
 from hydro_msgs_py.data import AgentOdometry, PedestrianSet
 from hydro_nav_policy.perception import perception_from_frames
-from hydro_nav_policy.reward import EpisodeBounds, RewardConfig, step_reward, terminal_rewards
 from hydro_nav_policy.splits import split
 
 CFG = RewardConfig(profile='paper')

@@ -3,7 +3,7 @@ a crash.
 
 It lives in the simulator core because the simulator node reports it on ``/sim/step`` and the
 simulator package may not import ``hydro_nav_policy`` (dependencies point nav_policy ->
-crowd_sim -> msgs); ``hydro_nav_policy.reward`` re-exports it for the Gymnasium env.
+crowd_sim -> msgs); the Gymnasium env imports it from here.
 Progress s is the arc length of the agent's projection onto the route
 (``hydro_msgs_py.route.project``), never the straight distance to the goal (which rewards
 walking into the building between).
