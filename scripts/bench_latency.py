@@ -58,6 +58,7 @@ from hydro_crowd_sim.core.session import SimSession, scenario_for
 from hydro_crowd_sim.core.sim import SimConfig
 from hydro_msgs_py import cdr, convert, topics
 from hydro_msgs_py.backend import RclpyBackend
+from hydro_msgs_py.params import robot_box
 from hydro_msgs_py.qos import qos_for
 from hydro_msgs_py.timing import summary_ms
 from hydro_msgs_py.topics import relative
@@ -267,7 +268,7 @@ def decision_compute(model: Path, snaps: list, period: float, samples: int
     from hydro_nav_policy.deployed_policy import DeployedPolicy, Frames
 
     th.set_num_threads(1)  # as the policy node (torch_threads)
-    policy = DeployedPolicy.load(model, np.array([0.3, 0.5, 1.6]))
+    policy = DeployedPolicy.load(model, np.array(robot_box()))
     frames = [Frames(s.pedestrians, s.odometry, s.goal, s.fpv, s.bev, s.vehicles, s.plan)
               for s in snaps]
     times = {kind: {'policy_input': [], 'action': []} for kind in ('warm', 'idle')}

@@ -21,6 +21,7 @@ from node_helpers import SIM_ARGS, TRAIN_CONFIG, policy_args, sim_args, tiny_mod
 from hydro_msgs_py import convert, topics
 from hydro_msgs_py.bag import read_bag
 from hydro_msgs_py.data import Outcome
+from hydro_msgs_py.params import robot_box
 from hydro_nav_policy.deployed_policy import DeployedPolicy
 from hydro_nav_policy.env import HydroCrowdNavEnv
 from hydro_nav_policy.metrics import episode_metrics
@@ -40,7 +41,7 @@ def model(tmp_path_factory):
 
 def in_process_episode(model_path):
     """The Gymnasium episode of SPEC under the model: commands, poses, trace."""
-    policy = DeployedPolicy.load(model_path, np.array([0.3, 0.5, 1.6]))
+    policy = DeployedPolicy.load(model_path, np.array(robot_box()))
     env = HydroCrowdNavEnv(dataclasses.replace(TRAIN_CONFIG, record_trace=True),
                            encoders=policy.encoders)
     threads = th.get_num_threads()

@@ -77,8 +77,9 @@ def test_checkpoints_are_refused_without_a_checkpoint_dir(nodes, python, model):
 def test_the_policy_never_imports_the_simulator(model, ros_env):
     code = ('import sys, numpy as np\n'
             'from hydro_nav_policy.policy_node import PolicyNode\n'
+            'from hydro_msgs_py.params import robot_box\n'
             'from hydro_nav_policy.deployed_policy import DeployedPolicy\n'
-            f'DeployedPolicy.load({str(model)!r}, np.array([0.3, 0.5, 1.6]))\n'
+            f'DeployedPolicy.load({str(model)!r}, np.array(robot_box()))\n'
             'print(sorted(m for m in sys.modules if m.startswith("hydro_crowd_sim")))\n')
     out = subprocess.run([sys.executable, '-c', code], env=ros_env, capture_output=True,
                          text=True, timeout=120)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from hydro_crowd_sim.core.agent import HumanoidAgent, RobotParams
-from hydro_msgs_py.params import config_dir
+from hydro_msgs_py.params import config_dir, robot_box
 
 P = RobotParams.load()
 
@@ -22,6 +22,7 @@ def test_reset_stands_at_start_with_rest_box():
     assert a.data.position == pytest.approx([1.0, 2.0])
     assert a.data.yaw == 0.3 and a.data.yaw_rate == 0.0
     assert a.data.box == pytest.approx(P.rest_box)
+    assert tuple(P.rest_box) == robot_box()  # the policy side reads the same box
 
 
 def test_commands_are_clipped_to_speed_limits():

@@ -36,6 +36,30 @@ def project_path(path: str | Path) -> Path:
     return path if path.is_absolute() else config_dir().parent / path
 
 
+ROBOT_BOX_KEYS = ('rest_depth', 'rest_width', 'rest_height')
+
+
+def robot_box(path: str | Path | None = None) -> tuple[float, float, float]:
+    """The robot's body box at rest, (b_x depth, b_y width, b_z height) in m: the keys
+    ``ROBOT_BOX_KEYS`` of ``config/robot.yaml`` (or ``path``), the one place it is typed. The
+    simulator's ``RobotParams`` reads the same keys; the policy side reads them here, without
+    importing the simulator."""
+    path = Path(path) if path is not None else config_dir() / 'robot.yaml'
+    with path.open() as fh:
+        data = yaml.safe_load(fh) or {}
+    missing = [k for k in ROBOT_BOX_KEYS if k not in data]
+    if missing:
+        raise ValueError(f'{path.name}: missing key(s) {missing}')
+    box = []
+    for key in ROBOT_BOX_KEYS:
+        value = data[key]
+        if (isinstance(value, bool) or not isinstance(value, int | float)
+                or not math.isfinite(value) or value <= 0):
+            raise ValueError(f'{path.name}: {key}: expected a length > 0 in m, got {value!r}')
+        box.append(float(value))
+    return box[0], box[1], box[2]
+
+
 def bounded(default: float, lo: float, hi: float = math.inf) -> Any:
     """A dataclass field with a default and an allowed closed range [lo, hi]."""
     return dataclasses.field(default=default, metadata={'range': (lo, hi)})
