@@ -14,8 +14,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from hydro_crowd_sim.core.jit import kernel
 from hydro_crowd_sim.core.sensors_config import BevConfig
 from hydro_crowd_sim.core.world import LabelMap
 from hydro_msgs_py.classes import CLASS_ID
@@ -25,7 +25,7 @@ AGENT_ID = CLASS_ID['agent']
 GOAL_ID = CLASS_ID['goal']
 
 
-@njit(cache=True)
+@kernel
 def _static_layer(out, yaw, px, py, labels, ox, oy, map_res, res, unknown_id):
     n_rows, n_cols = out.shape
     mh, mw = labels.shape
@@ -44,7 +44,7 @@ def _static_layer(out, yaw, px, py, labels, ox, oy, map_res, res, unknown_id):
                 out[i, j] = unknown_id
 
 
-@njit(cache=True)
+@kernel
 def _box_layer(out, yaw, px, py, boxes, res):
     """Paint oriented boxes (rows cx, cy, yaw, half_x, half_y, height, class id)."""
     n_rows, n_cols = out.shape
@@ -93,7 +93,7 @@ def goal_pixel(goal_body: np.ndarray, config: BevConfig) -> tuple[float, float]:
     return 0.5 * h + scale * dr, 0.5 * w + scale * dc
 
 
-@njit(cache=True)
+@kernel
 def _paint_disc(out: np.ndarray, row: float, col: float, radius: float, cls: int) -> None:
     """Paint the pixels whose centres lie within ``radius`` of (row, col), and the pixel
     under (row, col) clamped into the map."""

@@ -30,8 +30,8 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
-from numba import njit
 
+from hydro_crowd_sim.core.jit import kernel
 from hydro_crowd_sim.core.sensors_config import CameraConfig, PrismHeights
 from hydro_crowd_sim.core.state import CrowdData, DynamicObstacles
 from hydro_crowd_sim.core.world import LabelMap
@@ -98,7 +98,7 @@ def scene_boxes(crowd: CrowdData | None, obstacles: DynamicObstacles | None) -> 
     return np.concatenate(rows) if rows else np.zeros((0, 7))
 
 
-@njit(cache=True)
+@kernel
 def _box_rows(active, center, yaw, half, height, cls):
     """``scene_boxes``' rows of the active slots, in one pass."""
     out = np.empty((int(active.sum()), 7))
@@ -111,7 +111,7 @@ def _box_rows(active, center, yaw, half, height, cls):
     return out
 
 
-@njit(cache=True)
+@kernel
 def _paint_stretch(out, depth, col, x_in, x_out, height, cls, f, r_h, eye):
     """Rows of column ``col`` covered by a prism stretch [x_in, x_out]; nearest x_in wins."""
     n_rows = out.shape[0]
@@ -127,7 +127,7 @@ def _paint_stretch(out, depth, col, x_in, x_out, height, cls, f, r_h, eye):
             out[r, col] = cls
 
 
-@njit(cache=True)
+@kernel
 def _render_boxes(out, depth, yaw, px, py, boxes, col_a, f, r_h, eye, near, max_range):
     n_cols = out.shape[1]
     cx = 0.5 * n_cols
@@ -187,7 +187,7 @@ def _render_boxes(out, depth, yaw, px, py, boxes, col_a, f, r_h, eye, near, max_
                            eye)  # fmt: skip
 
 
-@njit(cache=True)
+@kernel
 def _render_statics(out, depth, yaw, px, py, edges, group_start, group_class, group_height,
                     col_a, f, r_h, eye, near, max_range):  # fmt: skip
     n_cols = out.shape[1]
@@ -231,7 +231,7 @@ def _render_statics(out, depth, yaw, px, py, edges, group_start, group_class, gr
                                f, r_h, eye)  # fmt: skip
 
 
-@njit(cache=True)
+@kernel
 def _fill_ground_and_sky(out, depth, yaw, px, py, labels, ox, oy, res, col_a, f, r_h, eye,
                          max_range, unknown_id, sky_id):  # fmt: skip
     n_rows, n_cols = out.shape

@@ -23,7 +23,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from hydro_crowd_sim.core.jit import kernel
 
 #: Sub-step length for the swept test, as a fraction of the smallest half extent in a pair.
 SWEEP_FRACTION = 0.5
@@ -57,13 +58,13 @@ def segments_as_boxes(walls: np.ndarray) -> np.ndarray:
     return out
 
 
-@njit(cache=True)
+@kernel
 def support(hx: float, hy: float, c: float, s: float, ax: float, ay: float) -> float:
     """Half length of a box's projection on the unit axis (ax, ay)."""
     return hx * abs(c * ax + s * ay) + hy * abs(-s * ax + c * ay)
 
 
-@njit(cache=True)
+@kernel
 def _corner(cx, cy, c, s, hx, hy, k):
     """Corner k (0..3, counter-clockwise from front-left) of a box."""
     sx = 1.0 if k == 0 or k == 3 else -1.0
@@ -71,7 +72,7 @@ def _corner(cx, cy, c, s, hx, hy, k):
     return cx + c * hx * sx - s * hy * sy, cy + s * hx * sx + c * hy * sy
 
 
-@njit(cache=True)
+@kernel
 def _corners(cx, cy, c, s, hx, hy):
     """The four corners of a box (``_corner`` order) as (xs, ys) tuples."""
     x0, y0 = _corner(cx, cy, c, s, hx, hy, 0)
@@ -81,7 +82,7 @@ def _corners(cx, cy, c, s, hx, hy):
     return (x0, x1, x2, x3), (y0, y1, y2, y3)
 
 
-@njit(cache=True)
+@kernel
 def point_segment(px, py, ax, ay, bx, by):
     """Squared distance from a point to a segment, and the closest point on it."""
     dx, dy = bx - ax, by - ay
@@ -94,7 +95,7 @@ def point_segment(px, py, ax, ay, bx, by):
     return (px - qx) ** 2 + (py - qy) ** 2, qx, qy
 
 
-@njit(cache=True)
+@kernel
 def _sat(ax, ay, ca, sa, ahx, ahy, bx, by, cb, sb, bhx, bhy):
     """Scalar core of ``sat_separation``; yaws given by their cosine and sine."""
     dx, dy = ax - bx, ay - by
@@ -117,7 +118,7 @@ def _sat(ax, ay, ca, sa, ahx, ahy, bx, by, cb, sb, bhx, bhy):
     return best, bnx, bny
 
 
-@njit(cache=True)
+@kernel
 def sat_separation(a: np.ndarray, b: np.ndarray):
     """Largest separation of boxes ``a`` and ``b`` over the four SAT axes.
 
@@ -128,13 +129,13 @@ def sat_separation(a: np.ndarray, b: np.ndarray):
                 b[0], b[1], math.cos(b[2]), math.sin(b[2]), b[3], b[4])  # fmt: skip
 
 
-@njit(cache=True)
+@kernel
 def obb_overlap(a: np.ndarray, b: np.ndarray) -> bool:
     """SAT test: True if the two boxes overlap (touching counts as no overlap)."""
     return sat_separation(a, b)[0] < 0.0
 
 
-@njit(cache=True)
+@kernel
 def _point_box(px, py, cx, cy, c, s, hx, hy):
     """Squared distance from a point to a solid box."""
     u = c * (px - cx) + s * (py - cy)  # the point in the box's frame
@@ -142,7 +143,7 @@ def _point_box(px, py, cx, cy, c, s, hx, hy):
     return max(abs(u) - hx, 0.0) ** 2 + max(abs(w) - hy, 0.0) ** 2
 
 
-@njit(cache=True)
+@kernel
 def box_gap(ax, ay, ca, sa, ahx, ahy, bx, by, cb, sb, bhx, bhy):
     """Scalar core of ``obb_gap``: boxes as (cx, cy, cos yaw, sin yaw, hx, hy) each.
 
@@ -182,7 +183,7 @@ def box_gap(ax, ay, ca, sa, ahx, ahy, bx, by, cb, sb, bhx, bhy):
     return 0.0, nx, ny
 
 
-@njit(cache=True)
+@kernel
 def obb_gap(a: np.ndarray, b: np.ndarray):
     """Signed shape-to-shape distance of two boxes and the unit normal from ``b`` to ``a``.
 
@@ -194,7 +195,7 @@ def obb_gap(a: np.ndarray, b: np.ndarray):
                    b[0], b[1], math.cos(b[2]), math.sin(b[2]), b[3], b[4])  # fmt: skip
 
 
-@njit(cache=True)
+@kernel
 def point_grid(pos: np.ndarray, idx: np.ndarray, cell: float):
     """Uniform grid of the points ``pos[idx]`` (``idx`` non-empty, ascending).
 
@@ -238,7 +239,7 @@ def point_grid(pos: np.ndarray, idx: np.ndarray, cell: float):
     return xmin, ymin, cell, nx, ny, start, members
 
 
-@njit(cache=True)
+@kernel
 def candidate_pairs(pos: np.ndarray, active: np.ndarray, radius: float) -> np.ndarray:
     """All pairs (i, j), i < j, of active bodies with centre distance < ``radius``.
 
@@ -290,12 +291,12 @@ def candidate_pairs(pos: np.ndarray, active: np.ndarray, radius: float) -> np.nd
     return out[:n]
 
 
-@njit(cache=True)
+@kernel
 def _wrap(a: float) -> float:
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
-@njit(cache=True)
+@kernel
 def swept_hit(a0: np.ndarray, a1: np.ndarray, b0: np.ndarray, b1: np.ndarray) -> float:
     """Earliest sampled fraction t in (0, 1] of a step at which boxes a and b overlap, or -1.
 
@@ -348,7 +349,7 @@ def swept_hit(a0: np.ndarray, a1: np.ndarray, b0: np.ndarray, b1: np.ndarray) ->
     return -1.0
 
 
-@njit(cache=True)
+@kernel
 def crowd_contacts(
     prev: np.ndarray, now: np.ndarray, active: np.ndarray, max_step: float
 ) -> np.ndarray:
@@ -369,7 +370,7 @@ def crowd_contacts(
     return pairs[keep]
 
 
-@njit(cache=True)
+@kernel
 def first_contact(
     a0: np.ndarray, a1: np.ndarray, prev: np.ndarray, now: np.ndarray, active: np.ndarray
 ):
@@ -397,7 +398,7 @@ def first_contact(
     return best_k, best_t
 
 
-@njit(cache=True)
+@kernel
 def sweeps_clear(a0: np.ndarray, ends: np.ndarray, statics: np.ndarray) -> np.ndarray:
     """(K,) bool: box ``a0`` moving to each end pose ``ends[k]`` (K,5) touches none of the
     fixed boxes ``statics`` (M,5) (``first_contact`` for each move, in one call)."""

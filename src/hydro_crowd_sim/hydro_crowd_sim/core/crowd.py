@@ -39,7 +39,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from numba import njit
 
 from hydro_crowd_sim.core.collision import (
     box_gap,
@@ -48,6 +47,7 @@ from hydro_crowd_sim.core.collision import (
     point_segment,
     support,
 )
+from hydro_crowd_sim.core.jit import kernel
 from hydro_crowd_sim.core.posture import advance_gait, posture_box, twist_of
 from hydro_crowd_sim.core.state import CrowdData
 from hydro_msgs_py.params import bounded, check_ranges, config_dir, load_params
@@ -108,7 +108,7 @@ def body_boxes(crowd: CrowdData) -> np.ndarray:
     return out
 
 
-@njit(cache=True)
+@kernel
 def _repulsion(gap: float, strength: float, rng: float, stiffness: float) -> float:
     """Magnitude of the exponential repulsion plus the body-contact term at a signed gap."""
     mag = strength * math.exp(-gap / rng)
@@ -117,7 +117,7 @@ def _repulsion(gap: float, strength: float, rng: float, stiffness: float) -> flo
     return mag
 
 
-@njit(cache=True)
+@kernel
 def _unit(x: float, y: float, d: float):
     """(x, y) of length ``d`` normalized; (1, 0) for a zero vector."""
     if d > 1e-9:
@@ -125,14 +125,14 @@ def _unit(x: float, y: float, d: float):
     return 1.0, 0.0
 
 
-@njit(cache=True)
+@kernel
 def _exact_gap(a: np.ndarray, i: int, b: np.ndarray, j: int):
     """``box_gap`` of rows a[i] and b[j] [cx, cy, cos, sin, hx, hy]."""
     return box_gap(a[i, 0], a[i, 1], a[i, 2], a[i, 3], a[i, 4], a[i, 5],
                    b[j, 0], b[j, 1], b[j, 2], b[j, 3], b[j, 4], b[j, 5])  # fmt: skip
 
 
-@njit(cache=True)
+@kernel
 def _pair_gap(a: np.ndarray, i: int, b: np.ndarray, j: int, exact_below: float):
     """Gap, normal and unit centre line (both from body b[j] to a[i]) of rows [cx, cy, cos,
     sin, hx, hy]: the gap exact when close, along the centre line when far (where the two
@@ -148,7 +148,7 @@ def _pair_gap(a: np.ndarray, i: int, b: np.ndarray, j: int, exact_below: float):
     return g, ux, uy, ux, uy
 
 
-@njit(cache=True)
+@kernel
 def _trig_rows(boxes: np.ndarray) -> np.ndarray:
     """Box rows [cx, cy, yaw, hx, hy] as [cx, cy, cos yaw, sin yaw, hx, hy]."""
     out = np.empty((boxes.shape[0], 6))
@@ -162,7 +162,7 @@ def _trig_rows(boxes: np.ndarray) -> np.ndarray:
     return out
 
 
-@njit(cache=True)
+@kernel
 def _static_forces(pos, bodies, idx, statics, walls, n_always, gated, p, fx, fy):
     """Add the static rows' repulsion to (fx, fy) of the live pedestrians ``idx``.
 
@@ -197,7 +197,7 @@ def _static_forces(pos, bodies, idx, statics, walls, n_always, gated, p, fx, fy)
                     fy[i] += mag * ny
 
 
-@njit(cache=True)
+@kernel
 def _step_kernel(
     pos, vel, yaw, yaw_rate, box, rest_box, v0, phase, waypoints, route_len, route_index,
     active, reactive, statics, n_always, gated, agent, agent_on, p, rigid, dt,

@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from hydro_crowd_sim.core.jit import kernel
 
 
 def points_in_polygon(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
@@ -12,7 +13,7 @@ def points_in_polygon(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
                               np.ascontiguousarray(poly, dtype=np.float64))
 
 
-@njit(cache=True)
+@kernel
 def _points_in_polygon(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
     """Even-odd rule: count the polygon edges crossed by a ray towards +x (bounding box first)."""
     out = np.zeros(points.shape[0], dtype=np.bool_)
@@ -22,13 +23,13 @@ def _points_in_polygon(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
     return out
 
 
-@njit(cache=True)
+@kernel
 def _bounds(poly: np.ndarray):
     """(x_lo, x_hi, y_lo, y_hi) of a polygon's vertices."""
     return poly[:, 0].min(), poly[:, 0].max(), poly[:, 1].min(), poly[:, 1].max()
 
 
-@njit(cache=True)
+@kernel
 def _in_polygon(x: float, y: float, poly: np.ndarray, box) -> bool:
     """``_points_in_polygon`` of one point, the polygon's ``_bounds`` given."""
     if x < box[0] or x > box[1] or y < box[2] or y > box[3]:
@@ -50,7 +51,7 @@ def first_polygon(points: np.ndarray, vertices: np.ndarray, starts: np.ndarray) 
                           vertices, starts)
 
 
-@njit(cache=True)
+@kernel
 def _first_polygon(points: np.ndarray, vertices: np.ndarray, starts: np.ndarray) -> np.ndarray:
     out = np.full(points.shape[0], -1, dtype=np.int64)
     for k in range(starts.shape[0] - 1):

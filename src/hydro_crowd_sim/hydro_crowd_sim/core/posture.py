@@ -14,16 +14,16 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+from hydro_crowd_sim.core.jit import kernel
 
 
-@njit(cache=True)
+@kernel
 def advance_gait(phase: float, speed: float, stride_length: float, dt: float) -> float:
     """Gait phase (rad, in [0, 2 pi)) after walking ``speed * dt`` metres."""
     return (phase + 2.0 * math.pi * speed * dt / stride_length) % (2.0 * math.pi)
 
 
-@njit(cache=True)
+@kernel
 def twist_of(yaw: float, vx: float, vy: float, reference_speed: float) -> float:
     """How far the torso is turned from the walking direction, in [0, 1].
 
@@ -37,7 +37,7 @@ def twist_of(yaw: float, vx: float, vy: float, reference_speed: float) -> float:
     return abs(math.sin(yaw - heading)) * min(1.0, speed / reference_speed)
 
 
-@njit(cache=True)
+@kernel
 def posture_box(
     rest_x: float,
     rest_y: float,

@@ -22,10 +22,10 @@ import math
 from typing import TYPE_CHECKING
 
 import numpy as np
-from numba import njit
 
 from .collision import _sat
 from .geometry2d import obb_overlap
+from .jit import kernel
 from .state import CrowdData
 from .traffic import crossing_allowed
 
@@ -201,7 +201,7 @@ def _leg_fractions(steps: int) -> np.ndarray:
     return t
 
 
-@njit(cache=True)
+@kernel
 def _samples_on_mask(start, leg, t, resolution, mask):
     """(n,) bool: every point start + t_k leg (float32, map frame) lies on a True cell."""
     h, w = mask.shape
@@ -258,7 +258,7 @@ def graph_routes(scenario: Scenario, starts: np.ndarray, rng: np.random.Generato
     return wps[rows[:, None], np.minimum(k, wps.shape[1] - 1)], lens
 
 
-@njit(cache=True)
+@kernel
 def pulled_paths(start, dest, next_hop, visible):
     """String-pulled shortest paths: node indices (n, P) and counts (n,) of the paths from
     ``start`` to ``dest`` (n,) over ``next_hop`` (V, V), each node followed by the farthest
@@ -442,7 +442,7 @@ def _fits(pos, yaw, half, crowd, others) -> bool:
                           crowd.yaw[others], 0.5 * crowd.box[others, :2]) == 0  # fmt: skip
 
 
-@njit(cache=True)
+@kernel
 def _first_fitting(cand, ok, yaw, half, pos_o, yaw_o, half_o) -> int:
     """First k with ``ok[k]`` where the box (cand[k], yaw, half) overlaps none of the boxes
     (pos_o, yaw_o, half_o), or -1: the separating-axis test (touching counts as overlap, as

@@ -18,7 +18,6 @@ from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
-from numba import njit
 
 from hydro_msgs_py.classes import CLASS_ID
 
@@ -30,6 +29,7 @@ from .geometry2d import (
     polyline_arclength,
     project_on_polyline,
 )
+from .jit import kernel
 from .state import DynamicObstacles
 
 if TYPE_CHECKING:
@@ -235,7 +235,7 @@ def _simulate_lane(lane: Lane, signals: SignalPlan | None, s0: np.ndarray, horiz
                         lane.min_gap, lane.speed * TRAFFIC_STEP, stop_s, red)
 
 
-@njit(cache=True)
+@kernel
 def _lane_kernel(s0, period, length, min_gap, step, stop_s, red):  # pragma: no cover - numba
     """Constant-speed vehicles on a loop of ``period`` m: each advances ``step`` a tick, at
     most up to ``min_gap`` behind its leader, and holds its front at a stop line while red."""
@@ -265,7 +265,7 @@ def _lane_kernel(s0, period, length, min_gap, step, stop_s, red):  # pragma: no 
     return out
 
 
-@njit(cache=True)
+@kernel
 def _argsort_into(a, order):  # pragma: no cover - numba
     """``np.argsort(a)`` in numba, in ``order`` up to 15 items: numba sorts so few by an
     insertion sort from the identity (no partition), here without its allocations."""
