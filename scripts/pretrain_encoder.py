@@ -55,7 +55,9 @@ def main() -> None:
                     help='class weights = frequency^-power (0: plain cross-entropy)')
     ap.add_argument('--threads', type=int, default=2, help='torch.set_num_threads')
     ap.add_argument('--config', type=Path, default=None, help='sensors.yaml (default config/)')
-    ap.add_argument('--models-dir', type=Path, default=MODELS_DIR)
+    ap.add_argument('--models-dir', type=Path, default=MODELS_DIR,
+                    help='default: the shipped encoders, which models/default_policy links to '
+                         '(encoders.sha256 pins them); write elsewhere to compare')
     ap.add_argument('--results', type=Path, default=REPO / 'results/encoder/pretrain.json')
     ap.add_argument('--figure', type=Path, default=REPO / 'docs/sensors/encoder_reconstruction.png',
                     help='held-out images and their reconstructions')
