@@ -17,13 +17,16 @@ import yaml
 
 T = TypeVar('T')
 
-#: The repository's config folder (``<repo>/config``), found from this file's location or
-#: the ``HYDRO_ROOT`` environment variable set by scripts/env.sh.
+#: The source tree's config folder (``<repo>/config``): the one place the project root is
+#: derived from a file's location (a symlink install resolves to the source), used only when
+#: ``HYDRO_ROOT`` is unset. Config, worlds and data are found through ``config_dir`` and
+#: ``project_path`` everywhere else.
 CONFIG_DIR = Path(__file__).resolve().parents[3] / 'config'
 
 
 def config_dir() -> Path:
-    """The config folder: ``$HYDRO_ROOT/config`` if set, else the source tree's."""
+    """The config folder: ``$HYDRO_ROOT/config`` if set (scripts/env.sh sets it to the
+    repository), else the source tree's."""
     root = os.environ.get('HYDRO_ROOT')
     return Path(root) / 'config' if root else CONFIG_DIR
 

@@ -10,7 +10,6 @@ EOA obstacle is checked at its worst placement, whatever the seed. A set whose d
 from __future__ import annotations
 
 import os
-from pathlib import Path
 from typing import Any
 
 from hydro_crowd_sim.core.agent import RobotParams
@@ -23,12 +22,10 @@ from hydro_crowd_sim.core.feasibility import (
     check_scenario,
 )
 from hydro_crowd_sim.core.session import scenario_for
-from hydro_msgs_py.params import project_path
+from hydro_msgs_py.params import config_dir, project_path
 from hydro_nav_policy import splits
 from hydro_nav_policy.env import EnvConfig
 from hydro_nav_policy.splits import SPLIT_NAMES, split
-
-REPO = Path(__file__).resolve().parents[3]
 
 
 def check_sets(names: tuple[str, ...] = SPLIT_NAMES, agent_width: float | None = None,
@@ -45,7 +42,7 @@ def check_sets(names: tuple[str, ...] = SPLIT_NAMES, agent_width: float | None =
     for name in names:
         folder = project_path(splits.ETHUCY_DIR)
         if name == 'ethucy' and not any(folder.glob('*.txt')):
-            where = os.path.relpath(folder.resolve(), REPO)
+            where = os.path.relpath(folder.resolve(), config_dir().parent)
             sets[name] = {'status': 'skipped', 'reason': f'no ETH/UCY files in {where}',
                           'infeasible': None}
             continue

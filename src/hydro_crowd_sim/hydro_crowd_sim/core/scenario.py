@@ -35,6 +35,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from hydro_msgs_py.params import config_dir
+
 from .open_space import build_open_space
 from .road import build_road_scenario
 from .scenario_types import PATH_TYPES, PATH_TYPES_OPEN, PATH_TYPES_ROAD, Scenario
@@ -50,13 +52,9 @@ from .traffic import (
 
 
 def default_config_dir() -> Path:
-    """``<repo>/config/worlds`` resolved from this file (symlink-install keeps the source)."""
-    here = Path(__file__).resolve()
-    for parent in here.parents:
-        cand = parent / 'config' / 'worlds'
-        if cand.is_dir():
-            return cand
-    raise FileNotFoundError(f'config/worlds not found above {here}')
+    """The world files' folder: ``worlds/`` of ``hydro_msgs_py.params.config_dir()``
+    (``$HYDRO_ROOT/config``, else the source tree's)."""
+    return config_dir() / 'worlds'
 
 
 def build_scenario(
