@@ -7,6 +7,7 @@ import pytest
 from bag_fixtures import write_run
 
 from hydro_msgs_py.data import Outcome
+from hydro_msgs_py.params import project_path
 from hydro_nav_policy.bag_episodes import episodes_from_bag
 from hydro_nav_policy.metrics import EpisodeTrace, episode_metrics
 
@@ -54,10 +55,9 @@ def test_evaluate_bag_script_writes_results_and_plot(tmp_path):
     import json
     import subprocess
     import sys
-    from pathlib import Path
 
     write_run(tmp_path / 'bag', [(5, Outcome.SUCCESS), (3, Outcome.COLLISION_OTHER)])
-    script = Path(__file__).resolve().parents[3] / 'scripts' / 'evaluate_bag.py'
+    script = project_path('scripts/evaluate_bag.py')
     out = tmp_path / 'eval.json'
     proc = subprocess.run([sys.executable, str(script), str(tmp_path / 'bag'), '--out', str(out)],
                           capture_output=True, text=True, check=False)
@@ -85,8 +85,7 @@ write_run(Path(sys.argv[1]), [(40, Outcome.SUCCESS), (40, Outcome.COLLISION_OTHE
 def run_script(name: str, *args: str):
     import subprocess
     import sys
-    from pathlib import Path
-    script = Path(__file__).resolve().parents[3] / 'scripts' / name
+    script = project_path('scripts') / name
     return subprocess.run([sys.executable, str(script), *args], capture_output=True, text=True,
                           check=False)
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,7 +14,7 @@ from hydro_crowd_sim.core.session import SimSession, scenario_for
 from hydro_crowd_sim.core.sim import SimConfig
 from hydro_msgs_py import convert
 from hydro_msgs_py.data import Plan
-from hydro_msgs_py.params import robot_box
+from hydro_msgs_py.params import project_path, robot_box
 from hydro_msgs_py.route import locate
 from hydro_nav_policy.deployed_policy import (
     HYDRO_KEY,
@@ -36,7 +35,7 @@ from tiny_model import make_tiny_model
 CONFIG = EnvConfig(scenario_set=None, env=1, path_type='SI', density=1.0,
                    action_space='continuous', control_period=0.3)
 BOX = np.array(robot_box())
-SHIPPED = Path(__file__).resolve().parents[3] / 'models' / 'default_policy' / 'model.zip'
+SHIPPED = project_path('models/default_policy/model.zip')
 
 
 @pytest.fixture(scope='module')

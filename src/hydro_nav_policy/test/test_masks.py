@@ -4,12 +4,12 @@ kept, bad vehicle values neither crash nor give NaN; the env and the deployed po
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from hydro_msgs_py.data import AgentOdometry, VehicleSet
+from hydro_msgs_py.params import project_path
 from hydro_nav_policy.actions import ActionMap
 from hydro_nav_policy.masks import (
     VehicleMask,
@@ -27,7 +27,7 @@ CAR = np.array([[2.0, 4.5, -math.pi / 2, 2.25, 0.9]])
 CAR_VELOCITY = np.array([[0.0, -8.0]])
 STOP = int(np.flatnonzero((GRID == 0).all(axis=1))[0])
 FULL_AHEAD = (GRID[:, 0] == GRID[:, 0].max()) & (GRID[:, 1] == 0) & (GRID[:, 2] == 0)
-SHIPPED = Path(__file__).resolve().parents[3] / 'models' / 'default_policy' / 'model.zip'
+SHIPPED = project_path('models/default_policy/model.zip')
 
 
 def test_boxes_overlap_is_the_separating_axis_test():

@@ -8,14 +8,14 @@ import os
 import pickle
 import shutil
 import zipfile
-from pathlib import Path
 
 import pytest
 
+from hydro_msgs_py.params import project_path
 from hydro_nav_policy.model_io import load_model, sidecar_path
 from hydro_nav_policy.model_trust import safe_objects
 
-SHIPPED = Path(__file__).resolve().parents[3] / 'models' / 'default_policy' / 'model.zip'
+SHIPPED = project_path('models/default_policy/model.zip')
 
 
 class Payload:

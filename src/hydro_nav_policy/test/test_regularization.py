@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 import torch as th
 
+from hydro_msgs_py.params import config_dir
 from hydro_nav_policy.actions import ActionMap
 from hydro_nav_policy.hydro_obs import HYDRO_KEY, HydroObsLayout, build_hydro_obs
 from hydro_nav_policy.hydrodynamics import Perception
@@ -240,9 +241,8 @@ def test_config_validation_names_key_and_range(key, value, match):
 
 
 def test_config_yaml(tmp_path):
-    from pathlib import Path
 
-    repo_yaml = Path(__file__).resolve().parents[3] / "config" / "regularization.yaml"
+    repo_yaml = config_dir() / "regularization.yaml"
     cfg, am = load_regularization_yaml(repo_yaml)
     assert cfg == HydroRegConfig() and am == ActionMap()
     assert HydroRegConfig.from_dict(cfg.to_dict()) == cfg

@@ -5,13 +5,13 @@ the encoders in place would change what the shipped policy sees)."""
 from __future__ import annotations
 
 import hashlib
-from pathlib import Path
 
 import pytest
 
+from hydro_msgs_py.params import project_path
 from hydro_nav_policy.feature_extractor import SENSORS, default_encoder_path
 
-POLICY = Path(__file__).resolve().parents[3] / 'models' / 'default_policy'
+POLICY = project_path('models/default_policy')
 
 
 @pytest.mark.parametrize('sensor', SENSORS)
