@@ -17,13 +17,16 @@ import yaml
 
 T = TypeVar('T')
 
-#: The repository's config folder (``<repo>/config``), found from this file's location or
-#: the ``HYDRO_ROOT`` environment variable set by scripts/env.sh.
+#: The source tree's config folder (``<repo>/config``): the one place the project root is
+#: derived from a file's location (a symlink install resolves to the source), used only when
+#: ``HYDRO_ROOT`` is unset. Config, worlds and data are found through ``config_dir`` and
+#: ``project_path`` everywhere else.
 CONFIG_DIR = Path(__file__).resolve().parents[3] / 'config'
 
 
 def config_dir() -> Path:
-    """The config folder: ``$HYDRO_ROOT/config`` if set, else the source tree's."""
+    """The config folder: ``$HYDRO_ROOT/config`` if set (scripts/env.sh sets it to the
+    repository), else the source tree's."""
     root = os.environ.get('HYDRO_ROOT')
     return Path(root) / 'config' if root else CONFIG_DIR
 
@@ -34,6 +37,30 @@ def project_path(path: str | Path) -> Path:
     from any working directory."""
     path = Path(path)
     return path if path.is_absolute() else config_dir().parent / path
+
+
+ROBOT_BOX_KEYS = ('rest_depth', 'rest_width', 'rest_height')
+
+
+def robot_box(path: str | Path | None = None) -> tuple[float, float, float]:
+    """The robot's body box at rest, (b_x depth, b_y width, b_z height) in m: the keys
+    ``ROBOT_BOX_KEYS`` of ``config/robot.yaml`` (or ``path``), the one place it is typed. The
+    simulator's ``RobotParams`` reads the same keys; the policy side reads them here, without
+    importing the simulator."""
+    path = Path(path) if path is not None else config_dir() / 'robot.yaml'
+    with path.open() as fh:
+        data = yaml.safe_load(fh) or {}
+    missing = [k for k in ROBOT_BOX_KEYS if k not in data]
+    if missing:
+        raise ValueError(f'{path.name}: missing key(s) {missing}')
+    box = []
+    for key in ROBOT_BOX_KEYS:
+        value = data[key]
+        if (isinstance(value, bool) or not isinstance(value, int | float)
+                or not math.isfinite(value) or value <= 0):
+            raise ValueError(f'{path.name}: {key}: expected a length > 0 in m, got {value!r}')
+        box.append(float(value))
+    return box[0], box[1], box[2]
 
 
 def bounded(default: float, lo: float, hi: float = math.inf) -> Any:
