@@ -17,9 +17,9 @@ from hydro_nav_policy.feature_extractor import (
 )
 
 
-def labels(b, h=64, w=64, seed=0):
+def labels(b, h=64, w=64, seed=0, classes=NUM_CLASSES):
     g = th.Generator().manual_seed(seed)
-    return th.randint(0, NUM_CLASSES, (b, h, w), generator=g, dtype=th.uint8)
+    return th.randint(0, classes, (b, h, w), generator=g, dtype=th.uint8)
 
 
 @pytest.mark.parametrize(('h', 'w', 'r', 'channels'), [(64, 64, 64, (16, 32, 32, 32)),
@@ -130,6 +130,7 @@ def test_the_frozen_encoder_computes_the_trained_one(h, w, r, channels):
 def test_the_frozen_shipped_encoders_compute_the_shipped_ones():
     for sensor in ('fpv', 'bev'):
         enc = load_encoder(default_encoder_path(sensor))
-        x = labels(8, enc.spec.height, enc.spec.width, seed=5)
+        # the class table it was trained on (the shipped ones predate crosswalk_closed)
+        x = labels(8, enc.spec.height, enc.spec.width, seed=5, classes=enc.spec.num_classes)
         with th.no_grad():
             th.testing.assert_close(FrozenEncoder(enc)(x), enc(x), rtol=0, atol=1e-5)
