@@ -22,8 +22,9 @@ from pathlib import Path
 import torch
 import yaml
 
+from hydro_msgs_py.params import config_dir
 from hydro_nav_policy.imitation import EXPERTS, WarmStart
-from hydro_nav_policy.training import ABLATIONS, REPO, TrainConfig, run_spec, train
+from hydro_nav_policy.training import ABLATIONS, TrainConfig, run_spec, train
 
 
 def key_values(items: list[str], what: str) -> dict:
@@ -49,7 +50,7 @@ def main(argv: list[str] | None = None) -> int:
                         help='train without Hydrodynamics Regularization (upstream algorithm)')
     parser.add_argument('--ablate', nargs='*', default=[], choices=sorted(ABLATIONS),
                         help='switch off these terms of the regularizer (Table II)')
-    parser.add_argument('--config', type=Path, default=REPO / 'config' / 'train.yaml')
+    parser.add_argument('--config', type=Path, default=config_dir() / 'train.yaml')
     parser.add_argument('--env-set', action='append', default=[], metavar='KEY=VALUE',
                         help='override a key of the env config (e.g. per_cell=5)')
     parser.add_argument('--hyper', action='append', default=[], metavar='KEY=VALUE',

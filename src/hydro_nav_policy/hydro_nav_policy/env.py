@@ -54,7 +54,7 @@ from hydro_crowd_sim.core.session import (
 from hydro_crowd_sim.core.sim import MODES, SimConfig, Simulator
 from hydro_msgs_py.classes import CLASS_ID, CLASS_NAME
 from hydro_msgs_py.data import Outcome
-from hydro_msgs_py.params import project_path
+from hydro_msgs_py.params import config_dir, project_path
 from hydro_nav_policy.actions import ActionMap
 from hydro_nav_policy.baselines import BASELINES
 from hydro_nav_policy.deployed_policy import (
@@ -80,7 +80,6 @@ from hydro_nav_policy.observation import SensorEncoders, load_sensor_encoders
 from hydro_nav_policy.regularization import HydroRegConfig
 from hydro_nav_policy.splits import SPLIT_NAMES, ScenarioSpec, split
 
-CONFIG_DIR = Path(__file__).resolve().parents[3] / 'config'
 #: baselines that act on the contract frames only (deployable), by name
 FRAME_BASELINES = (LocalPlanner.name,)
 _VEHICLE = CLASS_ID['vehicle']
@@ -189,7 +188,7 @@ class EnvConfig:
     @classmethod
     def load(cls, path: str | Path | None = None) -> EnvConfig:
         """Read a YAML file (default ``config/env.yaml``); errors name the file and key."""
-        path = Path(path) if path else CONFIG_DIR / 'env.yaml'
+        path = Path(path) if path else config_dir() / 'env.yaml'
         try:
             return cls.from_dict(yaml.safe_load(path.read_text()) or {})
         except (ValueError, TypeError) as err:

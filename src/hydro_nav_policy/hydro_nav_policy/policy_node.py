@@ -64,6 +64,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from hydro_msgs_py import convert, topics
 from hydro_msgs_py.backend import RclpyBackend
 from hydro_msgs_py.data import VelocityCommand
+from hydro_msgs_py.params import robot_box
 from hydro_msgs_py.qos import qos_for
 from hydro_msgs_py.runtime import check, declare, run_node
 from hydro_msgs_py.topics import relative
@@ -115,7 +116,7 @@ class PolicyNode(Node):
         self.cmd_stamped = p('cmd_stamped', False, 'publish TwistStamped (else Twist)')
         fpv_encoder = p('fpv_encoder', '', 'FPV encoder file ("" = the model sidecar\'s)')
         bev_encoder = p('bev_encoder', '', 'BEV encoder file ("" = the model sidecar\'s)')
-        box = p('agent_box', [0.3, 0.5, 1.6], 'robot box b_x, b_y, b_z (m) for v_hat (Eq. 4)')
+        box = p('agent_box', list(robot_box()), 'robot box b_x, b_y, b_z (m) for v_hat (Eq. 4)')
         self.deterministic = p('deterministic', True, 'deterministic actions')
         reliable = p('reliable_inputs', False, 'subscribe to the sensor topics reliably (a '
                      'lockstep simulator; a best-effort publisher then does not match)')

@@ -36,6 +36,7 @@ from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
 from hydro_msgs_py import convert, topics
 from hydro_msgs_py.backend import RclpyBackend
+from hydro_msgs_py.params import robot_box
 from hydro_msgs_py.runtime import run_node
 from hydro_nav_policy.deployed_policy import (
     OBS_KEY,
@@ -97,7 +98,7 @@ class TrainerNode(Node):
         self.batch_size = p('batch_size', 64, 'minibatch size, >= 1')
         self.checkpoint_every = p('checkpoint_every', 100, 'gradient steps between checkpoints')
         device = p('device', 'cpu', 'torch device')
-        box = p('agent_box', [0.3, 0.5, 1.6], 'robot box b_x, b_y, b_z (m), as the policy')
+        box = p('agent_box', list(robot_box()), 'robot box b_x, b_y, b_z (m), as the policy')
         reliable = p('reliable_inputs', False, 'subscribe to the sensor topics reliably')
         threads = p('torch_threads', 1, 'CPU threads of torch, >= 1')
         announce = p('checkpoint_topic', '/hydro/checkpoint', 'where checkpoints are announced')

@@ -28,6 +28,7 @@ from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 
+from hydro_msgs_py.params import project_path
 from hydro_msgs_py.provenance import provenance
 from hydro_nav_policy.algorithms import ALGORITHMS
 from hydro_nav_policy.env import ACTION_SPACES, SET_KEYS, EnvConfig, HydroCrowdNavEnv
@@ -42,7 +43,6 @@ from hydro_nav_policy.model_io import (
 )
 from hydro_nav_policy.regularization import HydroRegConfig, load_regularization_yaml
 
-REPO = Path(__file__).resolve().parents[3]
 #: ablation name -> the HydroRegConfig switch it turns off (Table II)
 ABLATIONS = {'trans': 'use_trans', 'deform': 'use_deform', 'rotate': 'use_rotate',
              'posture': 'use_posture'}
@@ -130,8 +130,9 @@ class TrainConfig:
         vec = data.get('vec_env', 'subproc')
         if vec not in VEC_ENVS:
             raise bad(f'vec_env: {vec!r} is not one of {sorted(VEC_ENVS)}')
-        return cls(env=REPO / data.get('env', 'config/env.yaml'),
-                   regularization=REPO / data.get('regularization', 'config/regularization.yaml'),
+        return cls(env=project_path(data.get('env', 'config/env.yaml')),
+                   regularization=project_path(data.get('regularization',
+                                                        'config/regularization.yaml')),
                    n_envs=n_envs, vec_env=vec, checkpoint_every=every,
                    keep_checkpoints=keep, algorithms=algos)
 

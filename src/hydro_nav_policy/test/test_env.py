@@ -12,7 +12,8 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 import hydro_nav_policy  # noqa: F401  (registers HydroCrowdNav-v0)
 from hydro_crowd_sim.core.collision import segments_as_boxes
 from hydro_msgs_py.data import VehicleSet
-from hydro_nav_policy.env import CONFIG_DIR, EnvConfig, HydroCrowdNavEnv
+from hydro_msgs_py.params import config_dir
+from hydro_nav_policy.env import EnvConfig, HydroCrowdNavEnv
 from hydro_nav_policy.feature_extractor import EncoderSpec, SemanticEncoder
 from hydro_nav_policy.hydro_obs import HYDRO_KEY
 from hydro_nav_policy.metrics import episode_metrics
@@ -215,7 +216,7 @@ def test_bad_config_fails_naming_the_key(tmp_path):
                                  ('data/none.txt', 'ethucy', "'data/none.txt' is not an ETH")]:
         with pytest.raises(ValueError, match=f'env.env: {what}'):
             EnvConfig(scenario_set=None, env=env, path_type=path_type)
-    assert EnvConfig(scenario_set=None, env=str(CONFIG_DIR / 'worlds' / 'env2.yaml')).env
+    assert EnvConfig(scenario_set=None, env=str(config_dir() / 'worlds' / 'env2.yaml')).env
     with pytest.raises(ValueError, match=r'env.control_period: 0.15 must be an integer '
                                          r'multiple of dt \(0.1 s\) within \[0.1, 2\] s'):
         EnvConfig(control_period=0.15)

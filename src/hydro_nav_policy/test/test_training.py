@@ -12,15 +12,16 @@ import numpy as np
 import pytest
 import torch as th
 
+from hydro_msgs_py.params import config_dir
 from hydro_nav_policy.deployed_policy import DeploymentConfig
 from hydro_nav_policy.env import EnvConfig, HydroCrowdNavEnv
 from hydro_nav_policy.evaluation import BaselineAgent, evaluate, model_agent, summarize
 from hydro_nav_policy.feature_extractor import EncoderSpec, SemanticEncoder, save_encoder
 from hydro_nav_policy.model_io import load_model
 from hydro_nav_policy.splits import split
-from hydro_nav_policy.training import REPO, TrainConfig, run_spec, train
+from hydro_nav_policy.training import TrainConfig, run_spec, train
 
-CONFIG = TrainConfig.load(REPO / 'config' / 'train.yaml')
+CONFIG = TrainConfig.load(config_dir() / 'train.yaml')
 ON_POLICY = {'ppo', 'maskable_ppo', 'recurrent_ppo', 'trpo'}
 TINY = {name: ({'n_steps': 16, 'batch_size': 16} if name == 'trpo' else
                {'n_steps': 16, 'batch_size': 16, 'n_epochs': 1} if name in ON_POLICY else
