@@ -50,7 +50,7 @@ def main() -> int:
         return 1
     train_dirs = (args.train if args.train is not None
                   else sorted(p for p in (REPO / 'results' / 'train').glob('*') if p.is_dir()))
-    tables = write_tables(runs, train_dirs, args.out)
+    tables = write_tables(runs, train_dirs, args.out, root=REPO)
     print(tables.text)
     print(f'[make_tables] wrote {", ".join(map(str, tables.written))}')
     return 0

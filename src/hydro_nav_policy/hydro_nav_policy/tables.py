@@ -67,6 +67,12 @@ def method_label(key: tuple) -> str:
                                                    if key[3] else '')
 
 
+def episodes(rs: list[dict]) -> str:
+    """The test episodes behind a row (per seed; '-' where a file does not say)."""
+    counts = sorted({r['aggregate']['all'].get('episodes') for r in rs}, key=str)
+    return '-' if None in counts else '/'.join(str(c) for c in counts)
+
+
 def table_one(runs: list[dict]) -> str:
     """Table I: SR, AR, TS per test environment of each method with and without HR."""
     test = [r for r in runs if r['config']['set'] == 'test']
@@ -76,7 +82,7 @@ def table_one(runs: list[dict]) -> str:
         if key[0] != 'model' or not key[3]:  # full HR or plain; ablations go to Table II
             groups[key].append(r)
     lines = ['| method | HR | Env 2 SR | Env 2 AR | Env 2 TS | Env 3 SR | Env 3 AR | Env 3 TS |'
-             ' SR (both) | seeds |', '|---|---|---|---|---|---|---|---|---|---|']
+             ' SR (both) | seeds | episodes per seed |', '|' + '---|' * 11]
     algos = sorted({k[1] for k in groups if k[0] == 'model'})
     for algo in algos:
         for hr in (False, True):
@@ -90,7 +96,7 @@ def table_one(runs: list[dict]) -> str:
                         cell([a.get('AR') for a in agg], '{:.1f}'),
                         cell([a.get('TS') for a in agg], '{:.1f}')]
             row.append(cell([r['aggregate']['all']['SR'] for r in rs], '{:.3f}'))
-            lines.append('| ' + ' | '.join([*row, str(len(rs))]) + ' |')
+            lines.append('| ' + ' | '.join([*row, str(len(rs)), episodes(rs)]) + ' |')
         plain = groups.get(('model', algo, False, ()))
         hr_runs = groups.get(('model', algo, True, ()))
         if plain and hr_runs:
@@ -102,7 +108,7 @@ def table_one(runs: list[dict]) -> str:
                     row.append(fmt.format(a - b))
             row.append('{:+.3f}'.format(mean_ci([r['aggregate']['all']['SR'] for r in hr_runs])[0]
                                         - mean_ci([r['aggregate']['all']['SR'] for r in plain])[0]))
-            lines.append('| ' + ' | '.join([*row, '']) + ' |')
+            lines.append('| ' + ' | '.join([*row, '', '']) + ' |')
     others = sorted(((k, v) for k, v in groups.items() if k[0] != 'model'),
                     key=lambda kv: (kv[0][0] == 'baseline', kv[0][1]))
     for key, rs in others:
@@ -113,7 +119,7 @@ def table_one(runs: list[dict]) -> str:
             row += [cell([a.get(m) for a in agg], f) for m, f in
                     (('SR', '{:.2f}'), ('AR', '{:.1f}'), ('TS', '{:.1f}'))]
         row.append(cell([r['aggregate']['all']['SR'] for r in rs], '{:.3f}'))
-        lines.append('| ' + ' | '.join([*row, str(len(rs))]) + ' |')
+        lines.append('| ' + ' | '.join([*row, str(len(rs)), episodes(rs)]) + ' |')
     return '\n'.join(lines)
 
 
@@ -261,6 +267,29 @@ def training_figure(curves: dict[str, dict], png: Path) -> None:
     fig.savefig(png, dpi=110)
 
 
+def selection_table(runs: list[dict], root: Path) -> str:
+    """Which model file each test-set model row was measured on and why: the run folder's
+    ``selection.json`` (``scripts/select_checkpoint.py``: the validation-set rule, the
+    candidates' count and the chosen one's validation SR), '' when no row names a model."""
+    lines = ['| method | seed | model file | chosen by | validation SR | candidates |',
+             '|---|---|---|---|---|---|']
+    test = [r for r in runs if r['config']['set'] == 'test' and 'model' in r['method']]
+    for r in sorted(test, key=lambda r: r['path']):
+        model = Path(r['method']['model'])
+        found = next((d / 'selection.json' for d in model.parents
+                      if (root / d / 'selection.json').is_file()), None)
+        how, val, count = 'not chosen on the validation set', '-', '-'
+        if found is not None:
+            sel = json.loads((root / found).read_text())
+            if sel.get('chosen') == str(model):
+                chosen = sel['candidates'][sel['chosen']]
+                how = f'{sel["rule"]} (`{found}`)'
+                val, count = f'{chosen["SR"]:.3f} of {chosen["episodes"]}', len(sel['candidates'])
+        lines.append(f'| {method_label(method_key(r))} | {r["method"].get("seed", "-")} | '
+                     f'`{model}` | {how} | {val} | {count} |')
+    return '\n'.join(lines) if len(lines) > 2 else ''
+
+
 def sources(runs: list[dict]) -> str:
     """One line per results file: its path, command and git revision."""
     return '\n'.join(f'- `{r["path"]}`: `{r["command"]}` (git {r["git_revision"][:12]})'
@@ -277,18 +306,22 @@ class Tables:
     written: list[Path]
 
 
-def write_tables(runs: list[dict], train_dirs: Sequence[Path], out: Path) -> Tables:
-    """Write ``out/tables.md`` (Tables I and II, the paired comparison, the training runs
-    and the sources), Fig. 6 when there are density sweeps and the training curves when a
-    run folder of ``train_dirs`` has both of ``CURVES``."""
+def write_tables(runs: list[dict], train_dirs: Sequence[Path], out: Path,
+                 root: Path | None = None) -> Tables:
+    """Write ``out/tables.md`` (Tables I and II, the paired comparison, which model each row
+    used, the training runs and the sources), Fig. 6 when there are density sweeps and the
+    training curves when a run folder of ``train_dirs`` has both of ``CURVES``; model paths
+    are relative to ``root`` (default: the working directory)."""
     out.mkdir(parents=True, exist_ok=True)
     t1, t2 = table_one(runs), table_two(runs)
+    chosen = selection_table(runs, root or Path.cwd())
     curves = {d.name: c for d in train_dirs if set(CURVES) <= set(c := read_curves(d))}
     pairs = paired_table(runs)
     text = (f'# Table I: test set (Environments 2 and 3)\n\n{t1}\n\n'
             f'# Table II: MaskablePPO ablation, success rate per density\n\n{t2}\n\n'
             + (f'# Paired against the baselines (test set, same scenarios, same git '
                f'revision)\n\n{pairs}\n\n' if pairs else '')
+            + (f'# Which model each row used\n\n{chosen}\n\n' if chosen else '')
             + (f'# Training runs (TensorBoard logs)\n\n{training_table(curves)}\n\n'
                if curves else '')
             + f'# Sources\n\n{sources(runs)}\n')

@@ -134,3 +134,37 @@ def test_load_names_runs_by_their_path_under_the_root_and_skips_other_json(tmp_p
     assert [r['path'] for r in runs] == ['sf.json'] and skipped == [tmp_path / 'other.json']
     runs, _ = load([tmp_path / 'sf.json'], tmp_path / 'elsewhere')
     assert runs[0]['path'] == str(tmp_path / 'sf.json')
+
+
+def test_each_model_row_says_which_checkpoint_it_used_and_why(tmp_path):
+    run = tmp_path / 'results' / 'train' / 'r0'
+    (run / 'checkpoints').mkdir(parents=True)
+    chosen = 'results/train/r0/checkpoints/step_0000040000.zip'
+    (run / 'selection.json').write_text(json.dumps({
+        'rule': 'highest validation SR, ties: highest AR', 'chosen': chosen,
+        'candidates': {chosen: {'SR': 0.45, 'AR': 3.0, 'episodes': 20},
+                       'results/train/r0/model.zip': {'SR': 0.3, 'AR': 1.0, 'episodes': 20}}}))
+    method = {'algorithm': 'maskable_ppo', 'seed': 0, 'hydro_regularization': True,
+              'terms': {}, 'model': chosen}
+    other = dict(method, model='results/train/r0/model.zip', seed=1)
+    for name, m in (('a.json', method), ('b.json', other)):
+        (tmp_path / name).write_text(json.dumps({
+            'command': 'evaluate.py ...', 'git_revision': 'abc', 'config': {'set': 'test'},
+            'method': m, 'aggregate': {'all': agg(0.5), 'env=2': agg(0.5)}, 'episodes': []}))
+    runs, _ = load([tmp_path / 'a.json', tmp_path / 'b.json'], tmp_path)
+    text = write_tables(runs, [], tmp_path / 'tables', root=tmp_path).text
+    assert (f'| maskable_ppo + HR | 0 | `{chosen}` | highest validation SR, ties: highest AR '
+            '(`results/train/r0/selection.json`) | 0.450 of 20 | 2 |') in text
+    # a model the selection did not choose is said to be so
+    assert ('| maskable_ppo + HR | 1 | `results/train/r0/model.zip` | not chosen on the '
+            'validation set | - | - |') in text
+
+
+def test_table_one_says_how_many_episodes_each_row_is_over(tmp_path):
+    (tmp_path / 'b.json').write_text(json.dumps({
+        'command': 'evaluate.py ...', 'git_revision': 'abc', 'config': {'set': 'test'},
+        'method': {'baseline': 'orca'},
+        'aggregate': {'all': {**agg(0.5), 'episodes': 200}, 'env=2': agg(0.5)},
+        'episodes': []}))
+    runs, _ = load([tmp_path / 'b.json'], tmp_path)
+    assert '| 0.500 | 1 | 200 |' in write_tables(runs, [], tmp_path / 't').text
