@@ -43,6 +43,11 @@ def load(paths: Sequence[Path], root: Path) -> tuple[list[dict], list[Path]]:
             skipped.append(path)
             continue
         data['path'] = str(path.relative_to(root) if path.is_relative_to(root) else path)
+        model = data['method'].get('model')
+        sidecar = (root / model).with_suffix('.json') if model else None
+        if sidecar is not None and sidecar.is_file():  # DAgger rounds of the warm start
+            warm = json.loads(sidecar.read_text()).get('warm_start') or {}
+            data['method'].setdefault('dagger_rounds', warm.get('dagger_rounds', 0))
         runs.append(data)
     return runs, skipped
 
@@ -52,10 +57,11 @@ def method_key(run: dict) -> tuple:
     m = run['method']
     if 'baseline' in m:
         return ('baseline', m['baseline'], None, None)
+    clone = f'BC({m.get("warm_start")})' + (' + DAgger' if m.get('dagger_rounds') else '')
     if m.get('warm_start') and m.get('rl_timesteps') == 0:  # behaviour cloning, no RL
-        return ('imitation', f'{m["algorithm"]} BC({m["warm_start"]})', None, None)
+        return ('imitation', f'{m["algorithm"]} {clone}', None, None)
     terms = tuple(sorted(t for t, on in m.get('terms', {}).items() if not on))
-    name = m['algorithm'] + (f' + BC({m["warm_start"]})' if m.get('warm_start') else '')
+    name = m['algorithm'] + (f' + {clone}' if m.get('warm_start') else '')
     return ('model', name, bool(m['hydro_regularization']), terms)
 
 

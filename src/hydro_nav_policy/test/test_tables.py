@@ -168,3 +168,18 @@ def test_table_one_says_how_many_episodes_each_row_is_over(tmp_path):
         'episodes': []}))
     runs, _ = load([tmp_path / 'b.json'], tmp_path)
     assert '| 0.500 | 1 | 200 |' in write_tables(runs, [], tmp_path / 't').text
+
+
+def test_a_model_cloned_with_dagger_is_labelled_so(tmp_path):
+    (tmp_path / 'm').mkdir()
+    (tmp_path / 'm' / 'model.json').write_text(json.dumps({'warm_start': {
+        'expert': 'local_planner', 'dagger_rounds': 2}}))
+    (tmp_path / 'a.json').write_text(json.dumps({
+        'command': 'evaluate.py ...', 'git_revision': 'abc', 'config': {'set': 'test'},
+        'method': {'algorithm': 'maskable_ppo', 'seed': 0, 'hydro_regularization': True,
+                   'terms': {}, 'warm_start': 'local_planner', 'rl_timesteps': 10,
+                   'model': 'm/model.zip'},
+        'aggregate': {'all': agg(0.5), 'env=2': agg(0.5)}, 'episodes': []}))
+    runs, _ = load([tmp_path / 'a.json'], tmp_path)
+    assert '| maskable_ppo + BC(local_planner) + DAgger | yes |' in write_tables(
+        runs, [], tmp_path / 't', root=tmp_path).text
