@@ -61,12 +61,14 @@ from hydro_msgs_py.data import (
 )
 from hydro_msgs_py.route import locate
 from hydro_nav_policy.actions import ActionMap
+from hydro_nav_policy.costmap import static_distance
 from hydro_nav_policy.hydro_obs import HYDRO_KEY, build_hydro_obs
 from hydro_nav_policy.masks import (
     VEHICLE_HORIZON,
     VEHICLE_MARGIN,
     VEHICLE_RANGE,
     VehicleMask,
+    bev_move_mask,
     combine_masks,
 )
 from hydro_nav_policy.model_io import beside_model, load_model, read_meta
@@ -165,6 +167,7 @@ class DeploymentConfig:
     bev_encoder: str | None = None
     vehicle_horizon: float = VEHICLE_HORIZON  # s, look-ahead of the vehicle mask
     vehicle_margin: float = VEHICLE_MARGIN  # m
+    mask_horizon: float = 0.5  # s, look-ahead of the static mask (the env's, on the BEV here)
 
     def __post_init__(self) -> None:
         check_observation_keys({k: getattr(self, k) for k in OBSERVATION_RANGES})
@@ -203,7 +206,8 @@ class DeploymentConfig:
                        **{k: env[k] for k in OBSERVATION_RANGES},
                        fpv_encoder=encoder('fpv_encoder'), bev_encoder=encoder('bev_encoder'),
                        vehicle_horizon=float(env.get('vehicle_horizon', VEHICLE_HORIZON)),
-                       vehicle_margin=float(env.get('vehicle_margin', VEHICLE_MARGIN)))
+                       vehicle_margin=float(env.get('vehicle_margin', VEHICLE_MARGIN)),
+                       mask_horizon=float(env.get('mask_horizon', 0.5)))
         except (KeyError, TypeError, ValueError) as err:
             raise ValueError(f'{source}: bad env config in the sidecar: {err}') from None
 
@@ -300,8 +304,10 @@ class DeployedPolicy:
 
     def __init__(self, model: Any, config: DeploymentConfig, encoders: SensorEncoders,
                  agent_box: np.ndarray, limits: tuple[np.ndarray, np.ndarray] | None = None,
-                 deterministic: bool = True) -> None:
+                 deterministic: bool = True, bev_resolution: float | None = None) -> None:
         self.model, self.config, self.encoders = model, config, encoders
+        #: m per BEV pixel, for the static mask read off the BEV (None: no static mask)
+        self.bev_resolution = bev_resolution
         self.observer = ContractObserver(encoders, config, agent_box)
         self.limits = limits
         self.deterministic = deterministic
@@ -323,14 +329,17 @@ class DeployedPolicy:
     def load(cls, path: str | Path, agent_box: np.ndarray, device: str = 'cpu',
              limits: tuple[np.ndarray, np.ndarray] | None = None,
              fpv_encoder: str | None = None, bev_encoder: str | None = None,
-             deterministic: bool = True, data: bytes | None = None) -> DeployedPolicy:
+             deterministic: bool = True, data: bytes | None = None,
+             bev_resolution: float | None = None) -> DeployedPolicy:
         """Load ``path`` (.zip + .json sidecar; ``data``: the zip's bytes, already read and
-        checked); encoder files: given, else the sidecar's, else the shipped ones."""
+        checked); encoder files: given, else the sidecar's, else the shipped ones;
+        ``bev_resolution`` (m per pixel) turns on the static mask read off the BEV."""
         model, meta = load_model(path, device=device, data=data)
         config = DeploymentConfig.from_meta(meta, Path(path))
         encoders = load_encoders_for(config, model.observation_space[OBS_KEY].shape[0], path,
                                      fpv_encoder, bev_encoder)
-        return cls(model, config, encoders.frozen(), agent_box, limits, deterministic)
+        return cls(model, config, encoders.frozen(), agent_box, limits, deterministic,
+                   bev_resolution)
 
     def reset_history(self) -> None:
         """Forget the previous pedestrian and vehicle frames (a new episode or a gap)."""
@@ -347,13 +356,21 @@ class DeployedPolicy:
         return self.config.actions.command_of(action, self.config.action_space)
 
     def action_mask(self, frames: Frames) -> np.ndarray | None:
-        """The vehicle mask of ``frames`` (None: the model takes no masks; never all False);
-        its vehicles become the previous frame."""
+        """The vehicle mask of ``frames`` combined with the static mask read off its BEV
+        (with ``bev_resolution``; ``masks.bev_move_mask``) (None: the model takes no masks;
+        never all False); its vehicles become the previous frame."""
         if self.vehicle_mask is None:
             return None
         self.vehicle_mask.update(frames.vehicles)
         mask = self.vehicle_mask.mask(frames.odometry, self.observer.agent_box)
-        return combine_masks(np.ones_like(mask), mask)
+        static = np.ones_like(mask)
+        distance = (None if self.bev_resolution is None or frames.bev is None
+                    else static_distance(frames.bev, self.bev_resolution))
+        if distance is not None:
+            static = bev_move_mask(distance, self.bev_resolution, self.config.actions.grid,
+                                   self.config.mask_horizon,
+                                   0.5 * float(self.observer.agent_box[1]))
+        return combine_masks(static, mask)
 
     @th.inference_mode()
     def action(self, observation: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:

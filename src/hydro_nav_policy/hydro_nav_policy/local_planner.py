@@ -51,14 +51,13 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-import cv2
 import numpy as np
 from numba import njit
 
-from hydro_msgs_py.classes import CLASS_ID, bev_free
-from hydro_msgs_py.data import PedestrianSet, SemanticImage
+from hydro_msgs_py.data import PedestrianSet
 from hydro_msgs_py.params import bounded, config_dir, load_params
 from hydro_msgs_py.route import locate
+from hydro_nav_policy.costmap import static_distance
 from hydro_nav_policy.deployed_policy import Frames
 from hydro_nav_policy.perception import track_velocities, track_yaw_rates
 
@@ -136,35 +135,6 @@ def box_distance(points: np.ndarray, boxes: np.ndarray) -> np.ndarray:
     qy = np.abs(-s * d[..., 0] + c * d[..., 1]) - boxes[..., 4]
     outside = np.hypot(np.maximum(qx, 0.0), np.maximum(qy, 0.0))
     return outside + np.minimum(np.maximum(qx, qy), 0.0)
-
-
-def static_distance(bev: SemanticImage, resolution: float) -> np.ndarray | None:
-    """(H, W) distance in m from each pixel centre to the nearest lethal pixel's edge (0 on
-    lethal pixels); None when the map has no free pixel. A closed crosswalk (red walk signal)
-    is lethal, unless the robot stands on one (``on_closed_crosswalk``): then it is free, so
-    that a signal turning red mid-crossing lets the robot finish the crossing."""
-    free = bev_free(bev.labels)
-    if on_closed_crosswalk(bev.labels):
-        free |= bev.labels == CLASS_ID['crosswalk_closed']
-    if not free.any():
-        return None
-    if free.all():
-        return np.full(free.shape, np.inf)
-    dist = cv2.distanceTransform(free.astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
-    return np.maximum(dist * resolution - 0.5 * resolution, 0.0) * free
-
-
-def on_closed_crosswalk(labels: np.ndarray) -> bool:
-    """Whether at least half the pixels around the robot's painted box (its 1-pixel ring;
-    the centre 2 x 2 pixels without a painted box) are a closed crosswalk."""
-    agent = labels == CLASS_ID['agent']
-    if agent.any():
-        ring = cv2.dilate(agent.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool) & ~agent
-    else:
-        ring = np.zeros(labels.shape, bool)
-        h, w = labels.shape
-        ring[h // 2 - 1:h // 2 + 1, w // 2 - 1:w // 2 + 1] = True
-    return bool(ring.any() and (labels[ring] == CLASS_ID['crosswalk_closed']).mean() >= 0.5)
 
 
 @njit(cache=True)

@@ -101,6 +101,23 @@ def vehicle_contact_times(agent: np.ndarray, grid: np.ndarray, horizon: float,
     return np.where(hit.any(axis=1), t[np.argmax(hit, axis=1)], np.inf)
 
 
+def bev_move_mask(distance: np.ndarray, resolution: float, grid: np.ndarray, horizon: float,
+                  half_width: float, samples: int = 5) -> np.ndarray:
+    """(A,) bool: the moves ``grid`` (A, 3) whose body centre, carried straight along the
+    commanded body-frame velocity for ``horizon`` s (as the env's static mask sweeps it),
+    stays ``half_width`` (less half a pixel: the map's rounding) from the BEV's lethal pixels
+    at ``samples`` instants; ``distance`` (H, W) is ``costmap.static_distance`` of the
+    agent-centred BEV at ``resolution`` m per pixel. What a robot has instead of the env's
+    static mask, which reads the simulator's walls (may be all False: ``combine_masks``)."""
+    h, w = distance.shape
+    tau = horizon * np.arange(1, samples + 1) / samples
+    ahead = grid[:, None, 0] * tau[None]
+    left = grid[:, None, 1] * tau[None]
+    rows = np.clip(np.floor(0.5 * h - ahead / resolution), 0, h - 1).astype(np.intp)
+    cols = np.clip(np.floor(0.5 * w - left / resolution), 0, w - 1).astype(np.intp)
+    return (distance[rows, cols] >= half_width - 0.5 * resolution).all(axis=1)
+
+
 def combine_masks(static: np.ndarray, vehicle: np.ndarray) -> np.ndarray:
     """Moves allowed by both masks; if none is, the moves safe from vehicles; if none is,
     every move (a mask is never all False)."""

@@ -102,7 +102,8 @@ class PolicyNode(Node):
                             '(hydro_nav_policy.local_planner)')
         self.model_path = p('model', '', 'trained model (.zip with its .json sidecar)')
         planner_config = p('planner_config', '', 'planner YAML ("" = config/local_planner.yaml)')
-        bev_resolution = p('bev_resolution', 0.125, 'm per BEV pixel (the planner), > 0')
+        bev_resolution = p('bev_resolution', 0.125, 'm per BEV pixel (the planner and the '
+                           "learned policy's static mask read off the BEV), > 0")
         frame_period = p('frame_period', 0.1, 's between observations (the planner), > 0')
         self.device = p('device', 'cpu', 'torch device: cpu, cuda, cuda:0, ...')
         self.mode = p('mode', 'event', 'event (each observation once) or timer')
@@ -172,6 +173,7 @@ class PolicyNode(Node):
         self.agent_box = np.array(box, dtype=np.float64)
         self.encoder_files = (fpv_encoder or None, bev_encoder or None)
         self.checkpoint_dir = Path(checkpoint_dir).resolve() if checkpoint_dir else None
+        self.bev_resolution = bev_resolution
         self.planner: LocalPlanner | None = None  # the classical controller, if chosen
         if self.controller == 'planner':
             try:
@@ -273,7 +275,7 @@ class PolicyNode(Node):
         runs)."""
         policy = DeployedPolicy.load(path, self.agent_box, self.device, self.limits,
                                      *self.encoder_files, deterministic=self.deterministic,
-                                     data=data)
+                                     data=data, bev_resolution=self.bev_resolution)
         gc.freeze()
         return policy
 

@@ -254,7 +254,7 @@ def test_the_env_runs_it_on_its_contract_frames_one_instance_per_episode():
 
 
 def test_a_closed_crosswalk_is_lethal_unless_the_robot_stands_on_it():
-    from hydro_nav_policy.local_planner import on_closed_crosswalk, static_distance
+    from hydro_nav_policy.costmap import on_closed_crosswalk, static_distance
 
     closed, agent = CLASS_ID['crosswalk_closed'], CLASS_ID['agent']
     labels = np.full((SIZE, SIZE), CLASS_ID['sidewalk'], np.uint8)

@@ -196,3 +196,25 @@ def test_nearest_allowed_move_of_a_command():
     mask = vehicle_move_mask(AGENT, amap.grid, 0.5, CAR, CAR_VELOCITY, 0.3, 8.0)
     chosen = nearest_allowed(amap, command, mask)
     assert mask[chosen] and not mask[best] and amap.grid[chosen, 0] == 1.0
+
+
+def test_the_bev_static_mask_keeps_moves_off_what_the_robot_cannot_stand_on():
+    """A kerb (road) 0.25 m to the left of the robot's centre on a 64 x 64 px, 0.125 m BEV:
+    sidestepping left for 0.5 s at 0.5 m/s (0.25 m: its centre onto the kerb) is masked,
+    standing, walking ahead and stepping right are not; a map with no lethal pixel masks
+    nothing."""
+    from hydro_msgs_py.classes import CLASS_ID
+    from hydro_msgs_py.data import SemanticImage
+    from hydro_nav_policy.costmap import static_distance
+    from hydro_nav_policy.masks import bev_move_mask
+
+    labels = np.full((64, 64), CLASS_ID['sidewalk'], np.uint8)
+    labels[:, :30] = CLASS_ID['road']  # columns more than 0.25 m left of the centre
+    labels[30:34, 30:34] = CLASS_ID['agent']
+    dist = static_distance(SemanticImage(0, labels), 0.125)
+    grid = np.array([[1.5, 0.0, 0.0], [0.0, 0.5, 0.0], [0.0, -0.5, 0.0], [0.0, 0.0, 0.0]])
+    np.testing.assert_array_equal(bev_move_mask(dist, 0.125, grid, 0.5, 0.25),
+                                  [True, False, True, True])
+    free = static_distance(SemanticImage(0, np.full((64, 64), CLASS_ID['sidewalk'], np.uint8)),
+                           0.125)
+    assert bev_move_mask(free, 0.125, grid, 0.5, 0.25).all()
