@@ -273,6 +273,37 @@ def training_figure(curves: dict[str, dict], png: Path) -> None:
     fig.savefig(png, dpi=110)
 
 
+#: the sets beyond the road worlds, and the aggregate key whose values are their cells
+OTHER_SETS = {'circle': 'density', 'square': 'density', 'ethucy': 'env'}
+
+
+def other_sets_table(runs: list[dict]) -> str:
+    """SR of every method on CrowdNav's crossings (per number of people) and ETH/UCY (per
+    recording), overall and per cell, with the episode count; a run whose crowd does not
+    react to the agent is labelled "robot unseen" (CrowdNav's setting). '' when none."""
+    lines = []
+    for name, by in OTHER_SETS.items():
+        rs = [r for r in runs if r['config']['set'] == name]
+        if not rs:
+            continue
+        cells = sorted({k.split('=', 1)[1] for r in rs for k in r['aggregate']
+                        if k.startswith(f'{by}=')}, key=lambda c: (len(c), c))
+        heads = [c.rsplit('/', 1)[-1].removesuffix('.txt') if by == 'env' else f'{c} people'
+                 for c in cells]
+        lines += [f'**{name}**', '', '| method | SR | ' + ' | '.join(f'SR {h}' for h in heads)
+                  + ' | episodes |', '|' + '---|' * (len(cells) + 3)]
+        for r in sorted(rs, key=lambda r: r['path']):
+            unseen = not r['config'].get('env', {}).get('react_to_agent', True)
+            label = method_label(method_key(r)) + (' (robot unseen)' if unseen else '')
+            agg = r['aggregate']
+            row = [label, f'{agg["all"]["SR"]:.3f}',
+                   *(f'{agg[f"{by}={c}"]["SR"]:.2f}' if f'{by}={c}' in agg else '-'
+                     for c in cells), str(agg['all'].get('episodes', '-'))]
+            lines.append('| ' + ' | '.join(row) + ' |')
+        lines.append('')
+    return '\n'.join(lines).strip()
+
+
 def selection_table(runs: list[dict], root: Path) -> str:
     """Which model file each test-set model row was measured on and why: the run folder's
     ``selection.json`` (``scripts/select_checkpoint.py``: the validation-set rule, the
@@ -321,12 +352,15 @@ def write_tables(runs: list[dict], train_dirs: Sequence[Path], out: Path,
     out.mkdir(parents=True, exist_ok=True)
     t1, t2 = table_one(runs), table_two(runs)
     chosen = selection_table(runs, root or Path.cwd())
+    others = other_sets_table(runs)
     curves = {d.name: c for d in train_dirs if set(CURVES) <= set(c := read_curves(d))}
     pairs = paired_table(runs)
     text = (f'# Table I: test set (Environments 2 and 3)\n\n{t1}\n\n'
             f'# Table II: MaskablePPO ablation, success rate per density\n\n{t2}\n\n'
             + (f'# Paired against the baselines (test set, same scenarios, same git '
                f'revision)\n\n{pairs}\n\n' if pairs else '')
+            + (f'# Beyond the road worlds: crossings and ETH/UCY\n\n{others}\n\n'
+               if others else '')
             + (f'# Which model each row used\n\n{chosen}\n\n' if chosen else '')
             + (f'# Training runs (TensorBoard logs)\n\n{training_table(curves)}\n\n'
                if curves else '')

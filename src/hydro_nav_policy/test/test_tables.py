@@ -183,3 +183,18 @@ def test_a_model_cloned_with_dagger_is_labelled_so(tmp_path):
     runs, _ = load([tmp_path / 'a.json'], tmp_path)
     assert '| maskable_ppo + BC(local_planner) + DAgger | yes |' in write_tables(
         runs, [], tmp_path / 't', root=tmp_path).text
+
+
+def test_crossings_and_ethucy_get_a_table_of_their_own(tmp_path):
+    for name, env, sr in (('a.json', {'react_to_agent': True}, 1.0),
+                          ('b.json', {'react_to_agent': False}, 0.5)):
+        (tmp_path / name).write_text(json.dumps({
+            'command': 'evaluate.py ...', 'git_revision': 'abc',
+            'config': {'set': 'circle', 'env': env}, 'method': {'baseline': 'orca'},
+            'aggregate': {'all': {**agg(sr), 'episodes': 40}, 'density=5': agg(sr),
+                          'density=20': agg(sr / 2)}, 'episodes': []}))
+    runs, _ = load([tmp_path / 'a.json', tmp_path / 'b.json'], tmp_path)
+    text = write_tables(runs, [], tmp_path / 't').text
+    assert '| method | SR | SR 5 people | SR 20 people | episodes |' in text
+    assert '| orca | 1.000 | 1.00 | 0.50 | 40 |' in text
+    assert '| orca (robot unseen) | 0.500 | 0.50 | 0.25 | 40 |' in text
