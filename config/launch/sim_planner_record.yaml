@@ -8,7 +8,7 @@ nodes:
   - name: recorder
     cmd: [python, "${repo}/scripts/record_bag.py", "${run_dir}/bag", --topics,
           /crowd/pedestrians, /crowd/boxes, /camera/semantic, /bev/semantic, /odom,
-          /goal_pose, /sim/step, /clock,
+          /crowd/vehicles, /goal_pose, /plan, /sim/step, /clock,
           "/cmd_vel:geometry_msgs/msg/TwistStamped"]
   - name: policy
     cmd: [policy_node]
