@@ -55,6 +55,7 @@ from pathlib import Path
 
 import numpy as np
 import torch as th
+import yaml
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
@@ -64,7 +65,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from hydro_msgs_py import convert, topics
 from hydro_msgs_py.backend import RclpyBackend
 from hydro_msgs_py.data import VelocityCommand
-from hydro_msgs_py.params import robot_box
+from hydro_msgs_py.params import config_dir, robot_box
 from hydro_msgs_py.qos import qos_for
 from hydro_msgs_py.runtime import check, declare, run_node
 from hydro_msgs_py.topics import relative
@@ -82,6 +83,14 @@ from hydro_nav_policy.model_trust import Announcement, DigestError, verified_byt
 
 MODES = ('event', 'timer')
 CONTROLLERS = ('model', 'planner')  # the learned policy or the classical local planner
+
+
+def configured_control_period() -> float:
+    """``control_period`` of ``config/env.yaml`` (its ``dt`` when unset): the period of the
+    simulator's observations, the planner's default ``frame_period`` (a shorter one would take
+    every decision for a gap in the frames and forget the objects' velocities)."""
+    env = yaml.safe_load((config_dir() / 'env.yaml').read_text()) or {}
+    return float(env.get('control_period') or env.get('dt', 0.1))
 KEEP_STAMPS = 8  # messages kept per input while waiting for the rest of an observation
 #: checkpoint announcements: reliable and latched, so a policy started late gets the newest
 CHECKPOINT_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -104,7 +113,10 @@ class PolicyNode(Node):
         planner_config = p('planner_config', '', 'planner YAML ("" = config/local_planner.yaml)')
         bev_resolution = p('bev_resolution', 0.125, 'm per BEV pixel (the planner and the '
                            "learned policy's static mask read off the BEV), > 0")
-        frame_period = p('frame_period', 0.1, 's between observations (the planner), > 0')
+        frame_period = p('frame_period', 0.0, 's between observations (the planner), >= 0; 0 = '
+                         'the control_period of config/env.yaml (what the simulator steps)')
+        if frame_period == 0.0:
+            frame_period = configured_control_period()
         self.device = p('device', 'cpu', 'torch device: cpu, cuda, cuda:0, ...')
         self.mode = p('mode', 'event', 'event (each observation once) or timer')
         rate = p('control_rate', 10.0, 'Hz of the timer mode and of the watchdog, (0, 1000]')
