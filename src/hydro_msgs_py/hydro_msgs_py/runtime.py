@@ -14,6 +14,7 @@ from collections.abc import Callable
 
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
@@ -53,6 +54,11 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None,
             executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RCLError:
+        # a signal's shutdown can invalidate the context while the executor builds its wait
+        # set (a race of rclpy's own handler): that is the shutdown, anything else is an error
+        if node is None or node.context.ok():
+            raise
     except SystemExit as stop:
         if isinstance(stop.code, str):
             print(stop.code, file=sys.stderr)
