@@ -21,7 +21,7 @@ import torch as th
 from results_io import REPO, write_results
 
 from hydro_crowd_sim.core.sensors_config import SensorsConfig
-from hydro_msgs_py.provenance import provenance
+from hydro_msgs_py.provenance import provenance, repo_relative
 from hydro_nav_policy.encoder_training import (
     PretrainConfig,
     collect,
@@ -81,7 +81,7 @@ def main() -> None:
                       'densities': list(TRAIN_DENSITIES)},
         'torch': str(th.__version__),
     }
-    header = provenance(config)
+    header = provenance(repo_relative(config, REPO))  # paths inside the repo: relative
     summary = {'images': {split: len(d['fpv']) for split, d in data.items()},
                'collect_seconds': t_collect, 'sensors': {}}
     samples = {}
