@@ -94,15 +94,17 @@ def bev_free(labels: np.ndarray) -> np.ndarray:
 CLASS_FALLBACK: dict[str, str] = {'crosswalk_closed': 'crosswalk'}
 
 
+_FALLBACK_TABLE = np.arange(NUM_CLASSES, dtype=np.uint8)  # id -> its CLASS_FALLBACK's id
+for _new, _old in CLASS_FALLBACK.items():
+    _FALLBACK_TABLE[CLASS_ID[_new]] = CLASS_ID[_old]
+
+
 def within_classes(labels: np.ndarray, num_classes: int) -> np.ndarray:
     """``labels`` with every id >= ``num_classes`` replaced by its ``CLASS_FALLBACK`` (the
     same array when none is that high); ValueError for an id that has no fallback below."""
     if not labels.size or int(labels.max()) < num_classes:
         return labels
-    table = np.arange(NUM_CLASSES, dtype=np.uint8)
-    for new, old in CLASS_FALLBACK.items():
-        table[CLASS_ID[new]] = CLASS_ID[old]
-    out = table[labels]
+    out = _FALLBACK_TABLE[labels]
     if int(out.max()) >= num_classes:
         bad = sorted(CLASS_NAME[int(i)] for i in np.unique(labels[out >= num_classes]))
         raise ValueError(f'class(es) {bad} have no fallback within the first {num_classes} '
