@@ -9,14 +9,18 @@ n_yaw: 9                  #                                                     
 forward_accel: 1.5        # m/s^2, the robot model (robot.yaml's humanoid)       [0.1, 20]
 lateral_accel: 1.0        # m/s^2                                               [0.1, 20]
 yaw_accel: 4.0            # rad/s^2                                             [0.1, 50]
-robot_radius: 0.3         # m, the robot as a disc                              [0.05, 2]
+robot_radius: 0.3         # m, the robot as a disc against people and vehicles  [0.05, 2]
+                          #   (against the static map: its box, robot.yaml)
 pedestrian_margin: 0.05   # m, clearance a safe rollout keeps to a person       [0, 2]
 pedestrian_horizon: 1.0   # s, a contact with a person vetoes a rollout only    [0, 10]
                           #   this soon (later: a cost; people react)
 vehicle_margin: 0.5       # m, ... to a vehicle                                 [0, 5]
 vehicle_horizon: 4.0      # s, vehicles checked this long, the robot held at a   [0.2, 20]
                           #   rollout's end after the horizon (gap acceptance)
-static_margin: 0.02       # m, ... to the BEV's lethal pixels                   [0, 2]
+static_margin: 0.06       # m, ... from the robot's box outline to the BEV's     [0, 2]
+                          #   lethal pixels (their edges, read between centres)
+static_horizon: 1.0       # s, a static contact vetoes a rollout only this soon; [0.1, 10]
+                          #   a later one cuts it short (scored from before it)
 comfort_distance: 0.6     # m, clearance below which the cost grows             [0, 5]
 perception_range: 6.0     # m, pedestrians farther away are ignored             [0.5, 100]
 vehicle_range: 30.0       # m, vehicles farther away are ignored                [0.5, 200]
@@ -29,3 +33,7 @@ w_clearance: 1.0
 w_static: 0.5
 w_smooth: 0.1             #   change from the previous command
 w_lateral: 0.3            #   |v_lateral|: face the way, sidestep to avoid
+patience: 5.0             # s: under patience_progress m along the plan in this  [0.5, 100]
+patience_progress: 0.5    # m   long, the robot is stuck (a packed gap)           [0, 10]
+stuck_comfort_scale: 0.25 # w_clearance, w_static x this while stuck (it pushes   [0, 1]
+                          #   through; the safety margins stay)

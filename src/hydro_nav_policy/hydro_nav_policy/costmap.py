@@ -17,20 +17,60 @@ from hydro_msgs_py.classes import CLASS_ID, bev_free
 from hydro_msgs_py.data import SemanticImage
 
 
+def _free(bev: SemanticImage) -> np.ndarray:
+    """(H, W) where the robot may stand (``static_distance``'s rule)."""
+    free = bev_free(bev.labels)
+    if on_closed_crosswalk(bev.labels):
+        free |= bev.labels == CLASS_ID['crosswalk_closed']
+    return free
+
+
+def _edge_distance(mask: np.ndarray, resolution: float) -> np.ndarray:
+    """(H, W) distance in m from each pixel centre of ``mask`` to the nearest edge of a pixel
+    outside it (0 outside)."""
+    dist = cv2.distanceTransform(mask.astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+    return np.maximum(dist * resolution - 0.5 * resolution, 0.0) * mask
+
+
 def static_distance(bev: SemanticImage, resolution: float) -> np.ndarray | None:
     """(H, W) distance in m from each pixel centre to the nearest lethal pixel's edge (0 on
     lethal pixels); None when the map has no free pixel. A closed crosswalk (red walk signal)
     is lethal, unless the robot stands on one (``on_closed_crosswalk``): then it is free, so
     that a signal turning red mid-crossing lets the robot finish the crossing."""
-    free = bev_free(bev.labels)
-    if on_closed_crosswalk(bev.labels):
-        free |= bev.labels == CLASS_ID['crosswalk_closed']
+    free = _free(bev)
     if not free.any():
         return None
     if free.all():
         return np.full(free.shape, np.inf)
-    dist = cv2.distanceTransform(free.astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
-    return np.maximum(dist * resolution - 0.5 * resolution, 0.0) * free
+    return _edge_distance(free, resolution)
+
+
+def signed_static_distance(bev: SemanticImage, resolution: float) -> np.ndarray | None:
+    """``static_distance`` on free pixels and minus the distance to the nearest free pixel's
+    edge on lethal ones: a field that is continuous across the pixels' edges (the map is
+    sampled at pixel centres, so an edge is the best estimate of where a wall is), to be read
+    between pixel centres by ``bilinear``. None when the map has no free pixel."""
+    free = _free(bev)
+    if not free.any():
+        return None
+    if free.all():  # finite: bilinear weights of 0 must not meet an inf
+        return np.full(free.shape, float(sum(free.shape)) * resolution)
+    return _edge_distance(free, resolution) - _edge_distance(~free, resolution)
+
+
+def bilinear(field: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+    """``field`` (H, W) read at fractional pixel coordinates (rows, cols: pixel centres at
+    integers), bilinearly, the border clamped."""
+    h, w = field.shape
+    r = np.clip(rows, 0.0, h - 1.0)
+    c = np.clip(cols, 0.0, w - 1.0)
+    r0 = np.minimum(np.floor(r).astype(np.intp), h - 2) if h > 1 else np.zeros(r.shape, np.intp)
+    c0 = np.minimum(np.floor(c).astype(np.intp), w - 2) if w > 1 else np.zeros(c.shape, np.intp)
+    fr, fc = r - r0, c - c0
+    r1, c1 = np.minimum(r0 + 1, h - 1), np.minimum(c0 + 1, w - 1)
+    top = field[r0, c0] * (1 - fc) + field[r0, c1] * fc
+    bottom = field[r1, c0] * (1 - fc) + field[r1, c1] * fc
+    return top * (1 - fr) + bottom * fr
 
 
 def on_closed_crosswalk(labels: np.ndarray) -> bool:

@@ -17,21 +17,30 @@ integrates on the mid-step heading), and checks the rollouts against
   obstacles, vegetation and the map's edge, 'unknown'), with obstacles and with vehicles.
   Points beyond the BEV read its nearest border pixel.
 
-A rollout is *safe* when it keeps ``pedestrian_margin`` / ``vehicle_margin`` / ``static_margin``
-of clearance at every step (to pedestrians: within ``pedestrian_horizon``; the people react
-to the robot, so a contact predicted later at constant velocity only costs, through the
-clearance term: vetoing it froze the robot in a dense counter-flow) and, to vehicles, until
-``vehicle_horizon`` with the robot held where the rollout ends (gap acceptance: the robot does
-not step onto a lane a car will reach before it is across; vehicles on unsignalized roads
-yield to nobody). The best safe command
-minimises ``w_progress`` * path length from the rollout's end to the sub-goal (``lookahead`` m along
-``Frames.plan`` by ``route.locate``, else along the straight segment to the goal) through the
-BEV's free space (a wavefront, so the planner steers around what blocks the straight line) +
-``w_heading`` * heading error at the end + ``w_clearance`` / ``w_static`` * clearance inside
-``comfort_distance`` + ``w_smooth`` * change from the previous command + ``w_lateral`` *
-|v_lateral| (walk facing the way, sidestep only to avoid). When no command is
-safe it takes the least-bad one: the latest first contact, then the lowest cost (stopping is
-always a candidate); the decision's ``reason`` says so.
+A rollout is *safe* when it keeps ``pedestrian_margin`` / ``vehicle_margin`` of clearance from
+the robot's disc (``robot_radius``) at every step (to pedestrians: within
+``pedestrian_horizon``; the people react to the robot, so a contact predicted later at
+constant velocity only costs, through the clearance term: vetoing it froze the robot in a
+dense counter-flow) and, to vehicles, until ``vehicle_horizon`` with the robot held where the
+rollout ends (gap acceptance: the robot does not step onto a lane a car will reach before it
+is across; vehicles on unsignalized roads yield to nobody). Against the static map the robot
+is its box (``robot.yaml``'s rest depth and width; its outline, ``footprint_outline``, read
+against the map's signed distance between pixel centres, ``costmap.bilinear``), so it fits
+through a gap wider than its body but narrower than its disc (Environment 1's EOA leaves
+0.75 m); it keeps ``static_margin`` within ``static_horizon`` (about a period and a stop), and
+a later contact cuts the rollout short: it is scored from its last free step (a constant
+command cannot sidestep into a gap and then walk on; cut, it is not thrown away). The best
+safe command minimises ``w_progress`` * path length from the rollout's end to the sub-goal
+(``lookahead`` m along ``Frames.plan`` by ``route.locate``, else along the straight segment to
+the goal) through the BEV's free space (a wavefront over the pixels the body fits through, so
+the planner steers around what blocks the straight line) + ``w_heading`` * heading error at
+the end + ``w_clearance`` / ``w_static`` * clearance inside ``comfort_distance`` + ``w_smooth``
+* change from the previous command + ``w_lateral`` * |v_lateral| (walk facing the way,
+sidestep only to avoid). A robot that has not come ``patience_progress`` closer along the plan
+in ``patience`` s is *stuck* (a crowd packed in a gap does not thin out by waiting): the
+comfort costs are scaled by ``stuck_comfort_scale`` until it moves on; the margins stay. When
+no command is safe it takes the least-bad one: the latest first contact, then the lowest cost
+(stopping is always a candidate); the decision's ``reason`` says so.
 
 Bad input (each reason is reported once through ``log`` while it lasts, and returned):
 non-finite odometry or goal -> the zero command ('stop'); a missing plan or one whose end is
@@ -46,7 +55,9 @@ It reads only what the policy node receives (contract frames + plan), never the 
 
 from __future__ import annotations
 
+import itertools
 import math
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -55,9 +66,9 @@ import numpy as np
 from numba import njit
 
 from hydro_msgs_py.data import PedestrianSet
-from hydro_msgs_py.params import bounded, config_dir, load_params
+from hydro_msgs_py.params import bounded, config_dir, load_params, robot_box
 from hydro_msgs_py.route import locate
-from hydro_nav_policy.costmap import static_distance
+from hydro_nav_policy.costmap import bilinear, signed_static_distance, static_distance
 from hydro_nav_policy.deployed_policy import Frames
 from hydro_nav_policy.perception import track_velocities, track_yaw_rates
 
@@ -86,7 +97,10 @@ class PlannerConfig:
     #: s, vehicles are checked this long (>= horizon): the robot held where a rollout ends
     #: until then must stay clear too (gap acceptance: no crossing a lane a car reaches first)
     vehicle_horizon: float = bounded(4.0, 0.2, 20.0)
-    static_margin: float = bounded(0.02, 0.0, 2.0)  # m, safe clearance to the BEV's lethal
+    static_margin: float = bounded(0.06, 0.0, 2.0)  # m, safe clearance to the BEV's lethal
+    #: s, a contact with the static map vetoes a rollout only this soon (about a period and
+    #: a stop); a later one cuts the rollout short, scored from its last free step
+    static_horizon: float = bounded(1.0, 0.1, 10.0)
     comfort_distance: float = bounded(0.6, 0.0, 5.0)  # m, clearance below which cost grows
     perception_range: float = bounded(6.0, 0.5, 100.0)  # m, pedestrians farther are ignored
     vehicle_range: float = bounded(30.0, 0.5, 200.0)  # m, vehicles farther are ignored
@@ -99,6 +113,13 @@ class PlannerConfig:
     w_static: float = bounded(0.5, 0.0, 100.0)
     w_smooth: float = bounded(0.1, 0.0, 100.0)
     w_lateral: float = bounded(0.3, 0.0, 100.0)
+    #: s and m: a robot that has not advanced ``patience_progress`` along the plan in the last
+    #: ``patience`` s is stuck (a crowd packed in a gap never thins out by waiting) ...
+    patience: float = bounded(5.0, 0.5, 100.0)
+    patience_progress: float = bounded(0.5, 0.0, 10.0)
+    #: ... and, while stuck, scales the comfort costs (w_clearance, w_static) by this: it
+    #: pushes through (the people react); the safety margins never shrink
+    stuck_comfort_scale: float = bounded(0.25, 0.0, 1.0)
 
     def __post_init__(self) -> None:
         for key in INTEGER_KEYS:
@@ -124,6 +145,19 @@ class Decision:
 def _axis(lo: float, hi: float, n: int) -> np.ndarray:
     axis = np.linspace(lo, hi, n) if n > 1 else np.array([0.5 * (lo + hi)])
     return np.unique(np.append(axis, 0.0)) if lo <= 0.0 <= hi else axis
+
+
+def footprint_outline(depth: float, width: float, spacing: float) -> np.ndarray:
+    """(K, 2) body-frame points on the outline of the robot's rectangular footprint (body x
+    ``depth``, body y ``width``), corners included, no two neighbours farther apart than
+    ``spacing`` (Nav2 checks a footprint's outline against the costmap the same way)."""
+    hx, hy = 0.5 * depth, 0.5 * width
+    corners = np.array([[hx, hy], [-hx, hy], [-hx, -hy], [hx, -hy], [hx, hy]])
+    points = []
+    for a, b in itertools.pairwise(corners):
+        n = max(1, math.ceil(float(np.hypot(*(b - a))) / spacing - 1e-9))
+        points.append(a + (b - a) * (np.arange(n)[:, None] / n))
+    return np.concatenate(points)
 
 
 def box_distance(points: np.ndarray, boxes: np.ndarray) -> np.ndarray:
@@ -207,14 +241,20 @@ class LocalPlanner:
 
     def __init__(self, limits: tuple[np.ndarray, np.ndarray], bev_resolution: float,
                  config: PlannerConfig | None = None,
-                 log: Callable[[str], None] | None = None) -> None:
+                 log: Callable[[str], None] | None = None,
+                 footprint: tuple[float, float] | None = None) -> None:
         self.config = config or PlannerConfig.load()
+        depth, width = robot_box()[:2] if footprint is None else footprint
+        if not (math.isfinite(depth) and math.isfinite(width) and depth > 0 and width > 0):
+            raise ValueError(f'footprint: expected finite depth, width > 0 m, got {footprint}')
         self.low, self.high = (np.asarray(x, dtype=np.float64).reshape(3) for x in limits)
         if not (np.all(np.isfinite(self.low)) and np.all(self.low <= self.high)):
             raise ValueError(f'limits: expected finite low <= high, got {limits}')
         if not bev_resolution > 0:
             raise ValueError(f'bev_resolution: must be > 0 m/px, got {bev_resolution}')
         self.bev_resolution = float(bev_resolution)
+        self.outline = footprint_outline(depth, width, 0.5 * self.bev_resolution)
+        self.half_width = 0.5 * max(depth, width)
         self.log = log
         c = self.config
         axes = [_axis(lo, hi, n) for lo, hi, n in zip(self.low, self.high,
@@ -235,6 +275,7 @@ class LocalPlanner:
         self._prev_vehicles: PedestrianSet | None = None
         self._prev_command = np.zeros(3)
         self._reasons: set[str] = set()
+        self._progress: deque[tuple[float, float]] = deque()  # (stamp s, progress m)
 
     def command(self, frames: Frames) -> np.ndarray:
         """The (3,) command for ``frames`` (``decide(frames).command``)."""
@@ -288,18 +329,42 @@ class LocalPlanner:
         return np.column_stack([cur.position, cur.yaw, 0.5 * cur.box[:, :2], vel,
                                 np.clip(rate, -MAX_YAW_RATE, MAX_YAW_RATE)])[keep]
 
-    def _subgoal(self, frames: Frames, reasons: list[str]) -> np.ndarray:
-        """World-frame sub-goal: ``lookahead`` along the plan, or towards the goal."""
+    def _subgoal(self, frames: Frames, reasons: list[str]) -> tuple[np.ndarray, float]:
+        """World-frame sub-goal (``lookahead`` along the plan, or towards the goal) and the
+        remaining distance (along the plan, or straight)."""
         goal, pos = frames.goal.position, frames.odometry.position
         plan = frames.plan
         if plan is not None and np.isfinite(plan.poses).all() and (
                 np.hypot(*(plan.poses[-1] - goal)) <= self.config.plan_goal_tolerance):
-            return locate(plan.poses, pos, self.config.lookahead).subgoal
+            at = locate(plan.poses, pos, self.config.lookahead)
+            return at.subgoal, at.remaining
         reasons.append('no plan: straight to the goal' if plan is None
                        else 'stale plan (it does not end at the goal): straight to the goal')
         d = goal - pos
         dist = float(np.hypot(*d))
-        return goal if dist <= self.config.lookahead else pos + d * (self.config.lookahead / dist)
+        look = self.config.lookahead
+        return (goal if dist <= look else pos + d * (look / dist)), dist
+
+    def _stuck(self, stamp_ns: int, remaining: float) -> bool:
+        """Whether the remaining distance fell less than ``patience_progress`` over the last
+        ``patience`` s (a stream shorter than ``patience`` is not stuck)."""
+        t, hist = stamp_ns * 1e-9, self._progress
+        if hist and t < hist[-1][0]:  # time went back: a new stream
+            hist.clear()
+        hist.append((t, remaining))
+        while len(hist) > 1 and hist[1][0] <= t - self.config.patience:
+            hist.popleft()
+        old_t, old_remaining = hist[0]
+        return (t - old_t >= self.config.patience - 1e-9
+                and old_remaining - remaining < self.config.patience_progress)
+
+    def _pixels(self, xy: np.ndarray, h: int, w: int) -> tuple[np.ndarray, np.ndarray]:
+        """BEV row and column of body-frame points (..., 2) (``core/bev.py``'s placement:
+        forward up, left to the left), clipped to the border."""
+        res = self.bev_resolution
+        rows = np.clip(np.floor(0.5 * h - xy[..., 0] / res), 0, h - 1).astype(np.intp)
+        cols = np.clip(np.floor(0.5 * w - xy[..., 1] / res), 0, w - 1).astype(np.intp)
+        return rows, cols
 
     def rollouts(self, candidates: np.ndarray, v0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Body-frame positions (C, T, 2) and yaws (C, T) of constant commands from the
@@ -325,11 +390,17 @@ class LocalPlanner:
             return self._stop(['non-finite odometry: stop'])
         if not np.isfinite(frames.goal.position).all():
             return self._stop(['non-finite goal: stop'])
-        dist_map = None if frames.bev is None else static_distance(frames.bev,
-                                                                   self.bev_resolution)
+        dist_map, sdf = (None, None) if frames.bev is None else (
+            static_distance(frames.bev, self.bev_resolution),
+            signed_static_distance(frames.bev, self.bev_resolution))
         if dist_map is None:
             return self._stop(['empty BEV (no free pixel): stop'])
-        subgoal = self._subgoal(frames, reasons)
+        subgoal, remaining = self._subgoal(frames, reasons)
+        comfort_scale = 1.0
+        if self._stuck(odom.stamp_ns, remaining):
+            comfort_scale = cfg.stuck_comfort_scale
+            reasons.append(f'stuck (under {cfg.patience_progress:g} m in {cfg.patience:g} s): '
+                           f'comfort costs x{comfort_scale:g}')
         peds = self._objects(frames.pedestrians, self._prev_peds, odom.position,
                              cfg.perception_range, 'pedestrians', reasons)
         cars = self._objects(frames.vehicles, self._prev_vehicles, odom.position,
@@ -367,13 +438,27 @@ class LocalPlanner:
         d_car[late, -1] = np.minimum(d_car[late, -1], -1.0)  # unsafe at the horizon's end
         h, w = dist_map.shape
         res = self.bev_resolution
-        rows = np.clip(np.floor(0.5 * h - pos[..., 0] / res), 0, h - 1).astype(np.intp)
-        cols = np.clip(np.floor(0.5 * w - pos[..., 1] / res), 0, w - 1).astype(np.intp)
-        d_static = dist_map[rows, cols] - cfg.robot_radius
+        # the footprint's outline at every rollout pose against the signed distance read
+        # between pixel centres (the robot's box, not its disc: a gap narrower than
+        # 2 robot_radius but wider than the body is passable)
+        cy, sy = np.cos(yaw)[..., None], np.sin(yaw)[..., None]  # (C, T, 1)
+        ox, oy = self.outline[:, 0], self.outline[:, 1]
+        px = pos[..., :1] + cy * ox - sy * oy  # (C, T, K)
+        py = pos[..., 1:] + sy * ox + cy * oy
+        d_static = bilinear(sdf, 0.5 * h - 0.5 - px / res, 0.5 * w - 0.5 - py / res).min(-1)
         soon = self.times <= cfg.pedestrian_horizon + 1e-9
+        wall = d_static < cfg.static_margin  # (C, T)
         hit = ((soon & (d_ped < cfg.pedestrian_margin)) | (d_car < cfg.vehicle_margin)
-               | (d_static < cfg.static_margin))  # (C, T)
+               | (wall & (self.times <= cfg.static_horizon + 1e-9)))  # (C, T)
         first_hit = np.where(hit.any(1), hit.argmax(1), len(self.times))
+        # a later contact with the static map cuts the rollout short: the robot, deciding
+        # again every period, would stop there; it is scored from its last free step
+        n_t = len(self.times)
+        cut = np.where(wall.any(1), wall.argmax(1), n_t)  # steps before the first contact
+        pos = np.concatenate([np.zeros((len(cands), 1, 2)), pos], 1)[np.arange(len(cands)), cut]
+        yaw = np.concatenate([np.zeros((len(cands), 1)), yaw], 1)[np.arange(len(cands)), cut]
+        rows, cols = self._pixels(pos, h, w)
+        before = np.arange(n_t) < cut[:, None]  # (C, T) the steps a rollout keeps
 
         # costs
         # progress: path length over the BEV's free space (a wavefront from the target,
@@ -384,28 +469,31 @@ class LocalPlanner:
         target = unit * max(aim_dist, cfg.lookahead)  # no braking for the goal (it ends)
         ti, tj = (int(np.clip(math.floor(0.5 * n - x / res), 0, n - 1))
                   for x, n in ((target[0], h), (target[1], w)))
-        passable = dist_map >= cfg.robot_radius
+        passable = dist_map >= self.half_width  # the body fits, walking straight
         passable[ti, tj] = True
-        path = geodesic(passable, ti, tj)[rows[:, -1], cols[:, -1]] * res
-        end = pos[:, -1]
+        path = geodesic(passable, ti, tj)[rows, cols] * res
+        end = pos
         # the ends' offsets within their pixels and beyond the map's border, straight
-        inside = np.column_stack([(0.5 * h - rows[:, -1] - 0.5) * res,
-                                  (0.5 * w - cols[:, -1] - 0.5) * res])
+        inside = np.column_stack([(0.5 * h - rows - 0.5) * res, (0.5 * w - cols - 0.5) * res])
         euclid = np.hypot(*(target - end).T)
         path = np.where(np.isfinite(path), path + np.hypot(*(end - inside).T), euclid + reach)
         progress = path / reach
-        heading = np.abs(np.angle(np.exp(1j * (math.atan2(unit[1], unit[0]) - yaw[:, -1]))))
+        heading = np.abs(np.angle(np.exp(1j * (math.atan2(unit[1], unit[0]) - yaw))))
         heading = heading / math.pi  # the end's yaw against the sub-goal's direction
         comfort = max(cfg.comfort_distance, 1e-6)
 
-        def crowding(d: np.ndarray) -> np.ndarray:
-            return (np.clip(1.0 - d / comfort, 0.0, None) ** 2).mean(1)
+        def crowding(d: np.ndarray, keep: np.ndarray | None = None) -> np.ndarray:
+            c = np.clip(1.0 - d / comfort, 0.0, None) ** 2
+            if keep is None:
+                return c.mean(1)
+            return np.where(keep, c, 0.0).sum(1) / np.maximum(keep.sum(1), 1)
 
         span = np.where(self.high > self.low, self.high - self.low, 1.0)
         smooth = (((cands - self._prev_command) / span) ** 2).sum(1)
         cost = (cfg.w_progress * progress + cfg.w_heading * heading
-                + cfg.w_clearance * (crowding(d_ped) + crowding(d_car))
-                + cfg.w_static * crowding(d_static) + cfg.w_smooth * smooth
+                + comfort_scale * (cfg.w_clearance * (crowding(d_ped) + crowding(d_car))
+                                   + cfg.w_static * crowding(d_static, before))
+                + cfg.w_smooth * smooth
                 + cfg.w_lateral * np.abs(cands[:, 1]) / span[1])
         cost = np.where(np.isfinite(cost), cost, np.inf)
         safe = first_hit == len(self.times)

@@ -129,7 +129,8 @@ class PolicyNode(Node):
         self.cmd_stamped = p('cmd_stamped', False, 'publish TwistStamped (else Twist)')
         fpv_encoder = p('fpv_encoder', '', 'FPV encoder file ("" = the model sidecar\'s)')
         bev_encoder = p('bev_encoder', '', 'BEV encoder file ("" = the model sidecar\'s)')
-        box = p('agent_box', list(robot_box()), 'robot box b_x, b_y, b_z (m) for v_hat (Eq. 4)')
+        box = p('agent_box', list(robot_box()),
+                'robot box b_x, b_y, b_z (m): v_hat (Eq. 4), the planner\'s footprint')
         self.deterministic = p('deterministic', True, 'deterministic actions')
         reliable = p('reliable_inputs', False, 'subscribe to the sensor topics reliably (a '
                      'lockstep simulator; a best-effort publisher then does not match)')
@@ -191,7 +192,8 @@ class PolicyNode(Node):
             try:
                 self.planner = LocalPlanner(self.limits, bev_resolution,
                                             PlannerConfig.load(planner_config or None),
-                                            log=self.get_logger().warning)
+                                            log=self.get_logger().warning,
+                                            footprint=(box[0], box[1]))
             except (ValueError, OSError) as err:
                 raise SystemExit(f'policy: bad planner config: {err}') from None
             self.policy = self.planner

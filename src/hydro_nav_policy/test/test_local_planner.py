@@ -24,6 +24,7 @@ from hydro_nav_policy.local_planner import (
     LocalPlanner,
     PlannerConfig,
     box_distance,
+    footprint_outline,
     predicted_clearance,
 )
 
@@ -81,8 +82,8 @@ def run(planner: LocalPlanner, agent: HumanoidAgent, seconds: float, lethal, ped
         cars = None if cars_at is None else cars_at(k)
         d = planner.decide(frames_of(agent, k, world_bev(agent, lethal), peds, cars))
         assert np.isfinite(d.command).all()
-        log.append({'xy': agent.data.position.copy(), 'cmd': d.command, 'peds': peds,
-                    'cars': cars})
+        log.append({'xy': agent.data.position.copy(), 'yaw': agent.data.yaw, 'cmd': d.command,
+                    'peds': peds, 'cars': cars})
         agent.step(d.command, DT)
     return log
 
@@ -308,3 +309,72 @@ def test_a_person_coming_later_than_the_pedestrian_horizon_does_not_hold_it_back
     assert ahead[0] > ahead[1] + 0.5
     for log in logs:
         assert min(clearance(e['xy'], e['peds']) for e in log) > RobotParams().rest_depth / 2
+
+
+def test_the_footprint_outline_holds_the_corners_at_the_spacing_asked():
+    pts = footprint_outline(0.3, 0.5, 0.0625)
+    for corner in ([0.15, 0.25], [-0.15, 0.25], [-0.15, -0.25], [0.15, -0.25]):
+        assert np.hypot(*(pts - corner).T).min() < 1e-12
+    ring = np.vstack([pts, pts[:1]])
+    assert np.hypot(*np.diff(ring, axis=0).T).max() <= 0.0625 + 1e-12
+    np.testing.assert_allclose(np.abs(pts).max(0), [0.15, 0.25])
+
+
+def test_the_signed_distance_read_between_pixel_centres_finds_a_wall_between_them():
+    """A wall from x = 1 m up (pixel edges at multiples of 0.125 m): read bilinearly, the
+    signed distance is the distance to the wall's edge on both sides of it, between centres
+    too, where the nearest-pixel map is off by up to half a pixel."""
+    from hydro_nav_policy.costmap import bilinear, signed_static_distance
+
+    labels = np.full((SIZE, SIZE), CLASS_ID['sidewalk'], np.uint8)
+    labels[:SIZE // 2 - 8] = CLASS_ID['building']  # rows whose centres lie beyond x = 1 m
+    sdf = signed_static_distance(SemanticImage(0, labels), RES)
+    x = np.array([0.0, 0.5, 0.8, 0.95, 1.05, 1.3])
+    rows = 0.5 * SIZE - 0.5 - x / RES
+    got = bilinear(sdf, rows, np.full_like(rows, SIZE / 2))
+    np.testing.assert_allclose(got, 1.0 - x, atol=1e-9)
+    free = signed_static_distance(SemanticImage(0, np.full((SIZE, SIZE), CLASS_ID['sidewalk'],
+                                                              np.uint8)), RES)
+    assert np.isfinite(bilinear(free, rows, rows)).all()
+
+
+def gap_world(width: float):
+    """A wall across x = 2.6-3.2 m with one opening of ``width`` m centred on the path."""
+    return lambda x, y: (np.abs(x - 2.9) < 0.3) & (np.abs(y) > 0.5 * width)
+
+
+def body_gap(log: list[dict], lethal) -> float:
+    """The least distance from the robot's rest box to a lethal point, over the run (points
+    sampled every 2 cm over the wall's faces near the path)."""
+    xs, ys = np.meshgrid(np.arange(2.0, 3.8, 0.02), np.arange(-1.0, 1.0, 0.02))
+    wall = np.column_stack([xs.ravel(), ys.ravel()])[lethal(xs.ravel(), ys.ravel())]
+    half = np.array([RobotParams().rest_depth, RobotParams().rest_width]) / 2
+    rows = np.array([[*e['xy'], e['yaw'], *half] for e in log])
+    return float(box_distance(wall[:, None], rows[None]).min())
+
+
+def test_its_box_passes_a_gap_narrower_than_its_disc_and_no_gap_narrower_than_its_body():
+    """A 0.75 m opening (Environment 1's EOA gaps; 0.5 m body, 0.6 m disc + margins): the
+    robot's box goes through without touching. A 0.4 m opening: it never goes through, never
+    touches, and says so by stopping in front."""
+    for width, passes in ((0.75, True), (0.4, False)):
+        log = run(LocalPlanner(LIMITS, RES), agent_at(), 12.0, gap_world(width))
+        assert body_gap(log, gap_world(width)) > 0.0
+        assert reached(log) is passes
+        if not passes:
+            assert max(e['xy'][0] for e in log) < 2.6
+
+
+def test_a_stuck_robot_pushes_through_with_the_comfort_costs_scaled():
+    """A strong comfort cost (w_static 6) holds the robot in front of a 0.75 m opening;
+    after ``patience`` s without progress it is stuck, scales the comfort costs down and goes
+    through (never touching); with the scale at 1 it stays."""
+    said: list[str] = []
+    cfg = dataclasses.replace(PlannerConfig.load(), w_static=6.0)
+    pushed = run(LocalPlanner(LIMITS, RES, cfg, log=said.append), agent_at(), 20.0,
+                 gap_world(0.75))
+    held = run(LocalPlanner(LIMITS, RES, dataclasses.replace(cfg, stuck_comfort_scale=1.0)),
+               agent_at(), 20.0, gap_world(0.75))
+    assert not reached(held)
+    assert reached(pushed) and body_gap(pushed, gap_world(0.75)) > 0.0
+    assert any(s.startswith('local_planner: stuck') for s in said)
