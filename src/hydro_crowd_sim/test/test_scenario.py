@@ -75,6 +75,37 @@ def test_unsignalized_crosswalks_are_always_open():
         assert closed_crosswalk_walls(sc, t).shape == (0, 2, 2)
 
 
+def test_a_vehicle_that_left_the_map_comes_back_up_its_approach_and_is_seen_coming():
+    """Off the map a vehicle drives its lane's OFF_MAP stretch on the approach before the
+    lane's start (the line of its first segment, outside the map), so it is perceived coming
+    at the lane's speed; where it jumps there (leaving the map) the simulator sweeps nothing."""
+    from hydro_crowd_sim.core.sim import JUMP
+    from hydro_crowd_sim.core.traffic import OFF_MAP, obstacles_at
+
+    sc = build_scenario(1, 'USI')
+    ep = start_episode(sc, 0)
+    lo, hi = sc.bounds[:2], sc.bounds[2:]
+    seen_off_map = 0
+    prev = obstacles_at(ep, 0.0)
+    for t in np.arange(0.1, 60.0, 0.1):
+        obs = obstacles_at(ep, t)
+        veh = obs.semantic == CLASS_ID['vehicle']
+        assert obs.active[veh].all()
+        off = veh & ((obs.center < lo) | (obs.center > hi)).any(1)
+        seen_off_map += int(off.sum())
+        # off the map they drive towards it, no farther out than OFF_MAP
+        inward = np.einsum('ij,ij->i', obs.velocity[off], np.clip(obs.center[off], lo, hi)
+                           - obs.center[off])
+        assert (inward >= 0).all()
+        outside = np.hypot(*(obs.center[off] - np.clip(obs.center[off], lo, hi)).T)
+        assert (outside <= OFF_MAP + 1e-9).all()
+        # a step either drives (under JUMP) or jumps from the lane's end far off the map
+        step = np.hypot(*(obs.center[veh] - prev.center[veh]).T)
+        assert ((step < JUMP) | (step > OFF_MAP - 5.0)).all()
+        prev = obs
+    assert seen_off_map > 0
+
+
 def test_vehicles_stop_at_the_line_on_red(si):
     ep = start_episode(si, 0)
     moved_on_red = 0
@@ -107,10 +138,17 @@ def test_vehicles_are_placed_lane_by_lane_on_their_polylines(path_type):
             ds = (traj[i + 1] - traj[i]) % lane.period
             s = (traj[i] + min(tau - i, 1.0) * ds) % lane.period
             pos, tan = point_at_arclength(lane.points, lane.cum, s)
+            # past the end: on the approach before a start at the map's edge (all open lanes
+            # of these worlds start there), the lane's first direction
+            t0 = lane.points[1] - lane.points[0]
+            t0 = t0 / np.linalg.norm(t0)
+            away = s > lane.cum[-1]
+            pos[away] = lane.points[0] - t0 * (lane.period - s[away])[:, None]
+            tan[away] = t0
             rows = slice(k, k + lane.count)
             np.testing.assert_array_equal(obs.center[rows], pos)
             np.testing.assert_array_equal(obs.velocity[rows], tan * (ds / TRAFFIC_STEP)[:, None])
-            np.testing.assert_array_equal(obs.active[rows], s <= lane.cum[-1])
+            assert obs.active[rows].all()
             np.testing.assert_array_equal(obs.half_extent[rows], np.tile(0.5 * lane.vehicle[:2],
                                                                          (lane.count, 1)))
             k += lane.count

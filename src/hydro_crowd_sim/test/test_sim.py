@@ -231,17 +231,21 @@ def test_people_appearing_in_a_replay_are_not_swept_across_the_map():
     assert all(r.collision is None for r in results)
 
 
-@pytest.mark.parametrize('env', [1, 2, 3])
-def test_vehicles_entering_the_map_and_the_eoa_obstacle_never_hit_a_standing_agent(env):
-    """A vehicle re-entering its lane jumps from the far end to the start and the EOA obstacle
-    pops up: neither is swept across the map (a standing agent far from both is not hit),
-    and the obstacle appears ahead of the agent, not on it."""
-    sc = build_scenario(env, 'EOA')
+@pytest.mark.parametrize(('env', 'path_type'), [(1, 'EOA'), (2, 'EOA'), (3, 'EOA'), (1, 'RAB')])
+def test_vehicles_entering_the_map_and_the_eoa_obstacle_never_hit_a_standing_agent(env,
+                                                                                  path_type):
+    """A vehicle leaving the map jumps from its lane's end to its approach (far off the map)
+    and the EOA obstacle pops up: neither is swept across the map (a standing agent far from
+    both is not hit: on RAB the agent starts beside a lane's end), and the obstacle appears
+    ahead of the agent, not on it."""
+    sc = build_scenario(env, path_type)
     for seed in range(1000, 1006):
         sim = Simulator(sc, SimConfig(dt=0.1, density=0.0))
         sim.reset(seed)
         for _ in range(200):
             r = sim.step(np.zeros(3))
             assert r.collision is None, (seed, r)
+        if path_type != 'EOA':
+            continue
         eoa = sim.obstacles.active[-1]
         assert eoa and np.hypot(*(sim.obstacles.center[-1] - sim.agent.data.position)) >= 2.0

@@ -28,7 +28,9 @@ def test_picture_shows_crowd_agent_and_vehicles():
     hits = [pixel(img, sc, p, ppm) == PED_RGB for p in back[:50]]
     assert np.mean(hits) > 0.8  # behind the heading tick, the body is painted
     assert pixel(img, sc, sc.agent_start[:2] + np.array([-0.05, 0.05]), ppm) == AGENT_RGB
-    vehicle = obs.center[obs.active][0]
+    lo, hi = sc.bounds[:2], sc.bounds[2:]
+    on_map = obs.active & ((obs.center >= lo) & (obs.center <= hi)).all(1)
+    vehicle = obs.center[on_map][0]  # (off the map, on a lane's approach: not drawn)
     assert pixel(img, sc, vehicle, ppm) == (0, 0, 142)
 
 

@@ -431,7 +431,13 @@ class LocalPlanner:
             - cfg.robot_radius
         # vehicles over the longer vehicle_horizon, the robot held at each rollout's end
         held = np.concatenate([pos, np.repeat(pos[:, -1:], len(self.hold_times), 1)], 1)
-        d_car_all = predicted_clearance(held, np.ascontiguousarray(cars), np.concatenate(
+        # two hypotheses of each turning car: it keeps turning (CTRV) or straightens out
+        # (constant velocity: a car leaving a roundabout); a rollout must clear both
+        turning = np.abs(cars[:, 7]) > 1e-6
+        straight = cars[turning].copy()
+        straight[:, 7] = 0.0
+        hypotheses = np.ascontiguousarray(np.vstack([cars, straight]))
+        d_car_all = predicted_clearance(held, hypotheses, np.concatenate(
             [self.times, self.hold_times])) - cfg.robot_radius
         d_car = d_car_all[:, :len(self.times)].copy()
         late = (d_car_all[:, len(self.times):] < cfg.vehicle_margin).any(1)

@@ -105,6 +105,8 @@ class StepResult:
 
 
 _PED_CLASS = CLASS_ID['pedestrian']
+#: m in one step: farther, an obstacle jumped (a vehicle leaving the map for its approach)
+JUMP = 5.0
 
 
 class Simulator:
@@ -200,8 +202,10 @@ class Simulator:
             self.episode = world.place_eoa(self.episode, self.agent.data.position)
         self.obstacles = world.obstacles_at(self.episode, self.t)
         obs1 = self._obstacle_boxes()
-        # a vehicle entering the map (or the EOA obstacle appearing) has no sweep
-        obs_appeared = self.obstacles.active & ~obs_was_active
+        # a vehicle entering the map (or the EOA obstacle appearing) has no sweep, nor one
+        # leaving it (it jumps to its lane's approach, ``traffic.OFF_MAP`` m off the map)
+        jumped = np.hypot(*(obs1[:, :2] - obs0[:, :2]).T) > JUMP
+        obs_appeared = self.obstacles.active & (~obs_was_active | jumped)
         obs0[obs_appeared] = obs1[obs_appeared]
 
         prev = body_boxes(self.crowd)

@@ -9,7 +9,11 @@ or in which order it is called.
 Vehicles drive at their lane's constant speed, keep a minimum gap to the vehicle ahead, and
 stop with their front at a stop line while its signal group is red (SI). Unsignalized stops do
 not exist: on USI vehicles yield to nobody; on RAB they circulate. Open lanes (``closed:
-false``) carry vehicles in from the map edge and out again over a virtual off-map stretch.
+false``) carry vehicles in from the map edge and out again over a virtual off-map stretch of
+``OFF_MAP`` m: a vehicle leaving the map at the lane's end reappears that far before its
+start, on the line of its first segment, and drives in when the lane starts at the map's edge
+(so a robot sees it coming, as it would a car up the road, rather than meeting it at the
+map's edge).
 """
 
 from __future__ import annotations
@@ -335,7 +339,8 @@ def place_eoa(episode: Episode, position: np.ndarray) -> Episode:
 
 
 def obstacles_at(episode: Episode, t: float) -> DynamicObstacles:
-    """Vehicles (M slots, inactive when off the map) and the EOA obstacle (last slot) at t."""
+    """Vehicles (M slots: on the map, or off it on the approach) and the EOA obstacle (last
+    slot) at t."""
     sc, v = episode.scenario, episode.vehicles
     k = v.period.shape[0]  # vehicles, lane after lane
     has_eoa = sc.eoa is not None
@@ -350,13 +355,24 @@ def obstacles_at(episode: Episode, t: float) -> DynamicObstacles:
         for lane, cum in v.lanes:
             on[lane], seg[lane] = arclength_segment(cum, s[lane])
         pos, tan = point_on_segment(v.points, v.cum, on, seg + v.first)
+        # past the lane's end: on the approach, ``period - s`` m before a lane's start at the
+        # map's edge (a lane starting inside the map has none: the vehicle is away)
+        p0, p1 = v.points[v.first], v.points[v.first + 1]
+        t0 = (p1 - p0) / np.linalg.norm(p1 - p0, axis=1)[:, None]
+        back = p0 - 0.5 * t0  # just before the start: off the map for a lane coming in
+        lo, hi = sc.bounds[:2], sc.bounds[2:]
+        enters = ((back < lo) | (back > hi)).any(1)
+        away = s > v.end
+        coming = away & enters
+        pos[coming] = p0[coming] - t0[coming] * (v.period - s)[coming, None]
+        tan[coming] = t0[coming]
         obs.center[:k] = pos
         obs.yaw[:k] = np.arctan2(tan[:, 1], tan[:, 0])
         obs.half_extent[:k] = v.half_extent
         obs.height[:k] = v.height
         obs.velocity[:k] = tan * (ds / TRAFFIC_STEP)[:, None]
         obs.semantic[:k] = CLASS_ID['vehicle']
-        obs.active[:k] = s <= v.end
+        obs.active[:k] = ~away | coming
     if has_eoa:
         obs.center[k] = episode.eoa_center
         obs.yaw[k] = episode.eoa_yaw
