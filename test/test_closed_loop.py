@@ -24,6 +24,7 @@ from hydro_msgs_py.data import Outcome
 from hydro_msgs_py.params import robot_box
 from hydro_nav_policy.deployed_policy import DeployedPolicy
 from hydro_nav_policy.env import HydroCrowdNavEnv
+from hydro_nav_policy.frame_sync import SENSOR_INPUTS
 from hydro_nav_policy.metrics import episode_metrics
 from hydro_nav_policy.splits import ScenarioSpec
 
@@ -174,3 +175,53 @@ def test_the_realtime_launch_file_closes_the_loop(nodes, python, tmp_path, model
     assert happened[1] == {'event': 'stopping', 'reason': 'until', 'node': 'sim', 'code': 0}
     # the policy node says nothing else that it decided (a watchdog's zero is a command too)
     assert 'first decision' in nodes.output(stack)
+
+
+def test_the_planner_node_keeps_its_history_across_lockstep_periods(nodes, python, tmp_path,
+                                                                     model):
+    """policy_node with ``controller:=planner`` in lockstep: every command it sent is the one
+    a single in-process LocalPlanner gives on the same recorded frames in order, keeping the
+    previous frame (the objects' velocities) and command from period to period. A planner
+    that forgets its history every decision (the node's old 0.1 s frame period against the
+    0.3 s control period) answers differently."""
+    from hydro_nav_policy.frame_sync import FrameSync, PlanInput
+    from hydro_nav_policy.local_planner import LocalPlanner
+    from hydro_nav_policy.policy_node import configured_control_period
+
+    bag = tmp_path / 'bag'
+    recorder = nodes.start(python, str(REPO / 'scripts' / 'record_bag.py'), str(bag),
+                           '--topics', *RECORDED)
+    policy = nodes.start(*policy_args(model, '-p', 'controller:=planner',
+                                      '-p', 'cmd_stamped:=true', '-p', 'reliable_inputs:=true'))
+    wait_for_text(nodes, policy, '/cmd_vel: 1 subscriber(s)')
+    sim = nodes.start(*sim_args('-p', 'timing:=lockstep', '-p', 'cmd_stamped:=true',
+                                '-p', f'seed:={SPEC.seed}', '-p', 'episodes:=1',
+                                '-p', 'wait_subscribers:=2', '-p', 'wait_step_subscribers:=1'))
+    assert sim.wait(timeout=90) == 0, nodes.output(sim)
+    recorder.send_signal(signal.SIGINT)
+    assert recorder.wait(timeout=20) == 0, nodes.output(recorder)
+
+    env = HydroCrowdNavEnv(TRAIN_CONFIG)
+    limits = (env.config.actions.low, env.config.actions.high)
+    kept, forgetful = (LocalPlanner(limits, env.sensors_config.bev.resolution) for _ in 'ab')
+    sync, plans, goal = FrameSync(), PlanInput(), None
+    sent, mine, theirs = [], [], []
+    for m in read_bag(bag, [t.name for t in topics.CONTRACT]):
+        if m.topic == topics.GOAL_POSE:
+            goal = convert.goal_from_msg(m.msg)
+        elif m.topic == topics.PLAN:
+            plans.receive(m.msg)
+        elif m.topic == topics.CMD_VEL:
+            stamp = convert.time_to_stamp(m.msg.header.stamp)
+            if stamp not in sync.complete():  # the watchdog's zero commands (wall clock)
+                continue
+            frames = sync.frames(stamp, goal, plans.plan)
+            sent.append(convert.command_from_msg(m.msg).as_array())
+            mine.append(kept.command(frames))
+            forgetful.reset_history()
+            theirs.append(forgetful.command(frames))
+        elif m.topic in (*SENSOR_INPUTS, topics.VEHICLES):
+            sync.add(m.topic, m.msg)
+    assert len(sent) > 10 and configured_control_period() == pytest.approx(0.3)
+    np.testing.assert_array_equal(np.array(sent), np.array(mine))
+    assert not np.array_equal(np.array(sent), np.array(theirs))

@@ -69,6 +69,7 @@ from hydro_msgs_py.params import config_dir, robot_box
 from hydro_msgs_py.qos import qos_for
 from hydro_msgs_py.runtime import check, declare, run_node
 from hydro_msgs_py.topics import relative
+from hydro_nav_policy.actions import ActionMap
 from hydro_nav_policy.deployed_policy import DeployedPolicy
 from hydro_nav_policy.frame_sync import (
     OPTIONAL_INPUTS,
@@ -83,6 +84,14 @@ from hydro_nav_policy.model_trust import Announcement, DigestError, verified_byt
 
 MODES = ('event', 'timer')
 CONTROLLERS = ('model', 'planner')  # the learned policy or the classical local planner
+
+
+def configured_action_limits() -> tuple[np.ndarray, np.ndarray]:
+    """The command ranges of ``config/env.yaml``'s ``actions`` (``actions.ActionMap``): the
+    local planner's command grid here, as in ``evaluate.py --baseline local_planner``."""
+    env = yaml.safe_load((config_dir() / 'env.yaml').read_text()) or {}
+    amap = ActionMap.from_dict(env.get('actions') or {})
+    return amap.low, amap.high
 
 
 def configured_control_period() -> float:
@@ -190,7 +199,9 @@ class PolicyNode(Node):
         self.planner: LocalPlanner | None = None  # the classical controller, if chosen
         if self.controller == 'planner':
             try:
-                self.planner = LocalPlanner(self.limits, bev_resolution,
+                low, high = configured_action_limits()  # evaluate.py's grid, within limits
+                grid = (np.clip(low, *self.limits), np.clip(high, *self.limits))
+                self.planner = LocalPlanner(grid, bev_resolution,
                                             PlannerConfig.load(planner_config or None),
                                             log=self.get_logger().warning,
                                             footprint=(box[0], box[1]))
