@@ -18,7 +18,7 @@ ruff check . || status=1
 echo "[test] pytest test/ (integration: real nodes on ROS_DOMAIN_ID=$ROS_DOMAIN_ID)"
 # real processes, each test run once (no reruns): tests check exit codes, JSON lines, topics
 # and bags, with generous deadlines for waiting and no wall-clock threshold
-python -m pytest test --junit-xml="$results/integration.xml" -q || status=1
+python -m pytest test --junit-xml="$results/integration.xml" -q --durations=10 || status=1
 
 echo "[test] colcon test (unit tests of each package)"
 rm -rf build/*/pytest.xml
