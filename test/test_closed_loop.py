@@ -76,20 +76,26 @@ def bag_run(bag):
     return steps, poses, commands
 
 
-def test_lockstep_episode_matches_the_gym_episode_and_its_bag(nodes, python, tmp_path, model):
+def lockstep_episode(nodes, python, tmp_path, model, *policy_extra: str):
+    """One lockstep episode of SPEC through sim_node and policy_node (``policy_extra`` its
+    further arguments), every contract topic and the stamped commands recorded: the bag."""
     bag = tmp_path / 'bag'
     recorder = nodes.start(python, str(REPO / 'scripts' / 'record_bag.py'), str(bag),
                            '--topics', *RECORDED)
-    policy = nodes.start(*policy_args(model, '-p', 'cmd_stamped:=true',
+    policy = nodes.start(*policy_args(model, *policy_extra, '-p', 'cmd_stamped:=true',
                                       '-p', 'reliable_inputs:=true'))
     wait_for_text(nodes, policy, '/cmd_vel: 1 subscriber(s)')  # the recorder has matched
     sim = nodes.start(*sim_args('-p', 'timing:=lockstep', '-p', 'cmd_stamped:=true',
                                 '-p', f'seed:={SPEC.seed}', '-p', 'episodes:=1',
                                 '-p', 'wait_subscribers:=2', '-p', 'wait_step_subscribers:=1'))
-    assert sim.wait(timeout=60) == 0, nodes.output(sim)
+    assert sim.wait(timeout=90) == 0, nodes.output(sim)
     recorder.send_signal(signal.SIGINT)
     assert recorder.wait(timeout=20) == 0, nodes.output(recorder)
+    return bag
 
+
+def test_lockstep_episode_matches_the_gym_episode_and_its_bag(nodes, python, tmp_path, model):
+    bag = lockstep_episode(nodes, python, tmp_path, model)
     commands, poses, info = in_process_episode(model)
     steps, bag_poses, bag_commands = bag_run(bag)
     # the outcome the simulator reports on /sim/step, after as many decisions and as much
@@ -188,18 +194,7 @@ def test_the_planner_node_keeps_its_history_across_lockstep_periods(nodes, pytho
     from hydro_nav_policy.local_planner import LocalPlanner
     from hydro_nav_policy.policy_node import configured_control_period
 
-    bag = tmp_path / 'bag'
-    recorder = nodes.start(python, str(REPO / 'scripts' / 'record_bag.py'), str(bag),
-                           '--topics', *RECORDED)
-    policy = nodes.start(*policy_args(model, '-p', 'controller:=planner',
-                                      '-p', 'cmd_stamped:=true', '-p', 'reliable_inputs:=true'))
-    wait_for_text(nodes, policy, '/cmd_vel: 1 subscriber(s)')
-    sim = nodes.start(*sim_args('-p', 'timing:=lockstep', '-p', 'cmd_stamped:=true',
-                                '-p', f'seed:={SPEC.seed}', '-p', 'episodes:=1',
-                                '-p', 'wait_subscribers:=2', '-p', 'wait_step_subscribers:=1'))
-    assert sim.wait(timeout=90) == 0, nodes.output(sim)
-    recorder.send_signal(signal.SIGINT)
-    assert recorder.wait(timeout=20) == 0, nodes.output(recorder)
+    bag = lockstep_episode(nodes, python, tmp_path, model, '-p', 'controller:=planner')
 
     env = HydroCrowdNavEnv(TRAIN_CONFIG)
     limits = (env.config.actions.low, env.config.actions.high)
