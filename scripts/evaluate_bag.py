@@ -54,6 +54,7 @@ def plot_trajectories(bag: Path, found, png: Path) -> None:
     if found.traces:
         ax.legend(loc='best', fontsize=8)
     fig.tight_layout()
+    Path(png).parent.mkdir(parents=True, exist_ok=True)  # the picture comes before the JSON
     fig.savefig(png, dpi=110)
     plt.close(fig)
 

@@ -24,8 +24,10 @@ from hydro_msgs_py.data import Outcome
 from hydro_msgs_py.params import robot_box
 from hydro_nav_policy.deployed_policy import DeployedPolicy
 from hydro_nav_policy.env import HydroCrowdNavEnv
-from hydro_nav_policy.frame_sync import SENSOR_INPUTS
+from hydro_nav_policy.frame_sync import SENSOR_INPUTS, FrameSync, PlanInput
+from hydro_nav_policy.local_planner import LocalPlanner
 from hydro_nav_policy.metrics import episode_metrics
+from hydro_nav_policy.policy_node import configured_control_period
 from hydro_nav_policy.splits import ScenarioSpec
 
 from conftest import REPO
@@ -190,10 +192,6 @@ def test_the_planner_node_keeps_its_history_across_lockstep_periods(nodes, pytho
     previous frame (the objects' velocities) and command from period to period. A planner
     that forgets its history every decision (the node's old 0.1 s frame period against the
     0.3 s control period) answers differently."""
-    from hydro_nav_policy.frame_sync import FrameSync, PlanInput
-    from hydro_nav_policy.local_planner import LocalPlanner
-    from hydro_nav_policy.policy_node import configured_control_period
-
     bag = lockstep_episode(nodes, python, tmp_path, model, '-p', 'controller:=planner')
 
     env = HydroCrowdNavEnv(TRAIN_CONFIG)

@@ -58,6 +58,24 @@ def signed_static_distance(bev: SemanticImage, resolution: float) -> np.ndarray 
     return _edge_distance(free, resolution) - _edge_distance(~free, resolution)
 
 
+def pixel_index(xy: np.ndarray, shape: tuple[int, int], resolution: float
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """Row and column of the BEV pixel under agent-frame points (..., 2) = (forward, left)
+    (``core/bev.py``'s placement: forward up, left to the left), clipped to the border."""
+    h, w = shape
+    rows = np.clip(np.floor(0.5 * h - xy[..., 0] / resolution), 0, h - 1).astype(np.intp)
+    cols = np.clip(np.floor(0.5 * w - xy[..., 1] / resolution), 0, w - 1).astype(np.intp)
+    return rows, cols
+
+
+def pixel_coordinates(xy: np.ndarray, shape: tuple[int, int], resolution: float
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """Fractional row and column of agent-frame points (..., 2), pixel centres at integers
+    (``pixel_index``'s placement; for ``bilinear``)."""
+    h, w = shape
+    return 0.5 * h - 0.5 - xy[..., 0] / resolution, 0.5 * w - 0.5 - xy[..., 1] / resolution
+
+
 def bilinear(field: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
     """``field`` (H, W) read at fractional pixel coordinates (rows, cols: pixel centres at
     integers), bilinearly, the border clamped."""

@@ -68,7 +68,12 @@ from numba import njit
 from hydro_msgs_py.data import PedestrianSet
 from hydro_msgs_py.params import bounded, config_dir, load_params, robot_box
 from hydro_msgs_py.route import locate
-from hydro_nav_policy.costmap import bilinear, signed_static_distance, static_distance
+from hydro_nav_policy.costmap import (
+    bilinear,
+    pixel_coordinates,
+    pixel_index,
+    signed_static_distance,
+)
 from hydro_nav_policy.deployed_policy import Frames
 from hydro_nav_policy.perception import track_velocities, track_yaw_rates
 
@@ -267,6 +272,7 @@ class LocalPlanner:
         step = c.horizon / c.steps  # the vehicle check's times after the horizon
         self.hold_times = c.horizon + step * np.arange(
             1, max(0, math.ceil((c.vehicle_horizon - c.horizon) / step - 1e-9)) + 1)
+        self.vehicle_times = np.concatenate([self.times, self.hold_times])
         self.reset_history()
 
     def reset_history(self) -> None:
@@ -358,14 +364,6 @@ class LocalPlanner:
         return (t - old_t >= self.config.patience - 1e-9
                 and old_remaining - remaining < self.config.patience_progress)
 
-    def _pixels(self, xy: np.ndarray, h: int, w: int) -> tuple[np.ndarray, np.ndarray]:
-        """BEV row and column of body-frame points (..., 2) (``core/bev.py``'s placement:
-        forward up, left to the left), clipped to the border."""
-        res = self.bev_resolution
-        rows = np.clip(np.floor(0.5 * h - xy[..., 0] / res), 0, h - 1).astype(np.intp)
-        cols = np.clip(np.floor(0.5 * w - xy[..., 1] / res), 0, w - 1).astype(np.intp)
-        return rows, cols
-
     def rollouts(self, candidates: np.ndarray, v0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Body-frame positions (C, T, 2) and yaws (C, T) of constant commands from the
         current body velocity ``v0`` = (v_forward, v_lateral, yaw_rate), acceleration-limited
@@ -390,10 +388,9 @@ class LocalPlanner:
             return self._stop(['non-finite odometry: stop'])
         if not np.isfinite(frames.goal.position).all():
             return self._stop(['non-finite goal: stop'])
-        dist_map, sdf = (None, None) if frames.bev is None else (
-            static_distance(frames.bev, self.bev_resolution),
-            signed_static_distance(frames.bev, self.bev_resolution))
-        if dist_map is None:
+        sdf = None if frames.bev is None else signed_static_distance(frames.bev,
+                                                                     self.bev_resolution)
+        if sdf is None:
             return self._stop(['empty BEV (no free pixel): stop'])
         subgoal, remaining = self._subgoal(frames, reasons)
         comfort_scale = 1.0
@@ -437,12 +434,10 @@ class LocalPlanner:
         straight = cars[turning].copy()
         straight[:, 7] = 0.0
         hypotheses = np.ascontiguousarray(np.vstack([cars, straight]))
-        d_car_all = predicted_clearance(held, hypotheses, np.concatenate(
-            [self.times, self.hold_times])) - cfg.robot_radius
+        d_car_all = predicted_clearance(held, hypotheses, self.vehicle_times) - cfg.robot_radius
         d_car = d_car_all[:, :len(self.times)].copy()
         late = (d_car_all[:, len(self.times):] < cfg.vehicle_margin).any(1)
         d_car[late, -1] = np.minimum(d_car[late, -1], -1.0)  # unsafe at the horizon's end
-        h, w = dist_map.shape
         res = self.bev_resolution
         # the footprint's outline at every rollout pose against the signed distance read
         # between pixel centres (the robot's box, not its disc: a gap narrower than
@@ -451,7 +446,8 @@ class LocalPlanner:
         ox, oy = self.outline[:, 0], self.outline[:, 1]
         px = pos[..., :1] + cy * ox - sy * oy  # (C, T, K)
         py = pos[..., 1:] + sy * ox + cy * oy
-        d_static = bilinear(sdf, 0.5 * h - 0.5 - px / res, 0.5 * w - 0.5 - py / res).min(-1)
+        d_static = bilinear(sdf, *pixel_coordinates(np.stack([px, py], -1), sdf.shape,
+                                                    res)).min(-1)
         soon = self.times <= cfg.pedestrian_horizon + 1e-9
         wall = d_static < cfg.static_margin  # (C, T)
         hit = ((soon & (d_ped < cfg.pedestrian_margin)) | (d_car < cfg.vehicle_margin)
@@ -463,7 +459,7 @@ class LocalPlanner:
         cut = np.where(wall.any(1), wall.argmax(1), n_t)  # steps before the first contact
         pos = np.concatenate([np.zeros((len(cands), 1, 2)), pos], 1)[np.arange(len(cands)), cut]
         yaw = np.concatenate([np.zeros((len(cands), 1)), yaw], 1)[np.arange(len(cands)), cut]
-        rows, cols = self._pixels(pos, h, w)
+        rows, cols = pixel_index(pos, sdf.shape, res)
         before = np.arange(n_t) < cut[:, None]  # (C, T) the steps a rollout keeps
 
         # costs
@@ -473,13 +469,13 @@ class LocalPlanner:
         reach = max(float(self.high[0]), 1e-3) * cfg.horizon
         unit = aim / aim_dist if aim_dist > 1e-9 else np.array([1.0, 0.0])
         target = unit * max(aim_dist, cfg.lookahead)  # no braking for the goal (it ends)
-        ti, tj = (int(np.clip(math.floor(0.5 * n - x / res), 0, n - 1))
-                  for x, n in ((target[0], h), (target[1], w)))
-        passable = dist_map >= self.half_width  # the body fits, walking straight
+        ti, tj = (int(i) for i in pixel_index(target, sdf.shape, res))
+        passable = sdf >= self.half_width  # the body fits, walking straight
         passable[ti, tj] = True
         path = geodesic(passable, ti, tj)[rows, cols] * res
         end = pos
         # the ends' offsets within their pixels and beyond the map's border, straight
+        h, w = sdf.shape
         inside = np.column_stack([(0.5 * h - rows - 0.5) * res, (0.5 * w - cols - 0.5) * res])
         euclid = np.hypot(*(target - end).T)
         path = np.where(np.isfinite(path), path + np.hypot(*(end - inside).T), euclid + reach)

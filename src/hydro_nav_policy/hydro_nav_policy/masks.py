@@ -24,6 +24,7 @@ import numpy as np
 
 from hydro_msgs_py.data import AgentOdometry, VehicleSet
 from hydro_nav_policy.actions import ActionMap
+from hydro_nav_policy.costmap import pixel_index
 from hydro_nav_policy.perception import track_velocities
 
 VEHICLE_MARGIN = 0.3  # m, default growth of a vehicle's box on every side
@@ -109,12 +110,8 @@ def bev_move_mask(distance: np.ndarray, resolution: float, grid: np.ndarray, hor
     at ``samples`` instants; ``distance`` (H, W) is ``costmap.static_distance`` of the
     agent-centred BEV at ``resolution`` m per pixel. What a robot has instead of the env's
     static mask, which reads the simulator's walls (may be all False: ``combine_masks``)."""
-    h, w = distance.shape
     tau = horizon * np.arange(1, samples + 1) / samples
-    ahead = grid[:, None, 0] * tau[None]
-    left = grid[:, None, 1] * tau[None]
-    rows = np.clip(np.floor(0.5 * h - ahead / resolution), 0, h - 1).astype(np.intp)
-    cols = np.clip(np.floor(0.5 * w - left / resolution), 0, w - 1).astype(np.intp)
+    rows, cols = pixel_index(grid[:, None, :2] * tau[None, :, None], distance.shape, resolution)
     return (distance[rows, cols] >= half_width - 0.5 * resolution).all(axis=1)
 
 

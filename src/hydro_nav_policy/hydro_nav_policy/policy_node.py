@@ -86,11 +86,16 @@ MODES = ('event', 'timer')
 CONTROLLERS = ('model', 'planner')  # the learned policy or the classical local planner
 
 
+def _env_yaml() -> dict:
+    """``config/env.yaml`` as a mapping (read without the env module, which imports the
+    simulator)."""
+    return yaml.safe_load((config_dir() / 'env.yaml').read_text()) or {}
+
+
 def configured_action_limits() -> tuple[np.ndarray, np.ndarray]:
     """The command ranges of ``config/env.yaml``'s ``actions`` (``actions.ActionMap``): the
     local planner's command grid here, as in ``evaluate.py --baseline local_planner``."""
-    env = yaml.safe_load((config_dir() / 'env.yaml').read_text()) or {}
-    amap = ActionMap.from_dict(env.get('actions') or {})
+    amap = ActionMap.from_dict(_env_yaml().get('actions') or {})
     return amap.low, amap.high
 
 
@@ -98,8 +103,10 @@ def configured_control_period() -> float:
     """``control_period`` of ``config/env.yaml`` (its ``dt`` when unset): the period of the
     simulator's observations, the planner's default ``frame_period`` (a shorter one would take
     every decision for a gap in the frames and forget the objects' velocities)."""
-    env = yaml.safe_load((config_dir() / 'env.yaml').read_text()) or {}
+    env = _env_yaml()
     return float(env.get('control_period') or env.get('dt', 0.1))
+
+
 KEEP_STAMPS = 8  # messages kept per input while waiting for the rest of an observation
 #: checkpoint announcements: reliable and latched, so a policy started late gets the newest
 CHECKPOINT_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,

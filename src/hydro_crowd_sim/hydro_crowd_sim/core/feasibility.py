@@ -126,7 +126,8 @@ def eoa_placements(scenario: Scenario, step: float):
     lo = max(min(scenario.eoa.ahead[0], end), EOA_MIN_AHEAD)
     if end < lo:
         return
-    episode = Episode(scenario, 0, (), 0.0, 0.0, np.zeros(2), 0.0, pack_vehicles((), ()))
+    episode = Episode(scenario, 0, (), 0.0, 0.0, np.zeros(2), 0.0,
+                      pack_vehicles((), (), scenario.bounds))
     for s in np.append(np.arange(lo, end, step), end):
         placed = place_eoa(replace(episode, eoa_ahead=float(s)), scenario.agent_route[0])
         yield float(s), placed.eoa_center, placed.eoa_yaw

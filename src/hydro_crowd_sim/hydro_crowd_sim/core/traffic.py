@@ -189,14 +189,25 @@ class Vehicles:
     cum: np.ndarray  # (P,) each lane's own cumulative arc lengths
     half_extent: np.ndarray  # (V, 2)
     height: np.ndarray  # (V,)
+    start: np.ndarray  # (V, 2) its lane's first point
+    heading_in: np.ndarray  # (V, 2) unit direction of its lane's first segment
+    #: (V,) its lane starts at the map's edge, coming in: off the map it drives the approach
+    enters: np.ndarray
 
 
-def pack_vehicles(lanes: tuple[Lane, ...], lane_s: tuple[np.ndarray, ...]) -> Vehicles:
-    """``Vehicles`` of the lanes with vehicles, their arc lengths ``lane_s``."""
+def pack_vehicles(lanes: tuple[Lane, ...], lane_s: tuple[np.ndarray, ...],
+                  bounds: np.ndarray) -> Vehicles:
+    """``Vehicles`` of the lanes with vehicles, their arc lengths ``lane_s``, on a map of
+    ``bounds`` (xmin, ymin, xmax, ymax)."""
     used = [(lane, s) for lane, s in zip(lanes, lane_s, strict=True) if lane.count]
     counts = [lane.count for lane, _ in used]
     starts = np.cumsum([0] + [len(lane.points) for lane, _ in used])[:-1]
     cuts = np.cumsum([0, *counts])
+    p0 = np.array([lane.points[0] for lane, _ in used]).reshape(-1, 2)
+    t0 = np.array([lane.points[1] - lane.points[0] for lane, _ in used]).reshape(-1, 2)
+    t0 = t0 / np.linalg.norm(t0, axis=1, keepdims=True)
+    back = p0 - 0.5 * t0  # just before the start: off the map for a lane coming in
+    enters = ((back < bounds[:2]) | (back > bounds[2:])).any(1)
     return Vehicles(
         s=np.hstack([s for _, s in used]) if used else np.zeros((2, 0)),
         period=np.repeat([lane.period for lane, _ in used], counts),
@@ -209,6 +220,9 @@ def pack_vehicles(lanes: tuple[Lane, ...], lane_s: tuple[np.ndarray, ...]) -> Ve
         half_extent=np.repeat([0.5 * lane.vehicle[:2] for lane, _ in used], counts, axis=0)
         if used else np.zeros((0, 2)),
         height=np.repeat([lane.vehicle[2] for lane, _ in used], counts),
+        start=np.repeat(p0, counts, axis=0),
+        heading_in=np.repeat(t0, counts, axis=0),
+        enters=np.repeat(enters, counts),
     )
 
 
@@ -313,7 +327,7 @@ def start_episode(scenario: Scenario, seed: int) -> Episode:
                 break
         lane_s.append(_simulate_lane(lane, scenario.signals, s0, horizon))
     episode = Episode(scenario, int(seed), tuple(lane_s), np.inf, 0.0, np.zeros(2), 0.0,
-                      pack_vehicles(scenario.lanes, tuple(lane_s)))
+                      pack_vehicles(scenario.lanes, tuple(lane_s), scenario.bounds))
     if scenario.eoa is None:
         return episode
     eoa_time = float(rng.uniform(*scenario.eoa.appear_time))
@@ -357,15 +371,10 @@ def obstacles_at(episode: Episode, t: float) -> DynamicObstacles:
         pos, tan = point_on_segment(v.points, v.cum, on, seg + v.first)
         # past the lane's end: on the approach, ``period - s`` m before a lane's start at the
         # map's edge (a lane starting inside the map has none: the vehicle is away)
-        p0, p1 = v.points[v.first], v.points[v.first + 1]
-        t0 = (p1 - p0) / np.linalg.norm(p1 - p0, axis=1)[:, None]
-        back = p0 - 0.5 * t0  # just before the start: off the map for a lane coming in
-        lo, hi = sc.bounds[:2], sc.bounds[2:]
-        enters = ((back < lo) | (back > hi)).any(1)
         away = s > v.end
-        coming = away & enters
-        pos[coming] = p0[coming] - t0[coming] * (v.period - s)[coming, None]
-        tan[coming] = t0[coming]
+        coming = away & v.enters
+        pos[coming] = v.start[coming] - v.heading_in[coming] * (v.period - s)[coming, None]
+        tan[coming] = v.heading_in[coming]
         obs.center[:k] = pos
         obs.yaw[:k] = np.arctan2(tan[:, 1], tan[:, 0])
         obs.half_extent[:k] = v.half_extent
