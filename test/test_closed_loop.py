@@ -24,7 +24,7 @@ from hydro_msgs_py.data import Outcome
 from hydro_msgs_py.params import robot_box
 from hydro_nav_policy.deployed_policy import DeployedPolicy
 from hydro_nav_policy.env import HydroCrowdNavEnv
-from hydro_nav_policy.frame_sync import SENSOR_INPUTS, FrameSync, PlanInput
+from hydro_nav_policy.frame_sync import SUBSCRIPTION_ORDER, FrameSync, PlanInput
 from hydro_nav_policy.local_planner import LocalPlanner
 from hydro_nav_policy.metrics import episode_metrics
 from hydro_nav_policy.policy_node import configured_control_period
@@ -78,13 +78,13 @@ def bag_run(bag):
     return steps, poses, commands
 
 
-def lockstep_episode(nodes, python, tmp_path, model, *policy_extra: str):
-    """One lockstep episode of SPEC through sim_node and policy_node (``policy_extra`` its
-    further arguments), every contract topic and the stamped commands recorded: the bag."""
+def lockstep_episode(nodes, python, tmp_path, model):
+    """One lockstep episode of SPEC through sim_node and policy_node, every contract topic
+    and the stamped commands recorded: the bag."""
     bag = tmp_path / 'bag'
     recorder = nodes.start(python, str(REPO / 'scripts' / 'record_bag.py'), str(bag),
                            '--topics', *RECORDED)
-    policy = nodes.start(*policy_args(model, *policy_extra, '-p', 'cmd_stamped:=true',
+    policy = nodes.start(*policy_args(model, '-p', 'cmd_stamped:=true',
                                       '-p', 'reliable_inputs:=true'))
     wait_for_text(nodes, policy, '/cmd_vel: 1 subscriber(s)')  # the recorder has matched
     sim = nodes.start(*sim_args('-p', 'timing:=lockstep', '-p', 'cmd_stamped:=true',
@@ -185,21 +185,29 @@ def test_the_realtime_launch_file_closes_the_loop(nodes, python, tmp_path, model
     assert 'first decision' in nodes.output(stack)
 
 
-def test_the_planner_node_keeps_its_history_across_lockstep_periods(nodes, python, tmp_path,
-                                                                     model):
-    """policy_node with ``controller:=planner`` in lockstep: every command it sent is the one
-    a single in-process LocalPlanner gives on the same recorded frames in order, keeping the
-    previous frame (the objects' velocities) and command from period to period. A planner
-    that forgets its history every decision (the node's old 0.1 s frame period against the
-    0.3 s control period) answers differently."""
-    bag = lockstep_episode(nodes, python, tmp_path, model, '-p', 'controller:=planner')
+def test_the_planner_launch_file_decides_on_complete_observations_reproducibly(nodes, python,
+                                                                              tmp_path):
+    """``config/launch/sim_planner_record.yaml`` (policy_node with ``controller:=planner``, as
+    the main job's policy, in lockstep) on a road scenario, two episodes: every command the
+    node sent is the one a single in-process LocalPlanner gives on the recorded frames in
+    order, the vehicles included, with each episode's own goal and plan, keeping the previous
+    frame (the objects' velocities) and command from period to period. It fails if the node
+    decides on an observation before its vehicles arrive, or on an episode's first
+    observation before its goal and plan (the main job then differed run to run), or if it
+    forgets its history each decision (its old 0.1 s frame period against the 0.3 s control
+    period)."""
+    nodes.env['HYDRO_RUN_DIR'] = str(tmp_path)
+    stack = nodes.start(python, LAUNCH, str(REPO / 'config' / 'launch' / 'sim_planner_record.yaml'),
+                        '--set', 'env=2', '--set', 'path_type=LANE', '--set', 'density=0.5',
+                        '--set', 'seed=1000', '--set', 'episodes=2', '--until', 'sim')
+    assert stack.wait(timeout=150) == 0, nodes.output(stack)
 
     env = HydroCrowdNavEnv(TRAIN_CONFIG)
     limits = (env.config.actions.low, env.config.actions.high)
     kept, forgetful = (LocalPlanner(limits, env.sensors_config.bev.resolution) for _ in 'ab')
     sync, plans, goal = FrameSync(), PlanInput(), None
-    sent, mine, theirs = [], [], []
-    for m in read_bag(bag, [t.name for t in topics.CONTRACT]):
+    sent, mine, theirs, goals, seen_vehicles = [], [], [], [], 0
+    for m in read_bag(tmp_path / 'bag', [t.name for t in topics.CONTRACT]):
         if m.topic == topics.GOAL_POSE:
             goal = convert.goal_from_msg(m.msg)
         elif m.topic == topics.PLAN:
@@ -209,12 +217,19 @@ def test_the_planner_node_keeps_its_history_across_lockstep_periods(nodes, pytho
             if stamp not in sync.complete():  # the watchdog's zero commands (wall clock)
                 continue
             frames = sync.frames(stamp, goal, plans.plan)
+            assert frames.vehicles is not None, f'no vehicles at {stamp}'
+            seen_vehicles += len(frames.vehicles.track_id)
+            if not goals or goals[-1] != goal.stamp_ns:
+                kept.reset_history()  # a new goal message: the node starts over, as here
+                goals.append(goal.stamp_ns)
+                assert plans.plan is not None and plans.plan.stamp_ns == goal.stamp_ns
             sent.append(convert.command_from_msg(m.msg).as_array())
             mine.append(kept.command(frames))
             forgetful.reset_history()
             theirs.append(forgetful.command(frames))
-        elif m.topic in (*SENSOR_INPUTS, topics.VEHICLES):
+        elif m.topic in SUBSCRIPTION_ORDER:
             sync.add(m.topic, m.msg)
-    assert len(sent) > 10 and configured_control_period() == pytest.approx(0.3)
+    assert len(goals) == 2 and seen_vehicles > 0 and len(sent) > 20
+    assert configured_control_period() == pytest.approx(0.3)
     np.testing.assert_array_equal(np.array(sent), np.array(mine))
     assert not np.array_equal(np.array(sent), np.array(theirs))

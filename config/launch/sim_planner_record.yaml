@@ -13,7 +13,7 @@ nodes:
   - name: policy
     cmd: [policy_node]
     ros_args: [-p, controller:=planner, -p, mode:=event, -p, cmd_stamped:=true,
-               -p, reliable_inputs:=true]
+               -p, reliable_inputs:=true, -p, vehicles_required:=true]
   - name: sim
     cmd: [sim_node]
     # pedestrian_range: only the pedestrians within 15 m go on the topics (and into the

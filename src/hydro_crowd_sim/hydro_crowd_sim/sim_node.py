@@ -2,7 +2,8 @@
 
 Publishes ``/crowd/pedestrians``, ``/crowd/boxes``, ``/crowd/vehicles``, ``/camera/semantic``,
 ``/bev/semantic`` (``publish_images``), ``/odom``, ``/goal_pose`` and ``/plan`` (the
-episode's route, nav_msgs/Path in ``odom``; both latched, on every reset), ``/clock`` and
+episode's route, nav_msgs/Path in ``odom``; both latched, on every reset, and acknowledged
+by every subscriber before the episode's first observation goes out), ``/clock`` and
 ``/sim/step`` (``hydro_msgs_py.data.StepSignal``: step 0 = reset, the reward of
 ``core.reward``); takes
 ``/cmd_vel`` (Twist, or TwistStamped with ``cmd_stamped``) and offers ``~/reset``
@@ -22,7 +23,8 @@ Timing (``timing``); one step is one control period (``control_period`` s, sub-s
   observation gets exactly one answer. An observation not answered within ``resend_period``
   s is published again (not ``/sim/step``), so a lost message cannot stall the run.
 
-The node starts once every observation topic has ``wait_subscribers`` subscribers (and
+The node starts once every observation topic (goal and plan included) has
+``wait_subscribers`` subscribers (and
 ``/sim/step`` has ``wait_step_subscribers``). Topic names are relative: in a namespace
 (``-r __ns:=/a``) every topic, ``/clock`` included, moves under it. After ``episodes``
 episodes (0 = forever) it waits for its reliable messages to be acknowledged and exits 0.
@@ -57,7 +59,8 @@ from hydro_msgs_py.runtime import check, declare, run_node
 from hydro_msgs_py.topics import relative
 
 TIMINGS = ('realtime', 'lockstep')
-OBSERVATION_TOPICS = (topics.PEDESTRIANS, topics.BOXES, topics.ODOM, topics.GOAL_POSE)
+OBSERVATION_TOPICS = (topics.PEDESTRIANS, topics.BOXES, topics.ODOM, topics.GOAL_POSE,
+                      topics.PLAN)
 IMAGE_TOPICS = (topics.CAMERA_SEMANTIC, topics.BEV_SEMANTIC)
 ACK_TIMEOUT_S = 5.0
 
@@ -199,6 +202,12 @@ class SimNode(Node):
         self.snapshot = self.session.reset(self.seed + episode)
         self.pubs[topics.GOAL_POSE].publish(convert.goal_to_msg(self.snapshot.goal))
         self.pubs[topics.PLAN].publish(convert.plan_to_msg(self.snapshot.plan))
+        # delivered before the first observation: a policy that decided on it with the last
+        # episode's goal, or with no plan yet, would make a run irreproducible
+        for name in (topics.GOAL_POSE, topics.PLAN):
+            if not self.pubs[name].wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S)):
+                self.get_logger().warning(f'{name} not acknowledged by every subscriber '
+                                          f'within {ACK_TIMEOUT_S:g} s')
         self.publish(self.snapshot)
 
     def advance(self, command: np.ndarray) -> None:

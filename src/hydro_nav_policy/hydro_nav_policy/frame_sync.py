@@ -26,6 +26,12 @@ SENSOR_INPUTS = (topics.PEDESTRIANS, topics.BOXES, topics.CAMERA_SEMANTIC, topic
                  topics.ODOM)
 #: inputs a set may lack (a robot without a vehicle tracker); required when configured so
 OPTIONAL_INPUTS = (topics.VEHICLES,)
+#: every input in the order the simulator publishes one observation, odometry (which
+#: completes a set) last: a node subscribes them in this order, since an executor takes the
+#: messages of one wait in subscription order, and a set must not be decided on before the
+#: vehicles that arrived with it are taken
+SUBSCRIPTION_ORDER = (topics.PEDESTRIANS, topics.BOXES, topics.VEHICLES, topics.CAMERA_SEMANTIC,
+                      topics.BEV_SEMANTIC, topics.ODOM)
 
 #: the message kind of the inputs that may arrive as CDR bytes
 RAW_KINDS = {topics.PEDESTRIANS: 'PoseArray', topics.BOXES: 'MarkerArray',

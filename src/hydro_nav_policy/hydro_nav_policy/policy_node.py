@@ -64,7 +64,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from hydro_msgs_py import convert, topics
 from hydro_msgs_py.backend import RclpyBackend
-from hydro_msgs_py.data import VelocityCommand
+from hydro_msgs_py.data import GoalPose, VelocityCommand
 from hydro_msgs_py.params import config_dir, robot_box
 from hydro_msgs_py.qos import qos_for
 from hydro_msgs_py.runtime import check, declare, run_node
@@ -72,9 +72,8 @@ from hydro_msgs_py.topics import relative
 from hydro_nav_policy.actions import ActionMap
 from hydro_nav_policy.deployed_policy import DeployedPolicy
 from hydro_nav_policy.frame_sync import (
-    OPTIONAL_INPUTS,
     RAW_KINDS,
-    SENSOR_INPUTS,
+    SUBSCRIPTION_ORDER,
     FrameSync,
     PlanInput,
 )
@@ -234,8 +233,20 @@ class PolicyNode(Node):
             RclpyBackend.message_class(topics.BY_NAME[topics.PREDICTION].type),
             relative(topics.PREDICTION), qos_for(topics.PREDICTION),
             event_callbacks=NO_PUBLISHER_EVENTS)
+        # the goal and the plan subscribed first: an executor takes the messages of one wait
+        # in the order the subscriptions were made, so an episode's goal and plan (which the
+        # simulator has delivered before its first observation) are taken before the sensor
+        # set they belong to completes
+        self.goal = None
+        self.create_subscription(RclpyBackend.message_class(topics.BY_NAME[topics.GOAL_POSE].type),
+                                 relative(topics.GOAL_POSE), self.guarded(self.on_goal),
+                                 qos_for(topics.GOAL_POSE))
+        self.plans = PlanInput()
+        self.create_subscription(RclpyBackend.message_class(topics.BY_NAME[topics.PLAN].type),
+                                 relative(topics.PLAN), self.guarded(self.on_plan),
+                                 qos_for(topics.PLAN))
         self.sync = FrameSync(KEEP_STAMPS, vehicles_required)
-        inputs = SENSOR_INPUTS + OPTIONAL_INPUTS
+        inputs = SUBSCRIPTION_ORDER
         self.received = dict.fromkeys(inputs, -np.inf)  # monotonic receive times
         # the pedestrian and vehicle inputs raw: decoded with numpy, not rclpy; no QoS event
         # handlers
@@ -247,19 +258,11 @@ class PolicyNode(Node):
                                                   self.on_input(name, msg)),
                                      self.input_qos[name], raw=name in RAW_KINDS,
                                      event_callbacks=NO_SUBSCRIPTION_EVENTS)
-        self.goal = None
-        self.create_subscription(RclpyBackend.message_class(topics.BY_NAME[topics.GOAL_POSE].type),
-                                 relative(topics.GOAL_POSE), self.guarded(self.on_goal),
-                                 qos_for(topics.GOAL_POSE))
-        self.plans = PlanInput()
-        self.create_subscription(RclpyBackend.message_class(topics.BY_NAME[topics.PLAN].type),
-                                 relative(topics.PLAN), self.guarded(self.on_plan),
-                                 qos_for(topics.PLAN))
         self.create_subscription(RclpyBackend.message_class('std_msgs/msg/String'),
                                  checkpoint_topic, self.guarded(self.on_checkpoint),
                                  CHECKPOINT_QOS)
         self.last_stamp: int | None = None  # stamp of the last observation decided on
-        self.last_goal: np.ndarray | None = None
+        self.last_goal: GoalPose | None = None  # the goal of the last decision
         self.stalled = False
         self.stall_note = ''  # the QoS mismatches the last watchdog warning named
         self.cmd_matched = 0
@@ -408,11 +411,14 @@ class PolicyNode(Node):
             self.publish_command(ZERO, stamp)
             return
         gap = self.last_stamp is None or not 0 < stamp - self.last_stamp <= 2 * self.dt_ns
-        goal_moved = self.last_goal is not None and not np.array_equal(self.last_goal,
-                                                                       self.goal.position)
-        if gap or goal_moved:
+        # a new goal message (a new episode may keep the same goal, with a new stamp) starts
+        # the history over, as an in-process episode's reset does
+        new_goal = self.last_goal is not None and (
+            self.last_goal.stamp_ns != self.goal.stamp_ns
+            or not np.array_equal(self.last_goal.position, self.goal.position))
+        if gap or new_goal:
             self.policy.reset_history()
-        self.last_stamp, self.last_goal = stamp, self.goal.position
+        self.last_stamp, self.last_goal = stamp, self.goal
         try:
             if self.planner is not None:
                 command = self.planner.command(frames)

@@ -165,14 +165,16 @@ class TrainerNode(Node):
             self.create_subscription(RclpyBackend.message_class(type_name), prefix + topic,
                                      callback, qos, raw=raw)
 
-        for name in SENSOR_INPUTS:  # the pedestrian inputs raw, as the policy node takes them
-            sub(name, topics.BY_NAME[name].type,
-                lambda msg, name=name: self.on_sensor(stream, name, msg),
-                input_qos(name, reliable), raw=name in RAW_KINDS)
+        # the goal and the plan first, as the policy node subscribes them (an executor takes
+        # one wait's messages in subscription order)
         sub(topics.GOAL_POSE, topics.BY_NAME[topics.GOAL_POSE].type,
             lambda msg: self.on_goal(stream, msg), input_qos(topics.GOAL_POSE, False))
         sub(topics.PLAN, topics.BY_NAME[topics.PLAN].type,
             lambda msg: self.on_plan(stream, msg), input_qos(topics.PLAN, False))
+        for name in SENSOR_INPUTS:  # the pedestrian inputs raw, as the policy node takes them
+            sub(name, topics.BY_NAME[name].type,
+                lambda msg, name=name: self.on_sensor(stream, name, msg),
+                input_qos(name, reliable), raw=name in RAW_KINDS)
         sub(topics.CMD_VEL, 'geometry_msgs/msg/TwistStamped',
             lambda msg: self.on_command(stream, msg), input_qos(topics.CMD_VEL, False))
         sub(topics.SIM_STEP, topics.BY_NAME[topics.SIM_STEP].type,
