@@ -49,7 +49,7 @@ from hydro_nav_policy.training import worker_env
 PARTS = (
     (HydroCrowdNavEnv, 'step', 'env.step and reset (the rest)'),
     (HydroCrowdNavEnv, 'reset', 'env.step and reset (the rest)'),
-    (HydroCrowdNavEnv, 'action_masks', 'action masks (swept agent vs statics)'),
+    (HydroCrowdNavEnv, 'action_masks', 'action masks (BEV static and vehicle)'),
     (session.SimSession, 'step', 'session: reward and outcome'),
     (session.SimSession, 'reset', 'session: reward and outcome'),
     (sim.Simulator, 'step', 'simulator: agent, contacts, traffic, respawn'),

@@ -21,11 +21,10 @@ action is the mode of the policy's distribution computed as SB3 computes it, wit
 ``model.predict``'s per-call overhead (the same action); ``command`` publishes before
 ``prediction`` computes the "hydro" key (which the network never sees).
 
-A MaskablePPO model also gets the env's vehicle mask (``masks.VehicleMask`` on the frames'
-vehicles, velocities by track id against the previous frame): a robot's policy never picks a
-move that meets a perceived vehicle within ``vehicle_horizon`` (where some move does not). The
-env's static-obstacle mask reads the simulator's geometry and stays env-only (a robot has no
-such map on the contract).
+A MaskablePPO model also gets the env's action mask (``masks.FrameMasks``: the static mask
+read off the BEV, and the vehicle mask on the frames' vehicles, velocities by track id against
+the previous frame): a robot's policy never picks a move that meets a perceived vehicle within
+``vehicle_horizon``, or a lethal BEV pixel within ``mask_horizon`` (where some move does not).
 
 The one difference from the env: the agent's own box (b at t and t+dt, Eq. 4) is not on the
 contract's topics, so the "agent" fluid element uses a fixed ``agent_box`` (a robot is
@@ -61,15 +60,12 @@ from hydro_msgs_py.data import (
 )
 from hydro_msgs_py.route import locate
 from hydro_nav_policy.actions import ActionMap
-from hydro_nav_policy.costmap import static_distance
 from hydro_nav_policy.hydro_obs import HYDRO_KEY, build_hydro_obs
 from hydro_nav_policy.masks import (
     VEHICLE_HORIZON,
     VEHICLE_MARGIN,
     VEHICLE_RANGE,
-    VehicleMask,
-    bev_move_mask,
-    combine_masks,
+    FrameMasks,
 )
 from hydro_nav_policy.model_io import beside_model, load_model, read_meta
 from hydro_nav_policy.observation import (
@@ -306,8 +302,6 @@ class DeployedPolicy:
                  agent_box: np.ndarray, limits: tuple[np.ndarray, np.ndarray] | None = None,
                  deterministic: bool = True, bev_resolution: float | None = None) -> None:
         self.model, self.config, self.encoders = model, config, encoders
-        #: m per BEV pixel, for the static mask read off the BEV (None: no static mask)
-        self.bev_resolution = bev_resolution
         self.observer = ContractObserver(encoders, config, agent_box)
         self.limits = limits
         self.deterministic = deterministic
@@ -319,11 +313,12 @@ class DeployedPolicy:
                        and isinstance(policy, (ActorCriticPolicy, MaskableActorCriticPolicy))
                        and not isinstance(policy, RecurrentActorCriticPolicy)
                        and isinstance(policy.action_dist, DIRECT_DISTRIBUTIONS))
-        # a model trained with action masks (MaskablePPO) gets the vehicle mask
-        self.vehicle_mask = (VehicleMask(config.actions, config.vehicle_horizon,
-                                         config.vehicle_range, config.vehicle_margin)
-                             if isinstance(policy, MaskableActorCriticPolicy)
-                             and config.action_space == 'discrete' else None)
+        # a model trained with action masks (MaskablePPO) gets the env's masks
+        self.masks = (FrameMasks(config.actions, config.mask_horizon, bev_resolution,
+                                 config.vehicle_horizon, config.vehicle_range,
+                                 config.vehicle_margin)
+                      if isinstance(policy, MaskableActorCriticPolicy)
+                      and config.action_space == 'discrete' else None)
 
     @classmethod
     def load(cls, path: str | Path, agent_box: np.ndarray, device: str = 'cpu',
@@ -344,8 +339,8 @@ class DeployedPolicy:
     def reset_history(self) -> None:
         """Forget the previous pedestrian and vehicle frames (a new episode or a gap)."""
         self.observer.reset_history()
-        if self.vehicle_mask is not None:
-            self.vehicle_mask.reset()
+        if self.masks is not None:
+            self.masks.reset()
 
     def observe(self, frames: Frames) -> dict[str, np.ndarray]:
         """The env's observation dict {obs: i^t, hydro: the regularizer's inputs}."""
@@ -356,21 +351,13 @@ class DeployedPolicy:
         return self.config.actions.command_of(action, self.config.action_space)
 
     def action_mask(self, frames: Frames) -> np.ndarray | None:
-        """The vehicle mask of ``frames`` combined with the static mask read off its BEV
-        (with ``bev_resolution``; ``masks.bev_move_mask``) (None: the model takes no masks;
-        never all False); its vehicles become the previous frame."""
-        if self.vehicle_mask is None:
+        """The env's action mask of ``frames`` (``masks.FrameMasks``; the static part with
+        ``bev_resolution``) (None: the model takes no masks; never all False); its vehicles
+        become the previous frame."""
+        if self.masks is None:
             return None
-        self.vehicle_mask.update(frames.vehicles)
-        mask = self.vehicle_mask.mask(frames.odometry, self.observer.agent_box)
-        static = np.ones_like(mask)
-        distance = (None if self.bev_resolution is None or frames.bev is None
-                    else static_distance(frames.bev, self.bev_resolution))
-        if distance is not None:
-            static = bev_move_mask(distance, self.bev_resolution, self.config.actions.grid,
-                                   self.config.mask_horizon,
-                                   0.5 * float(self.observer.agent_box[1]))
-        return combine_masks(static, mask)
+        self.masks.update(frames.vehicles)
+        return self.masks.mask(frames.odometry, frames.bev, self.observer.agent_box)
 
     @th.inference_mode()
     def action(self, observation: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:

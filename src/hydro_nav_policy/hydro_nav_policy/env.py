@@ -10,10 +10,10 @@ frames (``hydro_crowd_sim.core.frames``), and the observation is built from thos
   (``observation.build_observation``), ``hydro`` the
   regularizer's inputs (``hydro_obs``), which the policy network never sees;
 - action: continuous Box([-1, 1]^3) or a discrete grid of body-frame (v_forward, v_lateral,
-  yaw_rate) (``actions.ActionMap``); ``action_masks()`` marks the discrete moves whose swept
-  body would enter a static obstacle or wall within ``mask_horizon`` seconds, or meet a
-  perceived vehicle (constant velocity, ``masks.VehicleMask``) within ``vehicle_horizon``
-  (MaskablePPO);
+  yaw_rate) (``actions.ActionMap``); ``action_masks()`` marks the discrete moves whose body
+  would come near a lethal pixel of the BEV within ``mask_horizon`` seconds, or meet a
+  perceived vehicle (constant velocity) within ``vehicle_horizon`` (MaskablePPO): the frames'
+  mask that the deployed policy applies (``masks.FrameMasks``), not the simulator's geometry;
 - control period: one ``step`` is one decision; the command holds for ``control_period`` s
   while the simulator sub-steps at ``dt`` (``SimSession.step``: the sub-steps' rewards
   summed, the period cut short by the sub-step that ends the episode), and the frames,
@@ -30,7 +30,6 @@ environment/path/density of the config.
 
 from __future__ import annotations
 
-import math
 from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any, ClassVar
@@ -39,7 +38,6 @@ import gymnasium as gym
 import numpy as np
 import yaml
 
-from hydro_crowd_sim.core.collision import boxes_from_arrays, segments_as_boxes, sweeps_clear
 from hydro_crowd_sim.core.reward import RewardConfig
 from hydro_crowd_sim.core.scenario import PATH_TYPES, PATH_TYPES_OPEN, Scenario
 from hydro_crowd_sim.core.sensors import SemanticSensors
@@ -52,7 +50,7 @@ from hydro_crowd_sim.core.session import (
     substeps_of,
 )
 from hydro_crowd_sim.core.sim import MODES, SimConfig, Simulator
-from hydro_msgs_py.classes import CLASS_ID, CLASS_NAME
+from hydro_msgs_py.classes import CLASS_NAME
 from hydro_msgs_py.data import Outcome
 from hydro_msgs_py.params import config_dir, project_path
 from hydro_nav_policy.actions import ActionMap
@@ -72,8 +70,7 @@ from hydro_nav_policy.masks import (
     VEHICLE_HORIZON,
     VEHICLE_MARGIN,
     VEHICLE_RANGE,
-    VehicleMask,
-    combine_masks,
+    FrameMasks,
 )
 from hydro_nav_policy.metrics import EpisodeTrace
 from hydro_nav_policy.observation import SensorEncoders, load_sensor_encoders
@@ -82,7 +79,6 @@ from hydro_nav_policy.splits import SPLIT_NAMES, ScenarioSpec, split
 
 #: baselines that act on the contract frames only (deployable), by name
 FRAME_BASELINES = (LocalPlanner.name,)
-_VEHICLE = CLASS_ID['vehicle']
 
 
 #: the keys a named scenario set decides (an explicit override of one needs scenario_set null)
@@ -235,9 +231,6 @@ class HydroCrowdNavEnv(gym.Env):
         amap = self.config.actions
         self.action_space = (amap.discrete_space() if self.config.action_space == 'discrete'
                              else amap.box_space())
-        # how far a discrete move carries the body's centre within the mask's horizon
-        self._move_reach = self.config.mask_horizon * float(np.max(np.hypot(amap.grid[:, 0],
-                                                                            amap.grid[:, 1])))
         self.specs = (split(self.config.scenario_set, self.config.per_cell)
                       if self.config.scenario_set else None)
         self._spec_order: list[int] = []  # what is left of this pass over ``specs``
@@ -249,8 +242,9 @@ class HydroCrowdNavEnv(gym.Env):
             vehicle_horizon=self.config.vehicle_horizon,
             vehicle_margin=self.config.vehicle_margin),
             agent_box=np.zeros(3))  # the simulator's true boxes are passed to observe()
-        self.vehicle_mask = VehicleMask(amap, self.config.vehicle_horizon,
-                                        self.config.vehicle_range, self.config.vehicle_margin)
+        self.masks = FrameMasks(amap, self.config.mask_horizon,
+                                self.sensors_config.bev.resolution, self.config.vehicle_horizon,
+                                self.config.vehicle_range, self.config.vehicle_margin)
         self._sessions: dict[tuple, SimSession] = {}
         self._worlds: dict[tuple, tuple[Scenario, SemanticSensors]] = {}  # shared by densities
         self.session: SimSession | None = None
@@ -305,12 +299,10 @@ class HydroCrowdNavEnv(gym.Env):
         super().reset(seed=seed)
         spec = self._spec_for_reset(options)
         session = self._session(spec)
-        if session is not self.session:
-            self._walls = segments_as_boxes(session.sim.scenario.geometry.walls)
         self.session, self.spec_now = session, spec
         self.observer.reset_history()
         self._frame_controllers: dict[str, LocalPlanner] = {}  # one per episode
-        self.vehicle_mask.reset()
+        self.masks.reset()
         self._prev_box = session.sim.agent.params.rest_box
         self._trace = {'xy': [], 'ped_xy': [], 'ped_half': [], 'rewards': []}
         obs = self._observe(session.reset(spec.seed))
@@ -336,41 +328,14 @@ class HydroCrowdNavEnv(gym.Env):
         return obs, signal.reward, signal.terminated, signal.truncated, info
 
     def action_masks(self) -> np.ndarray:
-        """Discrete moves whose swept body stays clear of walls and static obstacles (the
-        simulator's geometry: env-only) and of the perceived vehicles (``masks.VehicleMask`` on
-        the frames, what ``DeployedPolicy`` applies on a robot too) for ``mask_horizon``
-        (``vehicle_horizon``) s (all True for a continuous action space; never all False:
-        ``combine_masks``)."""
+        """The discrete moves the deployed policy may take on the current frames
+        (``masks.FrameMasks``: clear of the BEV's lethal pixels for ``mask_horizon`` s and of
+        the perceived vehicles for ``vehicle_horizon`` s, the robot's rest box; never all
+        False), all True for a continuous action space."""
         if self.config.action_space != 'discrete':
             return np.ones(1, dtype=bool)
-        vehicle = self.vehicle_mask.mask(self._snapshot.odometry, self.sim.agent.data.box)
-        return combine_masks(self._static_mask(), vehicle)
-
-    def _static_mask(self) -> np.ndarray:
-        """Discrete moves whose swept body stays clear of walls and obstacles other than
-        vehicles for ``mask_horizon`` s (may be all False)."""
-        amap = self.config.actions
-        a = self.sim.agent.data
-        box = self.sim.agent.box_row()
-        horizon = self.config.mask_horizon
-        c, s = math.cos(a.yaw), math.sin(a.yaw)
-        o = self.sim.obstacles
-        statics = np.concatenate([self._walls, np.compress(
-            o.active & (o.semantic != _VEHICLE), boxes_from_arrays(o.center, o.yaw,
-                                                                   o.half_extent), axis=0)])
-        # only what the body can reach within the horizon can block a move
-        reach = self._move_reach + float(np.hypot(box[3], box[4]))
-        near = (np.hypot(statics[:, 0] - box[0], statics[:, 1] - box[1])
-                - np.hypot(statics[:, 3], statics[:, 4])) <= reach
-        statics = np.compress(near, statics, axis=0)
-        if not len(statics):
-            return np.ones(amap.n_discrete, dtype=bool)
-        vf, vl, w = amap.grid[:, 0], amap.grid[:, 1], amap.grid[:, 2]
-        ends = np.tile(box, (amap.n_discrete, 1))
-        ends[:, 0] += (c * vf - s * vl) * horizon
-        ends[:, 1] += (s * vf + c * vl) * horizon
-        ends[:, 2] += w * horizon
-        return sweeps_clear(box, ends, np.ascontiguousarray(statics))
+        snap = self._snapshot
+        return self.masks.mask(snap.odometry, snap.bev, self.sim.agent.params.rest_box)
 
     def render(self):
         """An RGB strip of the current FPV and BEV images (``render_mode='rgb_array'``)."""
@@ -416,7 +381,7 @@ class HydroCrowdNavEnv(gym.Env):
         self._snapshot = snap
         peds = snap.pedestrians
         obs = self.observer.observe(self.frames, (self._prev_box, self.sim.agent.data.box))
-        self.vehicle_mask.update(snap.vehicles)
+        self.masks.update(snap.vehicles)
         if self.config.record_trace:
             self._trace['xy'].append(snap.odometry.position)
             self._trace['ped_xy'].append(peds.position)

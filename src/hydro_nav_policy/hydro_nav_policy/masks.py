@@ -10,7 +10,8 @@ When every move meets a vehicle, the moves that meet it latest are kept (the bes
 vehicle mask has its own horizon and range (``EnvConfig.vehicle_horizon``, ``vehicle_range``): a
 car at 8 m/s covers the static mask's 0.5 s in 4 m, too late to stay off its lane, and a robot's
 vehicle tracker sees farther than the pedestrians' 8 m. Pure numpy, no simulator import: the env
-and the deployed policy (``deployed_policy.DeployedPolicy``) run the same ``VehicleMask``.
+and the deployed policy (``deployed_policy.DeployedPolicy``) run the same ``FrameMasks``: this
+vehicle mask and the static mask read off the BEV (``bev_move_mask``).
 
 Bad input: a vehicle with a non-finite pose or box is ignored, a non-finite velocity is taken as
 standing still; the mask never holds NaN and is never all False (``combine_masks``).
@@ -22,9 +23,9 @@ import math
 
 import numpy as np
 
-from hydro_msgs_py.data import AgentOdometry, VehicleSet
+from hydro_msgs_py.data import AgentOdometry, SemanticImage, VehicleSet
 from hydro_nav_policy.actions import ActionMap
-from hydro_nav_policy.costmap import pixel_index
+from hydro_nav_policy.costmap import pixel_index, static_distance
 from hydro_nav_policy.perception import track_velocities
 
 VEHICLE_MARGIN = 0.3  # m, default growth of a vehicle's box on every side
@@ -105,11 +106,10 @@ def vehicle_contact_times(agent: np.ndarray, grid: np.ndarray, horizon: float,
 def bev_move_mask(distance: np.ndarray, resolution: float, grid: np.ndarray, horizon: float,
                   half_width: float, samples: int = 5) -> np.ndarray:
     """(A,) bool: the moves ``grid`` (A, 3) whose body centre, carried straight along the
-    commanded body-frame velocity for ``horizon`` s (as the env's static mask sweeps it),
-    stays ``half_width`` (less half a pixel: the map's rounding) from the BEV's lethal pixels
-    at ``samples`` instants; ``distance`` (H, W) is ``costmap.static_distance`` of the
-    agent-centred BEV at ``resolution`` m per pixel. What a robot has instead of the env's
-    static mask, which reads the simulator's walls (may be all False: ``combine_masks``)."""
+    commanded body-frame velocity for ``horizon`` s, stays ``half_width`` (less half a pixel:
+    the map's rounding) from the BEV's lethal pixels at ``samples`` instants; ``distance``
+    (H, W) is ``costmap.static_distance`` of the agent-centred BEV at ``resolution`` m per
+    pixel (may be all False: ``combine_masks``)."""
     tau = horizon * np.arange(1, samples + 1) / samples
     rows, cols = pixel_index(grid[:, None, :2] * tau[None, :, None], distance.shape, resolution)
     return (distance[rows, cols] >= half_width - 0.5 * resolution).all(axis=1)
@@ -166,6 +166,46 @@ class VehicleMask:
         rows = np.column_stack([v.position, v.yaw, 0.5 * v.box[:, :2]])
         return vehicle_move_mask(agent, self.actions.grid, self.horizon, rows, self.velocities,
                                  self.margin, self.max_range)
+
+
+class FrameMasks:
+    """The action mask of one stream of contract frames, as a robot computes it: the static
+    mask read off the BEV (``bev_move_mask`` on ``costmap.static_distance``; off with
+    ``bev_resolution`` None) combined with the vehicle mask (``VehicleMask``). The env and
+    the deployed policy both use it, so ``evaluate.py`` measures the mask the policy node
+    applies (the env's old mask swept the simulator's exact walls, which no robot has: a
+    deployed episode then drifted from the evaluated one at the first move the two masks
+    judged differently)."""
+
+    def __init__(self, actions: ActionMap, mask_horizon: float, bev_resolution: float | None,
+                 vehicle_horizon: float = VEHICLE_HORIZON, vehicle_range: float = VEHICLE_RANGE,
+                 vehicle_margin: float = VEHICLE_MARGIN) -> None:
+        if not mask_horizon >= 0.0 or not (bev_resolution is None or bev_resolution > 0.0):
+            raise ValueError(f'frame masks: mask_horizon >= 0 and bev_resolution > 0 needed, '
+                             f'got {mask_horizon}, {bev_resolution}')
+        self.actions, self.mask_horizon = actions, float(mask_horizon)
+        self.bev_resolution = bev_resolution
+        self.vehicles = VehicleMask(actions, vehicle_horizon, vehicle_range, vehicle_margin)
+
+    def reset(self) -> None:
+        """Forget the vehicles (a new episode or a gap in the stream)."""
+        self.vehicles.reset()
+
+    def update(self, vehicles: VehicleSet | None) -> None:
+        """Take this frame's vehicles (once per frame: velocities against the previous)."""
+        self.vehicles.update(vehicles)
+
+    def mask(self, odometry: AgentOdometry, bev: SemanticImage | None,
+             agent_box: np.ndarray) -> np.ndarray:
+        """(n_discrete,) bool, never all False (``combine_masks``), for the agent at
+        ``odometry`` with box ``agent_box`` and the frame's ``bev`` (None: no static mask)."""
+        vehicle = self.vehicles.mask(odometry, agent_box)
+        static = np.ones_like(vehicle)
+        if self.bev_resolution is not None and bev is not None:
+            static = bev_move_mask(static_distance(bev, self.bev_resolution),
+                                   self.bev_resolution, self.actions.grid, self.mask_horizon,
+                                   0.5 * float(agent_box[1]))
+        return combine_masks(static, vehicle)
 
 
 def nearest_allowed(actions: ActionMap, command: np.ndarray, mask: np.ndarray) -> int:

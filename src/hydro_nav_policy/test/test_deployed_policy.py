@@ -26,6 +26,7 @@ from hydro_nav_policy.deployed_policy import (
     load_encoders_for,
 )
 from hydro_nav_policy.env import EnvConfig, HydroCrowdNavEnv
+from hydro_nav_policy.evaluation import model_agent
 from hydro_nav_policy.frame_sync import PlanInput
 from hydro_nav_policy.model_io import read_meta
 from hydro_nav_policy.splits import ScenarioSpec
@@ -264,3 +265,36 @@ def test_stochastic_actions_are_the_models_own(model_path):
     first = policy.action(obs)
     th.manual_seed(4)
     np.testing.assert_array_equal(first, policy.model.predict({OBS_KEY: obs})[0])
+
+
+def test_the_shipped_policy_decides_as_in_the_env_on_a_road_with_vehicles():
+    """The policy node's decision (``DeployedPolicy`` with the node's BEV resolution: its
+    action mask read off the frames) is the evaluated one (the env's observation and
+    ``action_masks()``, then ``predict``), step for step on a road scenario with vehicles
+    and buildings. The env's mask used to sweep the simulator's exact walls: there the two
+    parted within a few dozen decisions and the main job's episodes were not the evaluated
+    ones."""
+    agent, config = model_agent(str(SHIPPED))
+    model = agent.model
+    resolution = SensorsConfig.load().bev.resolution
+    policy = DeployedPolicy.load(SHIPPED, BOX, bev_resolution=resolution)
+    env = HydroCrowdNavEnv(dataclasses.replace(config, scenario_set=None),
+                           encoders=policy.encoders)
+    obs, _ = env.reset(options={'spec': ScenarioSpec('custom', 2, 'SI', 1.5, 1)})
+    masked = vehicles = 0
+    for step in range(80):
+        frames = env.frames
+        out = policy.act(frames)  # the node's decision: the command, then v_hat
+        masks = env.action_masks()
+        action, _ = model.predict(obs, deterministic=True, action_masks=masks)
+        np.testing.assert_array_equal(  # the mask the node decided under (a pure read)
+            policy.masks.mask(frames.odometry, frames.bev, BOX), masks, err_msg=f'step {step}')
+        np.testing.assert_array_equal(out.observation, obs[OBS_KEY], err_msg=f'step {step}')
+        np.testing.assert_array_equal(out.command, env.command_of(action),
+                                      err_msg=f'step {step}')
+        masked += int((~masks).sum())
+        vehicles += len(frames.vehicles)
+        obs, _, terminated, truncated, _ = env.step(action)
+        if terminated or truncated:
+            break
+    assert masked > 0 and vehicles > 0 and step > 40

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -10,7 +12,7 @@ from gymnasium.utils.env_checker import check_env as gym_check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import hydro_nav_policy  # noqa: F401  (registers HydroCrowdNav-v0)
-from hydro_crowd_sim.core.collision import segments_as_boxes
+from hydro_msgs_py.classes import CLASS_ID
 from hydro_msgs_py.data import VehicleSet
 from hydro_msgs_py.params import config_dir
 from hydro_nav_policy.env import EnvConfig, HydroCrowdNavEnv
@@ -159,16 +161,29 @@ def test_densities_of_a_road_world_share_its_scenario_and_same_seed_same_episode
     assert len(fresh) == len(reused) and all(np.array_equal(x, y) for x, y in zip(fresh, reused))
 
 
+def with_bev_wall(env, forward: tuple[float, float] | None) -> None:
+    """Replace the current frame's BEV by open sidewalk with a building band across the
+    heading ``forward`` = (from, to) m ahead of the agent (negative: behind), if given."""
+    snap = env._snapshot
+    h, w = snap.bev.labels.shape
+    labels = np.full((h, w), CLASS_ID['sidewalk'], np.uint8)
+    if forward is not None:
+        rows = np.arange(h)
+        ahead = (0.5 * h - 0.5 - rows) * env.sensors_config.bev.resolution  # pixel centres, m
+        labels[(ahead >= forward[0]) & (ahead <= forward[1])] = CLASS_ID['building']
+    env._snapshot = dataclasses.replace(snap, bev=dataclasses.replace(snap.bev, labels=labels))
+
+
 def test_mask_blocks_moves_into_a_wall(encoders):
+    """The static mask is read off the frame's BEV (what the policy node has): a building
+    0.45 m ahead blocks full speed ahead, not backing away."""
     env = open_env(encoders)
     env.reset(seed=0)
-    a = env.sim.agent.data
-    # put a wall 0.45 m in front of the agent, across its heading
-    ahead = a.position + 0.45 * np.array([np.cos(a.yaw), np.sin(a.yaw)])
-    side = 1.0 * np.array([-np.sin(a.yaw), np.cos(a.yaw)])
-    env._walls = segments_as_boxes(np.array([[ahead - side, ahead + side]]))
-    masks = env.action_masks()
     grid = env.config.actions.grid
+    with_bev_wall(env, None)
+    assert env.action_masks().all()
+    with_bev_wall(env, (0.45, 0.8))
+    masks = env.action_masks()
     assert not masks[grid[:, 0] >= 1.0].any()  # full speed ahead hits the wall
     assert masks[grid[:, 0] < 0].all()  # backing away is free
 
@@ -184,15 +199,15 @@ def test_mask_rejects_moves_into_an_approaching_vehicle(encoders):
     side = np.array([-np.sin(a.yaw), np.cos(a.yaw)])
     grid = env.config.actions.grid
     for k in range(2):  # two frames 0.1 s apart: 8 m/s towards the agent's path
-        env.vehicle_mask.update(VehicleSet(
+        env.masks.update(VehicleSet(
             stamp_ns=k * 100_000_000, track_id=np.array([0]),
             position=(a.position + 1.8 * heading + (2.8 - 0.8 * k) * side)[None],
             yaw=np.array([a.yaw - np.pi / 2]), box=np.array([[4.5, 1.8, 1.5]])))
+    with_bev_wall(env, None)
     masks = env.action_masks()
     assert not masks[grid[:, 0] >= 1.0].any()
     assert masks[(grid == 0).all(axis=1)].all()  # waiting is kept
-    behind = a.position - 0.3 * heading  # a wall right behind: backing up is out as well
-    env._walls = segments_as_boxes(np.array([[behind - side, behind + side]]))
+    with_bev_wall(env, (-0.8, -0.3))  # a wall right behind: backing up is out as well
     masks = env.action_masks()
     assert masks.any() and not masks[grid[:, 0] < 0].any() and not masks[grid[:, 0] >= 1].any()
 

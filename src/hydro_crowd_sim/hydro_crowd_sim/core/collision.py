@@ -398,17 +398,6 @@ def first_contact(
     return best_k, best_t
 
 
-@kernel
-def sweeps_clear(a0: np.ndarray, ends: np.ndarray, statics: np.ndarray) -> np.ndarray:
-    """(K,) bool: box ``a0`` moving to each end pose ``ends[k]`` (K,5) touches none of the
-    fixed boxes ``statics`` (M,5) (``first_contact`` for each move, in one call)."""
-    active = np.ones(statics.shape[0], dtype=np.bool_)
-    out = np.empty(ends.shape[0], dtype=np.bool_)
-    for k in range(ends.shape[0]):
-        out[k] = first_contact(a0, ends[k], statics, statics, active)[0] < 0
-    return out
-
-
 def contact_keys(pairs: np.ndarray, n: int) -> np.ndarray:
     """Sorted int64 keys i*n + j of contact pairs, to tell new contacts from lasting ones."""
     return np.sort(pairs[:, 0].astype(np.int64) * n + pairs[:, 1])
