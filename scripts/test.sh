@@ -15,10 +15,13 @@ status=0
 echo "[test] ruff check"
 ruff check . || status=1
 
-echo "[test] pytest test/ (integration: real nodes on ROS_DOMAIN_ID=$ROS_DOMAIN_ID)"
+echo "[test] pytest test/ (integration: real nodes; two workers, each on a ROS domain of its own)"
 # real processes, each test run once (no reruns): tests check exit codes, JSON lines, topics
-# and bags, with generous deadlines for waiting and no wall-clock threshold
-python -m pytest test --junit-xml="$results/integration.xml" -q --durations=10 || status=1
+# and bags, with generous deadlines for waiting and no wall-clock threshold. Two xdist
+# workers (HYDRO_TEST_WORKERS): the tests wait on discovery and process start-ups, so two
+# share the two cores (248 s against 393 s one after the other, measured here)
+python -m pytest test -n "${HYDRO_TEST_WORKERS:-2}" --junit-xml="$results/integration.xml" -q \
+  --durations=10 || status=1
 
 echo "[test] colcon test (unit tests of each package)"
 rm -rf build/*/pytest.xml
