@@ -6,9 +6,14 @@ path length, minimum clearance to pedestrians, intrusion ratio and jerk
 (hydro_nav_policy.metrics). Writes one JSON results file with the command, config, git
 revision, a row per episode and aggregates (overall, per environment, per density, per path).
 
+``--scenario ENV PATH DENSITY --seed N --episodes K`` runs instead the K episodes that
+``sim_node`` runs on that scenario from seed N (the main job's: 2 SI 1.5, 1000, 5), so that a
+launch's bag (``scripts/evaluate_bag.py``) can be set beside the same episodes in-process.
+
 Examples:
   python scripts/evaluate.py --model runs/mppo_hr_s0/model.zip --set test --out results/eval/x.json
   python scripts/evaluate.py --baseline social_force --set test --per-cell 20 --out ...
+  python scripts/evaluate.py --model models/default_policy/model.zip --scenario 2 SI 1.5 --out ...
 """
 
 from __future__ import annotations
@@ -32,7 +37,7 @@ from hydro_nav_policy.evaluation import (
     summarize,
 )
 from hydro_nav_policy.model_io import read_meta
-from hydro_nav_policy.splits import SPLIT_NAMES, split
+from hydro_nav_policy.splits import SPLIT_NAMES, seeded_run, split
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -41,7 +46,14 @@ def main(argv: list[str] | None = None) -> int:
     who = parser.add_mutually_exclusive_group(required=True)
     who.add_argument('--model', type=Path, help='a model.zip written by scripts/train.py')
     who.add_argument('--baseline', choices=sorted(BASELINE_NAMES))
-    parser.add_argument('--set', dest='scenario_set', choices=SPLIT_NAMES, default='test')
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument('--set', dest='scenario_set', choices=SPLIT_NAMES, default='test')
+    where.add_argument('--scenario', nargs=3, metavar=('ENV', 'PATH', 'DENSITY'),
+                       help="one scenario, as sim_node's env, path_type and density")
+    parser.add_argument('--seed', type=int, default=1000,
+                        help="with --scenario: sim_node's seed (default 1000)")
+    parser.add_argument('--episodes', type=int, default=5,
+                        help='with --scenario: episodes, from seed, seed + 1, ... (default 5)')
     parser.add_argument('--per-cell', type=int, default=None,
                         help='first k scenarios of each cell (default: all 100)')
     parser.add_argument('--out', type=Path, required=True, help='results JSON')
@@ -57,8 +69,18 @@ def main(argv: list[str] | None = None) -> int:
         if not sep:
             parser.error(f'--env-set expects KEY=VALUE, got {item!r}')
         overrides[key] = yaml.safe_load(value)
+    if args.scenario and args.per_cell is not None:
+        parser.error('--per-cell is for a named --set, not for --scenario')
     try:
-        specs = split(args.scenario_set, args.per_cell)
+        if args.scenario:
+            env, path_type, density = args.scenario
+            specs = seeded_run(int(env) if env.isdigit() else env, path_type, float(density),
+                               args.seed, args.episodes)
+            where = {'set': None, 'scenario': specs[0].cell, 'seed': args.seed,
+                     'episodes': args.episodes}
+        else:
+            specs = split(args.scenario_set, args.per_cell)
+            where = {'set': args.scenario_set, 'per_cell': args.per_cell}
         if args.model is not None:
             agent, env_cfg = model_agent(str(args.model), overrides)
             reg = env_cfg.regularization
@@ -81,12 +103,12 @@ def main(argv: list[str] | None = None) -> int:
     summary = summarize(rows, by=('env', 'density', 'path_type'))
     label = args.label or (f'{agent.name}{"+HR" if method.get("hydro_regularization") else ""}'
                            if args.model else args.baseline)
-    write_results(args.out, {'set': args.scenario_set, 'per_cell': args.per_cell,
-                             'env': env_cfg.to_dict()},
+    write_results(args.out, {**where, 'env': env_cfg.to_dict()},
                   method={**method, 'label': label}, aggregate=summary, hits=hit_counts(rows),
                   episodes=rows)
     a = summary['all']
-    print(f'[evaluate] {label} on {args.scenario_set} ({a["episodes"]} episodes): '
+    print(f'[evaluate] {label} on {where.get("scenario") or args.scenario_set} '
+          f'({a["episodes"]} episodes): '
           f'SR {a["SR"]:.3f}  AR {a["AR"]:.2f}  TS {a["TS"]:.1f} decisions '
           f'({a["TS_s"]:.1f} s)  ped-collision {a["collision_pedestrian_rate"]:.3f}  '
           f'timeout {a["timeout_rate"]:.3f}  hit {hit_counts(rows) or "nothing"}')

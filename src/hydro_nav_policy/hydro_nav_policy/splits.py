@@ -41,10 +41,13 @@ class ScenarioSpec:
     path_type: str
     density: float  # rho for road worlds; pedestrian count for open space; 0 for replay
     index: int
+    fixed_seed: int | None = None  # the seed itself (``seeded_run``), else one by identity
 
     @property
     def seed(self) -> int:
-        """A 31-bit seed fixed by the entry's identity."""
+        """A 31-bit seed fixed by the entry's identity (or ``fixed_seed``)."""
+        if self.fixed_seed is not None:
+            return self.fixed_seed
         key = f'{self.split}/{self.env}/{self.path_type}/{self.density:g}/{self.index}'
         return int.from_bytes(hashlib.sha256(key.encode()).digest()[:4], 'little') >> 1
 
@@ -55,6 +58,17 @@ class ScenarioSpec:
             return f'open/{self.path_type}/n{self.density:g}'
         env = Path(str(self.env)).stem if isinstance(self.env, str) else f'env{self.env}'
         return f'{env}/{self.path_type}/rho{self.density:g}'
+
+
+def seeded_run(env: int | str, path_type: str, density: float, seed: int,
+               episodes: int) -> list[ScenarioSpec]:
+    """The episodes ``sim_node`` runs on one scenario from ``seed`` (episode k from seed + k;
+    the main job's ``EPISODES``, ``SEED``): to evaluate in-process what a launch recorded."""
+    if episodes < 1 or not 0 <= seed < 2**31 - episodes:
+        raise ValueError(f'episodes >= 1 and a seed in [0, 2^31 - episodes) needed, got '
+                         f'{episodes}, {seed}')
+    return [ScenarioSpec('run', env, path_type, density, k, fixed_seed=seed + k)
+            for k in range(episodes)]
 
 
 def _grid(split: str, envs, paths, densities, per_cell: int) -> list[ScenarioSpec]:

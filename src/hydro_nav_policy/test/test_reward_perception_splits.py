@@ -11,7 +11,7 @@ import pytest
 from hydro_crowd_sim.core.reward import EpisodeBounds, RewardConfig, step_reward, terminal_rewards
 from hydro_msgs_py.data import AgentOdometry, PedestrianSet
 from hydro_nav_policy.perception import perception_from_frames, track_yaw_rates
-from hydro_nav_policy.splits import split
+from hydro_nav_policy.splits import ScenarioSpec, seeded_run, split
 
 CFG = RewardConfig(profile='paper')
 BOUNDS = EpisodeBounds(time_limit=60.0, route_length=40.0, dt=0.1)
@@ -211,3 +211,17 @@ def test_the_paper_splits_have_the_paper_sizes_and_fixed_unique_seeds():
         split('valid')
     with pytest.raises(ValueError, match=r'per_cell: must be an integer in \[1, 100\]'):
         split('test', per_cell=0)
+
+
+def test_a_seeded_run_holds_the_episodes_sim_node_runs_from_its_seed():
+    """Episode k of a launch from seed N is the scenario from seed N + k (sim_node's
+    ``seed + episode``); a named set's seeds still come from each entry's identity."""
+    run = seeded_run(2, 'SI', 1.5, 1000, 5)
+    assert [s.seed for s in run] == [1000, 1001, 1002, 1003, 1004]
+    assert {s.cell for s in run} == {'env2/SI/rho1.5'}
+    entry = split('test', per_cell=1)[0]
+    assert entry.seed == ScenarioSpec(entry.split, entry.env, entry.path_type, entry.density,
+                                      entry.index).seed != entry.index
+    for bad in ((1000, 0), (-1, 5), (2**31 - 3, 5)):
+        with pytest.raises(ValueError, match='episodes >= 1'):
+            seeded_run(2, 'SI', 1.5, *bad)
