@@ -14,6 +14,8 @@ control_period: 0.3          # s, one decision: an integer multiple of dt      [
                              #   results/control_period/)
 perception_range: 8.0        # m                                               [0.5, 100]
 mask_horizon: 0.5            # s, look-ahead of the discrete action mask  [control_period, 10]
+mask_margin: 0.05            # m the robot's box keeps from the BEV's lethal pixels  [0, 1]
+                             #   (chosen on val: results/eval/val_mask_margin/)
 lookahead: 3.0               # m along the plan to the observation's sub-goal  [0.5, 20]
 obs_pedestrians: 6           # k nearest perceived pedestrians observed, 0 off [0, 32]
 obs_vehicles: 4              # k nearest perceived vehicles observed, 0 off    [0, 32]

@@ -10,6 +10,9 @@ mid-crossing lets it finish the crossing).
 
 from __future__ import annotations
 
+import itertools
+import math
+
 import cv2
 import numpy as np
 
@@ -89,6 +92,34 @@ def bilinear(field: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.ndarra
     top = field[r0, c0] * (1 - fc) + field[r0, c1] * fc
     bottom = field[r1, c0] * (1 - fc) + field[r1, c1] * fc
     return top * (1 - fr) + bottom * fr
+
+
+def footprint_outline(depth: float, width: float, spacing: float) -> np.ndarray:
+    """(K, 2) body-frame points on the outline of the robot's rectangular footprint (body x
+    ``depth``, body y ``width``), corners included, no two neighbours farther apart than
+    ``spacing`` (Nav2 checks a footprint's outline against the costmap the same way)."""
+    hx, hy = 0.5 * depth, 0.5 * width
+    corners = np.array([[hx, hy], [-hx, hy], [-hx, -hy], [hx, -hy], [hx, hy]])
+    points = []
+    for a, b in itertools.pairwise(corners):
+        n = max(1, math.ceil(float(np.hypot(*(b - a))) / spacing - 1e-9))
+        points.append(a + (b - a) * (np.arange(n)[:, None] / n))
+    return np.concatenate(points)
+
+
+def footprint_clearance(sdf: np.ndarray, resolution: float, outline: np.ndarray,
+                        position: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+    """(...) the smallest signed distance (m; negative: inside) of the ``outline`` (K, 2)
+    (``footprint_outline``) placed at agent-frame poses ``position`` (..., 2), ``yaw`` (...)
+    to the BEV's lethal pixels: ``sdf`` (``signed_static_distance``) read between pixel
+    centres by ``bilinear`` (the robot's box, not a disc: a gap narrower than its diagonal
+    but wider than its body is passable)."""
+    c, s = np.cos(yaw)[..., None], np.sin(yaw)[..., None]
+    ox, oy = outline[:, 0], outline[:, 1]
+    px = position[..., :1] + c * ox - s * oy  # (..., K)
+    py = position[..., 1:] + s * ox + c * oy
+    rows, cols = pixel_coordinates(np.stack([px, py], -1), sdf.shape, resolution)
+    return bilinear(sdf, rows, cols).min(-1)
 
 
 def on_closed_crosswalk(labels: np.ndarray) -> bool:

@@ -62,6 +62,7 @@ from hydro_msgs_py.route import locate
 from hydro_nav_policy.actions import ActionMap
 from hydro_nav_policy.hydro_obs import HYDRO_KEY, build_hydro_obs
 from hydro_nav_policy.masks import (
+    MASK_MARGIN,
     VEHICLE_HORIZON,
     VEHICLE_MARGIN,
     VEHICLE_RANGE,
@@ -164,6 +165,7 @@ class DeploymentConfig:
     vehicle_horizon: float = VEHICLE_HORIZON  # s, look-ahead of the vehicle mask
     vehicle_margin: float = VEHICLE_MARGIN  # m
     mask_horizon: float = 0.5  # s, look-ahead of the static mask (the env's, on the BEV here)
+    mask_margin: float = MASK_MARGIN  # m, the static mask's clearance to the BEV's lethal pixels
 
     def __post_init__(self) -> None:
         check_observation_keys({k: getattr(self, k) for k in OBSERVATION_RANGES})
@@ -203,7 +205,8 @@ class DeploymentConfig:
                        fpv_encoder=encoder('fpv_encoder'), bev_encoder=encoder('bev_encoder'),
                        vehicle_horizon=float(env.get('vehicle_horizon', VEHICLE_HORIZON)),
                        vehicle_margin=float(env.get('vehicle_margin', VEHICLE_MARGIN)),
-                       mask_horizon=float(env.get('mask_horizon', 0.5)))
+                       mask_horizon=float(env.get('mask_horizon', 0.5)),
+                       mask_margin=float(env.get('mask_margin', MASK_MARGIN)))
         except (KeyError, TypeError, ValueError) as err:
             raise ValueError(f'{source}: bad env config in the sidecar: {err}') from None
 
@@ -316,7 +319,7 @@ class DeployedPolicy:
         # a model trained with action masks (MaskablePPO) gets the env's masks
         self.masks = (FrameMasks(config.actions, config.mask_horizon, bev_resolution,
                                  config.vehicle_horizon, config.vehicle_range,
-                                 config.vehicle_margin)
+                                 config.vehicle_margin, config.mask_margin)
                       if isinstance(policy, MaskableActorCriticPolicy)
                       and config.action_space == 'discrete' else None)
 

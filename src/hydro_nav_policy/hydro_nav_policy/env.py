@@ -67,6 +67,7 @@ from hydro_nav_policy.deployed_policy import (
 from hydro_nav_policy.hydro_obs import HYDRO_KEY
 from hydro_nav_policy.local_planner import LocalPlanner
 from hydro_nav_policy.masks import (
+    MASK_MARGIN,
     VEHICLE_HORIZON,
     VEHICLE_MARGIN,
     VEHICLE_RANGE,
@@ -117,6 +118,7 @@ class EnvConfig:
     control_period: float | None = None  # s, one decision: a multiple of dt in [dt, 2]; None: dt
     perception_range: float = 8.0  # m, pedestrians farther away are not perceived
     mask_horizon: float = 0.5  # s, look-ahead of the discrete action mask
+    mask_margin: float = MASK_MARGIN  # m the robot's outline keeps from the BEV's lethal pixels
     lookahead: float = 3.0  # m along the plan to the observation's sub-goal
     obs_pedestrians: int = 6  # k nearest perceived pedestrians in the observation (0: none)
     obs_vehicles: int = 4  # k nearest perceived vehicles in the observation (0: none)
@@ -147,6 +149,7 @@ class EnvConfig:
             raise ValueError(f'env.mode: {self.mode!r} is not one of {list(MODES)}')
         for name, lo, hi in (('density', 0.0, 1000.0), ('dt', 1e-3, 1.0),
                              ('perception_range', 0.5, 100.0), ('mask_horizon', 0.0, 10.0),
+                             ('mask_margin', 0.0, 1.0),
                              ('vehicle_horizon', 0.0, 10.0),
                              ('vehicle_margin', 0.0, 5.0)):
             value = getattr(self, name)
@@ -244,7 +247,8 @@ class HydroCrowdNavEnv(gym.Env):
             agent_box=np.zeros(3))  # the simulator's true boxes are passed to observe()
         self.masks = FrameMasks(amap, self.config.mask_horizon,
                                 self.sensors_config.bev.resolution, self.config.vehicle_horizon,
-                                self.config.vehicle_range, self.config.vehicle_margin)
+                                self.config.vehicle_range, self.config.vehicle_margin,
+                                self.config.mask_margin)
         self._sessions: dict[tuple, SimSession] = {}
         self._worlds: dict[tuple, tuple[Scenario, SemanticSensors]] = {}  # shared by densities
         self.session: SimSession | None = None

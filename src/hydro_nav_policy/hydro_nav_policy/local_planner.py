@@ -55,7 +55,6 @@ It reads only what the policy node receives (contract frames + plan), never the 
 
 from __future__ import annotations
 
-import itertools
 import math
 from collections import deque
 from collections.abc import Callable
@@ -69,8 +68,8 @@ from hydro_msgs_py.data import PedestrianSet
 from hydro_msgs_py.params import bounded, config_dir, load_params, robot_box
 from hydro_msgs_py.route import locate
 from hydro_nav_policy.costmap import (
-    bilinear,
-    pixel_coordinates,
+    footprint_clearance,
+    footprint_outline,
     pixel_index,
     signed_static_distance,
 )
@@ -150,19 +149,6 @@ class Decision:
 def _axis(lo: float, hi: float, n: int) -> np.ndarray:
     axis = np.linspace(lo, hi, n) if n > 1 else np.array([0.5 * (lo + hi)])
     return np.unique(np.append(axis, 0.0)) if lo <= 0.0 <= hi else axis
-
-
-def footprint_outline(depth: float, width: float, spacing: float) -> np.ndarray:
-    """(K, 2) body-frame points on the outline of the robot's rectangular footprint (body x
-    ``depth``, body y ``width``), corners included, no two neighbours farther apart than
-    ``spacing`` (Nav2 checks a footprint's outline against the costmap the same way)."""
-    hx, hy = 0.5 * depth, 0.5 * width
-    corners = np.array([[hx, hy], [-hx, hy], [-hx, -hy], [hx, -hy], [hx, hy]])
-    points = []
-    for a, b in itertools.pairwise(corners):
-        n = max(1, math.ceil(float(np.hypot(*(b - a))) / spacing - 1e-9))
-        points.append(a + (b - a) * (np.arange(n)[:, None] / n))
-    return np.concatenate(points)
 
 
 def box_distance(points: np.ndarray, boxes: np.ndarray) -> np.ndarray:
@@ -442,12 +428,7 @@ class LocalPlanner:
         # the footprint's outline at every rollout pose against the signed distance read
         # between pixel centres (the robot's box, not its disc: a gap narrower than
         # 2 robot_radius but wider than the body is passable)
-        cy, sy = np.cos(yaw)[..., None], np.sin(yaw)[..., None]  # (C, T, 1)
-        ox, oy = self.outline[:, 0], self.outline[:, 1]
-        px = pos[..., :1] + cy * ox - sy * oy  # (C, T, K)
-        py = pos[..., 1:] + sy * ox + cy * oy
-        d_static = bilinear(sdf, *pixel_coordinates(np.stack([px, py], -1), sdf.shape,
-                                                    res)).min(-1)
+        d_static = footprint_clearance(sdf, res, self.outline, pos, yaw)  # (C, T)
         soon = self.times <= cfg.pedestrian_horizon + 1e-9
         wall = d_static < cfg.static_margin  # (C, T)
         hit = ((soon & (d_ped < cfg.pedestrian_margin)) | (d_car < cfg.vehicle_margin)

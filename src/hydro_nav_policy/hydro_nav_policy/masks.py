@@ -25,12 +25,19 @@ import numpy as np
 
 from hydro_msgs_py.data import AgentOdometry, SemanticImage, VehicleSet
 from hydro_nav_policy.actions import ActionMap
-from hydro_nav_policy.costmap import pixel_index, static_distance
+from hydro_nav_policy.costmap import (
+    footprint_clearance,
+    footprint_outline,
+    signed_static_distance,
+)
 from hydro_nav_policy.perception import track_velocities
 
 VEHICLE_MARGIN = 0.3  # m, default growth of a vehicle's box on every side
 VEHICLE_HORIZON = 2.0  # s, default look-ahead of the vehicle mask
 VEHICLE_RANGE = 30.0  # m, default range of the vehicles the mask considers
+#: m the robot's outline keeps from the BEV's lethal pixels along a move (the static mask;
+#: env.yaml's ``mask_margin``): the BEV places an edge to half a pixel
+MASK_MARGIN = 0.05
 TIME_STEP = 0.01  # s, the contact times' resolution (the latest escape is told apart by it)
 MAX_SAMPLES = 400  # instants sampled over the horizon, at most
 
@@ -103,16 +110,20 @@ def vehicle_contact_times(agent: np.ndarray, grid: np.ndarray, horizon: float,
     return np.where(hit.any(axis=1), t[np.argmax(hit, axis=1)], np.inf)
 
 
-def bev_move_mask(distance: np.ndarray, resolution: float, grid: np.ndarray, horizon: float,
-                  half_width: float, samples: int = 5) -> np.ndarray:
-    """(A,) bool: the moves ``grid`` (A, 3) whose body centre, carried straight along the
-    commanded body-frame velocity for ``horizon`` s, stays ``half_width`` (less half a pixel:
-    the map's rounding) from the BEV's lethal pixels at ``samples`` instants; ``distance``
-    (H, W) is ``costmap.static_distance`` of the agent-centred BEV at ``resolution`` m per
-    pixel (may be all False: ``combine_masks``)."""
-    tau = horizon * np.arange(1, samples + 1) / samples
-    rows, cols = pixel_index(grid[:, None, :2] * tau[None, :, None], distance.shape, resolution)
-    return (distance[rows, cols] >= half_width - 0.5 * resolution).all(axis=1)
+def bev_move_mask(sdf: np.ndarray, resolution: float, grid: np.ndarray, horizon: float,
+                  outline: np.ndarray, margin: float = 0.0) -> np.ndarray:
+    """(A,) bool: the moves ``grid`` (A, 3) held for ``horizon`` s (from the agent's pose:
+    the body-frame velocity carried straight, the heading turning at the yaw rate) along
+    which the robot's ``outline`` (``costmap.footprint_outline``) keeps ``margin`` m from the
+    BEV's lethal pixels (``costmap.footprint_clearance`` on ``sdf``, the agent-centred BEV's
+    ``costmap.signed_static_distance`` at ``resolution`` m per pixel), sampled at least every
+    half pixel of travel (may be all False: ``combine_masks``)."""
+    reach = horizon * float(np.max(np.hypot(grid[:, 0], grid[:, 1]), initial=0.0))
+    samples = max(2, math.ceil(reach / (0.5 * resolution)))
+    tau = horizon * np.arange(1, samples + 1) / samples  # (S,)
+    position = grid[:, None, :2] * tau[None, :, None]  # (A, S, 2)
+    yaw = grid[:, None, 2] * tau[None, :]  # (A, S)
+    return (footprint_clearance(sdf, resolution, outline, position, yaw) >= margin).all(axis=1)
 
 
 def combine_masks(static: np.ndarray, vehicle: np.ndarray) -> np.ndarray:
@@ -170,7 +181,8 @@ class VehicleMask:
 
 class FrameMasks:
     """The action mask of one stream of contract frames, as a robot computes it: the static
-    mask read off the BEV (``bev_move_mask`` on ``costmap.static_distance``; off with
+    mask read off the BEV (``bev_move_mask``: the robot box's outline against
+    ``costmap.signed_static_distance``, as the local planner checks its rollouts; off with
     ``bev_resolution`` None) combined with the vehicle mask (``VehicleMask``). The env and
     the deployed policy both use it, so ``evaluate.py`` measures the mask the policy node
     applies (the env's old mask swept the simulator's exact walls, which no robot has: a
@@ -179,13 +191,15 @@ class FrameMasks:
 
     def __init__(self, actions: ActionMap, mask_horizon: float, bev_resolution: float | None,
                  vehicle_horizon: float = VEHICLE_HORIZON, vehicle_range: float = VEHICLE_RANGE,
-                 vehicle_margin: float = VEHICLE_MARGIN) -> None:
-        if not mask_horizon >= 0.0 or not (bev_resolution is None or bev_resolution > 0.0):
-            raise ValueError(f'frame masks: mask_horizon >= 0 and bev_resolution > 0 needed, '
-                             f'got {mask_horizon}, {bev_resolution}')
-        self.actions, self.mask_horizon = actions, float(mask_horizon)
+                 vehicle_margin: float = VEHICLE_MARGIN, margin: float = MASK_MARGIN) -> None:
+        if not (mask_horizon >= 0.0 and margin >= 0.0
+                and (bev_resolution is None or bev_resolution > 0.0)):
+            raise ValueError(f'frame masks: mask_horizon >= 0, margin >= 0 and bev_resolution '
+                             f'> 0 needed, got {mask_horizon}, {margin}, {bev_resolution}')
+        self.actions, self.mask_horizon, self.margin = actions, float(mask_horizon), float(margin)
         self.bev_resolution = bev_resolution
         self.vehicles = VehicleMask(actions, vehicle_horizon, vehicle_range, vehicle_margin)
+        self._outlines: dict[tuple[float, float], np.ndarray] = {}  # by (depth, width)
 
     def reset(self) -> None:
         """Forget the vehicles (a new episode or a gap in the stream)."""
@@ -201,10 +215,14 @@ class FrameMasks:
         ``odometry`` with box ``agent_box`` and the frame's ``bev`` (None: no static mask)."""
         vehicle = self.vehicles.mask(odometry, agent_box)
         static = np.ones_like(vehicle)
-        if self.bev_resolution is not None and bev is not None:
-            static = bev_move_mask(static_distance(bev, self.bev_resolution),
-                                   self.bev_resolution, self.actions.grid, self.mask_horizon,
-                                   0.5 * float(agent_box[1]))
+        sdf = (None if self.bev_resolution is None or bev is None
+               else signed_static_distance(bev, self.bev_resolution))
+        if sdf is not None:
+            key = (float(agent_box[0]), float(agent_box[1]))
+            if key not in self._outlines:
+                self._outlines[key] = footprint_outline(*key, 0.5 * self.bev_resolution)
+            static = bev_move_mask(sdf, self.bev_resolution, self.actions.grid,
+                                   self.mask_horizon, self._outlines[key], self.margin)
         return combine_masks(static, vehicle)
 
 

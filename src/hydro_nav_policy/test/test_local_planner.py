@@ -19,12 +19,12 @@ from hydro_msgs_py.data import (
     SemanticImage,
     VehicleSet,
 )
+from hydro_nav_policy.costmap import footprint_outline
 from hydro_nav_policy.deployed_policy import Frames
 from hydro_nav_policy.local_planner import (
     LocalPlanner,
     PlannerConfig,
     box_distance,
-    footprint_outline,
     predicted_clearance,
 )
 

@@ -8,11 +8,15 @@ import math
 import numpy as np
 import pytest
 
-from hydro_msgs_py.data import AgentOdometry, VehicleSet
+from hydro_msgs_py.classes import CLASS_ID
+from hydro_msgs_py.data import AgentOdometry, SemanticImage, VehicleSet
 from hydro_msgs_py.params import project_path
 from hydro_nav_policy.actions import ActionMap
+from hydro_nav_policy.costmap import footprint_outline, signed_static_distance
 from hydro_nav_policy.masks import (
+    FrameMasks,
     VehicleMask,
+    bev_move_mask,
     boxes_overlap,
     combine_masks,
     nearest_allowed,
@@ -28,6 +32,7 @@ CAR_VELOCITY = np.array([[0.0, -8.0]])
 STOP = int(np.flatnonzero((GRID == 0).all(axis=1))[0])
 FULL_AHEAD = (GRID[:, 0] == GRID[:, 0].max()) & (GRID[:, 1] == 0) & (GRID[:, 2] == 0)
 SHIPPED = project_path('models/default_policy/model.zip')
+OUTLINE = footprint_outline(0.3, 0.5, 0.0625)  # the robot's box at half a 0.125 m pixel
 
 
 def test_boxes_overlap_is_the_separating_axis_test():
@@ -199,22 +204,50 @@ def test_nearest_allowed_move_of_a_command():
 
 
 def test_the_bev_static_mask_keeps_moves_off_what_the_robot_cannot_stand_on():
-    """A kerb (road) 0.25 m to the left of the robot's centre on a 64 x 64 px, 0.125 m BEV:
-    sidestepping left for 0.5 s at 0.5 m/s (0.25 m: its centre onto the kerb) is masked,
-    standing, walking ahead and stepping right are not; a map with no lethal pixel masks
-    nothing."""
-    from hydro_msgs_py.classes import CLASS_ID
-    from hydro_msgs_py.data import SemanticImage
-    from hydro_nav_policy.costmap import static_distance
-    from hydro_nav_policy.masks import bev_move_mask
-
+    """A kerb (road) 0.375 m to the left of the robot's centre on a 64 x 64 px, 0.125 m BEV:
+    sidestepping left for 0.5 s at 0.5 m/s (0.25 m: its 0.5 m-wide box's side onto the road)
+    is masked, standing, walking ahead and stepping right are not; a map with no lethal pixel
+    masks nothing."""
     labels = np.full((64, 64), CLASS_ID['sidewalk'], np.uint8)
-    labels[:, :30] = CLASS_ID['road']  # columns more than 0.25 m left of the centre
+    labels[:, :29] = CLASS_ID['road']  # columns more than 0.375 m left of the centre
     labels[30:34, 30:34] = CLASS_ID['agent']
-    dist = static_distance(SemanticImage(0, labels), 0.125)
+    sdf = signed_static_distance(SemanticImage(0, labels), 0.125)
     grid = np.array([[1.5, 0.0, 0.0], [0.0, 0.5, 0.0], [0.0, -0.5, 0.0], [0.0, 0.0, 0.0]])
-    np.testing.assert_array_equal(bev_move_mask(dist, 0.125, grid, 0.5, 0.25),
+    np.testing.assert_array_equal(bev_move_mask(sdf, 0.125, grid, 0.5, OUTLINE),
                                   [True, False, True, True])
-    free = static_distance(SemanticImage(0, np.full((64, 64), CLASS_ID['sidewalk'], np.uint8)),
-                           0.125)
-    assert bev_move_mask(free, 0.125, grid, 0.5, 0.25).all()
+    free = signed_static_distance(
+        SemanticImage(0, np.full((64, 64), CLASS_ID['sidewalk'], np.uint8)), 0.125)
+    assert bev_move_mask(free, 0.125, grid, 0.5, OUTLINE).all()
+
+
+def test_the_bev_static_mask_lets_the_box_through_a_gap_narrower_than_a_disc_needs():
+    """Two posts 0.5-1.0 m ahead leave a 0.75 m gap (Environment 2's EOA gaps): the robot's
+    0.3 x 0.5 m box walks straight into it (0.125 m each side), but not drifting sideways
+    into a post, and not with a margin wider than its clearance (the old disc test needed
+    its 0.29 m half-diagonal, not the half-width, clear of the posts when turning)."""
+    labels = np.full((64, 64), CLASS_ID['sidewalk'], np.uint8)
+    labels[24:28, :29] = labels[24:28, 35:] = CLASS_ID['obstacle']  # free: cols 29-34
+    sdf = signed_static_distance(SemanticImage(0, labels), 0.125)
+    grid = np.array([[1.0, 0.0, 0.0], [1.0, 0.5, 0.0], [1.0, -0.5, 0.0]])
+    np.testing.assert_array_equal(bev_move_mask(sdf, 0.125, grid, 0.5, OUTLINE),
+                                  [True, False, False])
+    assert not bev_move_mask(sdf, 0.125, grid[:1], 0.5, OUTLINE, margin=0.2).any()
+
+
+def test_frame_masks_combine_the_bev_and_the_vehicles_and_match_the_functions():
+    """``FrameMasks`` (the env's and the policy node's mask) is ``bev_move_mask`` on the
+    frame's BEV with the robot box's outline, combined with the vehicle mask."""
+    amap = ActionMap()
+    masks = FrameMasks(amap, 0.5, 0.125, margin=0.0)
+    labels = np.full((64, 64), CLASS_ID['sidewalk'], np.uint8)
+    labels[:, :29] = CLASS_ID['road']
+    bev = SemanticImage(0, labels)
+    masks.update(None)
+    odometry = AgentOdometry(0, np.zeros(2), 0.0, np.zeros(2), 0.0)
+    want = bev_move_mask(signed_static_distance(bev, 0.125), 0.125, amap.grid, 0.5,
+                         footprint_outline(0.3, 0.5, 0.0625))
+    assert not want.all() and want.any()
+    np.testing.assert_array_equal(masks.mask(odometry, bev, np.array([0.3, 0.5, 1.6])), want)
+    assert masks.mask(odometry, None, np.array([0.3, 0.5, 1.6])).all()
+    with pytest.raises(ValueError, match='mask_horizon >= 0, margin >= 0 and bev_resolution'):
+        FrameMasks(amap, 0.5, 0.0)
