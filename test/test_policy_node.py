@@ -289,17 +289,18 @@ def test_the_watchdog_names_publishers_whose_qos_does_not_match(nodes, model):
 
 
 def test_bad_parameters_fail_at_start_naming_them(nodes, model):
+    # all started at once (each start is mostly imports), then each checked
     missing = nodes.start(executable('policy_node'))
-    assert missing.wait(timeout=60) == 1
-    assert 'parameter model (a trained model file) is required' in nodes.output(missing)
     mode = nodes.start(*policy_args(model, '-p', 'mode:=sometimes'))
-    assert mode.wait(timeout=60) == 1
-    assert "mode must be one of ['event', 'timer']" in nodes.output(mode)
     bad = nodes.start(*policy_args(model, '-p', 'device:=tpu'))
-    assert bad.wait(timeout=60) == 1
-    out = nodes.output(bad)
-    assert "device 'tpu': Expected one of" in out and 'Traceback' not in out, out
     # an unknown parameter (a typo, or a launch file's keys for other nodes) is said, not fatal
     typo = nodes.start(*policy_args(model, '-p', 'max_forward_sped:=3.0'))
-    out = wait_for_text(nodes, typo, "ignoring unknown parameter(s) ['max_forward_sped']", 60)
+    assert missing.wait(timeout=90) == 1
+    assert 'parameter model (a trained model file) is required' in nodes.output(missing)
+    assert mode.wait(timeout=90) == 1
+    assert "mode must be one of ['event', 'timer']" in nodes.output(mode)
+    assert bad.wait(timeout=90) == 1
+    out = nodes.output(bad)
+    assert "device 'tpu': Expected one of" in out and 'Traceback' not in out, out
+    out = wait_for_text(nodes, typo, "ignoring unknown parameter(s) ['max_forward_sped']", 90)
     assert typo.poll() is None and 'Traceback' not in out, out

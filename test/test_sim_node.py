@@ -59,19 +59,20 @@ def test_each_episodes_route_is_latched_on_plan(nodes, python):
 
 
 def test_bad_parameters_fail_at_start_naming_them(nodes):
+    # all started at once (each start is mostly imports), then each checked
     bad = nodes.start(*sim_args('-p', 'timing:=sideways'))
-    assert bad.wait(timeout=30) == 1
-    assert "timing must be one of ['realtime', 'lockstep']" in nodes.output(bad)
     unstamped = nodes.start(*sim_args('-p', 'timing:=lockstep'))
-    assert unstamped.wait(timeout=30) == 1
-    assert 'lockstep needs cmd_stamped:=true' in nodes.output(unstamped)
     typed = nodes.start(*sim_args('-p', 'seed:=1.5'))
-    assert typed.wait(timeout=30) == 1
-    assert 'parameter seed:' in nodes.output(typed) and 'Traceback' not in nodes.output(typed)
     period = nodes.start(*sim_args('-p', 'control_period:=0.15'))
-    assert period.wait(timeout=30) == 1
+    world = nodes.start(*sim_args('-p', 'path_type:=ZIGZAG'))
+    assert bad.wait(timeout=60) == 1
+    assert "timing must be one of ['realtime', 'lockstep']" in nodes.output(bad)
+    assert unstamped.wait(timeout=60) == 1
+    assert 'lockstep needs cmd_stamped:=true' in nodes.output(unstamped)
+    assert typed.wait(timeout=60) == 1
+    assert 'parameter seed:' in nodes.output(typed) and 'Traceback' not in nodes.output(typed)
+    assert period.wait(timeout=60) == 1
     assert ('control_period: 0.15 must be an integer multiple of dt (0.1 s) within [0.1, 2] s'
             in nodes.output(period)) and 'Traceback' not in nodes.output(period)
-    world = nodes.start(*sim_args('-p', 'path_type:=ZIGZAG'))
-    assert world.wait(timeout=30) == 1
+    assert world.wait(timeout=60) == 1
     assert 'ZIGZAG' in nodes.output(world)
