@@ -21,6 +21,7 @@ checked: a file swapped after the check is not read again.
 from __future__ import annotations
 
 import base64
+import enum
 import hashlib
 import io
 import json
@@ -59,12 +60,25 @@ RUNTIME_STATE = ('_last_obs', '_last_original_obs', '_last_episode_starts',
                  '_last_lstm_states', 'ep_info_buffer', 'ep_success_buffer')
 
 
+def enum_member(owner: Any, name: Any) -> Any:
+    """``getattr(owner, name)`` for a member of an Enum class only: how some Python versions
+    (3.11.2, 3.12+) pickle an Enum member (SB3's ``train_freq`` unit); ``owner`` came through
+    ``find_class``, so it is an allowed class; anything else is refused."""
+    if (isinstance(owner, type) and issubclass(owner, enum.Enum) and isinstance(name, str)
+            and name in owner.__members__):
+        return owner[name]
+    raise pickle.UnpicklingError(f'getattr({owner!r}, {name!r}) is not an Enum member')
+
+
 class ValuesOnlyUnpickler(pickle.Unpickler):
-    """An unpickler that resolves only ``VALUE_BUILDERS`` and classes of ``CLASS_PACKAGES``."""
+    """An unpickler that resolves only ``VALUE_BUILDERS``, classes of ``CLASS_PACKAGES`` and
+    ``getattr`` as ``enum_member``."""
 
     def find_class(self, module: str, name: str) -> Any:
         if (module, name) in VALUE_BUILDERS:
             return super().find_class(module, name)
+        if (module, name) == ('builtins', 'getattr'):
+            return enum_member
         if module.startswith(CLASS_PACKAGES) and not module.startswith(NOT_FROM):
             found = super().find_class(module, name)
             if isinstance(found, type):

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import base64
 import hashlib
+import io
 import json
 import os
 import pickle
@@ -19,6 +20,7 @@ from hydro_nav_policy.model_io import load_model, sidecar_path
 from hydro_nav_policy.model_trust import (
     Announcement,
     DigestError,
+    ValuesOnlyUnpickler,
     safe_objects,
     sha256_of,
     verified_bytes,
@@ -139,3 +141,33 @@ def test_a_missing_digest_is_refused_when_required_and_accepted_when_not(tmp_pat
                                           f'is {sha256_of(path.read_bytes())}'):
         verified_bytes(Announcement(str(path)), True)
     assert verified_bytes(Announcement(str(path)), False) == path.read_bytes()
+
+
+class ByGetattr:
+    """Pickles as ``getattr(owner, name)``: how Python 3.11.2 (and 3.12+) pickle an Enum
+    member, and what a crafted file could ask for."""
+
+    def __init__(self, owner, name: str) -> None:
+        self.owner, self.name = owner, name
+
+    def __reduce__(self):
+        return getattr, (self.owner, self.name)
+
+
+def test_an_enum_member_pickled_by_getattr_loads_and_no_other_getattr_does():
+    """SB3's ``train_freq`` (a TrainFreq holding a TrainFrequencyUnit member) written by a
+    Python that pickles Enum members by ``getattr`` loads; ``getattr`` of anything that is
+    not an Enum member of an allowed class is refused."""
+    from stable_baselines3.common.type_aliases import TrainFreq, TrainFrequencyUnit
+
+    raw = pickle.dumps(TrainFreq(1, ByGetattr(TrainFrequencyUnit, 'STEP')))
+    assert ValuesOnlyUnpickler(io.BytesIO(raw)).load() == TrainFreq(1, TrainFrequencyUnit.STEP)
+    for owner, name in ((TrainFreq, '__init__'), (TrainFrequencyUnit, 'nope'),
+                        (TrainFrequencyUnit, '__class__')):
+        raw = pickle.dumps(ByGetattr(owner, name))
+        with pytest.raises(pickle.UnpicklingError, match='is not an Enum member'):
+            ValuesOnlyUnpickler(io.BytesIO(raw)).load()
+    # getattr(os.system, '__call__'), by hand: the owner itself is refused before getattr
+    raw = b"cbuiltins\ngetattr\n(cos\nsystem\nS'__call__'\ntR."
+    with pytest.raises(pickle.UnpicklingError, match=r'os\.system is not a value'):
+        ValuesOnlyUnpickler(io.BytesIO(raw)).load()
