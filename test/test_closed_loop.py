@@ -205,24 +205,32 @@ def test_the_planner_launch_file_decides_on_complete_observations_reproducibly(n
     env = HydroCrowdNavEnv(TRAIN_CONFIG)
     limits = (env.config.actions.low, env.config.actions.high)
     kept, forgetful = (LocalPlanner(limits, env.sensors_config.bev.resolution) for _ in 'ab')
-    sync, plans, goal = FrameSync(), PlanInput(), None
+    # each episode's goal and plan by stamp (the episode's first): the recorder may log the
+    # next episode's goal before the command answering this episode's last observation
+    bag = tmp_path / 'bag'
+    goal_of = {g.stamp_ns: g for g in (convert.goal_from_msg(m.msg)
+                                       for m in read_bag(bag, [topics.GOAL_POSE]))}
+    plan_of = {}
+    for m in read_bag(bag, [topics.PLAN]):
+        plans = PlanInput()
+        assert plans.receive(m.msg) is None
+        plan_of[plans.plan.stamp_ns] = plans.plan
+    sync = FrameSync()
     sent, mine, theirs, goals, seen_vehicles = [], [], [], [], 0
-    for m in read_bag(tmp_path / 'bag', [t.name for t in topics.CONTRACT]):
-        if m.topic == topics.GOAL_POSE:
-            goal = convert.goal_from_msg(m.msg)
-        elif m.topic == topics.PLAN:
-            plans.receive(m.msg)
-        elif m.topic == topics.CMD_VEL:
+    for m in read_bag(bag, [t.name for t in topics.CONTRACT if t.name != topics.GOAL_POSE]):
+        if m.topic == topics.CMD_VEL:
             stamp = convert.time_to_stamp(m.msg.header.stamp)
             if stamp not in sync.complete():  # the watchdog's zero commands (wall clock)
                 continue
-            frames = sync.frames(stamp, goal, plans.plan)
+            goal = goal_of[max(t for t in goal_of if t <= stamp)]
+            plan = plan_of[max(t for t in plan_of if t <= stamp)]
+            frames = sync.frames(stamp, goal, plan)
             assert frames.vehicles is not None, f'no vehicles at {stamp}'
             seen_vehicles += len(frames.vehicles.track_id)
             if not goals or goals[-1] != goal.stamp_ns:
                 kept.reset_history()  # a new goal message: the node starts over, as here
                 goals.append(goal.stamp_ns)
-                assert plans.plan is not None and plans.plan.stamp_ns == goal.stamp_ns
+                assert plan.stamp_ns == goal.stamp_ns
             sent.append(convert.command_from_msg(m.msg).as_array())
             mine.append(kept.command(frames))
             forgetful.reset_history()
