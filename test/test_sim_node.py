@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import json
 
-from node_helpers import PROBE, sim_args, wait_for_text
+from node_helpers import PROBE, sim_args
 
 
 def probe(nodes, python, *args: str):
@@ -16,9 +16,16 @@ def lines(nodes, proc) -> list[dict]:
     return [json.loads(x) for x in nodes.output(proc).splitlines() if x.startswith('{')]
 
 
+def wait_started(nodes, python) -> dict:
+    """Wait for the simulator's first /sim/step message (its episode has started); that step."""
+    listener = probe(nodes, python, 'listen', '/sim/step', '--count', '1')
+    assert listener.wait(timeout=60) == 0, nodes.output(listener)
+    return lines(nodes, listener)[0]
+
+
 def test_nan_and_out_of_limit_commands_are_rejected_and_the_sim_runs_on(nodes, python):
     sim = nodes.start(*sim_args('-p', 'wait_subscribers:=0', '-p', 'publish_images:=false'))
-    wait_for_text(nodes, sim, 'starting episode 0')
+    assert wait_started(nodes, python)['episode'] == 0
     for command in (['nan', '0', '0'], ['0', 'inf', '0'], ['9.0', '0', '0']):
         sender = probe(nodes, python, 'command', *command, '--count', '3')
         assert sender.wait(timeout=30) == 0, nodes.output(sender)
@@ -34,13 +41,14 @@ def test_nan_and_out_of_limit_commands_are_rejected_and_the_sim_runs_on(nodes, p
 
 def test_reset_service_starts_the_next_episode(nodes, python):
     sim = nodes.start(*sim_args('-p', 'wait_subscribers:=0', '-p', 'publish_images:=false'))
-    wait_for_text(nodes, sim, 'starting episode 0')
+    assert wait_started(nodes, python)['episode'] == 0
     caller = probe(nodes, python, 'reset')
     assert caller.wait(timeout=30) == 0, nodes.output(caller)
     assert lines(nodes, caller) == [{'success': True, 'message': 'episode 1 started'}]
     listener = probe(nodes, python, 'listen', '/sim/step', '--count', '2')
     assert listener.wait(timeout=30) == 0, nodes.output(listener)
     assert {m['episode'] for m in lines(nodes, listener)} == {1}
+    assert sim.poll() is None
 
 
 def test_each_episodes_route_is_latched_on_plan(nodes, python):
@@ -49,13 +57,14 @@ def test_each_episodes_route_is_latched_on_plan(nodes, python):
     from hydro_crowd_sim.core.session import scenario_for
 
     sim = nodes.start(*sim_args('-p', 'wait_subscribers:=0', '-p', 'publish_images:=false'))
-    wait_for_text(nodes, sim, 'starting episode 0')
+    assert wait_started(nodes, python)['episode'] == 0
     listener = probe(nodes, python, 'listen', '/plan', '--count', '1')
     assert listener.wait(timeout=30) == 0, nodes.output(listener)
     [plan] = lines(nodes, listener)
     assert plan['frame_id'] == 'odom'
     route = scenario_for('open', 'circle', 12.0, 0.1, 0)[0].agent_route  # SIM_ARGS' scenario
     assert plan['poses'] == route.tolist()
+    assert sim.poll() is None
 
 
 def test_bad_parameters_fail_at_start_naming_them(nodes):
