@@ -54,6 +54,13 @@ def wait_for_text(nodes, proc: subprocess.Popen, text: str, timeout: float = 30.
         time.sleep(0.05)
 
 
+def wait_decided(nodes, python: str) -> None:
+    """Wait until the policy node has decided: its first /hydro/prediction (published after
+    each decision of a learned policy), a topic rather than the words of its log."""
+    listener = nodes.start(python, PROBE, 'listen', '/hydro/prediction', '--count', '1')
+    assert listener.wait(timeout=90) == 0, nodes.output(listener)
+
+
 def policy_args(model: Path, *extra: str) -> list[str]:
     return [executable('policy_node'), '--ros-args', '-p', f'model:={model}', *extra]
 

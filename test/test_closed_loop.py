@@ -16,7 +16,15 @@ import signal
 import numpy as np
 import pytest
 import torch as th
-from node_helpers import SIM_ARGS, TRAIN_CONFIG, policy_args, sim_args, tiny_model, wait_for_text
+from node_helpers import (
+    SIM_ARGS,
+    TRAIN_CONFIG,
+    policy_args,
+    sim_args,
+    tiny_model,
+    wait_decided,
+    wait_for_text,
+)
 
 from hydro_msgs_py import convert, topics
 from hydro_msgs_py.bag import read_bag
@@ -162,8 +170,8 @@ def test_the_robot_profile_drives_the_policy_from_remapped_topics(nodes, python,
     sim = nodes.start(*sim_args(*remaps))
     stack = nodes.start(python, LAUNCH, str(REPO / 'config' / 'robot_profile.yaml'),
                         '--set', f'model={model}')
-    wait_for_text(nodes, stack, 'first decision')
-    assert sim.poll() is None
+    wait_decided(nodes, python)
+    assert sim.poll() is None and stack.poll() is None
 
 
 def test_the_realtime_launch_file_closes_the_loop(nodes, python, tmp_path, model):

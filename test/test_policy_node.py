@@ -11,7 +11,15 @@ import sys
 import zipfile
 
 import pytest
-from node_helpers import PROBE, executable, policy_args, sim_args, tiny_model, wait_for_text
+from node_helpers import (
+    PROBE,
+    executable,
+    policy_args,
+    sim_args,
+    tiny_model,
+    wait_decided,
+    wait_for_text,
+)
 
 from hydro_nav_policy.model_io import sidecar_path
 from hydro_nav_policy.model_trust import sha256_of
@@ -22,15 +30,15 @@ def model(tmp_path_factory):
     return tiny_model(tmp_path_factory.mktemp('tiny_model'))
 
 
-def realtime_pair(nodes, model):
+def realtime_pair(nodes, python, model):
     sim = nodes.start(*sim_args('-p', 'real_time_factor:=2.0'))
     policy = nodes.start(*policy_args(model))
-    wait_for_text(nodes, policy, 'first decision')
+    wait_decided(nodes, python)
     return sim, policy
 
 
 def test_killing_the_policy_leaves_the_sim_running(nodes, python, model):
-    sim, policy = realtime_pair(nodes, model)
+    sim, policy = realtime_pair(nodes, python, model)
     policy.send_signal(signal.SIGKILL)
     policy.wait(timeout=10)
     listener = nodes.start(python, PROBE, 'listen', '/sim/step', '--count', '20')
@@ -39,7 +47,7 @@ def test_killing_the_policy_leaves_the_sim_running(nodes, python, model):
 
 
 def test_the_watchdog_stops_the_robot_when_inputs_stall(nodes, python, model):
-    sim, policy = realtime_pair(nodes, model)
+    sim, policy = realtime_pair(nodes, python, model)
     sim.send_signal(signal.SIGSTOP)  # every input stalls at once
     try:
         out = wait_for_text(nodes, policy, 'watchdog: no /crowd/pedestrians, /crowd/boxes')
@@ -84,7 +92,7 @@ def test_a_checkpoint_altered_after_its_digest_is_refused_and_the_robot_drives_o
     nodes.start(*sim_args('-p', 'real_time_factor:=2.0'))
     policy = nodes.start(*policy_args(checkpoint, '-p',
                                       f'checkpoint_dir:={checkpoint.parent}'))
-    wait_for_text(nodes, policy, 'first decision')
+    wait_decided(nodes, python)
     with zipfile.ZipFile(checkpoint, 'a') as archive:  # still a loadable model, other bytes
         archive.writestr('extra.txt', 'tampered')
     announce = nodes.start(python, PROBE, 'announce', str(checkpoint), '--sha256', digest)
@@ -264,7 +272,7 @@ def test_odometry_beyond_physical_bounds_stops_the_robot_not_the_node(nodes, pyt
 @pytest.mark.parametrize('how', [signal.SIGTERM, signal.SIGINT])
 def test_a_stopped_policy_publishes_zero_velocity_last(nodes, python, model, how):
     """The launcher stops the stack with SIGINT then SIGTERM: the last /cmd_vel is a stop."""
-    _, policy = realtime_pair(nodes, model)
+    _, policy = realtime_pair(nodes, python, model)
     listener = nodes.start(python, PROBE, '--timeout', '120', 'listen', '/cmd_vel', '--count',
                            '1000000')
     wait_for_text(nodes, listener, '{"command"', timeout=60)
