@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import shutil
 import subprocess
 import time
@@ -59,6 +60,15 @@ def wait_decided(nodes, python: str) -> None:
     each decision of a learned policy), a topic rather than the words of its log."""
     listener = nodes.start(python, PROBE, 'listen', '/hydro/prediction', '--count', '1')
     assert listener.wait(timeout=90) == 0, nodes.output(listener)
+
+
+def wait_stopping(nodes, python: str) -> list[float]:
+    """Wait for the policy node's first /cmd_vel (with no simulator, its watchdog's stop);
+    that command."""
+    listener = nodes.start(python, PROBE, 'listen', '/cmd_vel', '--count', '1')
+    assert listener.wait(timeout=90) == 0, nodes.output(listener)
+    return next(json.loads(x) for x in nodes.output(listener).splitlines()
+            if x.startswith('{'))['command']
 
 
 def policy_args(model: Path, *extra: str) -> list[str]:

@@ -19,6 +19,7 @@ from node_helpers import (
     tiny_model,
     wait_decided,
     wait_for_text,
+    wait_stopping,
 )
 
 from hydro_nav_policy.model_io import sidecar_path
@@ -63,7 +64,7 @@ def test_the_watchdog_stops_the_robot_when_inputs_stall(nodes, python, model):
 
 def test_a_new_checkpoint_is_loaded_when_announced_and_a_bad_one_is_not(nodes, python, model):
     policy = nodes.start(*policy_args(model, '-p', f'checkpoint_dir:={model.parent}'))
-    wait_for_text(nodes, policy, 'watchdog: no')
+    assert wait_stopping(nodes, python) == [0.0, 0.0, 0.0]  # up, no inputs: the watchdog
     bad = nodes.start(python, PROBE, 'announce', str(model.parent / 'missing.zip'))
     assert bad.wait(timeout=30) == 0, nodes.output(bad)
     wait_for_text(nodes, policy, f'checkpoint {model.parent / "missing.zip"} not loaded')
@@ -111,7 +112,7 @@ def test_a_checkpoint_altered_after_its_digest_is_refused_and_the_robot_drives_o
 def test_checkpoints_are_refused_without_a_checkpoint_dir(nodes, python, model):
     """Anyone on the graph can publish on the checkpoint topic: unset, nothing is loaded."""
     policy = nodes.start(*policy_args(model))
-    wait_for_text(nodes, policy, 'watchdog: no')
+    assert wait_stopping(nodes, python) == [0.0, 0.0, 0.0]  # up, no inputs: the watchdog
     announce = nodes.start(python, PROBE, 'announce', str(model))
     assert announce.wait(timeout=30) == 0, nodes.output(announce)
     wait_for_text(nodes, policy, f'checkpoint {model} refused: not inside checkpoint_dir '
