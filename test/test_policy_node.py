@@ -59,7 +59,7 @@ def test_the_watchdog_stops_the_robot_when_inputs_stall(nodes, python, model):
         assert commands == [[0.0, 0.0, 0.0]] * 3
     finally:
         sim.send_signal(signal.SIGCONT)
-    wait_for_text(nodes, policy, 'watchdog: inputs are back')
+    wait_decided(nodes, python)  # inputs back: it decides again
 
 
 def test_a_new_checkpoint_is_loaded_when_announced_and_a_bad_one_is_not(nodes, python, model):
