@@ -54,7 +54,7 @@ from tqdm import tqdm
 from hydro_crowd_sim.core.reward import RewardConfig
 from hydro_crowd_sim.core.sensors import SemanticSensors
 from hydro_crowd_sim.core.sensors_config import SensorsConfig
-from hydro_crowd_sim.core.session import SimSession, scenario_for
+from hydro_crowd_sim.core.session import SimSession, parse_env, scenario_for
 from hydro_crowd_sim.core.sim import SimConfig
 from hydro_msgs_py import cdr, convert, topics
 from hydro_msgs_py.backend import RclpyBackend
@@ -344,8 +344,8 @@ def main() -> int:
         return 0
     work = Path(tempfile.mkdtemp(prefix='bench_latency_'))
     model = args.model.resolve()
-    env = int(args.env) if args.env.isdigit() else args.env
-    scenario, density = scenario_for(env, args.path_type, args.density, 0.1, args.seed)
+    scenario, density = scenario_for(parse_env(args.env), args.path_type, args.density, 0.1,
+                                     args.seed)
     session = SimSession(scenario, SimConfig(dt=0.1, density=density), RewardConfig(),
                          SemanticSensors(scenario, SensorsConfig.load()),
                          pedestrian_range=args.pedestrian_range or None)

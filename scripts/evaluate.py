@@ -27,6 +27,7 @@ import torch
 import yaml
 from results_io import write_results
 
+from hydro_crowd_sim.core.session import parse_env
 from hydro_nav_policy.env import EnvConfig
 from hydro_nav_policy.evaluation import (
     BASELINE_NAMES,
@@ -74,8 +75,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.scenario:
             env, path_type, density = args.scenario
-            specs = seeded_run(int(env) if env.isdigit() else env, path_type, float(density),
-                               args.seed, args.episodes)
+            specs = seeded_run(parse_env(env), path_type, float(density), args.seed,
+                               args.episodes)
             where = {'set': None, 'scenario': specs[0].cell, 'seed': args.seed,
                      'episodes': args.episodes}
         else:

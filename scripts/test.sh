@@ -19,7 +19,7 @@ echo "[test] pytest test/ (integration: real nodes; two workers, each on a ROS d
 # real processes, each test run once (no reruns): tests check exit codes, JSON lines, topics
 # and bags, with generous deadlines for waiting and no wall-clock threshold. Two xdist
 # workers (HYDRO_TEST_WORKERS): the tests wait on discovery and process start-ups, so two
-# share the two cores (248 s against 393 s one after the other, measured here)
+# share the two cores
 python -m pytest test -n "${HYDRO_TEST_WORKERS:-2}" --junit-xml="$results/integration.xml" -q \
   --durations=10 || status=1
 

@@ -49,7 +49,13 @@ from hydro_crowd_sim.core.agent import RobotParams
 from hydro_crowd_sim.core.reward import RewardConfig
 from hydro_crowd_sim.core.sensors import SemanticSensors
 from hydro_crowd_sim.core.sensors_config import SensorsConfig
-from hydro_crowd_sim.core.session import SimSession, Snapshot, command_violation, scenario_for
+from hydro_crowd_sim.core.session import (
+    SimSession,
+    Snapshot,
+    command_violation,
+    parse_env,
+    scenario_for,
+)
 from hydro_crowd_sim.core.sim import SimConfig
 from hydro_msgs_py import convert, topics
 from hydro_msgs_py.backend import RclpyBackend
@@ -64,11 +70,6 @@ OBSERVATION_TOPICS = (topics.PEDESTRIANS, topics.BOXES, topics.ODOM, topics.GOAL
 IMAGE_TOPICS = (topics.CAMERA_SEMANTIC, topics.BEV_SEMANTIC)
 ACK_TIMEOUT_S = 5.0
 
-
-
-def parse_env(value: str) -> int | str:
-    """'1' -> 1 (a road world), anything else stays a string ('open', an ETH/UCY file)."""
-    return int(value) if value.isdigit() else value
 
 
 class SimNode(Node):
@@ -204,10 +205,7 @@ class SimNode(Node):
         self.pubs[topics.PLAN].publish(convert.plan_to_msg(self.snapshot.plan))
         # delivered before the first observation: a policy that decided on it with the last
         # episode's goal, or with no plan yet, would make a run irreproducible
-        for name in (topics.GOAL_POSE, topics.PLAN):
-            if not self.pubs[name].wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S)):
-                self.get_logger().warning(f'{name} not acknowledged by every subscriber '
-                                          f'within {ACK_TIMEOUT_S:g} s')
+        self.wait_acked(topics.GOAL_POSE, topics.PLAN)
         self.publish(self.snapshot)
 
     def advance(self, command: np.ndarray) -> None:
@@ -236,10 +234,17 @@ class SimNode(Node):
         """Wait for the reliable messages to be acknowledged, then end the run (exit 0)."""
         self.timer.cancel()
         self.awaiting = None
-        for name in (topics.SIM_STEP, topics.GOAL_POSE, topics.PLAN):
-            self.pubs[name].wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
+        self.wait_acked(topics.SIM_STEP, topics.GOAL_POSE, topics.PLAN)
         self.get_logger().info(f'{self.finished} episode(s) done')
         raise SystemExit(0)
+
+    def wait_acked(self, *names: str) -> None:
+        """Wait until every subscriber has acknowledged the reliable messages of ``names``
+        (``ACK_TIMEOUT_S`` each at most; a timeout is logged, not fatal)."""
+        for name in names:
+            if not self.pubs[name].wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S)):
+                self.get_logger().warning(f'{name} not acknowledged by every subscriber '
+                                          f'within {ACK_TIMEOUT_S:g} s')
 
     # -- publishing ------------------------------------------------------------------------
 

@@ -13,6 +13,7 @@ from hydro_crowd_sim.core.sensors_config import SensorsConfig
 from hydro_crowd_sim.core.session import (
     SimSession,
     command_violation,
+    parse_env,
     scenario_for,
     substeps_of,
 )
@@ -172,3 +173,9 @@ def test_a_control_period_not_a_multiple_of_dt_or_out_of_range_fails_naming_it(p
     with pytest.raises(ValueError, match=r'control_period: .* must be an integer multiple of '
                                          r'dt \(0.1 s\) within \[0.1, 2\] s'):
         session(period=period)
+
+
+def test_an_env_from_a_command_line_is_a_road_world_number_or_stays_a_string():
+    assert parse_env('2') == 2
+    assert parse_env('open') == 'open'
+    assert parse_env('data/eth_ucy/biwi_hotel.txt') == 'data/eth_ucy/biwi_hotel.txt'

@@ -199,7 +199,6 @@ class FrameMasks:
         self.actions, self.mask_horizon, self.margin = actions, float(mask_horizon), float(margin)
         self.bev_resolution = bev_resolution
         self.vehicles = VehicleMask(actions, vehicle_horizon, vehicle_range, vehicle_margin)
-        self._outlines: dict[tuple[float, float], np.ndarray] = {}  # by (depth, width)
 
     def reset(self) -> None:
         """Forget the vehicles (a new episode or a gap in the stream)."""
@@ -218,11 +217,10 @@ class FrameMasks:
         sdf = (None if self.bev_resolution is None or bev is None
                else signed_static_distance(bev, self.bev_resolution))
         if sdf is not None:
-            key = (float(agent_box[0]), float(agent_box[1]))
-            if key not in self._outlines:
-                self._outlines[key] = footprint_outline(*key, 0.5 * self.bev_resolution)
+            outline = footprint_outline(float(agent_box[0]), float(agent_box[1]),
+                                        0.5 * self.bev_resolution)
             static = bev_move_mask(sdf, self.bev_resolution, self.actions.grid,
-                                   self.mask_horizon, self._outlines[key], self.margin)
+                                   self.mask_horizon, outline, self.margin)
         return combine_masks(static, vehicle)
 
 

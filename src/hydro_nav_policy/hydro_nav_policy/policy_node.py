@@ -246,12 +246,11 @@ class PolicyNode(Node):
                                  relative(topics.PLAN), self.guarded(self.on_plan),
                                  qos_for(topics.PLAN))
         self.sync = FrameSync(KEEP_STAMPS, vehicles_required)
-        inputs = SUBSCRIPTION_ORDER
-        self.received = dict.fromkeys(inputs, -np.inf)  # monotonic receive times
+        self.received = dict.fromkeys(SUBSCRIPTION_ORDER, -np.inf)  # monotonic receive times
         # the pedestrian and vehicle inputs raw: decoded with numpy, not rclpy; no QoS event
         # handlers
-        self.input_qos = {name: input_qos(name, reliable) for name in inputs}
-        for name in inputs:
+        self.input_qos = {name: input_qos(name, reliable) for name in SUBSCRIPTION_ORDER}
+        for name in SUBSCRIPTION_ORDER:
             self.create_subscription(RclpyBackend.message_class(topics.BY_NAME[name].type),
                                      relative(name),
                                      self.guarded(lambda msg, name=name:

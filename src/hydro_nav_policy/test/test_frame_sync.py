@@ -7,7 +7,12 @@ import pytest
 
 from hydro_msgs_py import convert, topics
 from hydro_msgs_py.data import AgentOdometry, GoalPose, PedestrianSet, SemanticImage, VehicleSet
-from hydro_nav_policy.frame_sync import SENSOR_INPUTS, FrameSync
+from hydro_nav_policy.frame_sync import (
+    OPTIONAL_INPUTS,
+    SENSOR_INPUTS,
+    SUBSCRIPTION_ORDER,
+    FrameSync,
+)
 
 STAMP = 2_000_000_000
 GOAL = GoalPose(0, np.array([10.0, 0.0]))
@@ -72,3 +77,11 @@ def test_a_malformed_vehicle_message_is_rejected_naming_its_topic():
     sync.add(topics.VEHICLES, msg)
     with pytest.raises(ValueError, match='/crowd/vehicles'):
         sync.frames(STAMP, GOAL)
+
+
+def test_the_subscription_order_is_every_input_vehicles_before_odometry_last():
+    """A node subscribes every input once, the vehicles before odometry, which completes a
+    set (an executor takes one wait's messages in subscription order)."""
+    assert sorted(SUBSCRIPTION_ORDER) == sorted(SENSOR_INPUTS + OPTIONAL_INPUTS)
+    assert SUBSCRIPTION_ORDER[-1] == topics.ODOM
+    assert SUBSCRIPTION_ORDER.index(topics.VEHICLES) < SUBSCRIPTION_ORDER.index(topics.ODOM)

@@ -79,6 +79,12 @@ def outcome_of(result: StepResult) -> Outcome:
     return Outcome.TIMEOUT if result.timeout else Outcome.RUNNING
 
 
+def parse_env(value: str) -> int | str:
+    """'1' -> 1 (a road world), anything else stays a string ('open', an ETH/UCY file): an
+    ``env`` as a command line or a ROS parameter gives it, for ``scenario_for``."""
+    return int(value) if value.isdigit() else value
+
+
 def scenario_for(env: int | str, path_type: str, density: float, dt: float,
                  seed: int) -> tuple[Scenario, float | None]:
     """(scenario, density to spawn) the way the Gymnasium env builds them: a road world
