@@ -5,7 +5,7 @@ For each algorithm two models are built as we train them: the hyperparameters of
 ``config/train.yaml`` (net_arch, batch sizes, n_steps, n_epochs, gradient steps, n_envs), the
 regularizer of ``config/regularization.yaml`` and the observation size the env really produces
 (2 r + 8 from the shipped encoders, K pedestrians in the "hydro" key), on the toy env
-(``src/hydro_nav_policy/test/toy_env.py``, a test helper; same spaces) so that only the
+(``hydro_nav_policy.toy_env``; same spaces) so that only the
 update is timed: the upstream class ("plain") and the regularized class ("reg"). Flags
 override the sizes. Buffers are filled first; then ``train()`` is timed for both,
 interleaved call by call (alternating which goes first) over ``--repeats`` samples, in
@@ -22,7 +22,6 @@ import inspect
 import math
 import os
 import platform
-import sys
 import time
 from pathlib import Path
 from statistics import median
@@ -40,11 +39,8 @@ from hydro_nav_policy.env import EnvConfig
 from hydro_nav_policy.hydro_obs import HydroCombinedExtractor
 from hydro_nav_policy.observation import load_sensor_encoders
 from hydro_nav_policy.regularization import HydroRegConfig, load_regularization_yaml
+from hydro_nav_policy.toy_env import ToyHydroEnv
 from hydro_nav_policy.training import TrainConfig
-
-# the toy env is a test helper of hydro_nav_policy (not installed with the package)
-sys.path.insert(0, str(REPO / 'src' / 'hydro_nav_policy' / 'test'))
-from toy_env import ToyHydroEnv
 
 CLOCKS = {"wall": time.perf_counter, "cpu": time.thread_time}
 #: train.yaml hyperparameters the flags can override (None = keep the config's)

@@ -27,10 +27,18 @@ def main() -> int:
     parser.add_argument('--rate', type=float, default=1.0, help='speed factor (default 1)')
     parser.add_argument('--wait-subscribers', type=int, default=1,
                         help='matched subscribers every topic needs before the start')
+    parser.add_argument('--delay', type=float, default=0.0,
+                        help='seconds to wait after the subscribers matched (their own side of '
+                             'discovery: best-effort subscribers drop messages until then)')
+    parser.add_argument('--ack-timeout', type=float, default=5.0,
+                        help='seconds to wait at the end for reliable topics to be '
+                             'acknowledged (default 5)')
     opts = parser.parse_args(argv[:len(argv) - len(ros_args)])
     overrides = [Parameter('bag', value=opts.bag), Parameter('topics', value=opts.topics),
                  Parameter('rate', value=float(opts.rate)),
-                 Parameter('wait_subscribers', value=opts.wait_subscribers)]
+                 Parameter('wait_subscribers', value=opts.wait_subscribers),
+                 Parameter('delay', value=float(opts.delay)),
+                 Parameter('ack_timeout', value=float(opts.ack_timeout))]
     return run_node(lambda: BagReplayer(parameter_overrides=overrides),
                     ['replay_bag', *ros_args])
 

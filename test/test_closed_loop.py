@@ -23,7 +23,6 @@ from node_helpers import (
     sim_args,
     tiny_model,
     wait_decided,
-    wait_for_text,
 )
 
 from hydro_msgs_py import convert, topics
@@ -92,9 +91,8 @@ def lockstep_episode(nodes, python, tmp_path, model):
     bag = tmp_path / 'bag'
     recorder = nodes.start(python, str(REPO / 'scripts' / 'record_bag.py'), str(bag),
                            '--topics', *RECORDED)
-    policy = nodes.start(*policy_args(model, '-p', 'cmd_stamped:=true',
-                                      '-p', 'reliable_inputs:=true'))
-    wait_for_text(nodes, policy, '/cmd_vel: 1 subscriber(s)')  # the recorder has matched
+    nodes.start(*policy_args(model, '-p', 'cmd_stamped:=true', '-p', 'reliable_inputs:=true',
+                             '-p', 'wait_cmd_subscribers:=2'))  # the sim and the recorder
     sim = nodes.start(*sim_args('-p', 'timing:=lockstep', '-p', 'cmd_stamped:=true',
                                 '-p', f'seed:={SPEC.seed}', '-p', 'episodes:=1',
                                 '-p', 'wait_subscribers:=2', '-p', 'wait_step_subscribers:=1'))

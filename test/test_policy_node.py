@@ -302,6 +302,7 @@ def test_bad_parameters_fail_at_start_naming_them(nodes, model):
     missing = nodes.start(executable('policy_node'))
     mode = nodes.start(*policy_args(model, '-p', 'mode:=sometimes'))
     bad = nodes.start(*policy_args(model, '-p', 'device:=tpu'))
+    negative = nodes.start(*policy_args(model, '-p', 'wait_cmd_subscribers:=-1'))
     # an unknown parameter (a typo, or a launch file's keys for other nodes) is said, not fatal
     typo = nodes.start(*policy_args(model, '-p', 'max_forward_sped:=3.0'))
     assert missing.wait(timeout=90) == 1
@@ -311,5 +312,7 @@ def test_bad_parameters_fail_at_start_naming_them(nodes, model):
     assert bad.wait(timeout=90) == 1
     out = nodes.output(bad)
     assert "device 'tpu': Expected one of" in out and 'Traceback' not in out, out
+    assert negative.wait(timeout=90) == 1
+    assert 'wait_cmd_subscribers must be >= 0' in nodes.output(negative)
     out = wait_for_text(nodes, typo, "ignoring unknown parameter(s) ['max_forward_sped']", 90)
     assert typo.poll() is None and 'Traceback' not in out, out

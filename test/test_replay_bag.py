@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import shutil
-import time
 
 from hydro_msgs_py import convert, topics
 from hydro_msgs_py.backend import RosbagsBackend
@@ -41,12 +40,10 @@ def test_replay_reproduces_the_bag(nodes, python, tmp_path):
     recorder = nodes.start(python, str(REPO / 'scripts' / 'record_bag.py'), str(copy),
                            '--topics', *REPLAYED,
                            '--max-messages', str(FRAMES * len(REPLAYED)))
-    deadline = time.monotonic() + 30
-    while 'recording' not in nodes.output(recorder):
-        assert time.monotonic() < deadline and recorder.poll() is None, nodes.output(recorder)
-        time.sleep(0.05)
+    # the replayer waits for the recorder's subscriptions, then two seconds for the recorder's
+    # side of discovery (best-effort /camera/semantic and /odom)
     replayer = nodes.start(python, str(REPO / 'scripts' / 'replay_bag.py'), str(source),
-                           '--topics', *REPLAYED, '--rate', '4')
+                           '--topics', *REPLAYED, '--rate', '4', '--delay', '2')
     assert replayer.wait(timeout=60) == 0, nodes.output(replayer)
     # the recorder stops at --max-messages: it got them all (and below, byte for byte)
     assert recorder.wait(timeout=20) == 0, nodes.output(recorder)
@@ -61,3 +58,11 @@ def test_replay_of_a_missing_bag_fails_clearly(nodes, python, tmp_path):
     assert proc.wait(timeout=30) == 1
     assert 'bag_replayer:' in nodes.output(proc)
     assert shutil.which('bag_replayer'), 'the bag_replayer node executable is installed'
+
+
+def test_replay_refuses_a_delay_out_of_range(nodes, python, tmp_path):
+    write_demo_bag(tmp_path / 'source')
+    proc = nodes.start(python, str(REPO / 'scripts' / 'replay_bag.py'), str(tmp_path / 'source'),
+                       '--delay', '-1')
+    assert proc.wait(timeout=30) == 1
+    assert 'bag_replayer: delay must be in [0, 60] s' in nodes.output(proc)

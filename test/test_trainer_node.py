@@ -40,8 +40,8 @@ def test_trainer_learns_from_the_topics_and_the_policy_switches(nodes, tmp_path,
     policy = nodes.start(*policy_args(sac_model, '-p', 'cmd_stamped:=true',
                                       '-p', 'reliable_inputs:=true',
                                       '-p', 'deterministic:=false',
-                                      '-p', f'checkpoint_dir:={out}'))
-    wait_for_text(nodes, policy, '/cmd_vel: 1 subscriber(s)')  # the trainer has matched
+                                      '-p', f'checkpoint_dir:={out}',
+                                      '-p', 'wait_cmd_subscribers:=2'))  # the sim, the trainer
     sim = nodes.start(*sim_args('-p', 'timing:=lockstep', '-p', 'cmd_stamped:=true',
                                 '-p', 'wait_subscribers:=2', '-p', 'wait_step_subscribers:=1'))
     wait_for_text(nodes, trainer, 'checkpoint 2 (', timeout=60)
@@ -74,10 +74,9 @@ def test_two_namespaced_pairs_feed_one_trainer(nodes, tmp_path, sac_model):
                                         '-p', 'learning_starts:=30',
                                         '-p', 'checkpoint_every:=10'))
     for ns, seed in (('/a', 1), ('/b', 2)):
-        policy = nodes.start(*policy_args(sac_model, '-r', f'__ns:={ns}',
-                                          '-p', 'cmd_stamped:=true',
-                                          '-p', 'reliable_inputs:=true'))
-        wait_for_text(nodes, policy, f'{ns}/cmd_vel: 1 subscriber(s)')
+        nodes.start(*policy_args(sac_model, '-r', f'__ns:={ns}', '-p', 'cmd_stamped:=true',
+                                 '-p', 'reliable_inputs:=true',
+                                 '-p', 'wait_cmd_subscribers:=2'))
         nodes.start(*sim_args('-r', f'__ns:={ns}', '-p', 'timing:=lockstep',
                               '-p', 'cmd_stamped:=true', '-p', f'seed:={seed}',
                               '-p', 'wait_subscribers:=2', '-p', 'wait_step_subscribers:=1'))

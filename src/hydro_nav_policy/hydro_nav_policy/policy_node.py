@@ -12,7 +12,9 @@ then the predicted velocity. ``/crowd/vehicles`` (raw too) is optional: a robot 
 vehicle tracker still runs (no vehicles, nothing masked); where the set's stamp has one, a
 MaskablePPO model's action is masked against the vehicles (``masks.VehicleMask``). With
 ``vehicles_required`` it is a sixth input a complete observation needs, and the watchdog
-covers it. ``mode``:
+covers it. With ``wait_cmd_subscribers:=N`` no decision is made before ``/cmd_vel`` has N
+matched subscribers (the simulator and a recorder or trainer: none misses the first command).
+``mode``:
 
 - ``event``: decide as soon as a complete observation arrives, each stamp exactly once (what
   a lockstep simulator needs; the command is stamped with the observation's stamp);
@@ -153,6 +155,9 @@ class PolicyNode(Node):
                     'on a shared machine), >= 1')
         vehicles_required = p('vehicles_required', False, 'a complete observation needs '
                               '/crowd/vehicles and the watchdog covers it (else optional)')
+        self.wait_cmd_subscribers = p('wait_cmd_subscribers', 0, 'decide only once /cmd_vel '
+                                      'has this many matched subscribers (a recorder or '
+                                      'trainer that must see every command counts), >= 0')
         checkpoint_topic = p('checkpoint_topic', '/hydro/checkpoint',
                              'std_msgs/String with a new model file to load')
         checkpoint_dir = p('checkpoint_dir', '', 'only model files inside this folder are '
@@ -190,6 +195,7 @@ class PolicyNode(Node):
         check(limits[0] > 0 and limits[3] > 0 and min(limits) >= 0,
               'velocity limits must be >= 0 (max_forward_speed and max_yaw_rate > 0)')
         check(threads >= 1, 'torch_threads must be >= 1')
+        check(self.wait_cmd_subscribers >= 0, 'wait_cmd_subscribers must be >= 0')
         th.set_num_threads(threads)
         check(len(box) == 3 and min(box) > 0, 'agent_box must be three extents > 0')
         try:
@@ -265,6 +271,7 @@ class PolicyNode(Node):
         self.stalled = False
         self.stall_note = ''  # the QoS mismatches the last watchdog warning named
         self.cmd_matched = 0
+        self.held = False  # an observation waits for wait_cmd_subscribers
         self.decisions = 0
         self.loading: threading.Thread | None = None
         steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -398,6 +405,9 @@ class PolicyNode(Node):
         stamp = self.complete_stamp()
         if stamp is None:
             return
+        self.held = self.cmd_pub.get_subscription_count() < self.wait_cmd_subscribers
+        if self.held:
+            return  # the watchdog's tick tries again
         missing = self.plans.note_missing()
         if missing is not None:
             self.get_logger().info(missing)
@@ -482,7 +492,7 @@ class PolicyNode(Node):
         if self.stalled:
             self.get_logger().info('watchdog: inputs are back')
             self.stalled = False
-        if self.mode == 'timer':
+        if self.mode == 'timer' or self.held:
             self.decide()
 
 

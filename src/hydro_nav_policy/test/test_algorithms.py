@@ -17,8 +17,7 @@ from hydro_nav_policy.actions import ActionMap
 from hydro_nav_policy.algorithms import ALGORITHMS, BY_UPSTREAM, UPSTREAM
 from hydro_nav_policy.hydro_obs import HYDRO_KEY, HydroCombinedExtractor, HydroObsLayout
 from hydro_nav_policy.regularization import HydroRegConfig
-
-from toy_env import ToyHydroEnv
+from hydro_nav_policy.toy_env import ToyHydroEnv
 
 th.set_num_threads(1)
 

@@ -1,4 +1,5 @@
-"""A task-free Dict-observation env that exercises the regularizer (tests and benchmarks).
+"""A task-free Dict-observation env that exercises the regularizer: the algorithm tests and
+``scripts/bench_regularization.py`` (which times updates on it), so it ships with the package.
 
 Observation: ``"features"`` (what the network sees: i.i.d. normal features, sized like the real
 FE(g) + FE(m) + p) and ``"hydro"`` (built with ``build_hydro_obs`` from a random perception
