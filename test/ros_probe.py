@@ -5,6 +5,8 @@
   TwistStamped ``/cmd_vel`` with ``--stamped``), exit 0 after N, 1 at ``--timeout``;
 - ``command VX VY WZ --count N``: wait until ``/cmd_vel`` is matched, publish N Twist commands
   at 20 Hz (``nan``/``inf`` allowed), exit 0;
+- ``subscribed TOPIC --count N``: wait until the graph shows N subscriptions on TOPIC (a
+  node's subscriptions exist: the graph, not the words of its log), exit 0, 1 at ``--timeout``;
 - ``reset``: call the simulator's ``/sim/reset`` Trigger service, print its answer;
 - ``announce PATH [--sha256 HEX]``: publish PATH on ``/hydro/checkpoint`` (latched) until a
   subscriber acks: with its digest as the trainer does (``model_trust.Announcement``), else the
@@ -67,6 +69,9 @@ def main() -> int:
     for name in ('vx', 'vy', 'wz'):
         command.add_argument(name, type=float)
     command.add_argument('--count', type=int, default=10)
+    subscribed = sub.add_parser('subscribed')
+    subscribed.add_argument('topic')
+    subscribed.add_argument('--count', type=int, default=1)
     sub.add_parser('reset')
     announce = sub.add_parser('announce')
     announce.add_argument('path')
@@ -88,6 +93,10 @@ def main() -> int:
             node.create_subscription(RclpyBackend.message_class(type_name), opts.topic, on_msg,
                                      qos_for(opts.topic))
             return 0 if spin_until(node, lambda: len(got) >= opts.count, opts.timeout) else 1
+        if opts.what == 'subscribed':
+            done = spin_until(node, lambda: node.count_subscribers(opts.topic) >= opts.count,
+                              opts.timeout)
+            return 0 if done else 1
         if opts.what == 'command':
             pub = node.create_publisher(RclpyBackend.message_class('geometry_msgs/msg/Twist'),
                                         topics.CMD_VEL, qos_for(topics.CMD_VEL))

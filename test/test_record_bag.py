@@ -8,19 +8,12 @@ import signal
 import time
 
 import pytest
+from node_helpers import PROBE
 
 from hydro_msgs_py import convert, topics
 from hydro_msgs_py.bag import BagError, bag_topics, check_bag, read_bag
 
 from conftest import REPO
-
-
-def wait_for_output(nodes, proc, text: str, timeout: float = 30.0) -> None:
-    deadline = time.monotonic() + timeout
-    while text not in nodes.output(proc):
-        assert proc.poll() is None, nodes.output(proc)
-        assert time.monotonic() < deadline, f'no {text!r} in: {nodes.output(proc)}'
-        time.sleep(0.05)
 
 
 @pytest.mark.parametrize(('storage', 'sig'), [('mcap', signal.SIGINT),
@@ -31,7 +24,9 @@ def test_recording_survives_a_signal_and_loses_nothing(nodes, python, tmp_path, 
                             '-p', 'rate_hz:=50.0', '-p', 'seed:=3')
     recorder = nodes.start(python, str(REPO / 'scripts' / 'record_bag.py'), str(bag),
                            '--storage', storage)
-    wait_for_output(nodes, recorder, f'recording {len(topics.CONTRACT)} topics')
+    # the recorder's subscriptions are in the graph
+    probe = nodes.start(python, PROBE, 'subscribed', topics.SIM_STEP, '--count', '1')
+    assert probe.wait(timeout=60) == 0, nodes.output(recorder)
     # wait until the recorder has matched the publisher (the checker sees the same graph)
     checker = nodes.start(shutil.which('contract_check'), '--topics', topics.SIM_STEP,
                           '--count', '50', '--timeout', '40')
@@ -64,7 +59,9 @@ def test_a_sigkilled_recorder_leaves_a_bag_both_tools_read(nodes, python, tmp_pa
                 '-p', 'seed:=4')
     recorder = nodes.start(python, str(REPO / 'scripts' / 'record_bag.py'), str(bag),
                            '--flush-period', '0.2')
-    wait_for_output(nodes, recorder, f'recording {len(topics.CONTRACT)} topics')
+    # the recorder's subscriptions are in the graph
+    probe = nodes.start(python, PROBE, 'subscribed', topics.SIM_STEP, '--count', '1')
+    assert probe.wait(timeout=60) == 0, nodes.output(recorder)
     checker = nodes.start(shutil.which('contract_check'), '--topics', topics.SIM_STEP,
                           '--count', '50', '--timeout', '40')
     assert checker.wait(timeout=60) == 0, nodes.output(checker)
