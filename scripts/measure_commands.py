@@ -1,12 +1,13 @@
 #!/usr/bin/env python3
 """Time the README's two commands on a fresh clone of HEAD: from nothing and warm.
 
-Clones the repository into a temporary folder (no .venv, no build) with the workspace's
-``shared/`` linked beside it (as CI lays it out), runs the test command there in a clean
+Clones the repository into a temporary folder (no .venv, no build, nothing beside it: a
+user's bare clone), runs the test command there in a clean
 environment (no venv, ROS or hydro-nav variables of the calling shell; a fresh numba cache)
 — cold: it creates the venv, installs and builds — runs it again (warm), then the main job
 (warm), and writes the wall-clock times to results/command_times.json. pip's download cache
-and the local wheel folders of this machine are used as they are.
+and the local wheel folders of this machine are used as they are. Paths inside the clone in
+the commands' last lines are written relative to it.
 """
 
 from __future__ import annotations
@@ -57,14 +58,13 @@ def main() -> int:
         # the simulator's compiled kernels: a fresh cache, as on a new machine (the user-wide
         # one already holds these sources' kernels)
         os.environ['NUMBA_CACHE_DIR'] = str(Path(tmp) / 'numba-cache')
-        shared = REPO.parent / 'shared'
-        if shared.is_dir():
-            (Path(tmp) / 'shared').symlink_to(shared)
         for label, name in [('from nothing', 'test'), ('warm', 'test'), ('warm', 'main')]:
             log = Path(tmp) / f'{name}-{label.replace(" ", "_")}.log'
             seconds, code = timed(COMMANDS[name], clone, log)
             text = log.read_text()
-            tail = text.strip().splitlines()[-1:] or ['']
+            # paths inside the temporary clone are written relative to it (repo-relative)
+            tail = [line.replace(f'{clone}/', '')
+                    for line in text.strip().splitlines()[-1:]] or ['']
             failed = [line for line in text.splitlines() if line.startswith('FAILED ')]
             rows.append({'command': COMMANDS[name], 'state': label, 'wall_s': round(seconds, 1),
                          'exit_code': code, 'last_line': tail[0], 'failed_tests': failed})
