@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from hydro_nav_policy.statistics import mcnemar_p, mean_ci
+from hydro_nav_policy.statistics import mcnemar_p, mean_ci, paired_sr_difference
 
 TERMS = ('trans', 'deform', 'rotate', 'posture')
 
@@ -109,9 +109,9 @@ def table_one(runs: list[dict]) -> str:
             row = [algo, 'change']
             for env in ('2', '3'):
                 for metric, fmt in (('SR', '{:+.2f}'), ('AR', '{:+.1f}'), ('TS', '{:+.1f}')):
-                    a = mean_ci([r['aggregate'][f'env={env}'][metric] for r in hr_runs])[0]
-                    b = mean_ci([r['aggregate'][f'env={env}'][metric] for r in plain])[0]
-                    row.append(fmt.format(a - b))
+                    a, b = (mean_ci([r['aggregate'].get(f'env={env}', {}).get(metric)
+                                     for r in rs])[0] for rs in (hr_runs, plain))
+                    row.append('-' if math.isnan(a - b) else fmt.format(a - b))
             row.append('{:+.3f}'.format(mean_ci([r['aggregate']['all']['SR'] for r in hr_runs])[0]
                                         - mean_ci([r['aggregate']['all']['SR'] for r in plain])[0]))
             lines.append('| ' + ' | '.join([*row, '', '']) + ' |')
@@ -159,6 +159,37 @@ def paired_table(runs: list[dict]) -> str:
                          f'{len(common)} | {np.mean([mine[k] for k in common]):.3f} | '
                          f'{np.mean([theirs[k] for k in common]):.3f} | {only_a} | {only_b} | '
                          f'{mcnemar_p(only_a, only_b):.3f} |')
+    return '\n'.join(lines) if len(lines) > 2 else ''
+
+
+def hr_change_table(runs: list[dict]) -> str:
+    """HR's change of the test-set SR per algorithm (and warm start), pooled over the seeds
+    that both variants ran at one git revision (``statistics.paired_sr_difference``: the
+    difference with its 95% BCa interval over scenarios, the discordant pairs and the exact
+    McNemar p pooled over the seed pairs); '' when no algorithm has both variants."""
+    test = [r for r in runs if r['config']['set'] == 'test' and r['episodes']]
+    variants: dict[tuple, dict[bool, dict[tuple, dict]]] = defaultdict(lambda: defaultdict(dict))
+    for r in test:
+        key = method_key(r)
+        if key[0] == 'model' and not key[3]:
+            variants[key[1]][key[2]][(r['git_revision'], r['method'].get('seed'))] = r
+    lines = ['| method | seeds | scenarios | SR without HR | SR with HR | change [95% CI] | '
+             'only with HR | only without | McNemar p (pooled) |', '|' + '---|' * 9]
+    for name, by_hr in sorted(variants.items()):
+        common = sorted(by_hr[True].keys() & by_hr[False].keys(), key=str)
+        if not common:
+            continue
+        with_hr = [successes(by_hr[True][c]) for c in common]
+        without = [successes(by_hr[False][c]) for c in common]
+        scenarios = sorted(set.intersection(*(set(x) for x in with_hr + without)))
+        if not scenarios:
+            continue
+        a = np.array([[x[k] for k in scenarios] for x in with_hr], float)
+        b = np.array([[x[k] for k in scenarios] for x in without], float)
+        d = paired_sr_difference(a, b)
+        lines.append(f'| {name} | {d.seeds} | {d.scenarios} | {b.mean():.3f} | {a.mean():.3f} | '
+                     f'{d.diff:+.3f} [{d.low:+.3f}, {d.high:+.3f}] | {d.only_a} | {d.only_b} | '
+                     f'{d.p:.3f} |')
     return '\n'.join(lines) if len(lines) > 2 else ''
 
 
@@ -355,8 +386,11 @@ def write_tables(runs: list[dict], train_dirs: Sequence[Path], out: Path,
     others = other_sets_table(runs)
     curves = {d.name: c for d in train_dirs if set(CURVES) <= set(c := read_curves(d))}
     pairs = paired_table(runs)
+    change = hr_change_table(runs)
     text = (f'# Table I: test set (Environments 2 and 3)\n\n{t1}\n\n'
-            f'# Table II: MaskablePPO ablation, success rate per density\n\n{t2}\n\n'
+            + (f"# HR's change, pooled over seeds (test set, seeds paired)\n\n{change}\n\n"
+               if change else '')
+            + f'# Table II: MaskablePPO ablation, success rate per density\n\n{t2}\n\n'
             + (f'# Paired against the baselines (test set, same scenarios, same git '
                f'revision)\n\n{pairs}\n\n' if pairs else '')
             + (f'# Beyond the road worlds: crossings and ETH/UCY\n\n{others}\n\n'

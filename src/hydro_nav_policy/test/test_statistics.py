@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from hydro_nav_policy.statistics import mcnemar_p, mean_ci
+from hydro_nav_policy.statistics import mcnemar_p, mean_ci, paired_sr_difference
 
 
 def test_mean_ci_is_the_student_t_half_width():
@@ -44,3 +44,38 @@ def test_mcnemar_p_without_discordant_pairs_is_one_and_negative_counts_raise():
     assert mcnemar_p(0, 0) == 1.0
     with pytest.raises(ValueError, match='only_a, only_b'):
         mcnemar_p(-1, 3)
+
+
+def test_the_paired_difference_pools_seeds_and_brackets_the_difference():
+    rng = np.random.default_rng(5)
+    a = (rng.random((3, 200)) < 0.7).astype(float)
+    b = (rng.random((3, 200)) < 0.5).astype(float)
+    d = paired_sr_difference(a, b)
+    assert d.diff == pytest.approx(a.mean() - b.mean())
+    assert d.low < d.diff < d.high and d.low > 0.0  # a 0.2 difference on 600 pairs is clear
+    # the interval is about the normal one of the per-scenario differences
+    per = a.mean(0) - b.mean(0)
+    half = 1.96 * per.std(ddof=1) / math.sqrt(per.size)
+    assert d.high - d.low == pytest.approx(2 * half, rel=0.15)
+    # the discordant pairs of all three seed pairs, and their exact test
+    assert d.only_a == int(((a == 1) & (b == 0)).sum()) and d.seeds == 3
+    assert d.p == mcnemar_p(d.only_a, d.only_b) and d.p < 1e-6
+    # seeded: the same interval again; no difference: an interval around 0
+    assert paired_sr_difference(a, b) == d
+    same = paired_sr_difference(a, (rng.random((3, 200)) < 0.7).astype(float))
+    assert same.low < 0.0 < same.high and same.p > 0.05
+
+
+def test_the_paired_difference_of_identical_methods_is_exactly_zero():
+    a = np.array([[1, 0, 1, 1], [0, 0, 1, 1]])
+    d = paired_sr_difference(a, a)
+    assert (d.diff, d.low, d.high, d.only_a, d.only_b, d.p) == (0.0, 0.0, 0.0, 0, 0, 1.0)
+
+
+@pytest.mark.parametrize(('a', 'b', 'message'), [
+    (np.ones((2, 3)), np.ones((1, 3)), 'equal non-empty'),
+    (np.full((1, 3), 0.5), np.ones((1, 3)), 'must be 0 or 1'),
+])
+def test_the_paired_difference_refuses_bad_input(a, b, message):
+    with pytest.raises(ValueError, match=message):
+        paired_sr_difference(a, b)

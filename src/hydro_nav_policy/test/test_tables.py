@@ -127,6 +127,30 @@ def test_paired_comparison_against_the_baselines(tmp_path):
     assert 'Paired against' not in make(pair, [], out).text
 
 
+def test_hrs_change_is_pooled_over_the_seeds_both_variants_ran(tmp_path):
+    def episodes(wins):
+        return [{'env': 2, 'path_type': 'SI', 'density': 1.5, 'seed': s, 'success': w}
+                for s, w in enumerate(wins)]
+
+    runs = {(True, 0): [True] * 8 + [False] * 2, (False, 0): [True] * 5 + [False] * 5,
+            (True, 1): [True] * 7 + [False] * 3, (False, 1): [True] * 6 + [False] * 4,
+            (True, 2): [False] * 10}  # seed 2 has no run without HR: not paired
+    for (hr, seed), wins in runs.items():
+        (tmp_path / f'm_{hr}_{seed}.json').write_text(json.dumps({
+            'command': 'evaluate.py ...', 'git_revision': 'abc123', 'config': {'set': 'test'},
+            'method': {'algorithm': 'maskable_ppo', 'seed': seed, 'hydro_regularization': hr,
+                       'terms': {}},
+            'aggregate': {'all': agg(0.5), 'env=2': agg(0.5)}, 'episodes': episodes(wins)}))
+    text = make(sorted(tmp_path.glob('m_*.json')), [], tmp_path / 'tables').text
+    # 15 of 20 with HR, 11 of 20 without; discordant: 3 + 1 with HR only, none without
+    row = next(x for x in text.splitlines() if x.startswith('| maskable_ppo | 2 | 10 |'))
+    cells = [c.strip() for c in row.strip('|').split('|')]
+    assert cells[3:5] == ['0.550', '0.750'] and cells[5].startswith('+0.200 [')
+    low, high = (float(v) for v in cells[5].split('[')[1].rstrip(']').split(','))
+    assert 0.0 <= low < 0.2 < high <= 1.0  # per scenario: 0 x 7, 0.5, 1, 0.5 (BCa: skewed)
+    assert cells[6:] == ['4', '0', '0.125']  # 2 * (1/2)^4
+
+
 def test_load_names_runs_by_their_path_under_the_root_and_skips_other_json(tmp_path):
     write(tmp_path / 'sf.json', 'test', {'baseline': 'social_force'}, {'all': agg(0.1)})
     (tmp_path / 'other.json').write_text(json.dumps({'bench': 1}))
