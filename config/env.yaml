@@ -20,6 +20,9 @@ lookahead: 3.0               # m along the plan to the observation's sub-goal  [
 obs_pedestrians: 6           # k nearest perceived pedestrians observed, 0 off [0, 32]
 obs_vehicles: 4              # k nearest perceived vehicles observed, 0 off    [0, 32]
 obs_scan_rays: 32            # rays of the BEV range scan observed, 0 off     [0, 360]
+progress_window: 0.0         # s: progress along the plan over this window observed  [0, 60]
+                             #   (0 off; 5.0 = the local planner's patience, the memory
+                             #   its decisions use: train a cloned policy with 5.0)
 vehicle_horizon: 2.0         # s, look-ahead of the vehicle action mask        [0, 10]
 vehicle_range: 30.0         # m, vehicles observed and masked against (10 m/s: 3 s) [0.5, 100]
 vehicle_margin: 0.3          # m, vehicles grown by it in the action mask      [0, 5]

@@ -77,6 +77,7 @@ from hydro_nav_policy.observation import (
     object_vectors,
 )
 from hydro_nav_policy.perception import perception_from_frames, track_velocities
+from hydro_nav_policy.progress_window import ProgressWindow
 from hydro_nav_policy.regularization import HydroRegConfig, HydroRegularizer
 
 OBS_KEY = 'obs'  # the env's policy-input key (hydro_nav_policy.env.OBS_KEY)
@@ -87,9 +88,10 @@ DIRECT_DISTRIBUTIONS = (*CATEGORICAL, DiagGaussianDistribution)
 #: allowed ranges of the route observation's keys (``EnvConfig`` validates them as well)
 OBSERVATION_RANGES: dict[str, tuple[float, float]] = {
     'lookahead': (0.5, 20.0), 'vehicle_range': (0.5, 100.0),
-    'obs_pedestrians': (0, 32), 'obs_vehicles': (0, 32), 'obs_scan_rays': (0, 360)}
+    'obs_pedestrians': (0, 32), 'obs_vehicles': (0, 32), 'obs_scan_rays': (0, 360),
+    'progress_window': (0.0, 60.0)}
 #: keys of ``OBSERVATION_RANGES`` a sidecar may lack, with the value a model without them had
-OPTIONAL_OBSERVATION_KEYS: dict[str, int] = {'obs_scan_rays': 0}
+OPTIONAL_OBSERVATION_KEYS: dict[str, float] = {'obs_scan_rays': 0, 'progress_window': 0.0}
 
 
 def check_observation_keys(values: dict[str, Any]) -> None:
@@ -159,6 +161,7 @@ class DeploymentConfig:
     obs_pedestrians: int = 6  # k nearest pedestrians in the observation
     obs_vehicles: int = 4  # k nearest vehicles in the observation
     obs_scan_rays: int = 0  # rays of the BEV range scan in the observation
+    progress_window: float = 0.0  # s of the observation's progress part (0: none)
     vehicle_range: float = VEHICLE_RANGE  # m, vehicles farther away: not observed nor masked
     fpv_encoder: str | None = None
     bev_encoder: str | None = None
@@ -221,10 +224,15 @@ class ContractObserver:
         self.agent_box = np.asarray(agent_box, dtype=np.float64)
         self._prev: PedestrianSet | None = None
         self._prev_vehicles: VehicleSet | None = None
+        self._progress = (ProgressWindow(config.progress_window)
+                          if config.progress_window > 0 else None)
 
     def reset_history(self) -> None:
-        """Forget the previous pedestrian and vehicle frames (a new episode or a gap)."""
+        """Forget the previous pedestrian and vehicle frames and the progress (a new episode
+        or a gap)."""
         self._prev = self._prev_vehicles = None
+        if self._progress is not None:
+            self._progress.reset()
 
     def observe(self, frames: Frames, boxes: tuple[np.ndarray, np.ndarray] | None = None
                 ) -> dict[str, np.ndarray]:
@@ -247,11 +255,13 @@ class ContractObserver:
             self._objects(self._prev_vehicles, frames.vehicles, o, c.obs_vehicles,
                           c.vehicle_range)])
         self._prev_vehicles = frames.vehicles
+        progress = (None if self._progress is None
+                    else np.array([self._progress.features(o.stamp_ns, point.remaining)]))
         return build_observation(self.encoders, frames.fpv.labels[None], frames.bev.labels[None],
                                  o.position[None], np.array([o.yaw]), o.velocity[None],
                                  np.array([o.yaw_rate]), point.subgoal[None],
                                  np.array([point.remaining]), rows[None],
-                                 c.obs_scan_rays)[0]
+                                 c.obs_scan_rays, progress)[0]
 
     def _objects(self, prev: PedestrianSet | None, cur: PedestrianSet | None,
                  odometry: AgentOdometry, k: int, max_range: float) -> np.ndarray:
@@ -290,7 +300,7 @@ def load_encoders_for(config: DeploymentConfig, observation_size: int, source: s
     encoders = load_sensor_encoders(fpv_encoder or config.fpv_encoder,
                                     bev_encoder or config.bev_encoder)
     size = encoders.layout(config.obs_pedestrians, config.obs_vehicles,
-                           config.obs_scan_rays).size
+                           config.obs_scan_rays, config.progress_window).size
     if size != observation_size:
         raise ValueError(f'{source}: the model expects an observation of size '
                          f'{observation_size}, the encoders and the sidecar\'s object rows and '

@@ -123,6 +123,7 @@ class EnvConfig:
     obs_pedestrians: int = 6  # k nearest perceived pedestrians in the observation (0: none)
     obs_vehicles: int = 4  # k nearest perceived vehicles in the observation (0: none)
     obs_scan_rays: int = 0  # rays of the BEV range scan in the observation (0: none)
+    progress_window: float = 0.0  # s of the observation's progress part (0: none)
     vehicle_range: float = VEHICLE_RANGE  # m, vehicles farther away are neither observed nor
     #   masked against
     vehicle_horizon: float = VEHICLE_HORIZON  # s, look-ahead of the vehicle mask
@@ -227,7 +228,7 @@ class HydroCrowdNavEnv(gym.Env):
         self.observation_space = gym.spaces.Dict({
             OBS_KEY: gym.spaces.Box(-np.inf, np.inf, shape=(self.encoders.layout(
                 self.config.obs_pedestrians, self.config.obs_vehicles,
-                self.config.obs_scan_rays).size,),
+                self.config.obs_scan_rays, self.config.progress_window).size,),
                                     dtype=np.float32),
             HYDRO_KEY: self.layout.space(),
         })

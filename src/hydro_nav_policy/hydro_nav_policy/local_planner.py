@@ -56,7 +56,6 @@ It reads only what the policy node receives (contract frames + plan), never the 
 from __future__ import annotations
 
 import math
-from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -75,6 +74,7 @@ from hydro_nav_policy.costmap import (
 )
 from hydro_nav_policy.deployed_policy import Frames
 from hydro_nav_policy.perception import track_velocities, track_yaw_rates
+from hydro_nav_policy.progress_window import ProgressWindow
 
 INTEGER_KEYS = ('steps', 'n_forward', 'n_lateral', 'n_yaw')
 MAX_YAW_RATE = 1.5  # rad/s, a tracked vehicle's yaw rate is clipped to it (a noisy heading)
@@ -267,7 +267,7 @@ class LocalPlanner:
         self._prev_vehicles: PedestrianSet | None = None
         self._prev_command = np.zeros(3)
         self._reasons: set[str] = set()
-        self._progress: deque[tuple[float, float]] = deque()  # (stamp s, progress m)
+        self._progress = ProgressWindow(self.config.patience)
 
     def command(self, frames: Frames) -> np.ndarray:
         """The (3,) command for ``frames`` (``decide(frames).command``)."""
@@ -340,15 +340,9 @@ class LocalPlanner:
     def _stuck(self, stamp_ns: int, remaining: float) -> bool:
         """Whether the remaining distance fell less than ``patience_progress`` over the last
         ``patience`` s (a stream shorter than ``patience`` is not stuck)."""
-        t, hist = stamp_ns * 1e-9, self._progress
-        if hist and t < hist[-1][0]:  # time went back: a new stream
-            hist.clear()
-        hist.append((t, remaining))
-        while len(hist) > 1 and hist[1][0] <= t - self.config.patience:
-            hist.popleft()
-        old_t, old_remaining = hist[0]
-        return (t - old_t >= self.config.patience - 1e-9
-                and old_remaining - remaining < self.config.patience_progress)
+        progress, span = self._progress.update(stamp_ns, remaining)
+        return (span >= self.config.patience - 1e-9
+                and progress < self.config.patience_progress)
 
     def rollouts(self, candidates: np.ndarray, v0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Body-frame positions (C, T, 2) and yaws (C, T) of constant commands from the

@@ -33,6 +33,12 @@ slice               size     content
                              of the map's reach (half its smaller side; 1: nothing within
                              it): the kerbs, buildings and obstacles as a laser scan
                              shows them (what the encoders' features blur)
+``progress``        2 or 0   with ``progress_window`` w > 0 s: how far the remaining
+                             distance along the plan fell over the last w s (m) and the
+                             share of w the stream covers (1 once it is w s long;
+                             ``progress_window.ProgressWindow``): the memory the local
+                             planner's patience decides on, so a policy cloned from it
+                             can tell waiting from having waited long enough
 ==================  =======  ===========================================================
 
 Velocities are body frame as on ``/odom`` (REP-105 twist in ``base_link``); the simulator's
@@ -65,23 +71,28 @@ STATE_SIZE = len(STATE_FIELDS)
 #: one row of the pedestrian and vehicle vectors (module docstring)
 OBJECT_FIELDS: tuple[str, ...] = ('x', 'y', 'vx', 'vy', 'length', 'width', 'present')
 OBJECT_SIZE = len(OBJECT_FIELDS)
+#: the progress part (module docstring), where ``progress_window`` > 0
+PROGRESS_FIELDS: tuple[str, ...] = ('progress', 'window_covered')
+PROGRESS_SIZE = len(PROGRESS_FIELDS)
 
 
 @dataclass(frozen=True)
 class ObservationLayout:
     """Sizes of the parts of i^t: r features of each encoder, ``pedestrians`` and
-    ``vehicles`` object rows, ``scan`` rays (module docstring)."""
+    ``vehicles`` object rows, ``scan`` rays, ``progress`` values (0 or ``PROGRESS_SIZE``;
+    module docstring)."""
 
     features: int
     pedestrians: int = 6
     vehicles: int = 4
     scan: int = 0
+    progress: int = 0
 
     @property
     def size(self) -> int:
-        """Length of the policy input vector, 2 r + 8 + 7 (k_p + k_v) + n_s."""
+        """Length of the policy input vector, 2 r + 8 + 7 (k_p + k_v) + n_s (+ 2)."""
         return (2 * self.features + STATE_SIZE + OBJECT_SIZE * (self.pedestrians + self.vehicles)
-                + self.scan)
+                + self.scan + self.progress)
 
     def slices(self) -> dict[str, slice]:
         """Where each part lies in the vector."""
@@ -90,7 +101,7 @@ class ObservationLayout:
         v = p + OBJECT_SIZE * self.vehicles
         return {'fpv': slice(0, r), 'bev': slice(r, 2 * r), 'state': slice(2 * r, s),
                 'pedestrians': slice(s, p), 'vehicles': slice(p, v),
-                'scan': slice(v, self.size)}
+                'scan': slice(v, v + self.scan), 'progress': slice(v + self.scan, self.size)}
 
 
 @dataclass(frozen=True)
@@ -119,9 +130,12 @@ class SensorEncoders:
         return SensorEncoders(*(e if isinstance(e, FrozenEncoder) else FrozenEncoder(e)
                                 for e in (self.fpv, self.bev)))  # fmt: skip
 
-    def layout(self, pedestrians: int, vehicles: int, scan: int = 0) -> ObservationLayout:
-        """The observation layout of these encoders with that many object rows and rays."""
-        return ObservationLayout(self.features, pedestrians, vehicles, scan)
+    def layout(self, pedestrians: int, vehicles: int, scan: int = 0,
+               progress_window: float = 0.0) -> ObservationLayout:
+        """The observation layout of these encoders with that many object rows and rays,
+        and the progress part where ``progress_window`` > 0."""
+        return ObservationLayout(self.features, pedestrians, vehicles, scan,
+                                 PROGRESS_SIZE if progress_window > 0 else 0)
 
 
 def load_sensor_encoders(
@@ -279,11 +293,13 @@ def build_observation(
     remaining: np.ndarray,
     objects: np.ndarray | None = None,
     scan_rays: int = 0,
+    progress: np.ndarray | None = None,
 ) -> np.ndarray:
     """i^t (B, size) float32 of B agents: images (B, H, W) uint8, world position (B, 2),
     yaw (B,), body velocity (B, 2), yaw rate (B,), world sub-goal (B, 2), remaining
     distance along the plan (B,), the pedestrian and vehicle rows (B, 7 (k_p + k_v))
-    of ``object_vectors`` (None: no object rows) and ``scan_rays`` rays of ``bev_scan``."""
+    of ``object_vectors`` (None: no object rows), ``scan_rays`` rays of ``bev_scan`` and the
+    progress part (B, 2) (``ProgressWindow.features``; None: none)."""
     fpv = _images(fpv, encoders.fpv, 'fpv image')
     bev = _images(bev, encoders.bev, 'bev image')
     if fpv.shape[0] != bev.shape[0]:
@@ -297,9 +313,15 @@ def build_observation(
         raise ValueError(f'objects: expected shape (B={state.shape[0]}, 7 n), got {rows.shape}')
     if not np.isfinite(rows).all():
         raise ValueError('objects: non-finite values')
+    extra = np.zeros((state.shape[0], 0), np.float32) if progress is None else \
+        np.asarray(progress, dtype=np.float32)
+    if extra.ndim != 2 or extra.shape[0] != state.shape[0] or extra.shape[1] not in (
+            0, PROGRESS_SIZE) or not np.isfinite(extra).all():
+        raise ValueError(f'progress: expected finite values of shape (B={state.shape[0]}, '
+                         f'{PROGRESS_SIZE}), got {extra.shape}')
     with th.inference_mode():
         f, m = (encoder(th.from_numpy(np.ascontiguousarray(
             within_classes(images, encoder.spec.num_classes)))).numpy()
             for encoder, images in ((encoders.fpv, fpv), (encoders.bev, bev)))
-    return np.concatenate([f, m, state, rows, bev_scan(bev, scan_rays)], axis=1,
+    return np.concatenate([f, m, state, rows, bev_scan(bev, scan_rays), extra], axis=1,
                           dtype=np.float32)

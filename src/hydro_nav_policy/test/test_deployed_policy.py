@@ -34,7 +34,7 @@ from hydro_nav_policy.splits import ScenarioSpec
 from tiny_model import make_tiny_model
 
 CONFIG = EnvConfig(scenario_set=None, env=1, path_type='SI', density=1.0,
-                   action_space='continuous', control_period=0.3)
+                   action_space='continuous', control_period=0.3, progress_window=1.5)
 BOX = np.array(robot_box())
 SHIPPED = project_path('models/default_policy/model.zip')
 
@@ -112,8 +112,13 @@ def test_a_sidecar_without_env_config_is_refused(model_path):
     # a model from before the scan (no obs_scan_rays in its sidecar) had none
     before_scan = dict(meta, env={k: v for k, v in meta['env'].items() if k != 'obs_scan_rays'})
     assert DeploymentConfig.from_meta(before_scan, 'm.json').obs_scan_rays == 0
+    # ... and one from before the progress part had none
+    before = dict(meta, env={k: v for k, v in meta['env'].items() if k != 'progress_window'})
+    assert meta['env']['progress_window'] == 1.5
+    assert DeploymentConfig.from_meta(before, 'm.json').progress_window == 0.0
     for key, value in (('lookahead', 0.1), ('lookahead', float('nan')), ('obs_vehicles', 2.5),
-                       ('vehicle_range', 500.0), ('obs_scan_rays', -1), ('obs_scan_rays', 1.5)):
+                       ('vehicle_range', 500.0), ('obs_scan_rays', -1), ('obs_scan_rays', 1.5),
+                       ('progress_window', -1.0), ('progress_window', 100.0)):
         bad = dict(meta, env=dict(meta['env'], **{key: value}))
         with pytest.raises(ValueError, match=rf'm\.json: bad env config in the sidecar: '
                                              rf'env.{key}: .* allowed range'):

@@ -125,6 +125,34 @@ def test_a_step_is_one_control_period(encoders):
     assert m.steps == k and m.seconds == pytest.approx(env.sim.t)
 
 
+def test_the_progress_part_says_how_far_the_agent_came_in_the_window(encoders):
+    """progress_window 0.9 s = three decisions: standing still fills the window with no
+    progress; walking towards the goal then shows what the remaining distance fell by."""
+    env = open_env(encoders, control_period=0.3, progress_window=0.9)
+    layout = encoders.layout(6, 4, 0, 0.9)
+    assert env.observation_space['obs'].shape == (layout.size,)
+    obs, _ = env.reset(seed=2)
+    sl = layout.slices()
+    np.testing.assert_array_equal(obs['obs'][sl['progress']], [0.0, 0.0])
+    stop = int(np.flatnonzero((env.config.actions.grid == 0).all(1))[0])
+    for k in (1, 2, 3, 4):
+        obs, *_ = env.step(stop)
+        np.testing.assert_allclose(obs['obs'][sl['progress']], [0.0, min(k / 3, 1.0)],
+                                   atol=1e-6)
+    remaining = obs['obs'][sl['state']][2]
+    grid = env.config.actions.grid
+    forward = int(np.argmax(grid[:, 0] - np.abs(grid[:, 1:]).sum(1)))  # straight on, fastest
+    for _ in range(3):
+        obs, _, term, trunc, _ = env.step(forward)
+        assert not (term or trunc)
+    progress, covered = obs['obs'][sl['progress']]
+    assert covered == 1.0 and progress == pytest.approx(remaining - obs['obs'][sl['state']][2],
+                                                        abs=1e-5) and progress > 0.3
+    # a new episode starts the window over
+    obs, _ = env.reset(seed=3)
+    np.testing.assert_array_equal(obs['obs'][sl['progress']], [0.0, 0.0])
+
+
 def test_training_set_passes_are_shuffled_and_complete(encoders):
     """Training draws the set in passes, each a seeded permutation: every scenario once per
     pass, consecutive episodes from mixed cells (not 100 of one path and density in a row,

@@ -14,6 +14,7 @@ from hydro_nav_policy.feature_extractor import EncoderSpec, SemanticEncoder
 from hydro_nav_policy.observation import (
     OBJECT_FIELDS,
     OBJECT_SIZE,
+    PROGRESS_SIZE,
     STATE_FIELDS,
     STATE_SIZE,
     ObservationLayout,
@@ -109,6 +110,23 @@ def test_the_scan_is_the_last_part_of_the_observation(encoders):
     sl = layout.slices()
     np.testing.assert_allclose(obs[:, sl['scan']], bev_scan(x['bev'], 8))
     np.testing.assert_allclose(obs[:, :sl['scan'].start], build_observation(encoders, **x))
+
+
+def test_the_progress_part_comes_after_the_scan_where_a_window_is_set(encoders):
+    x = inputs(3)
+    layout = encoders.layout(2, 1, 8, progress_window=5.0)
+    assert layout.size == encoders.layout(2, 1, 8).size + PROGRESS_SIZE
+    assert encoders.layout(2, 1, 8, progress_window=0.0) == encoders.layout(2, 1, 8)
+    progress = np.array([[0.5, 1.0], [0.0, 0.2], [-1.0, 0.0]])
+    obs = build_observation(encoders, **x, scan_rays=8, progress=progress)
+    sl = layout.slices()
+    assert obs.shape == (3, layout.size) and sl['progress'] == slice(layout.size - 2, layout.size)
+    np.testing.assert_allclose(obs[:, sl['progress']], progress)
+    np.testing.assert_allclose(obs[:, :sl['progress'].start],
+                               build_observation(encoders, **x, scan_rays=8))
+    for bad in (np.zeros((3, 3)), np.zeros(2), np.full((3, 2), np.nan)):
+        with pytest.raises(ValueError, match=r'progress: expected finite values of shape'):
+            build_observation(encoders, **x, progress=bad)
 
 
 def test_an_encoder_of_the_older_class_table_reads_a_closed_crosswalk_as_a_crosswalk():
