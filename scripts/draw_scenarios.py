@@ -53,7 +53,7 @@ def main() -> None:
     ap.add_argument('--seconds', type=float, default=4.0, help='simulated time before drawing')
     ap.add_argument('--px-per-m', type=float, default=20.0, help='at least; small scenes '
                     f'are drawn {MIN_WIDTH_PX} px wide')
-    ap.add_argument('--replay', type=Path, default=REPO.parent / 'shared' / 'data' / 'eth_ucy'
+    ap.add_argument('--replay', type=Path, default=REPO / 'data' / 'eth_ucy'
                     / 'crowds_zara01.txt', help='ETH/UCY file for the replay picture')
     ap.add_argument('--out', type=Path, default=REPO / 'docs' / 'scenarios')
     args = ap.parse_args()
