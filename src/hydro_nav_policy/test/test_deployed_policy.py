@@ -224,18 +224,17 @@ def test_trained_and_frozen_encoders_decide_alike(discrete_path):
     assert len(actions) > 1  # the episode exercised more than one action
 
 
-def test_the_shipped_policy_loads_or_names_the_observation_mismatch():
-    """A sidecar from before the route observation is refused naming what changed (the
-    shipped model until it is retrained); a current one loads with the observation size."""
+def test_the_shipped_policy_loads_with_its_observation_size():
+    """The shipped sidecar's route observation (object rows, scan, progress part) gives the
+    network's input size; the same sidecar without the route keys is refused naming them."""
     meta = read_meta(SHIPPED)
-    if 'lookahead' in meta['env']:
-        policy = DeployedPolicy.load(SHIPPED, BOX)
-        assert policy.model.observation_space[OBS_KEY].shape[0] == policy.encoders.layout(
-            policy.config.obs_pedestrians, policy.config.obs_vehicles,
-            policy.config.obs_scan_rays).size
-        return
+    policy = DeployedPolicy.load(SHIPPED, BOX)
+    c = policy.config
+    assert policy.model.observation_space[OBS_KEY].shape[0] == policy.encoders.layout(
+        c.obs_pedestrians, c.obs_vehicles, c.obs_scan_rays, c.progress_window).size
+    old = dict(meta, env={k: v for k, v in meta['env'].items() if k != 'lookahead'})
     with pytest.raises(ValueError, match=r'no env.lookahead.*old observation \(goal_x, goal_y'):
-        DeployedPolicy.load(SHIPPED, BOX)
+        DeploymentConfig.from_meta(old, SHIPPED)
 
 
 @pytest.mark.parametrize('which', ['discrete', 'tiny', 'tiny saturated'])
