@@ -62,6 +62,13 @@ def wait_decided(nodes, python: str) -> None:
     assert listener.wait(timeout=90) == 0, nodes.output(listener)
 
 
+def wait_subscribed(nodes, python: str, topic: str, proc: subprocess.Popen) -> None:
+    """Wait until the graph shows a subscription on ``topic`` (``proc``'s, whose output an
+    assertion shows), not the words of its log."""
+    probe = nodes.start(python, PROBE, 'subscribed', topic, '--count', '1')
+    assert probe.wait(timeout=60) == 0, nodes.output(proc)
+
+
 def wait_stopping(nodes, python: str) -> list[float]:
     """Wait for the policy node's first /cmd_vel (with no simulator, its watchdog's stop);
     that command."""

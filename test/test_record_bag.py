@@ -8,7 +8,7 @@ import signal
 import time
 
 import pytest
-from node_helpers import PROBE
+from node_helpers import wait_subscribed
 
 from hydro_msgs_py import convert, topics
 from hydro_msgs_py.bag import BagError, bag_topics, check_bag, read_bag
@@ -24,9 +24,7 @@ def test_recording_survives_a_signal_and_loses_nothing(nodes, python, tmp_path, 
                             '-p', 'rate_hz:=50.0', '-p', 'seed:=3')
     recorder = nodes.start(python, str(REPO / 'scripts' / 'record_bag.py'), str(bag),
                            '--storage', storage)
-    # the recorder's subscriptions are in the graph
-    probe = nodes.start(python, PROBE, 'subscribed', topics.SIM_STEP, '--count', '1')
-    assert probe.wait(timeout=60) == 0, nodes.output(recorder)
+    wait_subscribed(nodes, python, topics.SIM_STEP, recorder)
     # wait until the recorder has matched the publisher (the checker sees the same graph)
     checker = nodes.start(shutil.which('contract_check'), '--topics', topics.SIM_STEP,
                           '--count', '50', '--timeout', '40')
@@ -59,9 +57,7 @@ def test_a_sigkilled_recorder_leaves_a_bag_both_tools_read(nodes, python, tmp_pa
                 '-p', 'seed:=4')
     recorder = nodes.start(python, str(REPO / 'scripts' / 'record_bag.py'), str(bag),
                            '--flush-period', '0.2')
-    # the recorder's subscriptions are in the graph
-    probe = nodes.start(python, PROBE, 'subscribed', topics.SIM_STEP, '--count', '1')
-    assert probe.wait(timeout=60) == 0, nodes.output(recorder)
+    wait_subscribed(nodes, python, topics.SIM_STEP, recorder)
     checker = nodes.start(shutil.which('contract_check'), '--topics', topics.SIM_STEP,
                           '--count', '50', '--timeout', '40')
     assert checker.wait(timeout=60) == 0, nodes.output(checker)

@@ -71,6 +71,7 @@ from hydro_nav_policy.masks import (
 from hydro_nav_policy.model_io import beside_model, load_model, read_meta
 from hydro_nav_policy.observation import (
     OBJECT_SIZE,
+    ObservationLayout,
     SensorEncoders,
     build_observation,
     load_sensor_encoders,
@@ -105,6 +106,13 @@ def check_observation_keys(values: dict[str, Any]) -> None:
             kind = 'an integer' if count else 'a number'
             raise ValueError(f'env.{name}: {value!r} is not {kind} in the allowed range '
                              f'[{lo}, {hi}]')
+
+
+def observation_layout(encoders: SensorEncoders, config: Any) -> ObservationLayout:
+    """The layout of i^t that ``encoders`` give with the route observation keys of ``config``
+    (a ``DeploymentConfig`` or an ``EnvConfig``: object rows, scan rays, progress window)."""
+    return encoders.layout(config.obs_pedestrians, config.obs_vehicles, config.obs_scan_rays,
+                           config.progress_window)
 
 
 @dataclass(frozen=True)
@@ -256,7 +264,7 @@ class ContractObserver:
                           c.vehicle_range)])
         self._prev_vehicles = frames.vehicles
         progress = (None if self._progress is None
-                    else np.array([self._progress.features(o.stamp_ns, point.remaining)]))
+                    else np.array([self._progress.update(o.stamp_ns, point.remaining)]))
         return build_observation(self.encoders, frames.fpv.labels[None], frames.bev.labels[None],
                                  o.position[None], np.array([o.yaw]), o.velocity[None],
                                  np.array([o.yaw_rate]), point.subgoal[None],
@@ -299,8 +307,7 @@ def load_encoders_for(config: DeploymentConfig, observation_size: int, source: s
     the sidecar's object rows they must give the model's observation size."""
     encoders = load_sensor_encoders(fpv_encoder or config.fpv_encoder,
                                     bev_encoder or config.bev_encoder)
-    size = encoders.layout(config.obs_pedestrians, config.obs_vehicles,
-                           config.obs_scan_rays, config.progress_window).size
+    size = observation_layout(encoders, config).size
     if size != observation_size:
         raise ValueError(f'{source}: the model expects an observation of size '
                          f'{observation_size}, the encoders and the sidecar\'s object rows and '

@@ -63,6 +63,7 @@ from hydro_nav_policy.deployed_policy import (
     DeploymentConfig,
     Frames,
     check_observation_keys,
+    observation_layout,
 )
 from hydro_nav_policy.hydro_obs import HYDRO_KEY
 from hydro_nav_policy.local_planner import LocalPlanner
@@ -226,10 +227,8 @@ class HydroCrowdNavEnv(gym.Env):
         reg = self.config.regularization
         self.layout = reg.layout
         self.observation_space = gym.spaces.Dict({
-            OBS_KEY: gym.spaces.Box(-np.inf, np.inf, shape=(self.encoders.layout(
-                self.config.obs_pedestrians, self.config.obs_vehicles,
-                self.config.obs_scan_rays, self.config.progress_window).size,),
-                                    dtype=np.float32),
+            OBS_KEY: gym.spaces.Box(-np.inf, np.inf, shape=(
+                observation_layout(self.encoders, self.config).size,), dtype=np.float32),
             HYDRO_KEY: self.layout.space(),
         })
         amap = self.config.actions

@@ -340,9 +340,8 @@ class LocalPlanner:
     def _stuck(self, stamp_ns: int, remaining: float) -> bool:
         """Whether the remaining distance fell less than ``patience_progress`` over the last
         ``patience`` s (a stream shorter than ``patience`` is not stuck)."""
-        progress, span = self._progress.update(stamp_ns, remaining)
-        return (span >= self.config.patience - 1e-9
-                and progress < self.config.patience_progress)
+        progress, covered = self._progress.update(stamp_ns, remaining)
+        return covered == 1.0 and progress < self.config.patience_progress
 
     def rollouts(self, candidates: np.ndarray, v0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Body-frame positions (C, T, 2) and yaws (C, T) of constant commands from the

@@ -299,7 +299,7 @@ def build_observation(
     yaw (B,), body velocity (B, 2), yaw rate (B,), world sub-goal (B, 2), remaining
     distance along the plan (B,), the pedestrian and vehicle rows (B, 7 (k_p + k_v))
     of ``object_vectors`` (None: no object rows), ``scan_rays`` rays of ``bev_scan`` and the
-    progress part (B, 2) (``ProgressWindow.features``; None: none)."""
+    progress part (B, 2) (``ProgressWindow.update``; None: none)."""
     fpv = _images(fpv, encoders.fpv, 'fpv image')
     bev = _images(bev, encoders.bev, 'bev image')
     if fpv.shape[0] != bev.shape[0]:

@@ -26,10 +26,10 @@ class ProgressWindow:
         self._samples.clear()
 
     def update(self, stamp_ns: int, remaining: float) -> tuple[float, float]:
-        """Add a sample; (progress, span): how much the remaining distance fell since the
-        oldest sample kept (m; negative when it grew) and how long ago that sample is (s).
-        The oldest kept is the newest at least ``window`` s old, so ``span >= window`` once the
-        stream is that long. A stamp before the previous one starts a new stream."""
+        """Add a sample; (progress, covered): how much the remaining distance fell since the
+        oldest sample kept (m; negative when it grew) and the share of ``window`` since that
+        sample, 1 once the stream is ``window`` s long (the oldest kept is then the newest at
+        least ``window`` s old). A stamp before the previous one starts a new stream."""
         t, samples = stamp_ns * 1e-9, self._samples
         if samples and t < samples[-1][0]:
             samples.clear()
@@ -37,10 +37,6 @@ class ProgressWindow:
         while len(samples) > 1 and samples[1][0] <= t - self.window:
             samples.popleft()
         old_t, old_remaining = samples[0]
-        return old_remaining - float(remaining), t - old_t
-
-    def features(self, stamp_ns: int, remaining: float) -> tuple[float, float]:
-        """``update``, as the observation holds it: (progress m, span / window clipped to 1:
-        1 once the window is full)."""
-        progress, span = self.update(stamp_ns, remaining)
-        return progress, min(span / self.window, 1.0)
+        span = t - old_t
+        covered = 1.0 if span >= self.window - 1e-9 else span / self.window
+        return old_remaining - float(remaining), covered

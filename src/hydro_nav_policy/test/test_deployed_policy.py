@@ -24,6 +24,7 @@ from hydro_nav_policy.deployed_policy import (
     DeploymentConfig,
     Frames,
     load_encoders_for,
+    observation_layout,
 )
 from hydro_nav_policy.env import EnvConfig, HydroCrowdNavEnv
 from hydro_nav_policy.evaluation import model_agent
@@ -229,9 +230,8 @@ def test_the_shipped_policy_loads_with_its_observation_size():
     network's input size; the same sidecar without the route keys is refused naming them."""
     meta = read_meta(SHIPPED)
     policy = DeployedPolicy.load(SHIPPED, BOX)
-    c = policy.config
-    assert policy.model.observation_space[OBS_KEY].shape[0] == policy.encoders.layout(
-        c.obs_pedestrians, c.obs_vehicles, c.obs_scan_rays, c.progress_window).size
+    assert policy.model.observation_space[OBS_KEY].shape[0] == observation_layout(
+        policy.encoders, policy.config).size
     old = dict(meta, env={k: v for k, v in meta['env'].items() if k != 'lookahead'})
     with pytest.raises(ValueError, match=r'no env.lookahead.*old observation \(goal_x, goal_y'):
         DeploymentConfig.from_meta(old, SHIPPED)

@@ -28,12 +28,12 @@ def test_time_going_back_or_a_reset_starts_a_new_stream():
     assert w.update(10 * S, 3.0) == (0.0, 0.0)
 
 
-def test_the_features_are_the_progress_and_the_share_of_the_window_covered():
+def test_the_share_of_the_window_covered_grows_to_one():
     w = ProgressWindow(4.0)
-    assert w.features(0, 5.0) == (0.0, 0.0)
-    assert w.features(S, 4.0) == pytest.approx((1.0, 0.25))
+    assert w.update(0, 5.0) == (0.0, 0.0)
+    assert w.update(S, 4.0) == pytest.approx((1.0, 0.25))
     for k in range(2, 10):
-        progress, covered = w.features(k * S, 4.0)
+        progress, covered = w.update(k * S, 4.0)
     assert (progress, covered) == (0.0, 1.0)  # stood still for the whole window
 
 
