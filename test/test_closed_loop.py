@@ -12,6 +12,7 @@ import dataclasses
 import json
 import math
 import signal
+import subprocess
 
 import numpy as np
 import pytest
@@ -206,7 +207,11 @@ def test_the_planner_launch_file_decides_on_complete_observations_reproducibly(n
     stack = nodes.start(python, LAUNCH, str(REPO / 'config' / 'launch' / 'sim_planner_record.yaml'),
                         '--set', 'env=2', '--set', 'path_type=LANE', '--set', 'density=0.5',
                         '--set', 'seed=1000', '--set', 'episodes=2', '--until', 'sim')
-    assert stack.wait(timeout=150) == 0, nodes.output(stack)
+    try:  # a stack that hangs says where (its nodes' output), not only that it timed out
+        code = stack.wait(timeout=150)
+    except subprocess.TimeoutExpired:
+        pytest.fail(f'the stack did not finish in 150 s:\n{nodes.output(stack)}')
+    assert code == 0, nodes.output(stack)
 
     env = HydroCrowdNavEnv(TRAIN_CONFIG)
     limits = (env.config.actions.low, env.config.actions.high)
