@@ -17,18 +17,22 @@ import yaml
 
 T = TypeVar('T')
 
-#: The source tree's config folder (``<repo>/config``): the one place the project root is
-#: derived from a file's location (a symlink install resolves to the source), used only when
-#: ``HYDRO_ROOT`` is unset. Config, worlds and data are found through ``config_dir`` and
-#: ``project_path`` everywhere else.
-CONFIG_DIR = Path(__file__).resolve().parents[3] / 'config'
+ROOT_VARIABLE = 'HYDRO_ROOT'
 
 
 def config_dir() -> Path:
-    """The config folder: ``$HYDRO_ROOT/config`` if set (scripts/env.sh sets it to the
-    repository), else the source tree's."""
-    root = os.environ.get('HYDRO_ROOT')
-    return Path(root) / 'config' if root else CONFIG_DIR
+    """The config folder, ``$HYDRO_ROOT/config``: the one root through which config, worlds,
+    data and models are found (``scripts/env.sh`` sets it to the repository). Unset, or
+    naming a folder without ``config/``, is an error that says so."""
+    root = os.environ.get(ROOT_VARIABLE)
+    if not root:
+        raise RuntimeError(f'{ROOT_VARIABLE} is not set: source scripts/env.sh (it sets '
+                           f'{ROOT_VARIABLE} to the repository), or export {ROOT_VARIABLE}=<repo>')
+    folder = Path(root) / 'config'
+    if not folder.is_dir():
+        raise RuntimeError(f'{ROOT_VARIABLE}={root}: no config/ folder there (it must name the '
+                           'hydro-nav repository)')
+    return folder
 
 
 def project_path(path: str | Path) -> Path:

@@ -1,10 +1,27 @@
-"""hydro_msgs_py.params.robot_box: the robot's rest box from robot.yaml, bad values named."""
+"""hydro_msgs_py.params: the project root from HYDRO_ROOT (no other way), and robot_box: the
+robot's rest box from robot.yaml, bad values named."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 
-from hydro_msgs_py.params import robot_box
+from hydro_msgs_py.params import config_dir, project_path, robot_box
+
+
+def test_the_root_is_hydro_root_and_nothing_else(tmp_path, monkeypatch):
+    (tmp_path / 'config').mkdir()
+    monkeypatch.setenv('HYDRO_ROOT', str(tmp_path))
+    assert config_dir() == tmp_path / 'config'
+    assert project_path('data/eth_ucy') == tmp_path / 'data/eth_ucy'
+    assert project_path('/abs/file') == Path('/abs/file')
+    monkeypatch.setenv('HYDRO_ROOT', str(tmp_path / 'elsewhere'))
+    with pytest.raises(RuntimeError, match='no config/ folder there'):
+        config_dir()
+    monkeypatch.delenv('HYDRO_ROOT')
+    with pytest.raises(RuntimeError, match=r'HYDRO_ROOT is not set: source scripts/env\.sh'):
+        config_dir()
 
 
 def write(tmp_path, text: str):

@@ -53,7 +53,7 @@ from .traffic import (
 
 def default_config_dir() -> Path:
     """The world files' folder: ``worlds/`` of ``hydro_msgs_py.params.config_dir()``
-    (``$HYDRO_ROOT/config``, else the source tree's)."""
+    (``$HYDRO_ROOT/config``)."""
     return config_dir() / 'worlds'
 
 
