@@ -227,12 +227,17 @@ def test_the_planner_launch_file_decides_on_complete_observations_reproducibly(n
         assert plans.receive(m.msg) is None
         plan_of[plans.plan.stamp_ns] = plans.plan
     sync = FrameSync()
-    sent, mine, theirs, goals, seen_vehicles = [], [], [], [], 0
+    sent, mine, theirs, goals, seen_vehicles, answered = [], [], [], [], 0, {}
     for m in read_bag(bag, [t.name for t in topics.CONTRACT if t.name != topics.GOAL_POSE]):
         if m.topic == topics.CMD_VEL:
             stamp = convert.time_to_stamp(m.msg.header.stamp)
             if stamp not in sync.complete():  # the watchdog's zero commands (wall clock)
                 continue
+            if stamp in answered:  # a resent observation's answer, sent again
+                np.testing.assert_array_equal(convert.command_from_msg(m.msg).as_array(),
+                                              answered[stamp])
+                continue
+            answered[stamp] = convert.command_from_msg(m.msg).as_array()
             goal = goal_of[max(t for t in goal_of if t <= stamp)]
             plan = plan_of[max(t for t in plan_of if t <= stamp)]
             frames = sync.frames(stamp, goal, plan)
@@ -242,7 +247,7 @@ def test_the_planner_launch_file_decides_on_complete_observations_reproducibly(n
                 kept.reset_history()  # a new goal message: the node starts over, as here
                 goals.append(goal.stamp_ns)
                 assert plan.stamp_ns == goal.stamp_ns
-            sent.append(convert.command_from_msg(m.msg).as_array())
+            sent.append(answered[stamp])
             mine.append(kept.command(frames))
             forgetful.reset_history()
             theirs.append(forgetful.command(frames))

@@ -148,12 +148,13 @@ node = Node('tracker')
 pubs = {t.name: node.create_publisher(RclpyBackend.message_class(t.type), t.name, qos_for(t.name))
         for t in topics.CONTRACT if t.name in (topics.PEDESTRIANS, topics.BOXES, topics.ODOM,
         topics.CAMERA_SEMANTIC, topics.BEV_SEMANTIC, topics.GOAL_POSE, topics.PLAN)}
-answers = {}
+answers, every = {}, []  # the first command for each stamp; every command's stamp and value
+def on_answer(m):
+    stamp, command = convert.time_to_stamp(m.header.stamp), convert.command_from_msg(m)
+    answers.setdefault(stamp, command)
+    every.append((stamp, command.as_array().tolist()))
 node.create_subscription(RclpyBackend.message_class('geometry_msgs/msg/TwistStamped'),
-                         topics.CMD_VEL,
-                         lambda m: answers.setdefault(convert.time_to_stamp(m.header.stamp),
-                                                      convert.command_from_msg(m)),
-                         qos_for(topics.CMD_VEL))
+                         topics.CMD_VEL, on_answer, qos_for(topics.CMD_VEL))
 peds = PedestrianSet(stamp_ns=STAMP, track_id=np.array([3, 8, 11, 20]),
                      position=np.array([[1.0, 0.5], [2.0, -1.0], [4.0, 0.0], [0.5, 3.0]]),
                      yaw=np.array([0.1, 3.0, -1.5, 0.7]), box=np.full((4, 3), [0.4, 0.6, 1.7]))
@@ -178,6 +179,31 @@ while STAMP not in answers and time.monotonic() < deadline:
 print('answer', answers[STAMP].as_array().tolist() if STAMP in answers else None, flush=True)
 raise SystemExit(0 if STAMP in answers else 'no answer')
 """
+
+
+RESEND = """
+deadline = time.monotonic() + 30  # the set published again: a lockstep simulator's resend
+while sum(stamp == STAMP for stamp, _ in every) < 2 and time.monotonic() < deadline:
+    for topic, msg in msgs.items():
+        pubs[topic].publish(msg)
+    end = time.monotonic() + 0.5
+    while time.monotonic() < end:
+        rclpy.spin_once(node, timeout_sec=0.05)
+print('every', json.dumps([c for stamp, c in every if stamp == STAMP]), flush=True)
+"""
+
+
+def test_an_observation_sent_again_is_answered_again_with_the_same_command(nodes, python,
+                                                                           model):
+    """A lockstep simulator republishes an observation whose answer it did not get: the node
+    sends the same command again (it used to stay silent, and the run hung)."""
+    policy = nodes.start(*policy_args(model, '-p', 'cmd_stamped:=true'))
+    code = 'import json\n' + TRACKER.replace("print('answer'", RESEND + "print('answer'")
+    tracker = nodes.start(python, '-c', code)
+    assert tracker.wait(timeout=90) == 0, nodes.output(tracker) + nodes.output(policy)
+    line = next(x for x in nodes.output(tracker).splitlines() if 'every [' in x)
+    sent = json.loads(line.split('every ', 1)[1])
+    assert len(sent) >= 2 and all(c == sent[0] for c in sent), sent
 
 
 def test_a_trackers_ordinary_messages_are_decoded(nodes, python, model):

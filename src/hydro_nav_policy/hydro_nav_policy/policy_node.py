@@ -17,7 +17,10 @@ matched subscribers (the simulator and a recorder or trainer: none misses the fi
 ``mode``:
 
 - ``event``: decide as soon as a complete observation arrives, each stamp exactly once (what
-  a lockstep simulator needs; the command is stamped with the observation's stamp);
+  a lockstep simulator needs; the command is stamped with the observation's stamp). The
+  odometry of the last stamp decided on arriving again (a lockstep simulator republishes an
+  observation whose answer it did not get) is answered again with the same command, never
+  decided on twice;
 - ``timer``: decide at ``control_rate`` Hz on the newest complete observation not yet used.
 
 Watchdog (steady clock, at ``control_rate``): when any sensor input was last received more
@@ -267,6 +270,7 @@ class PolicyNode(Node):
                                  checkpoint_topic, self.guarded(self.on_checkpoint),
                                  CHECKPOINT_QOS)
         self.last_stamp: int | None = None  # stamp of the last observation decided on
+        self.answer: tuple[int, VelocityCommand] | None = None  # its stamp and command
         self.last_goal: GoalPose | None = None  # the goal of the last decision
         self.stalled = False
         self.stall_note = ''  # the QoS mismatches the last watchdog warning named
@@ -324,14 +328,21 @@ class PolicyNode(Node):
 
     def on_input(self, name: str, msg: object) -> None:
         try:
-            if self.sync.add(name, msg) is None:
+            stamp = self.sync.add(name, msg)
+            if stamp is None:
                 return  # an empty MarkerArray carries no stamp; the simulator always sends one
         except ValueError as err:  # raw bytes that are not a valid message
             self.get_logger().warning(f'{name} rejected: {err}')
             return
         self.received[name] = time.monotonic()
-        if self.mode == 'event':
-            self.decide()
+        if self.mode != 'event':
+            return
+        if name == topics.ODOM and self.answer is not None and stamp == self.answer[0]:
+            self.publish_command(self.answer[1], stamp)  # a resent observation: same answer
+            self.get_logger().info(f'observation {stamp} received again: the same command '
+                                   'sent again', once=True)
+            return
+        self.decide()
 
     def on_goal(self, msg: object) -> None:
         try:
@@ -417,7 +428,7 @@ class PolicyNode(Node):
         except ValueError as err:
             self.get_logger().warning(f'observation {stamp} rejected: {err}: stopping')
             self.last_stamp = stamp
-            self.publish_command(ZERO, stamp)
+            self.answer_with(ZERO, stamp)
             return
         gap = self.last_stamp is None or not 0 < stamp - self.last_stamp <= 2 * self.dt_ns
         # a new goal message (a new episode may keep the same goal, with a new stamp) starts
@@ -435,9 +446,9 @@ class PolicyNode(Node):
                 command, _ = self.policy.command(frames)
         except ValueError as err:
             self.get_logger().warning(f'observation {stamp} rejected: {err}: stopping')
-            self.publish_command(ZERO, stamp)
+            self.answer_with(ZERO, stamp)
             return
-        self.publish_command(VelocityCommand(*(float(v) for v in command)), stamp)
+        self.answer_with(VelocityCommand(*(float(v) for v in command)), stamp)
         if self.decisions == 0:
             self.get_logger().info(f'first decision, on the observation stamped {stamp}')
         self.decisions += 1
@@ -451,6 +462,12 @@ class PolicyNode(Node):
             self.policy.reset_history()
             return
         self.prediction_pub.publish(prediction)
+
+    def answer_with(self, cmd: VelocityCommand, stamp_ns: int) -> None:
+        """Publish the command deciding on the observation ``stamp_ns`` and keep it (the
+        answer to that observation resent)."""
+        self.answer = (stamp_ns, cmd)
+        self.publish_command(cmd, stamp_ns)
 
     def publish_command(self, cmd: VelocityCommand, stamp_ns: int) -> None:
         if self.cmd_stamped:
