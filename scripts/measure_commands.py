@@ -5,9 +5,11 @@ Clones the repository into a temporary folder (no .venv, no build, nothing besid
 user's bare clone), runs the test command there in a clean
 environment (no venv, ROS or hydro-nav variables of the calling shell; a fresh numba cache)
 — cold: it creates the venv, installs and builds — runs it again (warm), then the main job
-(warm), and writes the wall-clock times to results/command_times.json. pip's download cache
-and the local wheel folders of this machine are used as they are. Paths inside the clone in
-the commands' last lines are written relative to it.
+(warm), then, with ``--loaded N``, the test command N more times while a CPU-bound process
+(a busy loop) holds one core, and writes the wall-clock times to
+results/command_times.json. pip's download cache and the local wheel folders of this machine
+are used as they are. Paths inside the clone in the commands' last lines are written
+relative to it.
 """
 
 from __future__ import annotations
@@ -50,7 +52,14 @@ def timed(cmd: str, cwd: Path, log: Path) -> tuple[float, int]:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument('--out', type=Path, default=REPO / 'results' / 'command_times.json')
+    parser.add_argument('--loaded', type=int, default=0, metavar='N',
+                        help='then run the test command N times beside a busy loop on one core')
     args = parser.parse_args()
+    if args.loaded < 0:
+        parser.error(f'--loaded: must be >= 0, got {args.loaded}')
+    runs = [('from nothing', 'test', False), ('warm', 'test', False), ('warm', 'main', False)]
+    runs += [(f'warm, other core busy ({k + 1}/{args.loaded})', 'test', True)
+             for k in range(args.loaded)]
     rows = []
     with tempfile.TemporaryDirectory(prefix='hydro-nav-clone-') as tmp:
         clone = Path(tmp) / 'hydro-nav'
@@ -58,9 +67,16 @@ def main() -> int:
         # the simulator's compiled kernels: a fresh cache, as on a new machine (the user-wide
         # one already holds these sources' kernels)
         os.environ['NUMBA_CACHE_DIR'] = str(Path(tmp) / 'numba-cache')
-        for label, name in [('from nothing', 'test'), ('warm', 'test'), ('warm', 'main')]:
-            log = Path(tmp) / f'{name}-{label.replace(" ", "_")}.log'
-            seconds, code = timed(COMMANDS[name], clone, log)
+        for k, (label, name, loaded) in enumerate(runs):
+            log = Path(tmp) / f'{k}-{name}.log'
+            busy = (subprocess.Popen([sys.executable, '-c', 'while True: pass'])
+                    if loaded else None)
+            try:
+                seconds, code = timed(COMMANDS[name], clone, log)
+            finally:
+                if busy is not None:
+                    busy.kill()
+                    busy.wait()
             text = log.read_text()
             # paths inside the temporary clone are written relative to it (repo-relative)
             tail = [line.replace(f'{clone}/', '')
@@ -68,9 +84,9 @@ def main() -> int:
             failed = [line for line in text.splitlines() if line.startswith('FAILED ')]
             rows.append({'command': COMMANDS[name], 'state': label, 'wall_s': round(seconds, 1),
                          'exit_code': code, 'last_line': tail[0], 'failed_tests': failed})
-            print(f'{COMMANDS[name]:22s} {label:13s} {seconds:7.1f} s  exit {code}  {tail[0]}')
-    write_results(args.out, {'clone': 'git clone of HEAD into a temporary folder'},
-                  timings=rows)
+            print(f'{COMMANDS[name]:22s} {label:36s} {seconds:7.1f} s  exit {code}  {tail[0]}')
+    write_results(args.out, {'clone': 'git clone of HEAD into a temporary folder',
+                             'loaded': args.loaded}, timings=rows)
     print(f'wrote {args.out}')
     return 0 if all(r['exit_code'] == 0 for r in rows) else 1
 
