@@ -23,10 +23,11 @@ echo "[test] pytest test/ (integration: real nodes; two workers, each on a ROS d
 python -m pytest test -n "${HYDRO_TEST_WORKERS:-2}" --junit-xml="$results/integration.xml" -q \
   --durations=10 || status=1
 
-echo "[test] colcon test (unit tests of each package)"
+echo "[test] colcon test (unit tests of each package, two xdist workers each)"
+# colcon runs the packages in dependency order, one at a time: the workers share the cores
 rm -rf build/*/pytest.xml
 colcon --log-base "$HYDRO_RUN_DIR/colcon_log" test --base-paths src \
-  --return-code-on-test-failure --parallel-workers 2 \
+  --return-code-on-test-failure --parallel-workers 2 --pytest-args -n "${HYDRO_TEST_WORKERS:-2}" \
   --event-handlers console_cohesion+ summary+ || status=1
 
 python scripts/test_summary.py "$results/integration.xml" build/*/pytest.xml || status=1
