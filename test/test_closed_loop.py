@@ -254,6 +254,9 @@ def test_the_planner_launch_file_decides_on_complete_observations_reproducibly(n
         elif m.topic in SUBSCRIPTION_ORDER:
             sync.add(m.topic, m.msg)
     assert len(goals) == 2 and seen_vehicles > 0 and len(sent) > 20
+    # each episode's first observation (stamped as its goal) answered in the bag: the node
+    # waited for the recorder to hear it (wait_cmd_subscribers) before its first decision
+    assert set(goal_of) <= set(answered), (sorted(goal_of), min(answered))
     assert configured_control_period() == pytest.approx(0.3)
     np.testing.assert_array_equal(np.array(sent), np.array(mine))
     assert not np.array_equal(np.array(sent), np.array(theirs))

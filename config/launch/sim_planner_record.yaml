@@ -13,7 +13,8 @@ nodes:
   - name: policy
     cmd: [policy_node]
     ros_args: [-p, controller:=planner, -p, mode:=event, -p, cmd_stamped:=true,
-               -p, reliable_inputs:=true, -p, vehicles_required:=true]
+               -p, reliable_inputs:=true, -p, vehicles_required:=true,
+               -p, wait_cmd_subscribers:=2]  # the simulator and the recorder
   - name: sim
     cmd: [sim_node]
     # pedestrian_range: only the pedestrians within 15 m go on the topics (and into the

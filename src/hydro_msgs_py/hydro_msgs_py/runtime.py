@@ -4,12 +4,17 @@
 shutdown), spins the node on a ``SingleThreadedExecutor`` and always destroys it and shuts
 down cleanly; the process exits 0 on a signal and ``node.exit_code`` otherwise. A node
 that must say something before it goes (the policy's zero velocity) passes ``last_words``.
+The middleware's teardown (destroying the node, shutting the context down, the
+interpreter's exit) is given ``TEARDOWN_S`` s: Fast DDS has been seen to hang there, under
+load, after a node's work was done; past that the process says so and exits with its code.
 """
 
 from __future__ import annotations
 
+import os
 import signal
 import sys
+import threading
 from collections.abc import Callable
 
 import rclpy
@@ -21,6 +26,7 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
 WAKE_S = 0.1  # how often a spin with its own signal handlers lets them run (s)
+TEARDOWN_S = 20.0  # the most the middleware's teardown may take before the process exits (s)
 
 
 def run_node(make_node: Callable[[], Node], args: list[str] | None = None,
@@ -70,9 +76,26 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None,
             code = code or int(getattr(node, 'exit_code', 0))
             if own_signals and node.context.ok():
                 last_words(node)
+        guard_teardown(code)
+        if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
     return code
+
+
+def guard_teardown(code: int, seconds: float = TEARDOWN_S) -> threading.Thread:
+    """Exit the process with ``code`` if it is still running ``seconds`` s from now (a daemon
+    thread: a process that ends first ends it too). Called when a node's work is done and
+    only the middleware's teardown is left."""
+    def give_up() -> None:
+        print(f'teardown did not finish in {seconds:g} s (the middleware hung): exiting with '
+              f'code {code}', file=sys.stderr, flush=True)
+        os._exit(code)
+
+    timer = threading.Timer(seconds, give_up)
+    timer.daemon = True
+    timer.start()
+    return timer
 
 
 def interrupt(signum: int, _frame: object) -> None:

@@ -13,7 +13,9 @@ vehicle tracker still runs (no vehicles, nothing masked); where the set's stamp 
 MaskablePPO model's action is masked against the vehicles (``masks.VehicleMask``). With
 ``vehicles_required`` it is a sixth input a complete observation needs, and the watchdog
 covers it. With ``wait_cmd_subscribers:=N`` no decision is made before ``/cmd_vel`` has N
-matched subscribers (the simulator and a recorder or trainer: none misses the first command).
+matched subscribers (the simulator and a recorder or trainer: none misses the first command)
+and each has acknowledged a zero command stamped with wall time (discovery is one-sided:
+a subscription this publisher sees may not see it yet, and would lose the first answers).
 ``mode``:
 
 - ``event``: decide as soon as a complete observation arrives, each stamp exactly once (what
@@ -276,6 +278,8 @@ class PolicyNode(Node):
         self.stall_note = ''  # the QoS mismatches the last watchdog warning named
         self.cmd_matched = 0
         self.held = False  # an observation waits for wait_cmd_subscribers
+        self.cmd_heard = self.wait_cmd_subscribers == 0  # every subscriber acknowledged one
+        self.cmd_probed = False  # the zero command they acknowledge was published
         self.decisions = 0
         self.loading: threading.Thread | None = None
         steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -416,7 +420,7 @@ class PolicyNode(Node):
         stamp = self.complete_stamp()
         if stamp is None:
             return
-        self.held = self.cmd_pub.get_subscription_count() < self.wait_cmd_subscribers
+        self.held = not self.commands_heard()
         if self.held:
             return  # the watchdog's tick tries again
         missing = self.plans.note_missing()
@@ -462,6 +466,19 @@ class PolicyNode(Node):
             self.policy.reset_history()
             return
         self.prediction_pub.publish(prediction)
+
+    def commands_heard(self) -> bool:
+        """``/cmd_vel`` has ``wait_cmd_subscribers`` matched subscribers and every one has
+        acknowledged a zero command (checked without waiting; the watchdog's tick asks again)."""
+        if self.cmd_heard:
+            return True
+        if self.cmd_pub.get_subscription_count() < self.wait_cmd_subscribers:
+            return False
+        if not self.cmd_probed:  # wall-stamped: no lockstep simulator takes it for an answer
+            self.publish_command(ZERO, self.wall_clock.now().nanoseconds)
+            self.cmd_probed = True
+        self.cmd_heard = self.cmd_pub.wait_for_all_acked(Duration(seconds=0))
+        return self.cmd_heard
 
     def answer_with(self, cmd: VelocityCommand, stamp_ns: int) -> None:
         """Publish the command deciding on the observation ``stamp_ns`` and keep it (the
