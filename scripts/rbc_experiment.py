@@ -50,7 +50,8 @@ def main() -> int:
         print(f'env {s["env"]} rho {s["density"]:.1f}: n_ped {s["mean_n_ped"]:.0f}  '
               f'n_free {s["mean_n_free"]:.2f}  n_rigid {s["mean_n_rigid"]:.2f}  '
               f'n_rbc {s["n_rbc"]:+.2f} +- {s["n_rbc_ci95"]:.2f}  '
-              f'share {100 * s["rbc_share"]:.1f}%  ({s["n_repeat"]} pairs)')  # fmt: skip
+              f'share {100 * s["rbc_share"]:.1f}% (pairs that touched: '
+              f'{100 * s["rbc_share_pairs"]:.1f}%)  ({s["n_repeat"]} pairs)')  # fmt: skip
     return 0
 
 

@@ -8,7 +8,10 @@ the box) and the rigid group (yaw locked to the velocity heading, box fixed at r
 everything else (force model, speeds, routes) is the same. Each run lasts ``t_test``
 seconds with no agent; n_free and n_rigid count pedestrian-pedestrian collisions (contact
 onsets: a contact that lasts counts once). Then n_rbc = mean(n_rigid) - mean(n_free) and
-its share of the rigid collisions, n_rbc / mean(n_rigid).
+its share of the rigid collisions, n_rbc / mean(n_rigid). The paper does not say what one
+collision is; a second count, ``pairs_free`` and ``pairs_rigid``, takes one collision per
+pair of pedestrian slots with at least one contact onset in the run (a pair that touches,
+parts and touches again counts once), with its own n_rbc and share.
 
 Repeat r of an environment uses path type ``path_types[r % len(path_types)]`` (the five
 road maps of the environment in turn; each map its own S_ped and n = rho S_ped).
@@ -16,7 +19,8 @@ road maps of the environment in turn; each map its own S_ped and n = rho S_ped).
 Outputs in ``out`` (the command line's default ``results/rbc/``): ``repeats.csv`` (one row
 per pair, appended and flushed as it completes: rerunning skips the pairs already there, so
 the experiment is resumable and can be extended with a larger ``n_repeat``),
-``summary.csv``, ``meta.json`` (command, configuration, git revision) and ``fig4_rbc.png``
+``summary.csv`` and the same as a Markdown table (``summary.md``), ``meta.json`` (command,
+configuration, git revision) and ``fig4_rbc.png``
 (box + violin plots of the per-pair n_rigid - n_free by density, one panel per environment,
 and all environments).
 """
@@ -37,7 +41,8 @@ from hydro_crowd_sim.core.sim import SimConfig, Simulator
 from hydro_msgs_py.params import config_dir
 from hydro_msgs_py.provenance import git_revision, repo_relative
 
-FIELDS = ['env', 'density', 'repeat', 'path_type', 'seed', 'n_ped', 'n_free', 'n_rigid']
+FIELDS = ['env', 'density', 'repeat', 'path_type', 'seed', 'n_ped', 'n_free', 'n_rigid',
+          'pairs_free', 'pairs_rigid']
 #: settings that must match between runs appended to the same repeats.csv
 RUN_KEYS = ('t_test', 'dt', 'path_types', 'seed', 'max_waypoints')
 
@@ -80,21 +85,27 @@ def pair_seed(base: int, env: int, density: float, repeat: int) -> int:
 
 
 def run_pair(scenario: Scenario, density: float, seed: int, steps: int, dt: float,
-             max_waypoints: int) -> tuple[int, int, int]:
-    """(n_ped, n_free, n_rigid) for one pair of runs from the same initial crowd."""
+             max_waypoints: int) -> dict[str, int]:
+    """``n_ped``, the contact onsets ``n_free`` and ``n_rigid`` and the pairs that touched
+    ``pairs_free`` and ``pairs_rigid``, for one pair of runs from the same initial crowd."""
     rng = np.random.default_rng(seed)
     crowd = spawn_crowd(scenario, density, rng, max_waypoints=max_waypoints)
-    counts = {}
+    counts = {'n_ped': crowd.n}
     for mode in ('free', 'rigid'):
         cfg = SimConfig(dt=dt, mode=mode, with_agent=False, react_to_agent=False,
                         density=density, max_waypoints=max_waypoints,
                         count_crowd_contacts=True)  # fmt: skip
         sim = Simulator(scenario, cfg)
         sim.reset(seed, crowd=crowd)
+        before, touched = sim.crowd_contact_keys, np.zeros(0, dtype=np.int64)
         for _ in range(steps):
             sim.step()
-        counts[mode] = sim.crowd_contact_total
-    return crowd.n, counts['free'], counts['rigid']
+            now = sim.crowd_contact_keys
+            touched = np.union1d(touched, np.setdiff1d(now, before, assume_unique=True))
+            before = now
+        counts[f'n_{mode}'] = sim.crowd_contact_total
+        counts[f'pairs_{mode}'] = len(touched)
+    return counts
 
 
 def read_done(path: Path) -> list[dict]:
@@ -111,19 +122,40 @@ def summarize(rows: list[dict]) -> list[dict]:
     keys = sorted({(int(r['env']), float(r['density'])) for r in rows})
     for env, dens in keys:
         sel = [r for r in rows if int(r['env']) == env and float(r['density']) == dens]
-        free = np.array([int(r['n_free']) for r in sel], dtype=float)
-        rigid = np.array([int(r['n_rigid']) for r in sel], dtype=float)
-        diff = rigid - free
-        n_rbc = rigid.mean() - free.mean()
-        half = 1.96 * diff.std(ddof=1) / np.sqrt(len(diff)) if len(diff) > 1 else float('nan')
-        out.append({
-            'env': env, 'density': dens, 'n_repeat': len(sel),
-            'mean_n_ped': float(np.mean([int(r['n_ped']) for r in sel])),
-            'mean_n_free': free.mean(), 'mean_n_rigid': rigid.mean(), 'n_rbc': n_rbc,
-            'n_rbc_ci95': half,
-            'rbc_share': n_rbc / rigid.mean() if rigid.mean() > 0 else float('nan'),
-        })  # fmt: skip
+        row = {'env': env, 'density': dens, 'n_repeat': len(sel),
+               'mean_n_ped': float(np.mean([int(r['n_ped']) for r in sel]))}
+        for count, suffix in (('n', ''), ('pairs', '_pairs')):
+            free = np.array([int(r[f'{count}_free']) for r in sel], dtype=float)
+            rigid = np.array([int(r[f'{count}_rigid']) for r in sel], dtype=float)
+            diff = rigid - free
+            n_rbc = rigid.mean() - free.mean()
+            half = (1.96 * diff.std(ddof=1) / np.sqrt(len(diff)) if len(diff) > 1
+                    else float('nan'))
+            row |= {f'mean_{count}_free': free.mean(), f'mean_{count}_rigid': rigid.mean(),
+                    f'n_rbc{suffix}': n_rbc, f'n_rbc{suffix}_ci95': half,
+                    f'rbc_share{suffix}': n_rbc / rigid.mean() if rigid.mean() > 0
+                    else float('nan')}  # fmt: skip
+        out.append(row)
     return out
+
+
+def summary_markdown(summary: list[dict], t_test: float, meta: dict) -> str:
+    """``summary`` as a Markdown table: per cell the pairs run, the crowd, the collisions
+    of each group (onsets, and per pedestrian and minute in the free group), n_rbc with its
+    95% interval and its share, for both counts; the command and revision below."""
+    lines = ['| env | rho | pairs | pedestrians | n_free | n_rigid | free onsets / ped / min '
+             '| n_rbc (95% CI) | share of n_rigid | share, pairs that touched |',
+             '|---|---|---|---|---|---|---|---|---|---|']
+    for r in summary:
+        rate = r['mean_n_free'] / r['mean_n_ped'] / (t_test / 60.0) if r['mean_n_ped'] else 0.0
+        lines.append(
+            f"| {r['env']} | {r['density']:g} | {r['n_repeat']} | {r['mean_n_ped']:.0f} "
+            f"| {r['mean_n_free']:.1f} | {r['mean_n_rigid']:.1f} | {rate:.2f} "
+            f"| {r['n_rbc']:.1f} +- {r['n_rbc_ci95']:.1f} | {100 * r['rbc_share']:.1f}% "
+            f"| {100 * r['rbc_share_pairs']:.1f}% |")  # fmt: skip
+    lines += ['', f"`{meta['command']}` at {meta['git_rev']}; t_test {t_test:g} s; the "
+              "paper's share is 5-10% at every density (n_repeat 1000)."]
+    return '\n'.join(lines) + '\n'
 
 
 def plot(rows: list[dict], path: Path) -> None:
@@ -195,11 +227,9 @@ def run_experiment(cfg: RbcConfig, out: Path, command: str, progress: bool = Tru
             if key not in scenarios:
                 scenarios[key] = build_scenario(env, path_type)
             seed = pair_seed(cfg.seed, env, dens, rep)
-            n_ped, n_free, n_rigid = run_pair(scenarios[key], dens, seed, steps, cfg.dt,
-                                              cfg.max_waypoints)  # fmt: skip
+            counts = run_pair(scenarios[key], dens, seed, steps, cfg.dt, cfg.max_waypoints)
             writer.writerow({'env': env, 'density': dens, 'repeat': rep, 'path_type': path_type,
-                             'seed': seed, 'n_ped': n_ped, 'n_free': n_free,
-                             'n_rigid': n_rigid})  # fmt: skip
+                             'seed': seed, **counts})
             fh.flush()
 
     rows = [r for r in read_done(repeats_path)
@@ -219,5 +249,6 @@ def run_experiment(cfg: RbcConfig, out: Path, command: str, progress: bool = Tru
         'crowd_config': repo_relative(str(config_dir() / 'crowd.yaml'), config_dir().parent),
     }
     meta_path.write_text(json.dumps(meta, indent=2) + '\n')
+    (out / 'summary.md').write_text(summary_markdown(summary, cfg.t_test, meta))
     plot(rows, out / 'fig4_rbc.png')
     return summary

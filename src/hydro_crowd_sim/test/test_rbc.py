@@ -31,8 +31,13 @@ def test_runs_writes_results_and_resumes(tmp_path):
         free = np.mean([int(r['n_free']) for r in sel])
         rigid = np.mean([int(r['n_rigid']) for r in sel])
         assert s['n_rbc'] == pytest.approx(rigid - free)
+        pairs = np.mean([int(r['pairs_rigid']) - int(r['pairs_free']) for r in sel])
+        assert s['n_rbc_pairs'] == pytest.approx(pairs)
         assert s['n_repeat'] == 2
     assert len(rows(out / 'summary.csv')) == 2
+    table = (out / 'summary.md').read_text().splitlines()
+    assert len(table) == 2 + 2 + 2 and table[2].startswith('| 2 | 0.5 | 2 |')
+    assert "`rbc_experiment.py --n-repeat 2` at" in table[-1]
     assert (out / 'fig4_rbc.png').stat().st_size > 1000
     meta = json.loads((out / 'meta.json').read_text())
     assert meta['run']['t_test'] == 1.5 and len(meta['git_rev']) >= 7
@@ -66,5 +71,10 @@ def test_a_pair_starts_identically_and_is_reproducible():
     seed = rbc.pair_seed(0, 2, 1.0, 0)
     a = rbc.run_pair(sc, 1.0, seed, 15, 0.1, 8)
     assert a == rbc.run_pair(sc, 1.0, seed, 15, 0.1, 8)
-    assert a[0] == round(1.0 * sc.walkable_area)
+    assert a['n_ped'] == round(1.0 * sc.walkable_area)
+    # every pair counted had an onset; a pair that touched again is one pair, two onsets
+    assert a['n_rigid'] > 0
+    for mode in ('free', 'rigid'):
+        assert (a[f'n_{mode}'] > 0) == (a[f'pairs_{mode}'] > 0)
+        assert a[f'pairs_{mode}'] <= a[f'n_{mode}']
     assert rbc.pair_seed(0, 2, 1.0, 1) != seed
