@@ -24,6 +24,8 @@ from pathlib import Path
 
 from results_io import REPO, write_results
 
+from hydro_msgs_py.provenance import git_revision
+
 COMMANDS = {'test': 'bash scripts/test.sh', 'main': 'bash scripts/main.sh'}
 
 
@@ -64,6 +66,7 @@ def main() -> int:
     with tempfile.TemporaryDirectory(prefix='hydro-nav-clone-') as tmp:
         clone = Path(tmp) / 'hydro-nav'
         subprocess.run(['git', 'clone', '--quiet', str(REPO), str(clone)], check=True)
+        measured = git_revision(clone)  # the clone's: HEAD may move while this runs
         # the simulator's compiled kernels: a fresh cache, as on a new machine (the user-wide
         # one already holds these sources' kernels)
         os.environ['NUMBA_CACHE_DIR'] = str(Path(tmp) / 'numba-cache')
@@ -86,7 +89,8 @@ def main() -> int:
                          'exit_code': code, 'last_line': tail[0], 'failed_tests': failed})
             print(f'{COMMANDS[name]:22s} {label:36s} {seconds:7.1f} s  exit {code}  {tail[0]}')
     write_results(args.out, {'clone': 'git clone of HEAD into a temporary folder',
-                             'loaded': args.loaded}, timings=rows)
+                             'measured_revision': measured, 'loaded': args.loaded},
+                  timings=rows)
     print(f'wrote {args.out}')
     return 0 if all(r['exit_code'] == 0 for r in rows) else 1
 
