@@ -17,6 +17,10 @@ Where the time goes, in the same run:
 - ``breakdown``: one env of the path mix in this process, stepped as MaskablePPO steps it
   (``action_masks`` then ``step``), with the step's parts timed by wrapping them; each
   part's own time (its children's taken out), per env step, so the parts sum to the total.
+- ``old_task_breakdown`` and ``gain_bound``: the same breakdown for the old task, and from it
+  the share s of a step the simulator takes (its parts per simulated second do not depend on
+  the control period); a period of k dt can then give at most 1 / (s + (1 - s) / k) times the
+  simulated seconds per second, and no period more than 1 / s.
 - ``worker_busy_fraction``: the share of the vectorized run's wall time each worker spends
   inside ``step``/``reset``; the rest is waiting for the slower worker (the VecEnv steps in
   lockstep) and the pipes.
@@ -39,7 +43,7 @@ from results_io import REPO, write_results
 from stable_baselines3.common.vec_env import SubprocVecEnv
 
 from hydro_crowd_sim.core import session, sim
-from hydro_msgs_py.timing import timed_parts
+from hydro_msgs_py.timing import amortization_bound, timed_parts
 from hydro_nav_policy import deployed_policy
 from hydro_nav_policy.env import EnvConfig, HydroCrowdNavEnv
 from hydro_nav_policy.splits import PATHS, REPEATS, ScenarioSpec
@@ -59,6 +63,12 @@ PARTS = (
     (deployed_policy.ContractObserver, 'policy_input', 'encoders FE_r (Eq. 1)'),
     (deployed_policy.ContractObserver, 'hydro', 'hydrodynamic features (Eqs. 3-9)'),
 )
+
+#: the parts whose work per simulated second does not change with the control period
+PER_SIMULATED_SECOND = ('simulator: agent, contacts, traffic, respawn',
+                        'simulator reset: spawning the crowd',
+                        'crowd kernel (social force, numba)')
+
 
 
 def single(cfg: EnvConfig, steps: int, seed: int) -> tuple[float, float]:
@@ -196,6 +206,13 @@ def main() -> int:
           f'step, of which (own time):')
     for label, ms in parts['parts_ms_per_step'].items():
         print(f'  {ms:7.3f} ms  {label}')
+    old_parts = breakdown(tasks['old (control_period = dt)'], args.density, args.steps,
+                          args.seed)
+    bound = amortization_bound(old_parts['parts_ms_per_step'], PER_SIMULATED_SECOND,
+                               base.control_period / base.dt)
+    print(f'old task: the simulator takes {bound["fixed_share"]:.0%} of a step; the gain a '
+          f'{base.control_period:g} s period can give is at most {bound["at_factor"]:.2f}x, '
+          f'any period at most {bound["any_factor"]:.2f}x')
     vec, busy = vectorized(base, args.density, args.steps, args.processes, args.seed)
     print(f'{mix}, SubprocVecEnv x{args.processes}: {vec:8.1f} decisions/s; workers busy '
           f'{", ".join(f"{b:.0%}" for b in busy)} of the wall time')
@@ -205,6 +222,7 @@ def main() -> int:
                              'processes': args.processes, 'env': base.to_dict()},
                   single_process=rows, single_process_mean=per_task,
                   simulated_seconds_gain_new_over_old=gain, breakdown=parts,
+                  old_task_breakdown=old_parts, gain_bound=bound,
                   vectorized_steps_per_s=round(vec, 1),
                   worker_busy_fraction=[round(b, 3) for b in busy],
                   load_average_1min=round(load[0], 2))

@@ -91,3 +91,19 @@ def timed_parts(parts: Iterable[tuple[object, str, str]],
     finally:
         for owner, name, fn in saved:
             setattr(owner, name, fn)
+
+
+def amortization_bound(parts_ms: dict[str, float], fixed: Iterable[str], factor: float
+                       ) -> dict[str, float]:
+    """Amdahl's bound on doing the parts not in ``fixed`` once every ``factor`` times: with
+    s the ``fixed`` share of the total, the speed-up is 1 / (s + (1 - s) / factor) at most,
+    and 1 / s for any factor (e.g. a control period of ``factor`` simulator steps, the
+    simulator's parts fixed per simulated second)."""
+    total = sum(parts_ms.values())
+    if not total > 0.0 or not factor >= 1.0:
+        raise ValueError(f'amortization_bound: needs parts that take time and factor >= 1, '
+                         f'got a total of {total} ms and factor {factor}')
+    share = sum(parts_ms.get(k, 0.0) for k in fixed) / total
+    return {'fixed_share': round(share, 3),
+            'at_factor': round(1.0 / (share + (1.0 - share) / factor), 2),
+            'any_factor': round(1.0 / share, 2) if share > 0.0 else float('inf')}

@@ -5,7 +5,13 @@ from __future__ import annotations
 
 import pytest
 
-from hydro_msgs_py.timing import median_rate, rate_within, summary_ms, timed_parts
+from hydro_msgs_py.timing import (
+    amortization_bound,
+    median_rate,
+    rate_within,
+    summary_ms,
+    timed_parts,
+)
 
 
 class Clock:
@@ -94,3 +100,14 @@ def test_summary_ms_of_durations_in_seconds():
                                    'max_ms': 10.0, 'samples': 4})
     with pytest.raises(ValueError, match='no durations'):
         summary_ms([])
+
+
+def test_the_amortization_bound_is_amdahls():
+    parts = {'physics': 3.0, 'sensors': 1.0}  # a quarter amortizable
+    bound = amortization_bound(parts, ['physics'], 3.0)
+    assert bound['fixed_share'] == 0.75
+    assert bound['at_factor'] == pytest.approx(1.0 / (0.75 + 0.25 / 3.0), abs=0.005)
+    assert bound['any_factor'] == pytest.approx(4.0 / 3.0, abs=0.005)
+    assert amortization_bound({'a': 1.0}, [], 2.0)['at_factor'] == 2.0  # nothing fixed
+    with pytest.raises(ValueError, match='factor >= 1'):
+        amortization_bound(parts, ['physics'], 0.5)
