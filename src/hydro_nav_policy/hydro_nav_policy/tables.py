@@ -338,8 +338,9 @@ def other_sets_table(runs: list[dict]) -> str:
 def selection_table(runs: list[dict], root: Path) -> str:
     """Which model file each test-set model row was measured on and why: the run folder's
     ``selection.json`` (``scripts/select_checkpoint.py``: the validation-set rule, the
-    candidates' count and the chosen one's validation SR), '' when no row names a model."""
-    lines = ['| method | seed | model file | chosen by | validation SR | candidates |',
+    candidates' count, how many of their files the repository holds, and the chosen one's
+    validation SR), '' when no row names a model."""
+    lines = ['| method | seed | model file | chosen by | validation SR | candidates (kept) |',
              '|---|---|---|---|---|---|']
     test = [r for r in runs if r['config']['set'] == 'test' and 'model' in r['method']]
     for r in sorted(test, key=lambda r: r['path']):
@@ -352,7 +353,9 @@ def selection_table(runs: list[dict], root: Path) -> str:
             if sel.get('chosen') == str(model):
                 chosen = sel['candidates'][sel['chosen']]
                 how = f'{sel["rule"]} (`{found}`)'
-                val, count = f'{chosen["SR"]:.3f} of {chosen["episodes"]}', len(sel['candidates'])
+                kept = sum((root / c).is_file() for c in sel['candidates'])
+                val = f'{chosen["SR"]:.3f} of {chosen["episodes"]}'
+                count = f'{len(sel["candidates"])} ({kept})'
         lines.append(f'| {method_label(method_key(r))} | {r["method"].get("seed", "-")} | '
                      f'`{model}` | {how} | {val} | {count} |')
     return '\n'.join(lines) if len(lines) > 2 else ''

@@ -164,6 +164,7 @@ def test_each_model_row_says_which_checkpoint_it_used_and_why(tmp_path):
     run = tmp_path / 'results' / 'train' / 'r0'
     (run / 'checkpoints').mkdir(parents=True)
     chosen = 'results/train/r0/checkpoints/step_0000040000.zip'
+    (tmp_path / chosen).write_bytes(b'kept')  # the other candidate's file is not kept
     (run / 'selection.json').write_text(json.dumps({
         'rule': 'highest validation SR, ties: highest AR', 'chosen': chosen,
         'candidates': {chosen: {'SR': 0.45, 'AR': 3.0, 'episodes': 20},
@@ -178,7 +179,7 @@ def test_each_model_row_says_which_checkpoint_it_used_and_why(tmp_path):
     runs, _ = load([tmp_path / 'a.json', tmp_path / 'b.json'], tmp_path)
     text = write_tables(runs, [], tmp_path / 'tables', root=tmp_path).text
     assert (f'| maskable_ppo + HR | 0 | `{chosen}` | highest validation SR, ties: highest AR '
-            '(`results/train/r0/selection.json`) | 0.450 of 20 | 2 |') in text
+            '(`results/train/r0/selection.json`) | 0.450 of 20 | 2 (1) |') in text
     # a model the selection did not choose is said to be so
     assert ('| maskable_ppo + HR | 1 | `results/train/r0/model.zip` | not chosen on the '
             'validation set | - | - |') in text
