@@ -6,7 +6,8 @@ user's bare clone), runs the test command there in a clean
 environment (no venv, ROS or hydro-nav variables of the calling shell; a fresh numba cache)
 — cold: it creates the venv, installs and builds — runs it again (warm), then the main job
 (warm), then, with ``--loaded N``, the test command N more times while a CPU-bound process
-(a busy loop) holds one core, and writes the wall-clock times to
+holds one core (a busy loop, or ``--busy CMD``, started before the first of them and
+interrupted after the last, so that the load is real work), and writes the wall-clock times to
 results/command_times.json. pip's download cache and the local wheel folders of this machine
 are used as they are. Paths inside the clone in the commands' last lines are written
 relative to it.
@@ -16,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import subprocess
 import sys
 import tempfile
@@ -27,6 +29,7 @@ from results_io import REPO, write_results
 from hydro_msgs_py.provenance import git_revision
 
 COMMANDS = {'test': 'bash scripts/test.sh', 'main': 'bash scripts/main.sh'}
+BUSY_LOOP = f'{Path(sys.executable).name} -c "while True: pass"'
 
 
 DROPPED_PREFIXES = ('VIRTUAL_ENV', 'AMENT_', 'COLCON_', 'ROS_', 'RMW_', 'HYDRO_', 'PYTHON',
@@ -56,6 +59,9 @@ def main() -> int:
     parser.add_argument('--out', type=Path, default=REPO / 'results' / 'command_times.json')
     parser.add_argument('--loaded', type=int, default=0, metavar='N',
                         help='then run the test command N times beside a busy loop on one core')
+    parser.add_argument('--busy', default=BUSY_LOOP, metavar='CMD',
+                        help='the one-core load of the --loaded runs, a shell command run in '
+                             'this folder (default: a Python busy loop)')
     args = parser.parse_args()
     if args.loaded < 0:
         parser.error(f'--loaded: must be >= 0, got {args.loaded}')
@@ -70,26 +76,30 @@ def main() -> int:
         # the simulator's compiled kernels: a fresh cache, as on a new machine (the user-wide
         # one already holds these sources' kernels)
         os.environ['NUMBA_CACHE_DIR'] = str(Path(tmp) / 'numba-cache')
-        for k, (label, name, loaded) in enumerate(runs):
-            log = Path(tmp) / f'{k}-{name}.log'
-            busy = (subprocess.Popen([sys.executable, '-c', 'while True: pass'])
-                    if loaded else None)
-            try:
+        busy = None
+        try:
+            for k, (label, name, loaded) in enumerate(runs):
+                if loaded and busy is None:
+                    busy = subprocess.Popen(args.busy, shell=True, start_new_session=True)
+                log = Path(tmp) / f'{k}-{name}.log'
                 seconds, code = timed(COMMANDS[name], clone, log)
-            finally:
-                if busy is not None:
-                    busy.kill()
-                    busy.wait()
-            text = log.read_text()
-            # paths inside the temporary clone are written relative to it (repo-relative)
-            tail = [line.replace(f'{clone}/', '')
-                    for line in text.strip().splitlines()[-1:]] or ['']
-            failed = [line for line in text.splitlines() if line.startswith('FAILED ')]
-            rows.append({'command': COMMANDS[name], 'state': label, 'wall_s': round(seconds, 1),
-                         'exit_code': code, 'last_line': tail[0], 'failed_tests': failed})
-            print(f'{COMMANDS[name]:22s} {label:36s} {seconds:7.1f} s  exit {code}  {tail[0]}')
+                text = log.read_text()
+                # paths inside the temporary clone are written relative to it (repo-relative)
+                tail = [line.replace(f'{clone}/', '')
+                        for line in text.strip().splitlines()[-1:]] or ['']
+                failed = [line for line in text.splitlines() if line.startswith('FAILED ')]
+                rows.append({'command': COMMANDS[name], 'state': label,
+                             'wall_s': round(seconds, 1), 'exit_code': code,
+                             'last_line': tail[0], 'failed_tests': failed})
+                print(f'{COMMANDS[name]:22s} {label:36s} {seconds:7.1f} s  exit {code}  '
+                      f'{tail[0]}', flush=True)
+        finally:
+            if busy is not None:  # its whole session: a shell's children too
+                os.killpg(busy.pid, signal.SIGINT)
+                busy.wait()
     write_results(args.out, {'clone': 'git clone of HEAD into a temporary folder',
-                             'measured_revision': measured, 'loaded': args.loaded},
+                             'measured_revision': measured, 'loaded': args.loaded,
+                             'busy': args.busy if args.loaded else None},
                   timings=rows)
     print(f'wrote {args.out}')
     return 0 if all(r['exit_code'] == 0 for r in rows) else 1
