@@ -36,17 +36,20 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None,
     A node ends its own run by setting ``self.exit_code`` and calling
     ``rclpy.try_shutdown(context=self.context)`` (or raising SystemExit in a callback).
     With ``last_words`` (a robot must hear a stop), SIGINT and SIGTERM are Python's instead of
-    rclpy's (whose handlers shut the context down before the node could publish): the spin
-    wakes every ``WAKE_S`` to let them run, and ``last_words(node)`` is called on every exit
-    it can catch (a signal, an exception, the node's own shutdown) while the context is up.
+    rclpy's (whose handlers shut the context down before the node could publish): a signal
+    only marks the stop (raising inside a callback would surface from rclpy's message
+    conversion as another error), the spin wakes every ``WAKE_S`` to see it, and
+    ``last_words(node)`` is called on every exit it can catch (a signal, an exception, the
+    node's own shutdown) while the context is up.
     """
     own_signals = last_words is not None
     rclpy.init(args=sys.argv if args is None else args,
                signal_handler_options=(SignalHandlerOptions.NO if own_signals
                                        else SignalHandlerOptions.ALL))
+    stop = threading.Event()
     if own_signals:
-        signal.signal(signal.SIGINT, interrupt)
-        signal.signal(signal.SIGTERM, interrupt)
+        for signum in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(signum, lambda _signum, _frame: stop.set())
     node = None
     code = 0
     try:
@@ -54,7 +57,7 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None,
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         if own_signals:
-            while rclpy.ok(context=node.context):
+            while rclpy.ok(context=node.context) and not stop.is_set():
                 executor.spin_once(timeout_sec=WAKE_S)
         else:
             executor.spin()
@@ -65,12 +68,12 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None,
         # set (a race of rclpy's own handler): that is the shutdown, anything else is an error
         if node is None or node.context.ok():
             raise
-    except SystemExit as stop:
-        if isinstance(stop.code, str):
-            print(stop.code, file=sys.stderr)
+    except SystemExit as end:
+        if isinstance(end.code, str):
+            print(end.code, file=sys.stderr)
             code = 1
         else:
-            code = int(stop.code or 0)
+            code = int(end.code or 0)
     finally:
         if node is not None:
             code = code or int(getattr(node, 'exit_code', 0))
@@ -96,11 +99,6 @@ def guard_teardown(code: int, seconds: float = TEARDOWN_S) -> threading.Thread:
     timer.daemon = True
     timer.start()
     return timer
-
-
-def interrupt(signum: int, _frame: object) -> None:
-    """A signal handler that ends ``run_node``'s spin as Ctrl-C does."""
-    raise KeyboardInterrupt(signal.Signals(signum).name)
 
 
 def check(ok: bool, who: str, message: str) -> None:
