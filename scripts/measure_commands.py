@@ -97,10 +97,11 @@ def main() -> int:
             if busy is not None:  # its whole session: a shell's children too
                 os.killpg(busy.pid, signal.SIGINT)
                 busy.wait()
-    write_results(args.out, {'clone': 'git clone of HEAD into a temporary folder',
-                             'measured_revision': measured, 'loaded': args.loaded,
-                             'busy': args.busy if args.loaded else None},
-                  timings=rows)
+        # the revision is the clone's, the code that was timed (this checkout may have moved)
+        write_results(args.out, {'clone': 'git clone of HEAD into a temporary folder',
+                                 'measured_revision': measured, 'loaded': args.loaded,
+                                 'busy': args.busy if args.loaded else None},
+                      where=clone, timings=rows)
     print(f'wrote {args.out}')
     return 0 if all(r['exit_code'] == 0 for r in rows) else 1
 

@@ -14,13 +14,16 @@ from hydro_msgs_py.provenance import provenance, repo_relative
 REPO = Path(__file__).resolve().parents[1]
 
 
-def write_results(path: Path | str, config: dict[str, Any], **sections: Any) -> Path:
+def write_results(path: Path | str, config: dict[str, Any], where: Path | None = None,
+                  **sections: Any) -> Path:
     """Write ``{provenance..., config, **sections}`` as JSON, atomically (temp, then rename);
-    absolute paths inside the repository are written repo-relative."""
+    absolute paths inside the repository are written repo-relative. ``where``: the checkout
+    whose revision the results describe (default this repository's code)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(path.suffix + '.tmp')
-    tmp.write_text(json.dumps(repo_relative({**provenance(config), **sections}, REPO), indent=2,
+    tmp.write_text(json.dumps(repo_relative({**provenance(config, where), **sections}, REPO),
+                              indent=2,
                               default=float)
                    + '\n')
     tmp.replace(path)

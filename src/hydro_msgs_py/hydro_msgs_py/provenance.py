@@ -31,11 +31,13 @@ def git_revision(where: Path | str | None = None) -> str:
     return rev + ('-dirty' if dirty else '')
 
 
-def provenance(config: dict[str, Any] | None = None) -> dict[str, Any]:
-    """Command line, git revision, UTC time, machine and (optionally) the configuration."""
+def provenance(config: dict[str, Any] | None = None,
+               where: Path | str | None = None) -> dict[str, Any]:
+    """Command line, git revision (of the repository holding ``where``, default this code's),
+    UTC time, machine and (optionally) the configuration."""
     out: dict[str, Any] = {
         'command': shlex.join([Path(sys.executable).name, *sys.argv]),
-        'git_revision': git_revision(),
+        'git_revision': git_revision(where),
         'created_utc': time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime()),
         'machine': {'platform': platform.platform(), 'python': platform.python_version()},
     }

@@ -1,8 +1,10 @@
-"""Results files hold repo-relative paths (hydro_msgs_py.provenance.repo_relative)."""
+"""Results files hold repo-relative paths (hydro_msgs_py.provenance.repo_relative) and the
+revision of the checkout they describe."""
 
+import subprocess
 from pathlib import Path
 
-from hydro_msgs_py.provenance import repo_relative
+from hydro_msgs_py.provenance import provenance, repo_relative
 
 
 def test_paths_inside_the_repository_become_relative_and_others_stay():
@@ -23,3 +25,19 @@ def test_paths_inside_the_repository_become_relative_and_others_stay():
         'list': ['.', 3, None],
         'number': 1.5,
     }
+
+
+def test_the_revision_is_of_the_checkout_named(tmp_path):
+    repo = tmp_path / 'clone'
+    repo.mkdir()
+    git = ['git', '-C', str(repo), '-c', 'user.email=t@t', '-c', 'user.name=t']
+    subprocess.run([*git, 'init', '-q'], check=True)
+    (repo / 'a.txt').write_text('a\n')
+    subprocess.run([*git, 'add', 'a.txt'], check=True)
+    subprocess.run([*git, 'commit', '-qm', 'a'], check=True)
+    head = subprocess.run([*git, 'rev-parse', 'HEAD'], check=True, capture_output=True,
+                          text=True).stdout.strip()
+    assert provenance({}, where=repo)['git_revision'] == head
+    (repo / 'a.txt').write_text('b\n')
+    assert provenance({}, where=repo)['git_revision'] == head + '-dirty'
+    assert provenance({}, where=tmp_path)['git_revision'] == 'unknown'
