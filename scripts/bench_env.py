@@ -3,8 +3,10 @@
 
 An env step is one decision (a control period, sub-stepped at dt). Runs the training set's
 five Environment-1 paths at one density (default 1.5) with random actions (resets included,
-as in training): each path alone with one env in this process (one core), for the old task
-(control_period = dt) and the configured one in the same run: decisions/s and simulated
+as in training), once unmasked and once masked as MaskablePPO steps (the action mask asked
+for every decision, a random allowed action taken): each path alone with one env in this
+process (one core), for the old task (control_period = dt) and the configured one in the
+same run: decisions/s and simulated
 seconds per wall-clock second (the control period's gain: sensors, frames and the policy
 input once per period, target >= 2x the old task's simulated seconds per second); then, for
 the configured task, the five mixed (a seeded random path each episode, as the training set
@@ -71,17 +73,23 @@ PER_SIMULATED_SECOND = ('simulator: agent, contacts, traffic, respawn',
 
 
 
-def single(cfg: EnvConfig, steps: int, seed: int) -> tuple[float, float]:
-    """(decisions/s, simulated seconds per wall-clock second) of one env in this process."""
+def single(cfg: EnvConfig, steps: int, seed: int, masks: bool = False) -> tuple[float, float]:
+    """(decisions/s, simulated seconds per wall-clock second) of one env in this process;
+    with ``masks``, each step first asks for the action mask and takes a random allowed
+    action, as MaskablePPO steps it."""
     env = HydroCrowdNavEnv(cfg)
     env.reset(seed=seed)
     rng = np.random.default_rng(seed)
     simulated, t = 0.0, 0.0
     start = time.perf_counter()
     for _ in range(steps):
-        _, _, term, trunc, info = env.step(env.action_space.sample() if cfg.action_space ==
-                                           'continuous' else
-                                           int(rng.integers(env.action_space.n)))
+        if masks:
+            action = int(rng.choice(np.flatnonzero(env.action_masks())))
+        elif cfg.action_space == 'continuous':
+            action = env.action_space.sample()
+        else:
+            action = int(rng.integers(env.action_space.n))
+        _, _, term, trunc, info = env.step(action)
         simulated += info['t'] - t
         t = info['t']
         if term or trunc:
@@ -181,25 +189,30 @@ def main() -> int:
     base = replace(EnvConfig.load(), scenario_set=None, env=1, density=args.density)
     tasks = {'old (control_period = dt)': replace(base, control_period=base.dt),
              f'new (control_period = {base.control_period:g} s)': base}
-    rows = []
-    for path in PATHS:
-        for task, cfg in tasks.items():
-            cfg = replace(cfg, path_type=path)
-            single(cfg, 50, args.seed)  # warm-up (numba compile / cache load)
-            rate, simulated = single(cfg, args.steps, args.seed)
-            rows.append({'path_type': path, 'task': task, 'control_period': cfg.control_period,
-                         'single_process_steps_per_s': round(rate, 1),
-                         'simulated_s_per_wall_s': round(simulated, 2)})
-            print(f'env1/{path}/rho{args.density:g} {task}: {rate:8.1f} decisions/s, '
-                  f'{simulated:6.2f} simulated s per s (one process)')
-    per_task = {task: {key: round(float(np.mean([r[key] for r in rows if r['task'] == task])),
-                                  2)
-                       for key in ('single_process_steps_per_s', 'simulated_s_per_wall_s')}
-                for task in tasks}
-    old, new = (per_task[task]['simulated_s_per_wall_s'] for task in tasks)
-    gain = round(new / old, 2)
-    print(f'mean over the paths: {per_task}; simulated s per s, new / old: {gain:.2f}x '
-          f'(target >= 2x)')
+    rows, gains = [], {}
+    for masks, how in ((False, 'random actions'), (True, 'masked, as MaskablePPO')):
+        for path in PATHS:
+            for task, cfg in tasks.items():
+                cfg = replace(cfg, path_type=path)
+                single(cfg, 50, args.seed, masks)  # warm-up (numba compile / cache load)
+                rate, simulated = single(cfg, args.steps, args.seed, masks)
+                rows.append({'path_type': path, 'task': task, 'actions': how,
+                             'control_period': cfg.control_period,
+                             'single_process_steps_per_s': round(rate, 1),
+                             'simulated_s_per_wall_s': round(simulated, 2)})
+                print(f'env1/{path}/rho{args.density:g} {task}, {how}: {rate:8.1f} '
+                      f'decisions/s, {simulated:6.2f} simulated s per s (one process)')
+        mine = [r for r in rows if r['actions'] == how]
+        old, new = (np.mean([r['simulated_s_per_wall_s'] for r in mine if r['task'] == task])
+                    for task in tasks)
+        gains[how] = round(float(new / old), 2)
+        print(f'{how}: simulated s per s, new / old: {gains[how]:.2f}x (target >= 2x)')
+    per_task = {f'{task}, {how}': {
+        key: round(float(np.mean([r[key] for r in rows
+                                  if r['task'] == task and r['actions'] == how])), 2)
+        for key in ('single_process_steps_per_s', 'simulated_s_per_wall_s')}
+        for how in gains for task in tasks}
+    gain = gains['random actions']
     mix = f'five paths at rho {args.density:g}'
     parts = breakdown(base, args.density, args.steps, args.seed)
     print(f'{mix}, one process, masks + step: {parts["total_ms_per_step"]:.3f} ms per env '
@@ -221,7 +234,8 @@ def main() -> int:
     write_results(args.out, {'density': args.density, 'steps': args.steps,
                              'processes': args.processes, 'env': base.to_dict()},
                   single_process=rows, single_process_mean=per_task,
-                  simulated_seconds_gain_new_over_old=gain, breakdown=parts,
+                  simulated_seconds_gain_new_over_old=gain,
+                  simulated_seconds_gain_by_actions=gains, breakdown=parts,
                   old_task_breakdown=old_parts, gain_bound=bound,
                   vectorized_steps_per_s=round(vec, 1),
                   worker_busy_fraction=[round(b, 3) for b in busy],
