@@ -26,8 +26,6 @@ from pathlib import Path
 
 from results_io import REPO, write_results
 
-from hydro_msgs_py.provenance import git_revision
-
 COMMANDS = {'test': 'bash scripts/test.sh', 'main': 'bash scripts/main.sh'}
 BUSY_LOOP = f'{Path(sys.executable).name} -c "while True: pass"'
 
@@ -72,7 +70,6 @@ def main() -> int:
     with tempfile.TemporaryDirectory(prefix='hydro-nav-clone-') as tmp:
         clone = Path(tmp) / 'hydro-nav'
         subprocess.run(['git', 'clone', '--quiet', str(REPO), str(clone)], check=True)
-        measured = git_revision(clone)  # the clone's: HEAD may move while this runs
         # the simulator's compiled kernels: a fresh cache, as on a new machine (the user-wide
         # one already holds these sources' kernels)
         os.environ['NUMBA_CACHE_DIR'] = str(Path(tmp) / 'numba-cache')
@@ -99,7 +96,7 @@ def main() -> int:
                 busy.wait()
         # the revision is the clone's, the code that was timed (this checkout may have moved)
         write_results(args.out, {'clone': 'git clone of HEAD into a temporary folder',
-                                 'measured_revision': measured, 'loaded': args.loaded,
+                                 'loaded': args.loaded,
                                  'busy': args.busy if args.loaded else None},
                       where=clone, timings=rows)
     print(f'wrote {args.out}')

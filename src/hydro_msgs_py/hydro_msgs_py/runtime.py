@@ -86,7 +86,7 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None,
     return code
 
 
-def guard_teardown(code: int, seconds: float = TEARDOWN_S) -> threading.Thread:
+def guard_teardown(code: int, seconds: float = TEARDOWN_S) -> None:
     """Exit the process with ``code`` if it is still running ``seconds`` s from now (a daemon
     thread: a process that ends first ends it too). Called when a node's work is done and
     only the middleware's teardown is left."""
@@ -98,7 +98,6 @@ def guard_teardown(code: int, seconds: float = TEARDOWN_S) -> threading.Thread:
     timer = threading.Timer(seconds, give_up)
     timer.daemon = True
     timer.start()
-    return timer
 
 
 def check(ok: bool, who: str, message: str) -> None:

@@ -272,7 +272,7 @@ class PolicyNode(Node):
                                  checkpoint_topic, self.guarded(self.on_checkpoint),
                                  CHECKPOINT_QOS)
         self.last_stamp: int | None = None  # stamp of the last observation decided on
-        self.answer: tuple[int, VelocityCommand] | None = None  # its stamp and command
+        self.last_command: VelocityCommand | None = None  # the answer to last_stamp
         self.last_goal: GoalPose | None = None  # the goal of the last decision
         self.stalled = False
         self.stall_note = ''  # the QoS mismatches the last watchdog warning named
@@ -341,8 +341,8 @@ class PolicyNode(Node):
         self.received[name] = time.monotonic()
         if self.mode != 'event':
             return
-        if name == topics.ODOM and self.answer is not None and stamp == self.answer[0]:
-            self.publish_command(self.answer[1], stamp)  # a resent observation: same answer
+        if name == topics.ODOM and self.last_command is not None and stamp == self.last_stamp:
+            self.publish_command(self.last_command, stamp)  # a resent observation: same answer
             self.get_logger().info(f'observation {stamp} received again: the same command '
                                    'sent again', once=True)
             return
@@ -483,7 +483,7 @@ class PolicyNode(Node):
     def answer_with(self, cmd: VelocityCommand, stamp_ns: int) -> None:
         """Publish the command deciding on the observation ``stamp_ns`` and keep it (the
         answer to that observation resent)."""
-        self.answer = (stamp_ns, cmd)
+        self.last_command = cmd
         self.publish_command(cmd, stamp_ns)
 
     def publish_command(self, cmd: VelocityCommand, stamp_ns: int) -> None:
