@@ -14,7 +14,7 @@ from __future__ import annotations
 import argparse
 import json
 import time
-from dataclasses import asdict
+from dataclasses import fields
 from pathlib import Path
 
 import torch as th
@@ -24,11 +24,13 @@ from hydro_crowd_sim.core.sensors_config import SensorsConfig
 from hydro_msgs_py.provenance import provenance, repo_relative
 from hydro_nav_policy.encoder_training import (
     PretrainConfig,
+    SensorTraining,
     collect,
+    image_shapes,
     reconstruction_figure,
     train_all,
 )
-from hydro_nav_policy.feature_extractor import MODELS_DIR, save_encoder
+from hydro_nav_policy.feature_extractor import CODES, MODELS_DIR, SENSORS, save_encoder
 from hydro_nav_policy.splits import PATHS, TRAIN_DENSITIES
 
 D = PretrainConfig  # the defaults
@@ -46,13 +48,20 @@ def main() -> None:
                     help='heading bias spread, rad')
     ap.add_argument('--restart-episodes', action='store_true',
                     help='restart an episode that ended (collision, goal) instead of walking on')
-    ap.add_argument('--features', type=int, default=D.features, help='r, features per sensor')
-    ap.add_argument('--channels', type=int, nargs='+', default=list(D.channels))
-    ap.add_argument('--epochs', type=int, default=D.epochs)
     ap.add_argument('--batch', type=int, default=D.batch)
     ap.add_argument('--lr', type=float, default=D.lr)
-    ap.add_argument('--weight-power', type=float, default=D.weight_power,
-                    help='class weights = frequency^-power (0: plain cross-entropy)')
+    for sensor in SENSORS:
+        own = getattr(D, sensor)
+        ap.add_argument(f'--{sensor}-features', type=int, default=own.features,
+                        help=f'r of the {sensor} encoder')
+        ap.add_argument(f'--{sensor}-channels', type=int, nargs='+', default=list(own.channels),
+                        help='widths of its stride-2 convolutions')
+        ap.add_argument(f'--{sensor}-code', choices=CODES, default=own.code,
+                        help='dense: a linear layer to r; spatial: r / cells values per cell '
+                             'of the last conv map')
+        ap.add_argument(f'--{sensor}-weight-power', type=float, default=own.weight_power,
+                        help='class weights = frequency^-power (0: plain cross-entropy)')
+        ap.add_argument(f'--{sensor}-epochs', type=int, default=own.epochs)
     ap.add_argument('--threads', type=int, default=2, help='torch.set_num_threads')
     ap.add_argument('--config', type=Path, default=None, help='sensors.yaml (default config/)')
     ap.add_argument('--models-dir', type=Path, default=MODELS_DIR,
@@ -63,7 +72,13 @@ def main() -> None:
                     help='held-out images and their reconstructions')
     args = ap.parse_args()
     try:
-        cfg = PretrainConfig(**{k: getattr(args, k) for k in asdict(D())})
+        per_sensor = {sensor: SensorTraining(sensor, **{
+            f.name: getattr(args, f'{sensor}_{f.name}') for f in fields(SensorTraining)
+            if f.name != 'sensor'}) for sensor in SENSORS}
+        cfg = PretrainConfig(**{f.name: getattr(args, f.name) for f in fields(PretrainConfig)
+                                if f.name not in SENSORS}, **per_sensor)
+        for settings in per_sensor.values():  # the architecture fits the configured images
+            settings.spec(*image_shapes(SensorsConfig.load(args.config))[settings.sensor])
     except ValueError as err:
         ap.error(str(err))
 

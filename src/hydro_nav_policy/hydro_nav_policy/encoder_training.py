@@ -4,9 +4,10 @@ Images are collected by stepping the Simulator over the training scenarios (Envi
 the five path types, the training densities): ``episodes`` episodes per (path, density)
 walk the agent along its route with a seeded heading bias
 (``hydro_crowd_sim.core.route_walk``) and render both sensors every ``every`` steps. The
-last episode of each (path, density) is held out. Each autoencoder is trained with
-class-weighted cross-entropy on the one-hot labels (weights frequency^-power, so that small
-classes count), then pixel accuracy and mean IoU (over the classes present in the held-out
+last episode of each (path, density) is held out. Each autoencoder (its architecture,
+epochs and class balance per sensor: ``SensorTraining``) is trained with class-weighted
+cross-entropy on the one-hot labels (weights frequency^-power, so that small classes
+count), then pixel accuracy and mean IoU (over the classes present in the held-out
 labels or predictions) are measured on the held-out images. The same seed gives the same
 data and, on the same torch build and thread count, the same weights.
 ``scripts/pretrain_encoder.py`` is the command line.
@@ -31,8 +32,52 @@ from hydro_crowd_sim.core.sensors import SemanticSensors
 from hydro_crowd_sim.core.sensors_config import SensorsConfig
 from hydro_crowd_sim.core.sim import SimConfig, Simulator
 from hydro_msgs_py.classes import CLASS_NAME, NUM_CLASSES, colorize
-from hydro_nav_policy.feature_extractor import SENSORS, EncoderSpec, SemanticAutoencoder
+from hydro_nav_policy.feature_extractor import (
+    CODES,
+    SENSORS,
+    EncoderSpec,
+    SemanticAutoencoder,
+)
 from hydro_nav_policy.splits import PATHS, TRAIN_DENSITIES
+
+
+@dataclass(frozen=True)
+class SensorTraining:
+    """One sensor's encoder architecture (``EncoderSpec``'s r, channels, code) and how long and
+    how class-balanced its autoencoder is trained."""
+
+    sensor: str
+    features: int  # r
+    channels: tuple[int, ...]
+    code: str  # 'dense' or 'spatial' (feature_extractor)
+    weight_power: float  # class weights = frequency^-power (0: plain cross-entropy)
+    epochs: int
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, 'channels', tuple(int(c) for c in self.channels))
+        where = f'PretrainConfig.{self.sensor}'
+        if self.sensor not in SENSORS:
+            raise ValueError(f'{where}: sensor is not one of {list(SENSORS)}')
+        if self.code not in CODES:
+            raise ValueError(f'{where}.code: {self.code!r} is not one of {list(CODES)}')
+        if self.epochs < 1:
+            raise ValueError(f'{where}.epochs: must be >= 1, got {self.epochs!r}')
+        if not self.weight_power >= 0.0:
+            raise ValueError(f'{where}.weight_power: must be >= 0, got {self.weight_power!r}')
+
+    def spec(self, height: int, width: int) -> EncoderSpec:
+        """The encoder's spec for images of ``height`` x ``width``."""
+        return EncoderSpec(sensor=self.sensor, height=height, width=width,
+                           features=self.features, channels=self.channels, code=self.code)
+
+
+#: the shipped encoders' settings (``results/encoder/pretrain.json`` measures them): the
+#: FPV's dense code, the BEV's spatial code of 4 values per 0.5 m cell (16 x 16 cells), so
+#: that a pedestrian's 4 x 4 px survive it
+SHIPPED_TRAINING: dict[str, SensorTraining] = {
+    'fpv': SensorTraining('fpv', 256, (16, 32, 32, 32), 'dense', 1.0, 60),
+    'bev': SensorTraining('bev', 1024, (32, 64), 'spatial', 0.5, 30),
+}
 
 
 @dataclass(frozen=True)
@@ -45,31 +90,36 @@ class PretrainConfig:
     every: int = 5  # render every N steps
     look_around: float = 0.8  # heading bias spread, rad
     restart_episodes: bool = False  # restart an ended episode instead of walking on
-    features: int = 64  # r, features per sensor
-    channels: tuple[int, ...] = (16, 32, 32, 32)
-    epochs: int = 20
     batch: int = 64
     lr: float = 3e-3
-    weight_power: float = 0.5  # class weights = frequency^-power (0: plain cross-entropy)
+    fpv: SensorTraining = SHIPPED_TRAINING['fpv']
+    bev: SensorTraining = SHIPPED_TRAINING['bev']
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, 'channels', tuple(int(c) for c in self.channels))
-        for name, lo in (('episodes', 2), ('steps', 1), ('every', 1), ('epochs', 1),
-                         ('batch', 1)):
+        for name, lo in (('episodes', 2), ('steps', 1), ('every', 1), ('batch', 1)):
             if getattr(self, name) < lo:
                 raise ValueError(f'PretrainConfig.{name}: must be >= {lo}, got '
                                  f'{getattr(self, name)!r}'
                                  + (' (the last episode of each scenario is held out)'
                                     if name == 'episodes' else ''))
-        for name in ('look_around', 'weight_power'):
-            if not getattr(self, name) >= 0.0:
-                raise ValueError(f'PretrainConfig.{name}: must be >= 0, got '
-                                 f'{getattr(self, name)!r}')
+        if not self.look_around >= 0.0:
+            raise ValueError(f'PretrainConfig.look_around: must be >= 0, got '
+                             f'{self.look_around!r}')
         if not self.lr > 0.0:
             raise ValueError(f'PretrainConfig.lr: must be > 0, got {self.lr!r}')
+        for sensor in SENSORS:
+            if getattr(self, sensor).sensor != sensor:
+                raise ValueError(f'PretrainConfig.{sensor}: holds the '
+                                 f'{getattr(self, sensor).sensor} settings')
 
 
 Images = dict[str, dict[str, np.ndarray]]
+
+
+def image_shapes(sensors: SensorsConfig) -> dict[str, tuple[int, int]]:
+    """(H, W) of each sensor's images under ``sensors``."""
+    return {'fpv': (sensors.camera.height, sensors.camera.width),
+            'bev': (sensors.bev.height, sensors.bev.width)}
 
 
 def collect(cfg: PretrainConfig, sensors: SensorsConfig, progress: bool = True) -> Images:
@@ -131,22 +181,21 @@ def segmentation_metrics(pred: np.ndarray, truth: np.ndarray) -> dict:
 def train_one(sensor: str, train: np.ndarray, heldout: np.ndarray, cfg: PretrainConfig,
               gen: th.Generator, progress: bool = True) -> tuple[SemanticAutoencoder, dict]:
     """Train ``sensor``'s autoencoder on ``train``; its held-out metrics and last loss."""
-    h, w = train.shape[1:]
-    spec = EncoderSpec(sensor=sensor, height=h, width=w, features=cfg.features,
-                       channels=cfg.channels)  # fmt: skip
+    settings: SensorTraining = getattr(cfg, sensor)
+    spec = settings.spec(*train.shape[1:])
     with th.random.fork_rng(devices=[]):  # seeded initial weights; torch's own RNG left as is
         th.manual_seed(int(th.randint(0, 2**31 - 1, (1,), generator=gen)))
         model = SemanticAutoencoder(spec)
     opt = th.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=1e-4)
     steps_per_epoch = int(np.ceil(len(train) / cfg.batch))
     sched = th.optim.lr_scheduler.OneCycleLR(opt, max_lr=cfg.lr,
-                                             total_steps=cfg.epochs * steps_per_epoch)
-    weights = class_weights(train, cfg.weight_power)
+                                             total_steps=settings.epochs * steps_per_epoch)
+    weights = class_weights(train, settings.weight_power)
     data = th.from_numpy(train)
-    bar = tqdm(total=cfg.epochs * steps_per_epoch, desc=f'train {sensor}', unit='batch',
+    bar = tqdm(total=settings.epochs * steps_per_epoch, desc=f'train {sensor}', unit='batch',
                disable=not progress)
     total = 0.0
-    for epoch in range(cfg.epochs):
+    for epoch in range(settings.epochs):
         order = th.randperm(len(train), generator=gen)
         total = 0.0
         for k in range(steps_per_epoch):

@@ -1,17 +1,26 @@
 """The pre-trained feature extractor FE_r of Eq. 1: a small conv encoder per semantic sensor.
 
 i^t = FE_r(g^t) + FE_r(m^t) + p^t: each sensor image (H x W class ids, one-hot to C
-channels) is reduced to r features (default 64) by its own encoder, pre-trained
-self-supervised as an autoencoder reconstructing the one-hot labels
-(``scripts/pretrain_encoder.py``) and frozen for RL. Encoder: ``len(channels)`` 3 x 3
-stride-2 convolutions with batch norm and ReLU, a linear layer to r and tanh (features in
-[-1, 1]; frozen, the batch norm uses its running statistics, so every batch row is encoded
-independently). Decoder (training only): the mirror image with 4 x 4 stride-2 transposed
+channels) is reduced to r features by its own encoder, pre-trained self-supervised as an
+autoencoder reconstructing the one-hot labels (``scripts/pretrain_encoder.py``) and frozen
+for RL. Encoder: ``len(channels)`` 3 x 3 stride-2 convolutions with batch norm and ReLU,
+then the code, squashed by tanh (features in [-1, 1]; frozen, the batch norm uses its
+running statistics, so every batch row is encoded independently):
+
+- ``code='dense'``: a linear layer from the last conv map to r;
+- ``code='spatial'``: a 1 x 1 convolution to r / (rows x cols) channels at every cell of
+  the last conv map, flattened (channel-major). Each cell describes its own patch of the
+  image, so small objects (a pedestrian is 4 x 4 px of the BEV) survive the code.
+
+Decoder (training only): the code's inverse (a linear layer, or a 1 x 1 convolution with
+batch norm and ReLU), then the mirror image of the encoder with 4 x 4 stride-2 transposed
 convolutions, to per-pixel class logits.
 
-Files: ``models/encoder_<sensor>.pt`` holds ``{'format', 'spec', 'state_dict', 'meta'}``;
-``load_encoder`` checks the format, the spec (sensor, image shape, classes, r) against what
-the caller expects and the weights' shapes, and names the file on any mismatch.
+Files: ``models/encoder_<sensor>.pt`` (the shipped defaults; ``encoder_<sensor>_12class_r64.pt``
+are the older dense r = 64 encoders of the 12-class table, which earlier policies link to)
+hold ``{'format', 'spec', 'state_dict', 'meta'}``; ``load_encoder`` checks the format, the
+spec (sensor, image shape, classes, r) against what the caller expects and the weights'
+shapes, and names the file on any mismatch.
 """
 
 from __future__ import annotations
@@ -30,6 +39,7 @@ from hydro_msgs_py.classes import NUM_CLASSES
 
 FILE_FORMAT = 'hydro_nav_policy.semantic_encoder/1'
 SENSORS: tuple[str, ...] = ('fpv', 'bev')
+CODES: tuple[str, ...] = ('dense', 'spatial')
 MODELS_DIR = Path(__file__).resolve().parent / 'models'
 
 
@@ -48,10 +58,13 @@ class EncoderSpec:
     num_classes: int = NUM_CLASSES
     features: int = 64  # r
     channels: tuple[int, ...] = (16, 32, 32, 32)
+    code: str = 'dense'  # 'dense' (linear layer) or 'spatial' (1 x 1 conv; module docstring)
 
     def __post_init__(self) -> None:
         if self.sensor not in SENSORS:
             raise ValueError(f'EncoderSpec.sensor: {self.sensor!r} is not one of {list(SENSORS)}')
+        if self.code not in CODES:
+            raise ValueError(f'EncoderSpec.code: {self.code!r} is not one of {list(CODES)}')
         for name, lo, hi in (('height', 8, 1024), ('width', 8, 1024), ('num_classes', 2, 256),
                              ('features', 1, 4096)):  # fmt: skip
             v = getattr(self, name)
@@ -65,12 +78,23 @@ class EncoderSpec:
         if self.height % k or self.width % k:
             raise ValueError(f'EncoderSpec: image {self.height} x {self.width} must be divisible '
                              f'by 2^len(channels) = {k}')  # fmt: skip
+        cells = (self.height // k) * (self.width // k)
+        if self.code == 'spatial' and self.features % cells:
+            raise ValueError(f'EncoderSpec.features: a spatial code over the {self.height // k} x '
+                             f'{self.width // k} cells of the last conv map needs a multiple of '
+                             f'{cells}, got {self.features}')  # fmt: skip
 
     @property
     def bottleneck(self) -> tuple[int, int, int]:
         """(channels, rows, cols) of the last conv map."""
         k = 2 ** len(self.channels)
         return self.channels[-1], self.height // k, self.width // k
+
+    @property
+    def code_channels(self) -> int:
+        """Channels per cell of a spatial code (r / (rows x cols))."""
+        _, h, w = self.bottleneck
+        return self.features // (h * w)
 
 
 def one_hot(labels: th.Tensor, num_classes: int) -> th.Tensor:
@@ -91,12 +115,25 @@ class SemanticEncoder(nn.Module):
             layers += [nn.Conv2d(c_in, c, 3, stride=2, padding=1), nn.BatchNorm2d(c), nn.ReLU()]
             c_in = c
         self.conv = nn.Sequential(*layers)
-        c, h, w = spec.bottleneck
-        self.fc = nn.Linear(c * h * w, spec.features)
+        self.fc = code_layer(spec)
 
     def forward(self, labels: th.Tensor) -> th.Tensor:
-        x = self.conv(one_hot(labels, self.spec.num_classes))
-        return th.tanh(self.fc(x.flatten(1)))
+        return encode(self.fc, self.conv(one_hot(labels, self.spec.num_classes)))
+
+
+def code_layer(spec: EncoderSpec) -> nn.Linear | nn.Conv2d:
+    """The layer from the last conv map to the code: dense or spatial (module docstring)."""
+    c, h, w = spec.bottleneck
+    if spec.code == 'spatial':
+        return nn.Conv2d(c, spec.code_channels, 1)
+    return nn.Linear(c * h * w, spec.features)
+
+
+def encode(fc: nn.Linear | nn.Conv2d, x: th.Tensor) -> th.Tensor:
+    """(B, c, h, w) last conv map -> (B, r) features in [-1, 1] through the code layer."""
+    if isinstance(fc, nn.Conv2d):
+        return th.tanh(fc(x)).flatten(1)
+    return th.tanh(fc(x.flatten(1)))
 
 
 def fold_batch_norm(conv: nn.Conv2d, bn: nn.BatchNorm2d) -> tuple[th.Tensor, th.Tensor]:
@@ -167,7 +204,7 @@ class FrozenEncoder(nn.Module):
         x = x.view(b, *self.out_shape, -1).permute(0, 3, 1, 2)
         for weight, bias, stride, padding in self.convs:
             x = F.conv2d(x, weight, bias, stride, padding).relu_()
-        return th.tanh(self.fc(x.flatten(1)))
+        return encode(self.fc, x)
 
 
 class SemanticDecoder(nn.Module):
@@ -177,7 +214,12 @@ class SemanticDecoder(nn.Module):
         super().__init__()
         self.spec = spec
         c, h, w = spec.bottleneck
-        self.fc = nn.Linear(spec.features, c * h * w)
+        if spec.code == 'spatial':  # the code's cells back to the last conv map's channels
+            self.fc: nn.Module = nn.Sequential(
+                nn.Unflatten(1, (spec.code_channels, h, w)), nn.Conv2d(spec.code_channels, c, 1),
+                nn.BatchNorm2d(c))
+        else:
+            self.fc = nn.Sequential(nn.Linear(spec.features, c * h * w), nn.Unflatten(1, (c, h, w)))
         layers: list[nn.Module] = []
         widths = [*reversed(spec.channels[:-1]), spec.num_classes]
         c_in = spec.channels[-1]
@@ -189,8 +231,7 @@ class SemanticDecoder(nn.Module):
         self.deconv = nn.Sequential(*layers)
 
     def forward(self, z: th.Tensor) -> th.Tensor:
-        c, h, w = self.spec.bottleneck
-        return self.deconv(F.relu(self.fc(z)).view(-1, c, h, w))
+        return self.deconv(F.relu(self.fc(z)))
 
 
 class SemanticAutoencoder(nn.Module):

@@ -8,8 +8,9 @@ float32 (B, ``ObservationLayout.size``) array laid out as
 ==================  =======  ===========================================================
 slice               size     content
 ==================  =======  ===========================================================
-``fpv``             r        frozen encoder features of the first-person image g^t
-``bev``             r        frozen encoder features of the BEV map m^t
+``fpv``             r_g      frozen encoder features of the first-person image g^t
+``bev``             r_m      frozen encoder features of the BEV map m^t (each encoder's
+                             r is its own: ``EncoderSpec.features``)
 ``state``           8        p^t: sub-goal x, y in the body frame (m; the point
                              ``lookahead`` m further along the global plan,
                              ``hydro_msgs_py.route.locate``), remaining distance along
@@ -78,11 +79,12 @@ PROGRESS_SIZE = len(PROGRESS_FIELDS)
 
 @dataclass(frozen=True)
 class ObservationLayout:
-    """Sizes of the parts of i^t: r features of each encoder, ``pedestrians`` and
-    ``vehicles`` object rows, ``scan`` rays, ``progress`` values (0 or ``PROGRESS_SIZE``;
+    """Sizes of the parts of i^t: the ``fpv`` and ``bev`` encoders' features, ``pedestrians``
+    and ``vehicles`` object rows, ``scan`` rays, ``progress`` values (0 or ``PROGRESS_SIZE``;
     module docstring)."""
 
-    features: int
+    fpv: int
+    bev: int
     pedestrians: int = 6
     vehicles: int = 4
     scan: int = 0
@@ -90,16 +92,17 @@ class ObservationLayout:
 
     @property
     def size(self) -> int:
-        """Length of the policy input vector, 2 r + 8 + 7 (k_p + k_v) + n_s (+ 2)."""
-        return (2 * self.features + STATE_SIZE + OBJECT_SIZE * (self.pedestrians + self.vehicles)
-                + self.scan + self.progress)
+        """Length of the policy input vector, r_g + r_m + 8 + 7 (k_p + k_v) + n_s (+ 2)."""
+        return (self.fpv + self.bev + STATE_SIZE
+                + OBJECT_SIZE * (self.pedestrians + self.vehicles) + self.scan + self.progress)
 
     def slices(self) -> dict[str, slice]:
         """Where each part lies in the vector."""
-        r, s = self.features, 2 * self.features + STATE_SIZE
+        r = self.fpv + self.bev
+        s = r + STATE_SIZE
         p = s + OBJECT_SIZE * self.pedestrians
         v = p + OBJECT_SIZE * self.vehicles
-        return {'fpv': slice(0, r), 'bev': slice(r, 2 * r), 'state': slice(2 * r, s),
+        return {'fpv': slice(0, self.fpv), 'bev': slice(self.fpv, r), 'state': slice(r, s),
                 'pedestrians': slice(s, p), 'vehicles': slice(p, v),
                 'scan': slice(v, v + self.scan), 'progress': slice(v + self.scan, self.size)}
 
@@ -111,15 +114,7 @@ class SensorEncoders:
     fpv: SemanticEncoder | FrozenEncoder
     bev: SemanticEncoder | FrozenEncoder
 
-    @property
-    def features(self) -> int:
-        """r of each encoder (they must agree)."""
-        return self.fpv.spec.features
-
     def __post_init__(self) -> None:
-        if self.fpv.spec.features != self.bev.spec.features:
-            raise ValueError(f'encoders disagree on r: fpv {self.fpv.spec.features}, '
-                             f'bev {self.bev.spec.features}')  # fmt: skip
         for enc in (self.fpv, self.bev):  # frozen: running batch-norm statistics, no grad
             enc.eval()
             enc.requires_grad_(False)
@@ -134,7 +129,8 @@ class SensorEncoders:
                progress_window: float = 0.0) -> ObservationLayout:
         """The observation layout of these encoders with that many object rows and rays,
         and the progress part where ``progress_window`` > 0."""
-        return ObservationLayout(self.features, pedestrians, vehicles, scan,
+        return ObservationLayout(self.fpv.spec.features, self.bev.spec.features, pedestrians,
+                                 vehicles, scan,
                                  PROGRESS_SIZE if progress_window > 0 else 0)
 
 
@@ -143,13 +139,12 @@ def load_sensor_encoders(
     bev_path: str | Path | None = None,
     fpv_shape: tuple[int, int] | None = None,
     bev_shape: tuple[int, int] | None = None,
-    features: int | None = None,
 ) -> SensorEncoders:
     """Load both encoders (default: the shipped ``models/encoder_{fpv,bev}.pt``), checking
-    the image shapes and r when given (e.g. from the sensors config)."""
+    the image shapes when given (e.g. from the sensors config)."""
     return SensorEncoders(
-        fpv=load_encoder(fpv_path or default_encoder_path('fpv'), 'fpv', fpv_shape, features),
-        bev=load_encoder(bev_path or default_encoder_path('bev'), 'bev', bev_shape, features),
+        fpv=load_encoder(fpv_path or default_encoder_path('fpv'), 'fpv', fpv_shape),
+        bev=load_encoder(bev_path or default_encoder_path('bev'), 'bev', bev_shape),
     )
 
 

@@ -10,6 +10,7 @@ import torch as th
 from hydro_msgs_py.classes import CLASS_NAME, NUM_CLASSES
 from hydro_nav_policy.encoder_training import (
     PretrainConfig,
+    SensorTraining,
     class_weights,
     segmentation_metrics,
     train_all,
@@ -46,7 +47,14 @@ def synthetic(n: int, seed: int) -> np.ndarray:
     return out
 
 
-CFG = PretrainConfig(features=8, channels=(8, 8), epochs=20, batch=8, lr=1e-2)
+def small(features: int, channels: tuple[int, ...], epochs: int, code: str = 'dense',
+          **kw) -> PretrainConfig:
+    """A config training both sensors' autoencoders alike (tiny images, few epochs)."""
+    return PretrainConfig(**kw, **{s: SensorTraining(s, features, channels, code, 0.5, epochs)
+                                   for s in ('fpv', 'bev')})
+
+
+CFG = small(8, (8, 8), 20, batch=8, lr=1e-2)
 
 
 def test_a_seeded_training_run_learns_and_repeats_itself():
@@ -64,8 +72,7 @@ def test_a_seeded_training_run_learns_and_repeats_itself():
 def test_train_all_trains_each_sensor_and_keeps_held_out_samples():
     data = {'train': {'fpv': synthetic(16, 0), 'bev': synthetic(16, 2)},
             'heldout': {'fpv': synthetic(8, 1), 'bev': synthetic(8, 3)}}
-    trained = list(train_all(data, PretrainConfig(features=4, channels=(4,), epochs=1, batch=8),
-                             progress=False))
+    trained = list(train_all(data, small(4, (4,), 1, batch=8), progress=False))
     assert [t.sensor for t in trained] == ['fpv', 'bev']
     for t in trained:
         truth, pred = t.samples
@@ -76,15 +83,35 @@ def test_train_all_trains_each_sensor_and_keeps_held_out_samples():
     ('episodes', 1, r'PretrainConfig.episodes: must be >= 2, got 1 \(the last episode'),
     ('every', 0, 'PretrainConfig.every: must be >= 1, got 0'),
     ('lr', 0.0, 'PretrainConfig.lr: must be > 0, got 0.0'),
-    ('weight_power', -1.0, 'PretrainConfig.weight_power: must be >= 0, got -1.0'),
+    ('bev', SensorTraining('fpv', 4, (4,), 'dense', 0.5, 1),
+     'PretrainConfig.bev: holds the fpv settings'),
 ])
 def test_the_configuration_names_a_bad_key(key, value, message):
     with pytest.raises(ValueError, match=message):
         PretrainConfig(**{key: value})
 
 
+@pytest.mark.parametrize(('key', 'value', 'message'), [
+    ('weight_power', -1.0, 'PretrainConfig.bev.weight_power: must be >= 0, got -1.0'),
+    ('epochs', 0, 'PretrainConfig.bev.epochs: must be >= 1, got 0'),
+    ('code', 'sparse', "PretrainConfig.bev.code: 'sparse' is not one of"),
+])
+def test_a_sensors_settings_name_a_bad_key(key, value, message):
+    good = dict(sensor='bev', features=4, channels=(4,), code='dense', weight_power=0.5, epochs=1)
+    with pytest.raises(ValueError, match=message):
+        SensorTraining(**{**good, key: value})
+
+
+def test_a_spatial_code_trains_and_keeps_one_value_per_cell():
+    train, held = synthetic(16, 0), synthetic(8, 1)
+    model, _ = train_one('bev', train, held, small(2 * 16, (4, 4), 1, 'spatial', batch=8),
+                         th.Generator().manual_seed(0), progress=False)
+    assert model.encoder.spec.code == 'spatial' and model.encoder.spec.code_channels == 2
+    assert model.encoder(th.from_numpy(held)).shape == (8, 32)  # 2 x the 4 x 4 cells
+
+
 def test_training_leaves_torchs_global_random_state_alone():
     before = th.random.get_rng_state()
-    train_one('bev', synthetic(8, 0), synthetic(8, 1), PretrainConfig(features=4, channels=(4,),
-              epochs=1, batch=8), th.Generator().manual_seed(1), progress=False)
+    train_one('bev', synthetic(8, 0), synthetic(8, 1), small(4, (4,), 1, batch=8),
+              th.Generator().manual_seed(1), progress=False)
     assert th.equal(th.random.get_rng_state(), before)

@@ -5,6 +5,7 @@ import pytest
 import torch as th
 
 from hydro_msgs_py.classes import NUM_CLASSES
+from hydro_nav_policy.encoder_training import SHIPPED_TRAINING, image_shapes
 from hydro_nav_policy.feature_extractor import (
     EncoderSpec,
     FrozenEncoder,
@@ -22,10 +23,11 @@ def labels(b, h=64, w=64, seed=0, classes=NUM_CLASSES):
     return th.randint(0, classes, (b, h, w), generator=g, dtype=th.uint8)
 
 
-@pytest.mark.parametrize(('h', 'w', 'r', 'channels'), [(64, 64, 64, (16, 32, 32, 32)),
-                                                       (32, 48, 16, (8, 8))])
-def test_shapes(h, w, r, channels):
-    spec = EncoderSpec(sensor='bev', height=h, width=w, features=r, channels=channels)
+@pytest.mark.parametrize(('h', 'w', 'r', 'channels', 'code'), [
+    (64, 64, 64, (16, 32, 32, 32), 'dense'), (32, 48, 16, (8, 8), 'dense'),
+    (64, 64, 1024, (16, 32), 'spatial'), (32, 48, 192, (8, 8), 'spatial')])
+def test_shapes(h, w, r, channels, code):
+    spec = EncoderSpec(sensor='bev', height=h, width=w, features=r, channels=channels, code=code)
     ae = SemanticAutoencoder(spec)
     x = labels(3, h, w)
     z = ae.encoder(x)
@@ -47,11 +49,32 @@ def test_spec_validation():
         EncoderSpec(height=60)
     with pytest.raises(ValueError, match=r'features: expected an integer in \[1, 4096\]'):
         EncoderSpec(features=0)
+    with pytest.raises(ValueError, match="code: 'sparse' is not one of"):
+        EncoderSpec(code='sparse')
+    with pytest.raises(ValueError, match='the 16 x 16 cells of the last conv map needs a '
+                                         'multiple of 256, got 300'):
+        EncoderSpec(channels=(8, 8), features=300, code='spatial')
+    assert EncoderSpec(channels=(8, 8), features=512, code='spatial').code_channels == 2
 
 
-def test_saved_encoder_reloads_to_identical_outputs(tmp_path):
+def test_a_spatial_code_describes_each_cell_of_the_map_by_itself():
+    """Channel-major cells of the last conv map: changing one image patch changes only the
+    features of the cells that see it."""
+    th.manual_seed(0)
+    enc = SemanticEncoder(EncoderSpec(sensor='bev', height=32, width=32, features=2 * 64,
+                                      channels=(4, 4), code='spatial')).eval()
+    x = th.zeros(1, 32, 32, dtype=th.uint8)
+    y = x.clone()
+    y[0, 28:, 28:] = 7  # the bottom-right corner: cell (7, 7) of the 8 x 8 map and its neighbour
+    with th.no_grad():
+        changed = (enc(x) != enc(y)).view(2, 8, 8).any(0)
+    assert changed[7, 7] and changed.sum() <= 4 and not changed[:6].any()
+
+
+@pytest.mark.parametrize('code', ['dense', 'spatial'])
+def test_saved_encoder_reloads_to_identical_outputs(tmp_path, code):
     th.manual_seed(1)
-    enc = SemanticEncoder(EncoderSpec(sensor='fpv', features=32))
+    enc = SemanticEncoder(EncoderSpec(sensor='fpv', features=32, code=code))
     with th.no_grad():  # non-trivial batch-norm statistics
         enc(labels(16, seed=3))
     enc.eval()
@@ -94,23 +117,23 @@ def test_shipped_encoders_match_the_sensor_config():
     """The committed encoders fit config/sensors.yaml and carry their held-out metrics."""
     from hydro_crowd_sim.core.sensors_config import SensorsConfig
 
-    cfg = SensorsConfig.load()
-    shapes = {'fpv': (cfg.camera.height, cfg.camera.width), 'bev': (cfg.bev.height, cfg.bev.width)}
-    for sensor, shape in shapes.items():
-        enc = load_encoder(default_encoder_path(sensor), sensor, shape, 64)
+    for sensor, shape in image_shapes(SensorsConfig.load()).items():
+        r = SHIPPED_TRAINING[sensor].features
+        enc = load_encoder(default_encoder_path(sensor), sensor, shape, r)
         assert 0.0 < enc.meta['metrics']['mean_iou'] <= 1.0
         z = enc(th.from_numpy(np.zeros((2, *shape), np.uint8)))
-        assert z.shape == (2, 64)
+        assert z.shape == (2, r)
 
 
-@pytest.mark.parametrize(('h', 'w', 'r', 'channels'), [(64, 64, 64, (16, 32, 32, 32)),
-                                                       (32, 48, 16, (8, 8)), (8, 16, 4, (3,))])
-def test_the_frozen_encoder_computes_the_trained_one(h, w, r, channels):
+@pytest.mark.parametrize(('h', 'w', 'r', 'channels', 'code'), [
+    (64, 64, 64, (16, 32, 32, 32), 'dense'), (32, 48, 16, (8, 8), 'dense'),
+    (8, 16, 4, (3,), 'dense'), (64, 64, 1024, (16, 32), 'spatial'), (8, 16, 64, (3,), 'spatial')])
+def test_the_frozen_encoder_computes_the_trained_one(h, w, r, channels, code):
     """Folded batch norm and the label-lookup first layer: the eval-mode function, to float
     rounding, on every class at every position (borders included) and every batch row."""
     th.manual_seed(2)
     enc = SemanticEncoder(EncoderSpec(sensor='bev', height=h, width=w, features=r,
-                                      channels=channels))
+                                      channels=channels, code=code))
     with th.no_grad():  # non-trivial batch-norm statistics and affine parameters
         for layer in enc.conv:
             if isinstance(layer, th.nn.BatchNorm2d):

@@ -80,7 +80,7 @@ def test_layout_and_batching(encoders):
                                rtol=1e-6)
     np.testing.assert_allclose(obs[:, sl['vehicles']], x['objects'][:, 2 * OBJECT_SIZE:],
                                rtol=1e-6)
-    assert ObservationLayout(R, 0, 0).size == 2 * R + STATE_SIZE
+    assert ObservationLayout(R, R, 0, 0).size == 2 * R + STATE_SIZE
 
 
 def test_bev_scan_reads_the_distance_to_what_blocks_each_ray():
@@ -212,11 +212,22 @@ def test_object_rows_by_hand():
                        boxes[:1], 2, 10.0)
 
 
-def test_encoders_must_agree_on_r():
+def test_each_encoder_has_its_own_r_in_the_layout():
     a = SemanticEncoder(EncoderSpec(sensor='fpv', features=8, channels=(4,), height=8, width=8))
-    b = SemanticEncoder(EncoderSpec(sensor='bev', features=4, channels=(4,), height=8, width=8))
-    with pytest.raises(ValueError, match='disagree on r'):
-        SensorEncoders(a, b)
+    b = SemanticEncoder(EncoderSpec(sensor='bev', features=16, channels=(4,), height=8, width=8,
+                                    code='spatial'))
+    layout = SensorEncoders(a, b).layout(1, 0)
+    sl = layout.slices()
+    assert (sl['fpv'], sl['bev'], sl['state']) == (slice(0, 8), slice(8, 24), slice(24, 32))
+    assert layout.size == 8 + 16 + STATE_SIZE + OBJECT_SIZE
+    x = {k: v for k, v in inputs(1).items() if k not in ('fpv', 'bev', 'objects')}
+    obs = build_observation(SensorEncoders(a, b), np.zeros((1, 8, 8), np.uint8),
+                            np.zeros((1, 8, 8), np.uint8), **x,
+                            objects=np.zeros((1, OBJECT_SIZE)))
+    assert obs.shape == (1, layout.size)
+    with th.no_grad():
+        np.testing.assert_allclose(obs[:, sl['bev']], b(th.zeros(1, 8, 8, dtype=th.uint8)),
+                                   atol=1e-6)
 
 
 def test_observation_module_does_not_import_the_simulator():
