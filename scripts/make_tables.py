@@ -13,6 +13,8 @@
 - Training: SB3's rollout success rate and mean episode return against env steps for each
   training run folder with TensorBoard logs (default ``results/train/*``), as a PNG and a
   table of each run's steps, last values and wall-clock time.
+- Encoders: the held-out pixel accuracy, mean IoU and the IoU of pedestrian, vehicle,
+  obstacle and goal of each results file of scripts/pretrain_encoder.py.
 
 Where several training seeds of a method exist, cells show mean +- the 95% confidence
 half-width (Student t over seeds). Reads every *.json given (or under results/eval/), writes
@@ -23,6 +25,7 @@ files, whose command and git revision are listed under each table.
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
 
@@ -39,6 +42,9 @@ def main() -> int:
     parser.add_argument('--train', nargs='*', type=Path, default=None,
                         help='training run folders for the training curves '
                              '(default: results/train/*)')
+    parser.add_argument('--encoders', nargs='*', type=Path, default=None,
+                        help='results files of pretrain_encoder.py for the encoder IoU table '
+                             '(default: results/encoder/*.json)')
     parser.add_argument('--out', type=Path, default=REPO / 'results' / 'tables')
     args = parser.parse_args()
     paths = args.results or sorted((REPO / 'results' / 'eval').rglob('*.json'))
@@ -50,7 +56,11 @@ def main() -> int:
         return 1
     train_dirs = (args.train if args.train is not None
                   else sorted(p for p in (REPO / 'results' / 'train').glob('*') if p.is_dir()))
-    tables = write_tables(runs, train_dirs, args.out, root=REPO)
+    encoder_files = (args.encoders if args.encoders is not None
+                     else sorted((REPO / 'results' / 'encoder').glob('*.json')))
+    encoders = [(str(p.resolve().relative_to(REPO)) if p.resolve().is_relative_to(REPO)
+                 else str(p), json.loads(p.read_text())) for p in encoder_files]
+    tables = write_tables(runs, train_dirs, args.out, root=REPO, encoders=encoders)
     print(tables.text)
     print(f'[make_tables] wrote {", ".join(map(str, tables.written))}')
     return 0

@@ -75,7 +75,7 @@ class SensorTraining:
 #: FPV's dense code, the BEV's spatial code of 4 values per 0.5 m cell (16 x 16 cells), so
 #: that a pedestrian's 4 x 4 px survive it
 SHIPPED_TRAINING: dict[str, SensorTraining] = {
-    'fpv': SensorTraining('fpv', 256, (16, 32, 32, 32), 'dense', 1.0, 60),
+    'fpv': SensorTraining('fpv', 256, (16, 32, 32, 32), 'dense', 1.0, 100),
     'bev': SensorTraining('bev', 1024, (32, 64), 'spatial', 0.5, 30),
 }
 

@@ -361,6 +361,30 @@ def selection_table(runs: list[dict], root: Path) -> str:
     return '\n'.join(lines) if len(lines) > 2 else ''
 
 
+#: the classes a policy must see (issue 15's IoU target): what the encoder table reports
+ENCODER_CLASSES: tuple[str, ...] = ('pedestrian', 'vehicle', 'obstacle', 'goal')
+
+
+def encoder_table(results: Sequence[tuple[str, dict]], target: float = 0.6) -> str:
+    """Held-out pixel accuracy, mean IoU and the IoU of ``ENCODER_CLASSES`` of each sensor in
+    each (path, results file of ``scripts/pretrain_encoder.py``); a class missing from a
+    sensor's held-out labels and predictions (the FPV draws no goal) is 'not drawn'; the last
+    column says whether every drawn one reaches ``target``."""
+    head = ' | '.join(ENCODER_CLASSES)
+    lines = [f'| results file | sensor | pixel acc. | mean IoU | {head} | all >= {target} |',
+             '|---' * (5 + len(ENCODER_CLASSES)) + '|']
+    for path, data in results:
+        for sensor, m in data['sensors'].items():
+            ious = [m['iou'].get(c) for c in ENCODER_CLASSES]
+            cells = ' | '.join('not drawn' if v is None else f'{v:.3f}' for v in ious)
+            ok = all(v >= target for v in ious if v is not None)
+            lines.append(f'| `{path}` | {sensor} | {m["pixel_accuracy"]:.3f} | '
+                         f'{m["mean_iou"]:.3f} | {cells} | {"yes" if ok else "no"} |')
+    commands = '\n'.join(f'- `{path}`: `{data["command"]}` (git {data["git_revision"][:12]})'
+                          for path, data in results)
+    return '\n'.join(lines) + '\n\n' + commands
+
+
 def sources(runs: list[dict]) -> str:
     """One line per results file: its path, command and git revision."""
     return '\n'.join(f'- `{r["path"]}`: `{r["command"]}` (git {r["git_revision"][:12]})'
@@ -378,11 +402,13 @@ class Tables:
 
 
 def write_tables(runs: list[dict], train_dirs: Sequence[Path], out: Path,
-                 root: Path | None = None) -> Tables:
+                 root: Path | None = None,
+                 encoders: Sequence[tuple[str, dict]] = ()) -> Tables:
     """Write ``out/tables.md`` (Tables I and II, the paired comparison, which model each row
-    used, the training runs and the sources), Fig. 6 when there are density sweeps and the
-    training curves when a run folder of ``train_dirs`` has both of ``CURVES``; model paths
-    are relative to ``root`` (default: the working directory)."""
+    used, the training runs, the encoders' held-out IoU of each (path, results file) of
+    ``encoders`` and the sources), Fig. 6 when there are density sweeps and the training
+    curves when a run folder of ``train_dirs`` has both of ``CURVES``; model paths are
+    relative to ``root`` (default: the working directory)."""
     out.mkdir(parents=True, exist_ok=True)
     t1, t2 = table_one(runs), table_two(runs)
     chosen = selection_table(runs, root or Path.cwd())
@@ -401,6 +427,8 @@ def write_tables(runs: list[dict], train_dirs: Sequence[Path], out: Path,
             + (f'# Which model each row used\n\n{chosen}\n\n' if chosen else '')
             + (f'# Training runs (TensorBoard logs)\n\n{training_table(curves)}\n\n'
                if curves else '')
+            + (f'# Semantic encoders: held-out IoU\n\n{encoder_table(encoders)}\n\n'
+               if encoders else '')
             + f'# Sources\n\n{sources(runs)}\n')
     (out / 'tables.md').write_text(text)
     written = [out / 'tables.md']

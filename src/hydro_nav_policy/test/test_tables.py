@@ -6,7 +6,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from hydro_nav_policy.tables import Tables, load, write_tables
+from hydro_nav_policy.tables import Tables, encoder_table, load, write_tables
 
 
 def write(path, scenario_set, method, aggregate):
@@ -223,3 +223,23 @@ def test_crossings_and_ethucy_get_a_table_of_their_own(tmp_path):
     assert '| method | SR | SR 5 people | SR 20 people | episodes |' in text
     assert '| orca | 1.000 | 1.00 | 0.50 | 40 |' in text
     assert '| orca (robot unseen) | 0.500 | 0.50 | 0.25 | 40 |' in text
+
+
+def test_the_encoder_table_reports_the_classes_a_policy_must_see(tmp_path):
+    def metrics(**iou):
+        return {'pixel_accuracy': 0.9, 'mean_iou': 0.8, 'iou': {'road': 0.99, **iou}}
+
+    pretrain = {'command': 'python scripts/pretrain_encoder.py', 'git_revision': 'abcdef1234567',
+                'sensors': {'fpv': metrics(pedestrian=0.9, vehicle=0.8, obstacle=0.61),
+                            'bev': metrics(pedestrian=0.59, vehicle=0.8, obstacle=0.7, goal=0.7)}}
+    text = encoder_table([('results/encoder/pretrain.json', pretrain)])
+    rows = [line for line in text.splitlines() if line.startswith('| `')]
+    assert rows == [
+        '| `results/encoder/pretrain.json` | fpv | 0.900 | 0.800 | 0.900 | 0.800 | 0.610 | '
+        'not drawn | yes |',
+        '| `results/encoder/pretrain.json` | bev | 0.900 | 0.800 | 0.590 | 0.800 | 0.700 | '
+        '0.700 | no |']
+    assert '(git abcdef123456)' in text
+    tables = write_tables([], [], tmp_path, encoders=[('p.json', pretrain)])
+    assert '# Semantic encoders: held-out IoU' in tables.text
+    assert '# Semantic encoders' not in write_tables([], [], tmp_path / 'none').text

@@ -17,7 +17,7 @@ from hydro_nav_policy.deployed_policy import DeploymentConfig
 from hydro_nav_policy.env import EnvConfig, HydroCrowdNavEnv
 from hydro_nav_policy.evaluation import BaselineAgent, evaluate, model_agent, summarize
 from hydro_nav_policy.feature_extractor import EncoderSpec, SemanticEncoder, save_encoder
-from hydro_nav_policy.model_io import load_model
+from hydro_nav_policy.model_io import load_model, save_without_optimizer_state, sidecar_path
 from hydro_nav_policy.splits import split
 from hydro_nav_policy.training import TrainConfig, run_spec, train
 
@@ -115,6 +115,25 @@ def test_a_checkpoint_series_keeps_the_newest_and_each_loads(tmp_path, encoders)
     train(replace(spec, keep_checkpoints=0), tmp_path / 'no_series', progress_bar=False)
     assert not (tmp_path / 'no_series' / 'checkpoints').exists()
     assert (tmp_path / 'no_series' / 'checkpoint.zip').is_file()
+
+
+def test_a_copy_without_optimizer_state_acts_as_the_model_and_is_smaller(tmp_path, encoders):
+    path = train(tiny_spec('maskable_ppo', encoders, timesteps=32), tmp_path / 'run',
+                 progress_bar=False)
+    copy = save_without_optimizer_state(path, tmp_path / 'kept' / 'model.zip')
+    assert copy.stat().st_size < 0.6 * path.stat().st_size
+    assert json.loads(sidecar_path(copy).read_text()) == json.loads(sidecar_path(path).read_text())
+    (model, _), (slim, _) = load_model(path), load_model(copy)
+    for a, b in zip(model.policy.state_dict().values(), slim.policy.state_dict().values(),
+                    strict=True):
+        assert th.equal(a, b)
+    assert slim.policy.optimizer.state_dict()['state'] == {}
+    assert model.policy.optimizer.state_dict()['state']  # the original had Adam's moments
+    obs = slim.observation_space.sample()
+    np.testing.assert_array_equal(model.predict(obs, deterministic=True)[0],
+                                  slim.predict(obs, deterministic=True)[0])
+    with pytest.raises(FileNotFoundError, match=r'missing\.zip not found'):
+        save_without_optimizer_state(tmp_path / 'missing.zip', tmp_path / 'x.zip')
 
 
 def test_an_explicit_world_with_a_scenario_set_is_refused_naming_both():
