@@ -35,6 +35,7 @@ from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from tqdm import tqdm
 
 from hydro_nav_policy.algorithms import ALGORITHMS, UPSTREAM
+from hydro_nav_policy.deployed_policy import observation_layout
 from hydro_nav_policy.env import EnvConfig
 from hydro_nav_policy.hydro_obs import HydroCombinedExtractor
 from hydro_nav_policy.observation import load_sensor_encoders
@@ -219,7 +220,8 @@ def main() -> None:
     reg, _ = load_regularization_yaml(config.regularization)
     if args.features is None:
         env_config = EnvConfig.load(config.env)
-        args.features = load_sensor_encoders(env_config.fpv_encoder, env_config.bev_encoder).size
+        encoders = load_sensor_encoders(env_config.fpv_encoder, env_config.bev_encoder)
+        args.features = observation_layout(encoders, env_config).size
     load_before = os.getloadavg()
 
     rows = [bench_one(name, config, reg, args) for name in tqdm(args.algorithms, desc="algorithms")]
