@@ -96,6 +96,7 @@ def main() -> None:
                       'densities': list(TRAIN_DENSITIES)},
         'torch': str(th.__version__),
     }
+    # taken before training: the run rewrites the tracked encoders and figure
     header = provenance(repo_relative(config, REPO))  # paths inside the repo: relative
     summary = {'images': {split: len(d['fpv']) for split, d in data.items()},
                'collect_seconds': t_collect, 'sensors': {}}
@@ -110,7 +111,8 @@ def main() -> None:
         print(f'{trained.sensor}: held-out pixel accuracy {trained.metrics["pixel_accuracy"]:.4f}, '
               f'mIoU {trained.metrics["mean_iou"]:.4f} -> {pt}')
     reconstruction_figure(args.figure, samples)
-    print(f'wrote {write_results(args.results, config, **summary)} and {args.figure}')
+    print(f'wrote {write_results(args.results, config, header=header, **summary)} and '
+          f'{args.figure}')
 
 
 if __name__ == '__main__':

@@ -15,14 +15,17 @@ REPO = Path(__file__).resolve().parents[1]
 
 
 def write_results(path: Path | str, config: dict[str, Any], where: Path | None = None,
-                  **sections: Any) -> Path:
+                  header: dict[str, Any] | None = None, **sections: Any) -> Path:
     """Write ``{provenance..., config, **sections}`` as JSON, atomically (temp, then rename);
     absolute paths inside the repository are written repo-relative. ``where``: the checkout
-    whose revision the results describe (default this repository's code)."""
+    whose revision the results describe (default this repository's code). ``header``: the
+    provenance taken when the run began (with its config), for a run that rewrites tracked
+    files (the shipped encoders) and would otherwise find its own output a dirty tree."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(path.suffix + '.tmp')
-    tmp.write_text(json.dumps(repo_relative({**provenance(config, where), **sections}, REPO),
+    head = header if header is not None else provenance(config, where)
+    tmp.write_text(json.dumps(repo_relative({**head, **sections}, REPO),
                               indent=2,
                               default=float)
                    + '\n')
