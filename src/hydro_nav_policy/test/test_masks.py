@@ -161,7 +161,7 @@ def test_the_deployed_maskable_policy_never_picks_a_move_into_a_car():
                      SemanticSensors(scenario, SensorsConfig.load()))
     snap = sim.reset(3)
     o = snap.odometry
-    command, observation = policy.command(Frames(snap.pedestrians, o, snap.goal, snap.fpv,
+    command, _ = policy.command(Frames(snap.pedestrians, o, snap.goal, snap.fpv,
                                                  snap.bev))
     free = int(amap.velocity_to_discrete(command))
     v = amap.grid[free]
@@ -182,13 +182,16 @@ def test_the_deployed_maskable_policy_never_picks_a_move_into_a_car():
         expected_mask.update(car)
     mask = expected_mask.mask(o, box)
     assert not mask[free] and mask.any()
+    static = DeployedPolicy.load(SHIPPED, box).action_mask(
+        Frames(snap.pedestrians, o, snap.goal, snap.fpv, snap.bev))  # the map's part alone
     policy.reset_history()
     for car in cars:
-        masked, _ = policy.command(Frames(snap.pedestrians, o, snap.goal, snap.fpv, snap.bev,
-                                                vehicles=car))
+        masked, seen = policy.command(Frames(snap.pedestrians, o, snap.goal, snap.fpv, snap.bev,
+                                             vehicles=car))
     chosen = int(amap.velocity_to_discrete(masked))
-    expected, _ = policy.model.predict({OBS_KEY: observation}, deterministic=True,
-                                       action_masks=mask)
+    # the same observation (the car is in its vehicle rows too) under the same mask
+    expected, _ = policy.model.predict({OBS_KEY: seen}, deterministic=True,
+                                       action_masks=mask & static)
     assert chosen != free and mask[chosen] and chosen == int(expected)
 
 
