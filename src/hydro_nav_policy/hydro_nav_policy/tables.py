@@ -44,6 +44,9 @@ def load(paths: Sequence[Path], root: Path) -> tuple[list[dict], list[Path]]:
             continue
         data['path'] = str(path.relative_to(root) if path.is_relative_to(root) else path)
         model = data['method'].get('model')
+        bev = data.get('config', {}).get('env', {}).get('bev_encoder')
+        if model and bev and (root / bev).exists():  # which encoder set the model sees
+            data['method'].setdefault('encoders', encoder_set(root / bev))
         sidecar = (root / model).with_suffix('.json') if model else None
         if sidecar is not None and sidecar.is_file():  # DAgger rounds of the warm start
             warm = json.loads(sidecar.read_text()).get('warm_start') or {}
@@ -52,16 +55,23 @@ def load(paths: Sequence[Path], root: Path) -> tuple[list[dict], list[Path]]:
     return runs, skipped
 
 
+def encoder_set(path: Path) -> str:
+    """The name of the encoder set a model's BEV encoder file is (through its link): '' for
+    the package's shipped ``encoder_bev.pt``, the suffix of another (``12class_r64``)."""
+    return path.resolve().stem.removeprefix('encoder_bev').lstrip('_')
+
+
 def method_key(run: dict) -> tuple:
     """(kind, name, HR on, terms switched off) of a run: what makes it a method of its own."""
     m = run['method']
     if 'baseline' in m:
         return ('baseline', m['baseline'], None, None)
     clone = f'BC({m.get("warm_start")})' + (' + DAgger' if m.get('dagger_rounds') else '')
+    seen = f' [{m["encoders"]} encoders]' if m.get('encoders') else ''  # another input
     if m.get('warm_start') and m.get('rl_timesteps') == 0:  # behaviour cloning, no RL
-        return ('imitation', f'{m["algorithm"]} {clone}', None, None)
+        return ('imitation', f'{m["algorithm"]} {clone}{seen}', None, None)
     terms = tuple(sorted(t for t, on in m.get('terms', {}).items() if not on))
-    name = m['algorithm'] + (f' + {clone}' if m.get('warm_start') else '')
+    name = m['algorithm'] + (f' + {clone}' if m.get('warm_start') else '') + seen
     return ('model', name, bool(m['hydro_regularization']), terms)
 
 

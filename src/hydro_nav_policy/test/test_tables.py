@@ -243,3 +243,28 @@ def test_the_encoder_table_reports_the_classes_a_policy_must_see(tmp_path):
     tables = write_tables([], [], tmp_path, encoders=[('p.json', pretrain)])
     assert '# Semantic encoders: held-out IoU' in tables.text
     assert '# Semantic encoders' not in write_tables([], [], tmp_path / 'none').text
+
+
+def test_models_on_another_encoder_set_are_a_method_of_their_own(tmp_path):
+    """Two runs of one recipe, one on the shipped encoders and one on an older set (their
+    run folders link to the files), are two rows, not two seeds of one."""
+    models = tmp_path / 'models'
+    models.mkdir()
+    for name in ('encoder_bev.pt', 'encoder_bev_12class_r64.pt'):
+        (models / name).write_bytes(b'')
+    paths = []
+    for run, target in (('new', 'encoder_bev.pt'), ('old', 'encoder_bev_12class_r64.pt')):
+        (tmp_path / run / 'encoders').mkdir(parents=True)
+        (tmp_path / run / 'encoders' / 'bev.pt').symlink_to(models / target)
+        path = tmp_path / f'{run}.json'
+        path.write_text(json.dumps({
+            'command': 'evaluate.py ...', 'git_revision': 'abc123',
+            'config': {'set': 'test', 'env': {'bev_encoder': f'{run}/encoders/bev.pt'}},
+            'method': {'model': f'{run}/model.zip', 'algorithm': 'ppo',
+                       'hydro_regularization': True, 'seed': 0},
+            'aggregate': {'all': agg(0.5), 'env=2': agg(0.5)}, 'episodes': []}))
+        paths.append(path)
+    runs, _ = load(paths, tmp_path)
+    text = write_tables(runs, [], tmp_path / 'tables').text
+    assert '| ppo | yes | 0.50 |' in text and '| ppo [12class_r64 encoders] | yes | 0.50 |' in text
+    assert '| ppo | yes | 0.50 | 10.0 | 50.0 | - | - | - | 0.500 | 1 |' in text  # one seed each
