@@ -25,11 +25,10 @@ files, whose command and git revision are listed under each table.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
-from hydro_nav_policy.tables import load, write_tables
+from hydro_nav_policy.tables import load, load_encoder_results, write_tables
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -58,9 +57,8 @@ def main() -> int:
                   else sorted(p for p in (REPO / 'results' / 'train').glob('*') if p.is_dir()))
     encoder_files = (args.encoders if args.encoders is not None
                      else sorted((REPO / 'results' / 'encoder').glob('*.json')))
-    encoders = [(str(p.resolve().relative_to(REPO)) if p.resolve().is_relative_to(REPO)
-                 else str(p), json.loads(p.read_text())) for p in encoder_files]
-    tables = write_tables(runs, train_dirs, args.out, root=REPO, encoders=encoders)
+    tables = write_tables(runs, train_dirs, args.out, root=REPO,
+                          encoders=load_encoder_results(encoder_files, REPO))
     print(tables.text)
     print(f'[make_tables] wrote {", ".join(map(str, tables.written))}')
     return 0

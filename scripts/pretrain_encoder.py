@@ -71,6 +71,7 @@ def main() -> None:
     ap.add_argument('--figure', type=Path, default=REPO / 'docs/sensors/encoder_reconstruction.png',
                     help='held-out images and their reconstructions')
     args = ap.parse_args()
+    sensors = SensorsConfig.load(args.config)
     try:
         per_sensor = {sensor: SensorTraining(sensor, **{
             f.name: getattr(args, f'{sensor}_{f.name}') for f in fields(SensorTraining)
@@ -78,12 +79,11 @@ def main() -> None:
         cfg = PretrainConfig(**{f.name: getattr(args, f.name) for f in fields(PretrainConfig)
                                 if f.name not in SENSORS}, **per_sensor)
         for settings in per_sensor.values():  # the architecture fits the configured images
-            settings.spec(*image_shapes(SensorsConfig.load(args.config))[settings.sensor])
+            settings.spec(*image_shapes(sensors)[settings.sensor])
     except ValueError as err:
         ap.error(str(err))
 
     th.set_num_threads(args.threads)
-    sensors = SensorsConfig.load(args.config)
     t0 = time.perf_counter()
     data = collect(cfg, sensors)
     t_collect = time.perf_counter() - t0

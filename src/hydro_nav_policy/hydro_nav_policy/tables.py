@@ -33,6 +33,17 @@ def cell(values: list[float], fmt: str) -> str:
     return fmt.format(m) + (f' ± {fmt.format(h)}' if h > 0 else '')
 
 
+def relative_name(path: Path, root: Path) -> str:
+    """``path`` relative to ``root`` when inside it, as it is otherwise."""
+    return str(path.relative_to(root) if path.is_relative_to(root) else path)
+
+
+def load_encoder_results(paths: Sequence[Path], root: Path) -> list[tuple[str, dict]]:
+    """(name relative to ``root``, contents) of each results file of
+    ``scripts/pretrain_encoder.py`` among ``paths``: what ``encoder_table`` reads."""
+    return [(relative_name(p.resolve(), root), json.loads(p.read_text())) for p in paths]
+
+
 def load(paths: Sequence[Path], root: Path) -> tuple[list[dict], list[Path]]:
     """(results of ``scripts/evaluate.py`` among ``paths``, the other JSON files); each run
     gets ``path``: its file, relative to ``root`` when inside it."""
@@ -42,7 +53,7 @@ def load(paths: Sequence[Path], root: Path) -> tuple[list[dict], list[Path]]:
         if 'aggregate' not in data or 'method' not in data:
             skipped.append(path)
             continue
-        data['path'] = str(path.relative_to(root) if path.is_relative_to(root) else path)
+        data['path'] = relative_name(path, root)
         model = data['method'].get('model')
         bev = data.get('config', {}).get('env', {}).get('bev_encoder')
         if model and bev and (root / bev).exists():  # which encoder set the model sees
