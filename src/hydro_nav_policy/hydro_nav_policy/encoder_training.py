@@ -71,11 +71,12 @@ class SensorTraining:
                            features=self.features, channels=self.channels, code=self.code)
 
 
-#: the shipped encoders' settings (``results/encoder/pretrain.json`` measures them): the
-#: FPV's dense code, the BEV's spatial code of 4 values per 0.5 m cell (16 x 16 cells), so
-#: that a pedestrian's 4 x 4 px survive it
+#: the shipped encoders' settings (``results/encoder/pretrain.json`` measures them): spatial
+#: codes of 4 values per cell, the FPV's over 8 x 8 cells of its image, the BEV's over
+#: 16 x 16 cells of 0.5 m, so that a pedestrian's 4 x 4 px survive it (the FPV's earlier
+#: dense code, ``encoder_fpv_dense_r256.pt``, stopped short of 0.6 obstacle IoU)
 SHIPPED_TRAINING: dict[str, SensorTraining] = {
-    'fpv': SensorTraining('fpv', 256, (16, 32, 32, 32), 'dense', 1.0, 100),
+    'fpv': SensorTraining('fpv', 256, (16, 32, 64), 'spatial', 1.0, 60),
     'bev': SensorTraining('bev', 1024, (32, 64), 'spatial', 0.5, 30),
 }
 
