@@ -1,14 +1,19 @@
 #!/usr/bin/env python3
 """Choose a run's model from its checkpoint series on the validation set.
 
-Reads the ``scripts/evaluate.py --set val`` results of each candidate, picks the highest
-success rate (ties: the highest average return; ``evaluation.choose_checkpoint``) and writes
-a selection file naming every candidate's figures, the rule and the choice. The test set is
-never read.
+Reads the ``scripts/evaluate.py`` results of each candidate on the validation sets (``val``,
+Environment 1; ``val_layout``, Environment 4, a layout neither trained nor tested on; one
+or both, the same for every candidate), pools each candidate's sets by episodes
+(``evaluation.pool_validation``), picks the highest success rate (ties: the highest average
+return; ``evaluation.choose_checkpoint``) and writes a selection file naming every
+candidate's figures, per set and pooled, the rule and the choice. The test set is never
+read.
 
 Example:
   python scripts/select_checkpoint.py results/train/RUN/val/*.json \\
       --out results/train/RUN/selection.json
+  (val/ holding, per candidate, e.g. ``--set val --per-cell 3`` and
+  ``--set val_layout --per-cell 8`` results)
 """
 
 from __future__ import annotations
@@ -19,34 +24,44 @@ import sys
 from pathlib import Path
 
 from hydro_msgs_py.provenance import provenance
-from hydro_nav_policy.evaluation import choose_checkpoint
+from hydro_nav_policy.evaluation import choose_checkpoint, pool_validation
+from hydro_nav_policy.splits import VALIDATION_SETS
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter,
                                  epilog=__doc__.split('\n\n', 1)[1])
-    ap.add_argument('results', nargs='+', type=Path, help='evaluate.py JSON files (--set val)')
+    ap.add_argument('results', nargs='+', type=Path,
+                    help=f'evaluate.py JSON files (--set {" or ".join(VALIDATION_SETS)})')
     ap.add_argument('--out', type=Path, required=True, help='selection JSON')
     args = ap.parse_args(argv)
-    candidates, models = {}, {}
+    rows, files = [], {}
     for path in args.results:
         data = json.loads(path.read_text())
-        if data['config'].get('set') != 'val':
-            sys.exit(f'select_checkpoint: {path} is on set {data["config"].get("set")!r}, '
-                     'not the validation set')
+        set_name = data['config'].get('set')
+        if set_name not in VALIDATION_SETS:
+            sys.exit(f'select_checkpoint: {path} is on set {set_name!r}, not a validation '
+                     f'set ({", ".join(VALIDATION_SETS)})')
         model = data['method'].get('model') if isinstance(data.get('method'), dict) else None
         name = str(model or path)
-        candidates[name] = {k: data['aggregate']['all'][k] for k in ('SR', 'AR', 'episodes')}
-        models[name] = str(path)
+        rows.append((name, set_name, data['aggregate']['all']))
+        files.setdefault(name, {})[set_name] = str(path)
+    try:
+        candidates = pool_validation(rows)
+    except ValueError as err:
+        sys.exit(f'select_checkpoint: {err}')
+    for name, c in candidates.items():
+        for set_name, figures in c['sets'].items():
+            figures['results'] = files[name][set_name]
     best = choose_checkpoint(candidates)
     out = {**provenance(), 'rule': 'highest validation SR, ties: highest AR',
-           'chosen': best, 'candidates': {n: {**c, 'results': models[n]}
-                                          for n, c in candidates.items()}}
+           'chosen': best, 'candidates': candidates}
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(out, indent=2) + '\n')
     for name, c in candidates.items():
-        print(f'[select] {name}: SR {c["SR"]:.3f}  AR {c["AR"]:.2f}'
+        per_set = ', '.join(f'{s} {f["SR"]:.3f}' for s, f in c['sets'].items())
+        print(f'[select] {name}: SR {c["SR"]:.3f}  AR {c["AR"]:.2f} ({per_set})'
               + ('  <- chosen' if name == best else ''))
     return 0
 

@@ -78,7 +78,7 @@ class SimNode(Node):
     def __init__(self, **node_kwargs: object) -> None:
         super().__init__('sim', **node_kwargs)
         p = self._declare
-        env = parse_env(str(p('env', '1', 'road world 1, 2, 3, open, or an ETH/UCY file',
+        env = parse_env(str(p('env', '1', 'road world 1, 2, 3, 4, open, or an ETH/UCY file',
                               dynamic=True)))
         path_type = p('path_type', 'SI', 'SI, USI, RAB, LANE, EOA, circle, square, ethucy')
         density = p('density', 1.0, 'rho per m^2 (open space: pedestrian count), [0, 1000]')

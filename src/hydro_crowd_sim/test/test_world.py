@@ -86,7 +86,7 @@ def test_obstacles_cut_holes_in_s_ped(tmp_path):
     assert CLASS_ID['obstacle'] in sc.geometry.wall_semantic
 
 
-@pytest.mark.parametrize('env', [1, 2, 3])
+@pytest.mark.parametrize('env', [1, 2, 3, 4])
 def test_shipped_worlds_build_every_path_type(env):
     for path_type in PATH_TYPES_ROAD:
         sc = build_scenario(env, path_type)
@@ -96,10 +96,10 @@ def test_shipped_worlds_build_every_path_type(env):
         assert sc.walk_graph is not None and len(sc.walk_graph.portals) >= 2
 
 
-def test_test_environments_differ_in_layout():
+def test_training_test_and_validation_environments_differ_in_layout():
     for path_type in PATH_TYPES_ROAD:
-        areas = {build_scenario(env, path_type).walkable_area for env in (1, 2, 3)}
-        assert len(areas) == 3
+        areas = {build_scenario(env, path_type).walkable_area for env in (1, 2, 3, 4)}
+        assert len(areas) == 4
 
 
 def test_walk_graph_shortest_paths():

@@ -77,7 +77,7 @@ from hydro_nav_policy.masks import (
 from hydro_nav_policy.metrics import EpisodeTrace
 from hydro_nav_policy.observation import SensorEncoders, load_sensor_encoders
 from hydro_nav_policy.regularization import HydroRegConfig
-from hydro_nav_policy.splits import SPLIT_NAMES, ScenarioSpec, split
+from hydro_nav_policy.splits import ROAD_WORLDS, SPLIT_NAMES, ScenarioSpec, split
 
 #: baselines that act on the contract frames only (deployable), by name
 FRAME_BASELINES = (LocalPlanner.name,)
@@ -89,17 +89,18 @@ SET_KEYS = ('env', 'path_type', 'density')
 
 def check_env_key(env: int | str, path_type: str) -> None:
     """Raise ValueError naming env.env unless it is a world ``path_type`` can be built on:
-    1, 2, 3 or a world file (road paths), an ETH/UCY file ('ethucy'); open space ignores it."""
+    1, 2, 3, 4 or a world file (road paths), an ETH/UCY file ('ethucy'); open space ignores
+    it."""
     if path_type in PATH_TYPES_OPEN:
         return
     if path_type == 'ethucy':
         if not project_path(str(env)).is_file():
             raise ValueError(f'env.env: {env!r} is not an ETH/UCY file (path_type ethucy)')
         return
-    if env in (1, 2, 3) and not isinstance(env, bool):
+    if env in ROAD_WORLDS and not isinstance(env, bool):
         return
     if not (isinstance(env, str) and Path(env).is_file()):
-        raise ValueError(f'env.env: {env!r} is not 1, 2, 3 or an existing world file '
+        raise ValueError(f'env.env: {env!r} is not 1, 2, 3, 4 or an existing world file '
                          f'(path_type {path_type})')
 
 
@@ -107,7 +108,7 @@ def check_env_key(env: int | str, path_type: str) -> None:
 class EnvConfig:
     """How ``HydroCrowdNav-v0`` is built (``config/env.yaml``); every key is validated."""
 
-    env: int | str = 1  # 1, 2, 3, 'open', or an ETH/UCY file
+    env: int | str = 1  # 1, 2, 3, 4, 'open', or an ETH/UCY file
     path_type: str = 'SI'
     density: float = 1.0  # rho (road worlds), pedestrian count (open space), unused (replay)
     scenario_set: str | None = None  # a named set of splits.py; decides env/path/density

@@ -130,6 +130,35 @@ def hit_counts(rows: Iterable[dict]) -> dict[str, int]:
     return dict(Counter(r['hit'] for r in rows if r.get('hit')).most_common())
 
 
+def pool_validation(results: Iterable[tuple[str, str, dict[str, float]]]
+                    ) -> dict[str, dict[str, Any]]:
+    """Per model, its validation aggregates over several sets pooled into one: ``results``
+    holds (model, set name, that set's aggregate ``{'SR', 'AR', 'episodes'}``); SR and AR
+    become episode-weighted means over the model's sets (each set's own figures kept under
+    ``sets``). Every model must have been evaluated on the same sets, once each: candidates
+    are compared on the same episodes or not at all."""
+    pooled: dict[str, dict[str, dict[str, float]]] = defaultdict(dict)
+    for model, set_name, agg in results:
+        if set_name in pooled[model]:
+            raise ValueError(f'validation: {model} has two results on set {set_name!r}')
+        pooled[model][set_name] = {k: float(agg[k]) for k in ('SR', 'AR', 'episodes')}
+    if not pooled:
+        raise ValueError('validation: no results')
+    sets = {name: sorted(by_set) for name, by_set in pooled.items()}
+    first, *_ = sets.values()
+    for name, names in sets.items():
+        if names != first:
+            raise ValueError(f'validation: {name} was evaluated on sets {names}, another '
+                             f'candidate on {first}: compare candidates on the same sets')
+    out = {}
+    for name, by_set in pooled.items():
+        n = sum(a['episodes'] for a in by_set.values())
+        out[name] = {'SR': sum(a['SR'] * a['episodes'] for a in by_set.values()) / n,
+                     'AR': sum(a['AR'] * a['episodes'] for a in by_set.values()) / n,
+                     'episodes': int(n), 'sets': by_set}
+    return out
+
+
 def choose_checkpoint(candidates: dict[str, dict[str, float]]) -> str:
     """The candidate (name -> its validation-set aggregate ``{'SR', 'AR', ...}``) with the
     highest success rate, ties broken by the highest average return: how a model is chosen

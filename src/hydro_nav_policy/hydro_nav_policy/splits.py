@@ -5,6 +5,10 @@ crowds: each entry's seed is a hash of its name, never drawn at run time.
 - ``val``: Environment 1 x the five paths x the four training densities x 100 (2000), seeds of
   their own (disjoint from ``train``'s entries): for choosing checkpoints and settings, never
   the test set;
+- ``val_layout``: Environment 4 x the five paths x rho 1.5 (the test density) x 100 (500):
+  a layout neither trained nor tested on (``scripts/make_road_worlds.py``), so that choosing
+  on ``val`` and ``val_layout`` together sees how a model does on a layout it has not seen,
+  as the test set asks, without reading the test set;
 - ``test``: Environments 2 and 3 x the five paths x rho 1.5 x 100 (1000);
 - ``density_train`` / ``density_test``: rho 0, 0.5, 1.0, 1.5, 2.0 on Environment 1 /
   Environments 2 and 3, five paths, 100 each (Table II, Fig. 6);
@@ -24,6 +28,10 @@ from pathlib import Path
 from hydro_msgs_py.params import project_path
 
 PATHS = ('SI', 'USI', 'RAB', 'LANE', 'EOA')
+#: the road worlds ``config/worlds/env<N>.yaml``: 1 trains, 2 and 3 test, 4 validates
+ROAD_WORLDS = (1, 2, 3, 4)
+#: the sets a model is chosen on (``scripts/select_checkpoint.py``); never the test set
+VALIDATION_SETS = ('val', 'val_layout')
 TRAIN_DENSITIES = (0.5, 1.0, 1.5, 2.0)
 SWEEP_DENSITIES = (0.0, 0.5, 1.0, 1.5, 2.0)
 OPEN_SPACE_SIZES = (5, 10, 20)
@@ -85,6 +93,8 @@ def split(name: str, per_cell: int | None = None) -> list[ScenarioSpec]:
         return _grid(name, (1,), PATHS, TRAIN_DENSITIES, k)
     if name == 'val':
         return _grid(name, (1,), PATHS, TRAIN_DENSITIES, k)
+    if name == 'val_layout':
+        return _grid(name, (4,), PATHS, (1.5,), k)
     if name == 'test':
         return _grid(name, (2, 3), PATHS, (1.5,), k)
     if name == 'density_train':
@@ -104,5 +114,5 @@ def split(name: str, per_cell: int | None = None) -> list[ScenarioSpec]:
     raise ValueError(f'unknown scenario set {name!r}; known: {", ".join(SPLIT_NAMES)}')
 
 
-SPLIT_NAMES = ('train', 'val', 'test', 'density_train', 'density_test', 'ethucy', 'circle',
+SPLIT_NAMES = ('train', 'val', 'val_layout', 'test', 'density_train', 'density_test', 'ethucy', 'circle',
                'square')

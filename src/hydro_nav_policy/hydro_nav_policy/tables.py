@@ -356,6 +356,16 @@ def other_sets_table(runs: list[dict]) -> str:
     return '\n'.join(lines).strip()
 
 
+def validation_sets(chosen: dict) -> str:
+    """' (val 0.633 of 60, val_layout 0.550 of 40)' for a candidate pooled over several
+    validation sets, '' for one chosen on one set (older selection files)."""
+    sets = chosen.get('sets') or {}
+    if len(sets) < 2:
+        return ''
+    return ' (' + ', '.join(f'{name} {f["SR"]:.3f} of {int(f["episodes"])}'
+                            for name, f in sets.items()) + ')'
+
+
 def selection_table(runs: list[dict], root: Path) -> str:
     """Which model file each test-set model row was measured on and why: the run folder's
     ``selection.json`` (``scripts/select_checkpoint.py``: the validation-set rule, the
@@ -375,7 +385,7 @@ def selection_table(runs: list[dict], root: Path) -> str:
                 chosen = sel['candidates'][sel['chosen']]
                 how = f'{sel["rule"]} (`{found}`)'
                 kept = sum((root / c).is_file() for c in sel['candidates'])
-                val = f'{chosen["SR"]:.3f} of {chosen["episodes"]}'
+                val = f'{chosen["SR"]:.3f} of {chosen["episodes"]}' + validation_sets(chosen)
                 count = f'{len(sel["candidates"])} ({kept})'
         lines.append(f'| {method_label(method_key(r))} | {r["method"].get("seed", "-")} | '
                      f'`{model}` | {how} | {val} | {count} |')

@@ -254,8 +254,8 @@ def test_bad_config_fails_naming_the_key(tmp_path):
     with pytest.raises(ValueError, match="scenario_set: 'valid' is not one of"):
         EnvConfig(scenario_set='valid')
     assert EnvConfig.load().scenario_set == 'train'
-    for env, path_type, what in [('/nonexistent', 'SI', "'/nonexistent' is not 1, 2, 3 or"),
-                                 (4, 'LANE', '4 is not 1, 2, 3 or an existing world file'),
+    for env, path_type, what in [('/nonexistent', 'SI', "'/nonexistent' is not 1, 2, 3, 4 or"),
+                                 (5, 'LANE', '5 is not 1, 2, 3, 4 or an existing world file'),
                                  ('data/none.txt', 'ethucy', "'data/none.txt' is not an ETH")]:
         with pytest.raises(ValueError, match=f'env.env: {what}'):
             EnvConfig(scenario_set=None, env=env, path_type=path_type)

@@ -115,3 +115,23 @@ def test_hit_counts_tally_what_episodes_ended_against():
     rows = [{'hit': 'vehicle'}, {'hit': None}, {'hit': 'road'}, {'hit': 'vehicle'}, {}]
     assert hit_counts(rows) == {'vehicle': 2, 'road': 1}
     assert list(hit_counts(rows)) == ['vehicle', 'road'] and hit_counts([]) == {}
+
+
+def test_validation_pools_a_models_sets_by_episodes_and_refuses_unequal_sets():
+    from hydro_nav_policy.evaluation import pool_validation
+
+    pooled = pool_validation([
+        ('a', 'val', {'SR': 0.5, 'AR': 10.0, 'episodes': 60}),
+        ('a', 'val_layout', {'SR': 0.25, 'AR': -10.0, 'episodes': 40}),
+        ('b', 'val_layout', {'SR': 0.5, 'AR': 0.0, 'episodes': 40}),
+        ('b', 'val', {'SR': 0.5, 'AR': 0.0, 'episodes': 60})])
+    assert pooled['a']['SR'] == pytest.approx(0.4) and pooled['a']['AR'] == pytest.approx(2.0)
+    assert pooled['a']['episodes'] == 100 and pooled['b']['SR'] == pytest.approx(0.5)
+    assert pooled['a']['sets']['val_layout']['SR'] == 0.25
+    with pytest.raises(ValueError, match=r"b was evaluated on sets \['val'\], another "
+                                         r"candidate on \['val', 'val_layout'\]"):
+        pool_validation([('a', 'val', {'SR': 0.5, 'AR': 1.0, 'episodes': 6}),
+                         ('a', 'val_layout', {'SR': 0.5, 'AR': 1.0, 'episodes': 4}),
+                         ('b', 'val', {'SR': 0.5, 'AR': 1.0, 'episodes': 6})])
+    with pytest.raises(ValueError, match="a has two results on set 'val'"):
+        pool_validation([('a', 'val', {'SR': 0.5, 'AR': 1.0, 'episodes': 6})] * 2)

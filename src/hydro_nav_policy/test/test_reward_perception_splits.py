@@ -197,13 +197,17 @@ def test_the_paper_splits_have_the_paper_sizes_and_fixed_unique_seeds():
     assert len(split('train')) == 1 * 5 * 4 * 100
     assert len(split('test')) == 2 * 5 * 1 * 100
     assert len(split('density_test', per_cell=3)) == 2 * 5 * 5 * 3
-    for name in ('train', 'val', 'test'):
+    assert len(split('val_layout')) == 1 * 5 * 1 * 100
+    for name in ('train', 'val', 'val_layout', 'test'):
         seeds = [s.seed for s in split(name)]
         assert len(set(seeds)) == len(seeds)
         assert seeds == [s.seed for s in split(name)]
     # the validation set: the training cells, none of the training entries
     assert {s.cell for s in split('val')} == {s.cell for s in split('train')}
     assert not {s.seed for s in split('val')} & {s.seed for s in split('train')}
+    # the layout validation set: a world of its own, at the test density
+    assert {s.cell for s in split('val_layout', per_cell=1)} == {
+        f'env4/{p}/rho1.5' for p in ('SI', 'USI', 'RAB', 'LANE', 'EOA')}
     assert {s.cell for s in split('test', per_cell=1)} == {
         f'env{e}/{p}/rho1.5' for e in (2, 3) for p in ('SI', 'USI', 'RAB', 'LANE', 'EOA')}
     assert len(split('ethucy', per_cell=2)) == 6

@@ -185,6 +185,15 @@ def test_each_model_row_says_which_checkpoint_it_used_and_why(tmp_path):
             'validation set | - | - |') in text
 
 
+def test_a_choice_pooled_over_validation_sets_shows_each_set():
+    from hydro_nav_policy.tables import validation_sets
+
+    assert validation_sets({'SR': 0.6, 'episodes': 100}) == ''
+    assert validation_sets({'SR': 0.6, 'episodes': 100, 'sets': {
+        'val': {'SR': 0.65, 'episodes': 60}, 'val_layout': {'SR': 0.525, 'episodes': 40}}}) == (
+        ' (val 0.650 of 60, val_layout 0.525 of 40)')
+
+
 def test_table_one_says_how_many_episodes_each_row_is_over(tmp_path):
     (tmp_path / 'b.json').write_text(json.dumps({
         'command': 'evaluate.py ...', 'git_revision': 'abc', 'config': {'set': 'test'},

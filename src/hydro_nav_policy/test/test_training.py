@@ -144,7 +144,7 @@ def test_an_explicit_world_with_a_scenario_set_is_refused_naming_both():
         run_spec(CONFIG, 'ppo', 0, 10, env_overrides={'env': '/nonexistent'})
     with pytest.raises(ValueError, match=r"env density, path_type: the scenario set 'train'"):
         run_spec(CONFIG, 'ppo', 0, 10, env_overrides={'path_type': 'LANE', 'density': 0.5})
-    with pytest.raises(ValueError, match=r"env.env: '/nonexistent' is not 1, 2, 3 or an "
+    with pytest.raises(ValueError, match=r"env.env: '/nonexistent' is not 1, 2, 3, 4 or an "
                                          r"existing world file \(path_type SI\)"):
         run_spec(CONFIG, 'ppo', 0, 10, env_overrides={'scenario_set': None,
                                                        'env': '/nonexistent'})

@@ -7,7 +7,7 @@ explicit ``np.random.Generator`` or seed, and the time ``t``.
 Public API::
 
     build_scenario(env, path_type, config_dir=None, **overrides) -> Scenario
-        env: 1, 2, 3 (road worlds, ``config/worlds/env<N>.yaml``), a world file path, or
+        env: 1-4 (road worlds, ``config/worlds/env<N>.yaml``), a world file path, or
         'open' (CrowdNav open space: path_type 'circle' | 'square').
         Road path types: 'SI', 'USI', 'RAB', 'LANE', 'EOA'. Overrides: time_limit, goal_radius,
         dt, n_pedestrians (open space), radius (circle), width (square).

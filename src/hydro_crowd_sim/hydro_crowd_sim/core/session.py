@@ -88,7 +88,7 @@ def parse_env(value: str) -> int | str:
 def scenario_for(env: int | str, path_type: str, density: float, dt: float,
                  seed: int) -> tuple[Scenario, float | None]:
     """(scenario, density to spawn) the way the Gymnasium env builds them: a road world
-    ``env`` 1-3 at rho ``density``; ``'open'`` with ``density`` pedestrians; path type
+    ``env`` 1-4 at rho ``density``; ``'open'`` with ``density`` pedestrians; path type
     ``'ethucy'`` replays the ETH/UCY file ``env`` (its own people, seeded)."""
     if path_type == 'ethucy':
         scenario = build_replay_scenario(project_path(str(env)), dt=dt, seed=seed)
