@@ -114,5 +114,5 @@ def split(name: str, per_cell: int | None = None) -> list[ScenarioSpec]:
     raise ValueError(f'unknown scenario set {name!r}; known: {", ".join(SPLIT_NAMES)}')
 
 
-SPLIT_NAMES = ('train', 'val', 'val_layout', 'test', 'density_train', 'density_test', 'ethucy', 'circle',
-               'square')
+SPLIT_NAMES = ('train', 'val', 'val_layout', 'test', 'density_train', 'density_test', 'ethucy',
+               'circle', 'square')
