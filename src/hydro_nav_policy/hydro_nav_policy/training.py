@@ -371,7 +371,7 @@ def train(spec: RunSpec, out: Path, resume: bool = False, progress_bar: bool = T
                         hydro_reg=spec.regularization, action_map=spec.env.actions,
                         **spec.algo.hyperparams)
             if spec.warm_start is not None:
-                warm_start(model, venv, spec, out, progress_bar)
+                warm_start(model, venv, spec, out, meta, progress_bar)
         remaining = spec.timesteps - model.num_timesteps
         if remaining > 0:
             model.learn(total_timesteps=remaining, reset_num_timesteps=False,
@@ -441,15 +441,18 @@ def resume_model(out: Path, venv: VecEnv, spec: RunSpec, meta: dict[str, Any]) -
     raise ValueError(f'{out}: no intact checkpoint to resume from')
 
 
-def warm_start(model: Any, venv: VecEnv, spec: RunSpec, out: Path, progress: bool) -> None:
+def warm_start(model: Any, venv: VecEnv, spec: RunSpec, out: Path, meta: dict[str, Any],
+               progress: bool) -> None:
     """Behaviour-clone the run's ``warm_start.expert`` into a new model (``imitation``), then
     its DAgger rounds (``imitation.dagger``), saved as ``out/imitation.zip`` (the policy before
-    RL, to evaluate what RL adds); the expert's demonstrations' statistics and the per-epoch
+    RL, to evaluate what RL adds) with the run's ``meta`` (its provenance taken when the run
+    started, as every checkpoint's: a tree edited while the run clones is not the run's);
+    the expert's demonstrations' statistics and the per-epoch
     losses of their cloning go to ``out/warm_start.json`` (``student_*``: the untrained
     policy's score on them), each DAgger round's under ``rounds``."""
     warm, start = spec.warm_start, time.monotonic()
     first, *later = dagger(model.policy, venv, warm, model.gamma, spec.seed, progress=progress)
-    save_model(model, out / IMITATION, spec.algorithm, spec.meta())
+    save_model(model, out / IMITATION, spec.algorithm, meta)
     record = {'warm_start': warm.to_dict(), 'demonstration_steps': first['steps'],
               'episodes': first['episodes'], 'expert_successes': first['successes'],
               **{key: value for key, value in first.items() if key.startswith('student_')},

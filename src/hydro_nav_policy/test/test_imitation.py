@@ -270,6 +270,9 @@ def test_training_with_a_warm_start_records_it(tmp_path, encoders, algorithm, ro
         assert entry['dataset_steps'] == record['demonstration_steps'] + entry['steps']
     before_rl = json.loads((tmp_path / 'run' / 'imitation.json').read_text())
     assert before_rl['num_timesteps'] == 0 and before_rl['warm_start'] == warm.to_dict()
+    # the run's provenance, taken when it started, not when the cloning ended
+    assert (before_rl['git_revision'], before_rl['created_utc']) == (
+        meta['git_revision'], meta['created_utc'])
     cloned, _ = load_model(tmp_path / 'run' / 'imitation.zip', algorithm=algorithm)
     trained, _ = load_model(path, algorithm=algorithm)
     assert any(not th.equal(a, b) for a, b in zip(cloned.policy.parameters(),
