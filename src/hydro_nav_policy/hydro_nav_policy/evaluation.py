@@ -144,10 +144,9 @@ def pool_validation(results: Iterable[tuple[str, str, dict[str, float]]]
         pooled[model][set_name] = {k: float(agg[k]) for k in ('SR', 'AR', 'episodes')}
     if not pooled:
         raise ValueError('validation: no results')
-    sets = {name: sorted(by_set) for name, by_set in pooled.items()}
-    first, *_ = sets.values()
-    for name, names in sets.items():
-        if names != first:
+    first = sorted(next(iter(pooled.values())))
+    for name, by_set in pooled.items():
+        if (names := sorted(by_set)) != first:
             raise ValueError(f'validation: {name} was evaluated on sets {names}, another '
                              f'candidate on {first}: compare candidates on the same sets')
     out = {}

@@ -161,8 +161,7 @@ def test_the_deployed_maskable_policy_never_picks_a_move_into_a_car():
                      SemanticSensors(scenario, SensorsConfig.load()))
     snap = sim.reset(3)
     o = snap.odometry
-    command, _ = policy.command(Frames(snap.pedestrians, o, snap.goal, snap.fpv,
-                                                 snap.bev))
+    command, _ = policy.command(Frames(snap.pedestrians, o, snap.goal, snap.fpv, snap.bev))
     free = int(amap.velocity_to_discrete(command))
     v = amap.grid[free]
     assert np.hypot(v[0], v[1]) > 0  # the policy starts walking
