@@ -62,7 +62,10 @@ def main(argv: list[str] | None = None) -> int:
                         help='a warm-start setting: steps, epochs, batch_size, learning_rate, '
                              'value_weight; DAgger after the cloning: dagger_rounds (default 0), '
                              'dagger_steps (per round; default steps), dagger_beta (round k '
-                             'executes the expert with probability beta**k; default 0.5)')
+                             'executes the expert with probability beta**k; default 0.5); '
+                             'early stopping: holdout (share of each round held out, its '
+                             'latest steps; default 0), patience (epochs without a better '
+                             'held-out agreement before stopping; default 0: all)')
     parser.add_argument('--n-envs', type=int, default=None, help='override n_envs')
     parser.add_argument('--vec-env', choices=['subproc', 'dummy'], default=None,
                         help='override vec_env (dummy: all envs in this process)')

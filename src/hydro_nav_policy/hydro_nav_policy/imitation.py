@@ -9,12 +9,18 @@ evaluation reports), ``behaviour_clone`` fits the policy's action distribution t
 demonstrated actions (negative log-likelihood, action masks applied) and its value head to
 the demonstrations' discounted returns. ``dagger`` adds DAgger (Ross et al. 2011) rounds
 after that cloning: the cloned policy (the student) drives, the expert labels the states it
-visits, and the policy is cloned again on all the data so far. Reinforcement learning (with
-or without the Hydrodynamics Regularization) then starts from that policy.
+visits, and the policy is cloned again on all the data so far. With ``holdout``, each round's
+latest steps are held out of the fit and the cloning keeps the epoch whose weights agree best
+with the expert there (early stopping, ``patience``): the cloned policy otherwise memorises
+its tens of thousands of steps (training agreement 0.92 against 0.26-0.31 on the next
+round's states, ``results/train/mppo_dagger4_prog_lp_hr_sfpv_s0/warm_start.json``).
+Reinforcement learning (with or without the Hydrodynamics Regularization) then starts from
+that policy.
 """
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
@@ -48,6 +54,10 @@ class WarmStart:
     dagger_steps: int | None = None  # env steps per DAgger round (None: steps)   [1, 1e8]
     dagger_beta: float = 0.5  # round k executes the expert's action with        [0, 1]
     #                           probability dagger_beta**k, else the student's
+    holdout: float = 0.0  # share of each round's steps (its latest) held out of   [0, 0.5]
+    #                       the fit; the cloning keeps the epoch best on them (0: the last)
+    patience: int = 0  # with holdout: stop once this many epochs in a row do   [0, 1000]
+    #                    not beat the best held-out score (0: run every epoch)
 
     def __post_init__(self) -> None:
         if self.expert not in EXPERTS:
@@ -55,7 +65,7 @@ class WarmStart:
                              f'{sorted(EXPERTS)}')
         for name, low, high in (('steps', 1, 10**8), ('epochs', 1, 1000),
                                 ('batch_size', 1, 10**6), ('dagger_rounds', 0, 100),
-                                ('dagger_steps', 1, 10**8)):
+                                ('dagger_steps', 1, 10**8), ('patience', 0, 1000)):
             value = getattr(self, name)
             if name == 'dagger_steps' and value is None:
                 continue
@@ -68,6 +78,14 @@ class WarmStart:
         if not 0.0 <= self.value_weight <= 100.0:
             raise ValueError(f'warm_start.value_weight: {self.value_weight!r} is outside '
                              '[0, 100]')
+        holdout = self.holdout
+        if isinstance(holdout, bool) or not isinstance(holdout, int | float) or not (
+                0 <= holdout <= 0.5):
+            raise ValueError(f'warm_start.holdout: {holdout!r} is outside the allowed range '
+                             '[0, 0.5]')
+        if self.patience and not holdout:
+            raise ValueError('warm_start.patience: needs warm_start.holdout > 0 (the held-out '
+                             'steps it watches)')
         beta = self.dagger_beta
         if isinstance(beta, bool) or not isinstance(beta, int | float) or not 0 <= beta <= 1:
             raise ValueError(f'warm_start.dagger_beta: {beta!r} is outside the allowed range '
@@ -134,6 +152,22 @@ def aggregate(parts: Sequence[Demonstrations]) -> Demonstrations:
                else np.concatenate([p.masks for p in parts])),
         returns=np.concatenate([p.returns for p in parts]),
         episodes=sum(p.episodes for p in parts), successes=sum(p.successes for p in parts))
+
+
+def split_latest(demos: Demonstrations, share: float) -> tuple[Demonstrations, Demonstrations]:
+    """(fit, held out): the latest ``share`` of ``demos``' steps held out (the steps are in
+    time order, the envs interleaved, so the held-out ones are mostly other episodes' than the
+    fit's); the episode counts stay with the fit part."""
+    cut = len(demos) - round(share * len(demos))
+
+    def part(sl: slice, episodes: int, successes: int) -> Demonstrations:
+        return Demonstrations(obs={k: v[sl] for k, v in demos.obs.items()},
+                              actions=demos.actions[sl],
+                              masks=None if demos.masks is None else demos.masks[sl],
+                              returns=demos.returns[sl], episodes=episodes, successes=successes)
+
+    return (part(slice(0, cut), demos.episodes, demos.successes),
+            part(slice(cut, len(demos)), 0, 0))
 
 
 def discounted_returns(rewards: np.ndarray, dones: np.ndarray, gamma: float) -> np.ndarray:
@@ -222,10 +256,14 @@ def mixed_actions(policy: ActorCriticPolicy | MaskableActorCriticPolicy,
 
 def behaviour_clone(policy: ActorCriticPolicy | MaskableActorCriticPolicy,
                     demos: Demonstrations, warm: WarmStart, seed: int,
-                    progress: bool = True) -> list[dict[str, float]]:
+                    progress: bool = True,
+                    held_out: Demonstrations | None = None) -> list[dict[str, float]]:
     """Fit ``policy`` to the demonstrations: minimise -log pi(a_expert | o) (masked) +
     value_weight * (V(o) - G)^2 with Adam; returns the per-epoch mean losses, the last epoch's
-    with the ``imitation_score``."""
+    with the ``imitation_score``. With ``held_out`` steps (not empty), every epoch is scored
+    on them too (``held_out_*``), the weights of the best epoch are kept (the first best;
+    ``chosen_epoch`` in the last entry) and, with ``warm.patience``, the cloning stops once
+    that many epochs in a row have not beaten it."""
     if not isinstance(policy, ActorCriticPolicy | MaskableActorCriticPolicy):
         raise ValueError(f'warm start needs an actor-critic policy, got {type(policy).__name__}')
     if len(demos) == 0:
@@ -239,7 +277,9 @@ def behaviour_clone(policy: ActorCriticPolicy | MaskableActorCriticPolicy,
     returns = th.as_tensor(demos.returns, device=device)
     optimizer = th.optim.Adam(policy.parameters(), lr=warm.learning_rate)
     generator = th.Generator().manual_seed(seed)
-    history = []
+    history: list[dict[str, float]] = []
+    watch = held_out is not None and len(held_out) > 0
+    best: tuple[float, int, dict[str, th.Tensor]] | None = None  # (loss, epoch, weights)
     policy.set_training_mode(True)
     for epoch in tqdm(range(warm.epochs), desc='behaviour cloning', unit='epoch',
                       disable=not progress):
@@ -259,7 +299,20 @@ def behaviour_clone(policy: ActorCriticPolicy | MaskableActorCriticPolicy,
             totals += np.array([nll.item(), value_loss.item()]) * len(idx)
         history.append({'epoch': epoch, 'nll': float(totals[0]) / len(demos),
                         'value_mse': float(totals[1]) / len(demos)})
+        if watch:
+            policy.set_training_mode(False)
+            score = imitation_score(policy, held_out)
+            policy.set_training_mode(True)
+            history[-1].update({f'held_out_{key}': value for key, value in score.items()})
+            loss = -score['agreement'] if 'agreement' in score else score['mean_max_abs_error']
+            if best is None or loss < best[0]:
+                best = (loss, epoch, copy.deepcopy(policy.state_dict()))
+            elif warm.patience and epoch - best[1] >= warm.patience:
+                break
     policy.set_training_mode(False)
+    if best is not None:
+        policy.load_state_dict(best[2])
+        history[-1]['chosen_epoch'] = best[1]
     history[-1].update(imitation_score(policy, demos))
     return history
 
@@ -295,22 +348,39 @@ def dagger(policy: ActorCriticPolicy | MaskableActorCriticPolicy, venv: VecEnv,
     student's otherwise (mixing seeded by ``(seed, k)``), all labelled by the expert; the
     policy is then cloned again (from its current weights, a fresh optimizer, seed
     ``seed + k``) on the aggregate of every round so far. Returns per-round statistics:
-    ``student_*`` is the policy's score on the round's new data before that round's cloning,
-    ``epochs`` that cloning's per-epoch losses, the rest of the last epoch as top level."""
-    rounds, parts = [], []
+    With ``warm.holdout``, the latest share of each round's steps is held out of the fit
+    (``split_latest``) and every cloning chooses its epoch on all rounds' held-out steps so
+    far (``behaviour_clone``). ``student_*`` is the policy's score on the round's new data
+    (all of it) before that round's cloning, ``epochs`` that cloning's per-epoch losses, the
+    rest of the last epoch as top level; ``dataset_steps`` counts the fitted steps."""
+    rounds, parts, held = [], [], []
     for k in range(warm.dagger_rounds + 1):
         beta, steps = (warm.dagger_beta ** k, warm.round_steps) if k else (1.0, warm.steps)
         new = collect_demonstrations(
             venv, warm, gamma, progress, steps=steps, beta=beta,
             policy=policy if k else None, rng=np.random.default_rng([seed, k]))
         before = imitation_score(policy, new) if len(new) else {}
-        parts.append(new)
+        fit, out = split_latest(new, warm.holdout)
+        parts.append(fit)
+        held.append(out)
         data = aggregate(parts)
-        history = behaviour_clone(policy, data, warm, seed + k, progress)
+        history = behaviour_clone(policy, data, warm, seed + k, progress,
+                                  held_out=aggregate(held) if warm.holdout else None)
         rounds.append({'round': k, 'beta': beta, 'env_steps': -(-steps // venv.num_envs)
                        * venv.num_envs, 'steps': len(new), 'dataset_steps': len(data),
+                       'held_out_steps': sum(len(h) for h in held),
                        'episodes': new.episodes, 'successes': new.successes,
                        **{f'student_{key}': value for key, value in before.items()},
-                       **{key: value for key, value in history[-1].items() if key != 'epoch'},
-                       'epochs': history})
+                       **cloning_summary(history), 'epochs': history})
     return rounds
+
+
+def cloning_summary(history: list[dict[str, float]]) -> dict[str, float]:
+    """The last epoch's losses and training scores of a ``behaviour_clone`` history, with,
+    when it chose an epoch on held-out steps, that epoch's held-out scores."""
+    out = {key: value for key, value in history[-1].items()
+           if key != 'epoch' and not key.startswith('held_out_')}
+    if 'chosen_epoch' in out:
+        out.update({key: value for key, value in history[out['chosen_epoch']].items()
+                    if key.startswith('held_out_')})
+    return out

@@ -455,18 +455,31 @@ def warm_start(model: Any, venv: VecEnv, spec: RunSpec, out: Path, meta: dict[st
     save_model(model, out / IMITATION, spec.algorithm, meta)
     record = {'warm_start': warm.to_dict(), 'demonstration_steps': first['steps'],
               'episodes': first['episodes'], 'expert_successes': first['successes'],
-              **{key: value for key, value in first.items() if key.startswith('student_')},
+              **{key: value for key, value in first.items()
+                 if key.startswith(('student_', 'held_out_')) or key == 'chosen_epoch'},
               'seconds': round(time.monotonic() - start, 1), 'epochs': first['epochs'],
               'rounds': later}
     (out / 'warm_start.json').write_text(json.dumps(record, indent=1) + '\n')
     print(f'[train] warm start: {first["steps"]} steps of {warm.expert} ({first["episodes"]} '
-          f'episodes, {first["successes"]} successes), {warm.epochs} epochs, '
+          f'episodes, {first["successes"]} successes), {epochs_run(first)}, '
           f'final nll {first["nll"]:.3f}, {scores(first)}', flush=True)
     for r in later:
         print(f'[train] DAgger round {r["round"]}: {r["steps"]} steps (beta {r["beta"]:.3g}, '
               f'{r["episodes"]} episodes, {r["successes"]} successes), student before: '
               f'{scores(r, "student_")}; {r["dataset_steps"]} steps in all, '
-              f'final nll {r["nll"]:.3f}, {scores(r)}', flush=True)
+              f'{epochs_run(r)}, final nll {r["nll"]:.3f}, {scores(r)}', flush=True)
+
+
+def epochs_run(stats: dict[str, Any]) -> str:
+    """'40 epochs', or '12 epochs, epoch 6 kept (held-out agreement 0.381)' for a cloning
+    that chose its epoch on held-out steps (``imitation.behaviour_clone``)."""
+    history = stats['epochs']
+    if 'chosen_epoch' not in stats:
+        return f'{len(history)} epochs'
+    chosen = history[stats['chosen_epoch']]
+    held = ', '.join(f'held-out {key[9:]} {value:.3f}' for key, value in chosen.items()
+                     if key.startswith('held_out_'))
+    return f'{len(history)} epochs, epoch {stats["chosen_epoch"]} kept ({held})'
 
 
 def scores(stats: dict[str, Any], prefix: str = '') -> str:

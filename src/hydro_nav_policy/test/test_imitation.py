@@ -23,6 +23,7 @@ from hydro_nav_policy.imitation import (
     discounted_returns,
     expert_action,
     imitation_score,
+    split_latest,
 )
 from hydro_nav_policy.model_io import load_model
 from hydro_nav_policy.training import make_env, run_spec, train
@@ -68,7 +69,13 @@ def test_expert_action_is_the_nearest_allowed_grid_cell():
                                              ({'dagger_steps': True}, 'dagger_steps'),
                                              ({'dagger_beta': -0.1}, 'dagger_beta'),
                                              ({'dagger_beta': 1.5}, 'dagger_beta'),
-                                             ({'dagger_beta': '0.5'}, 'dagger_beta')])
+                                             ({'dagger_beta': '0.5'}, 'dagger_beta'),
+                                             ({'holdout': 0.6}, 'holdout'),
+                                             ({'holdout': -0.1}, 'holdout'),
+                                             ({'holdout': True}, 'holdout'),
+                                             ({'patience': -1}, 'patience'),
+                                             ({'patience': 2.0}, 'patience'),
+                                             ({'patience': 3}, 'patience')])
 def test_a_bad_warm_start_setting_names_its_key(kwargs, key):
     with pytest.raises(ValueError, match=f'warm_start.{key}'):
         WarmStart(**kwargs)
@@ -105,6 +112,44 @@ def test_aggregation_appends_the_steps_in_order_and_adds_the_counts():
     data = aggregate([demos_of([1, 2], 3), demos_of([3], 1), demos_of([4, 5, 6], 2)])
     assert data.actions.tolist() == [1, 2, 3, 4, 5, 6] == data.obs['x'][:, 0].tolist()
     assert (len(data), data.episodes, data.successes, data.masks) == (6, 6, 3, None)
+
+
+def test_the_latest_steps_are_held_out_and_the_counts_stay_with_the_fit():
+    fit, held = split_latest(demos_of([1, 2, 3, 4, 5, 6, 7, 8, 9, 10], 4), 0.2)
+    assert fit.actions.tolist() == list(range(1, 9)) == fit.obs['x'][:, 0].tolist()
+    assert held.actions.tolist() == [9, 10] == held.obs['x'][:, 0].tolist()
+    assert (fit.episodes, fit.successes, held.episodes, held.successes) == (4, 1, 0, 0)
+    whole, none = split_latest(demos_of([1, 2, 3], 1), 0.0)
+    assert whole.actions.tolist() == [1, 2, 3] and len(none) == 0
+
+
+def test_cloning_keeps_the_epoch_best_on_the_held_out_steps(tmp_path, encoders):  # noqa: F811
+    th.set_num_threads(1)
+    spec = tiny_spec('maskable_ppo', encoders, env_overrides=SHORT)
+    policy, venv = student_and_env(spec, tmp_path)
+    try:
+        demos = collect_demonstrations(venv, WarmStart(steps=120), 0.99, progress=False)
+    finally:
+        venv.close()
+    fit, held = split_latest(demos, 0.5)
+    # held-out labels unlike the expert's: fitting the expert soon makes them worse, so the
+    # chosen epoch is early and the patience ends the cloning before its 30 epochs
+    n = demos.masks.shape[1]
+    contrary = Demonstrations(held.obs, (held.actions + n // 2) % n,
+                              np.ones_like(held.masks), held.returns, 0, 0)
+    warm = WarmStart(steps=120, epochs=30, batch_size=32, holdout=0.5, patience=3)
+    history = behaviour_clone(policy, fit, warm, seed=1, progress=False, held_out=contrary)
+    chosen = history[-1]['chosen_epoch']
+    scores = [h['held_out_agreement'] for h in history]
+    assert chosen == int(np.argmax(scores)) and len(history) == chosen + 4 < 30
+    # the kept weights are those the same cloning had after the chosen epoch
+    again, venv = student_and_env(spec, tmp_path)
+    venv.close()
+    behaviour_clone(again, fit, WarmStart(steps=120, epochs=chosen + 1, batch_size=32),
+                    seed=1, progress=False)
+    assert all(th.equal(a, b) for a, b in zip(policy.parameters(), again.parameters(),
+                                               strict=True))
+    assert history[-1]['agreement'] == imitation_score(policy, fit)['agreement']
 
 
 @pytest.mark.parametrize('algorithm', ['sac', 'recurrent_ppo', 'dqn'])
@@ -235,6 +280,24 @@ def test_dagger_aggregates_each_round_and_reproduces_with_its_seed(tmp_path, enc
     again, weights_again = run_dagger(spec, tmp_path, warm)
     assert again == rounds
     assert all(th.equal(a, b) for a, b in zip(weights, weights_again, strict=True))
+
+
+def test_dagger_with_a_holdout_chooses_each_cloning_on_every_round_held_out_so_far(
+        tmp_path, encoders):  # noqa: F811
+    th.set_num_threads(1)
+    spec = tiny_spec('maskable_ppo', encoders, env_overrides=SHORT)
+    warm = WarmStart(steps=60, epochs=3, batch_size=32, dagger_rounds=2, dagger_steps=60,
+                     holdout=0.25)
+    rounds, _ = run_dagger(spec, tmp_path, warm)
+    seen = np.cumsum([r['steps'] for r in rounds])
+    held = np.cumsum([round(0.25 * r['steps']) for r in rounds])
+    assert [r['held_out_steps'] for r in rounds] == held.tolist()
+    assert [r['dataset_steps'] for r in rounds] == (seen - held).tolist()
+    for r in rounds:
+        best = r['epochs'][r['chosen_epoch']]['held_out_agreement']
+        assert r['held_out_agreement'] == best == max(e['held_out_agreement']
+                                                      for e in r['epochs'])
+        assert len(r['epochs']) == 3  # no patience: every epoch runs
 
 
 def test_dagger_without_rounds_is_behaviour_cloning(tmp_path, encoders):  # noqa: F811
