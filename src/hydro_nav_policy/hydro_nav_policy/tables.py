@@ -62,6 +62,8 @@ def load(paths: Sequence[Path], root: Path) -> tuple[list[dict], list[Path]]:
         if sidecar is not None and sidecar.is_file():  # DAgger rounds of the warm start
             warm = json.loads(sidecar.read_text()).get('warm_start') or {}
             data['method'].setdefault('dagger_rounds', warm.get('dagger_rounds', 0))
+            # a cloning that chose its epochs on held-out steps is another recipe
+            data['method'].setdefault('cloning_holdout', warm.get('holdout', 0.0))
         runs.append(data)
     return runs, skipped
 
@@ -77,7 +79,8 @@ def method_key(run: dict) -> tuple:
     m = run['method']
     if 'baseline' in m:
         return ('baseline', m['baseline'], None, None)
-    clone = f'BC({m.get("warm_start")})' + (' + DAgger' if m.get('dagger_rounds') else '')
+    clone = (f'BC({m.get("warm_start")})' + (' + DAgger' if m.get('dagger_rounds') else '')
+             + (' early-stopped' if m.get('cloning_holdout') else ''))
     seen = f' [{m["encoders"]} encoders]' if m.get('encoders') else ''  # another input
     if m.get('warm_start') and m.get('rl_timesteps') == 0:  # behaviour cloning, no RL
         return ('imitation', f'{m["algorithm"]} {clone}{seen}', None, None)

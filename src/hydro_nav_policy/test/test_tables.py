@@ -205,18 +205,21 @@ def test_table_one_says_how_many_episodes_each_row_is_over(tmp_path):
 
 
 def test_a_model_cloned_with_dagger_is_labelled_so(tmp_path):
-    (tmp_path / 'm').mkdir()
-    (tmp_path / 'm' / 'model.json').write_text(json.dumps({'warm_start': {
-        'expert': 'local_planner', 'dagger_rounds': 2}}))
-    (tmp_path / 'a.json').write_text(json.dumps({
-        'command': 'evaluate.py ...', 'git_revision': 'abc', 'config': {'set': 'test'},
-        'method': {'algorithm': 'maskable_ppo', 'seed': 0, 'hydro_regularization': True,
-                   'terms': {}, 'warm_start': 'local_planner', 'rl_timesteps': 10,
-                   'model': 'm/model.zip'},
-        'aggregate': {'all': agg(0.5), 'env=2': agg(0.5)}, 'episodes': []}))
-    runs, _ = load([tmp_path / 'a.json'], tmp_path)
-    assert '| maskable_ppo + BC(local_planner) + DAgger | yes |' in write_tables(
-        runs, [], tmp_path / 't', root=tmp_path).text
+    for name, warm in (('m', {}), ('e', {'holdout': 0.15, 'patience': 5})):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / 'model.json').write_text(json.dumps({'warm_start': {
+            'expert': 'local_planner', 'dagger_rounds': 2, **warm}}))
+        (tmp_path / f'{name}.json').write_text(json.dumps({
+            'command': 'evaluate.py ...', 'git_revision': 'abc', 'config': {'set': 'test'},
+            'method': {'algorithm': 'maskable_ppo', 'seed': 0, 'hydro_regularization': True,
+                       'terms': {}, 'warm_start': 'local_planner', 'rl_timesteps': 10,
+                       'model': f'{name}/model.zip'},
+            'aggregate': {'all': agg(0.5), 'env=2': agg(0.5)}, 'episodes': []}))
+    runs, _ = load([tmp_path / 'm.json', tmp_path / 'e.json'], tmp_path)
+    text = write_tables(runs, [], tmp_path / 't', root=tmp_path).text
+    # the early-stopped cloning is a row of its own, not a second seed of the other
+    assert '| maskable_ppo + BC(local_planner) + DAgger | yes |' in text
+    assert '| maskable_ppo + BC(local_planner) + DAgger early-stopped | yes |' in text
 
 
 def test_crossings_and_ethucy_get_a_table_of_their_own(tmp_path):
