@@ -347,10 +347,10 @@ def dagger(policy: ActorCriticPolicy | MaskableActorCriticPolicy, venv: VecEnv,
     that executes the expert's action with probability ``warm.dagger_beta ** k`` and the
     student's otherwise (mixing seeded by ``(seed, k)``), all labelled by the expert; the
     policy is then cloned again (from its current weights, a fresh optimizer, seed
-    ``seed + k``) on the aggregate of every round so far. Returns per-round statistics:
-    With ``warm.holdout``, the latest share of each round's steps is held out of the fit
-    (``split_latest``) and every cloning chooses its epoch on all rounds' held-out steps so
-    far (``behaviour_clone``). ``student_*`` is the policy's score on the round's new data
+    ``seed + k``) on the aggregate of every round so far. With ``warm.holdout``, the latest
+    share of each round's steps is held out of the fit (``split_latest``) and every cloning
+    chooses its epoch on all rounds' held-out steps so far (``behaviour_clone``). Returns
+    per-round statistics: ``student_*`` is the policy's score on the round's new data
     (all of it) before that round's cloning, ``epochs`` that cloning's per-epoch losses, the
     rest of the last epoch as top level; ``dataset_steps`` counts the fitted steps."""
     rounds, parts, held = [], [], []
