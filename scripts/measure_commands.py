@@ -7,7 +7,7 @@ environment (no venv, ROS or hydro-nav variables of the calling shell; a fresh n
 — cold: it creates the venv, installs and builds — runs it again (warm), then the main job
 (warm), then, with ``--loaded N``, the test command N more times while a CPU-bound process
 holds one core (a busy loop, or ``--busy CMD``, started before the first of them and
-interrupted after the last, so that the load is real work), and writes the wall-clock times to
+terminated after the last, so that the load is real work), and writes the wall-clock times to
 results/command_times.json. pip's download cache and the local wheel folders of this machine
 are used as they are. Paths inside the clone in the commands' last lines are written
 relative to it.
@@ -91,8 +91,9 @@ def main() -> int:
                 print(f'{COMMANDS[name]:22s} {label:36s} {seconds:7.1f} s  exit {code}  '
                       f'{tail[0]}', flush=True)
         finally:
-            if busy is not None:  # its whole session: a shell's children too
-                os.killpg(busy.pid, signal.SIGINT)
+            if busy is not None:  # its whole session: a shell's children too; SIGTERM, as
+                # a command started from a background job ignores SIGINT (it hung here)
+                os.killpg(busy.pid, signal.SIGTERM)
                 busy.wait()
         # the revision is the clone's, the code that was timed (this checkout may have moved)
         write_results(args.out, {'clone': 'git clone of HEAD into a temporary folder',
