@@ -477,8 +477,8 @@ def epochs_run(stats: dict[str, Any]) -> str:
     if 'chosen_epoch' not in stats:
         return f'{len(history)} epochs'
     chosen = history[stats['chosen_epoch']]
-    held = ', '.join(f'held-out {key[9:]} {value:.3f}' for key, value in chosen.items()
-                     if key.startswith('held_out_'))
+    held = ', '.join(f'held-out {key.removeprefix("held_out_")} {value:.3f}'
+                     for key, value in chosen.items() if key.startswith('held_out_'))
     return f'{len(history)} epochs, epoch {stats["chosen_epoch"]} kept ({held})'
 
 
