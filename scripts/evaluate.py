@@ -1,5 +1,8 @@
 #!/usr/bin/env python3
-"""Evaluate a trained model or a baseline on a named scenario set, deterministically.
+"""Evaluate a trained model or a baseline on a named scenario set.
+
+A model acts by its distribution's mode, or with ``--sample-seed N`` by draws from it that N
+and each scenario's seed fix (``evaluation.PolicyAgent``).
 
 Metrics: SR, AR, TS as in the paper, plus collision rates (pedestrian / other), timeout rate,
 path length, minimum clearance to pedestrians, intrusion ratio and jerk
@@ -60,6 +63,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--out', type=Path, required=True, help='results JSON')
     parser.add_argument('--env-set', action='append', default=[], metavar='KEY=VALUE',
                         help='override a key of the env config (e.g. mode=rigid)')
+    parser.add_argument('--sample-seed', type=int, default=None, metavar='N',
+                        help='with --model: act by draws from the policy\'s distribution, '
+                             'seeded by N and each scenario\'s seed (default: its mode)')
     parser.add_argument('--label', default=None, help='name of the method in tables')
     parser.add_argument('--no-progress', action='store_true')
     args = parser.parse_args(argv)
@@ -70,6 +76,8 @@ def main(argv: list[str] | None = None) -> int:
         if not sep:
             parser.error(f'--env-set expects KEY=VALUE, got {item!r}')
         overrides[key] = yaml.safe_load(value)
+    if args.sample_seed is not None and args.model is None:
+        parser.error('--sample-seed is for a --model')
     if args.scenario and args.per_cell is not None:
         parser.error('--per-cell is for a named --set, not for --scenario')
     try:
@@ -83,13 +91,13 @@ def main(argv: list[str] | None = None) -> int:
             specs = split(args.scenario_set, args.per_cell)
             where = {'set': args.scenario_set, 'per_cell': args.per_cell}
         if args.model is not None:
-            agent, env_cfg = model_agent(str(args.model), overrides)
+            agent, env_cfg = model_agent(str(args.model), overrides, args.sample_seed)
             reg = env_cfg.regularization
             meta = read_meta(args.model)
             method = {'model': str(args.model), 'algorithm': agent.name,
                       'hydro_regularization': reg.enabled, 'seed': meta['seed'],
                       'warm_start': (meta.get('warm_start') or {}).get('expert'),
-                      'rl_timesteps': meta['num_timesteps'],
+                      'rl_timesteps': meta['num_timesteps'], 'sample_seed': args.sample_seed,
                       'terms': {'trans': reg.use_trans, 'deform': reg.use_deform,
                                 'rotate': reg.use_rotate, 'posture': reg.use_posture}}
         else:
@@ -102,8 +110,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f'evaluate.py: {err}', file=sys.stderr)
         return 2
     summary = summarize(rows, by=('env', 'density', 'path_type'))
+    sampled = '' if args.sample_seed is None else f' sampled({args.sample_seed})'
     label = args.label or (f'{agent.name}{"+HR" if method.get("hydro_regularization") else ""}'
-                           if args.model else args.baseline)
+                           f'{sampled}' if args.model else args.baseline)
     write_results(args.out, {**where, 'env': env_cfg.to_dict()},
                   method={**method, 'label': label}, aggregate=summary, hits=hit_counts(rows),
                   episodes=rows)

@@ -53,7 +53,7 @@ def episode(env: HydroCrowdNavEnv, spec, controller: str, masked: bool, agent,
     """One episode; its outcome, decisions and how often the vehicle mask changed the
     policy's argmax."""
     obs, _ = env.reset(options={'spec': spec})
-    agent.reset()
+    agent.reset(spec)
     amap = env.config.actions
     changed = decisions = 0
     baseline = BASELINES['straight_to_goal']()

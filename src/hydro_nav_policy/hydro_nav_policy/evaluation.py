@@ -2,7 +2,10 @@
 
 Every method meets the same crowds: each ``ScenarioSpec`` fixes the scenario and its seed,
 the env records the episode (``record_trace``) and ``metrics`` turns it into numbers, the
-same code that evaluates a recorded bag.
+same code that evaluates a recorded bag. A model acts by its distribution's mode, or, with a
+``sample_seed``, by draws from its distribution that the seed and the scenario's seed fix
+(the policy PPO trains is the sampled one; the mode of a broad distribution over a grid of
+moves can differ from every move it would draw).
 """
 
 from __future__ import annotations
@@ -16,6 +19,7 @@ from pathlib import Path
 from typing import Any, Protocol
 
 import numpy as np
+import torch as th
 from tqdm import tqdm
 
 from hydro_nav_policy.baselines import BASELINES
@@ -31,32 +35,65 @@ class Agent(Protocol):
 
     name: str
 
-    def reset(self) -> None: ...
+    def reset(self, spec: ScenarioSpec) -> None: ...
 
     def act(self, obs: dict[str, np.ndarray], env: HydroCrowdNavEnv) -> Any: ...
 
 
 class PolicyAgent:
-    """A trained SB3 model, deterministic; action masks and recurrent state handled."""
+    """A trained SB3 model: the mode of its action distribution, or with ``sample_seed`` a
+    draw from it (a categorical's masked probabilities, a Gaussian's mean and std clipped to
+    the action space) by a generator seeded with (``sample_seed``, the scenario's seed), so
+    that each episode is reproducible on its own; action masks and recurrent state handled
+    (a recurrent policy only by its mode)."""
 
-    def __init__(self, model: Any, name: str) -> None:
+    def __init__(self, model: Any, name: str, sample_seed: int | None = None) -> None:
         self.model, self.name = model, name
         self.recurrent = hasattr(model.policy, 'lstm_actor')
         self.masked = type(model).__name__.endswith('MaskablePPO')
+        self.sample_seed = sample_seed
+        if sample_seed is not None and (self.recurrent
+                                        or not hasattr(model.policy, 'get_distribution')):
+            raise ValueError(f'{name}: sampled evaluation needs a non-recurrent actor-critic '
+                             f'policy (PPO, A2C, TRPO, MaskablePPO)')
 
-    def reset(self) -> None:
+    def reset(self, spec: ScenarioSpec) -> None:
         self.state = None
         self.episode_start = np.ones((1,), dtype=bool)
+        self.rng = (None if self.sample_seed is None
+                    else np.random.default_rng([self.sample_seed, spec.seed]))
 
     def act(self, obs: dict[str, np.ndarray], env: HydroCrowdNavEnv) -> Any:
+        mask = env.action_masks() if self.masked else None
+        if self.rng is not None:
+            return self.sample(obs, mask)
         kwargs: dict[str, Any] = {'deterministic': True}
         if self.masked:
-            kwargs['action_masks'] = env.action_masks()
+            kwargs['action_masks'] = mask
         if self.recurrent:
             kwargs.update(state=self.state, episode_start=self.episode_start)
         action, self.state = self.model.predict(obs, **kwargs)
         self.episode_start = np.zeros((1,), dtype=bool)
         return action
+
+    @th.inference_mode()
+    def sample(self, obs: dict[str, np.ndarray], mask: np.ndarray | None) -> np.ndarray:
+        """A draw from the policy's (masked) action distribution on ``obs`` by ``self.rng``."""
+        policy = self.model.policy
+        policy.set_training_mode(False)
+        tensor, _ = policy.obs_to_tensor(obs)
+        dist = (policy.get_distribution(tensor, action_masks=mask) if self.masked
+                else policy.get_distribution(tensor)).distribution
+        if isinstance(dist, th.distributions.Categorical):
+            probs = dist.probs[0].double().cpu().numpy()
+            return np.asarray(self.rng.choice(len(probs), p=probs / probs.sum()))
+        if isinstance(dist, th.distributions.Normal):
+            mean, std = (t[0].cpu().numpy() for t in (dist.mean, dist.stddev))
+            space = policy.action_space
+            return np.clip(mean + std * self.rng.standard_normal(mean.shape),
+                           space.low, space.high).astype(space.dtype)
+        raise ValueError(f'{self.name}: sampled evaluation supports categorical and '
+                         f'diagonal Gaussian policies, not {type(dist).__name__}')
 
 
 #: every baseline name: the simulator-reading ones and those acting on contract frames
@@ -72,25 +109,26 @@ class BaselineAgent:
             raise ValueError(f'unknown baseline {name!r}; known: {sorted(BASELINE_NAMES)}')
         self.name = name
 
-    def reset(self) -> None:
+    def reset(self, spec: ScenarioSpec) -> None:
         """Stateless (the env renews frame controllers at its reset)."""
 
     def act(self, obs: dict[str, np.ndarray], env: HydroCrowdNavEnv) -> Any:
         return env.config.actions.velocity_to_box(env.baseline_command(self.name))
 
 
-def model_agent(path: str, env_overrides: dict[str, Any] | None = None
-                ) -> tuple[PolicyAgent, EnvConfig]:
-    """A saved model and the env config it was trained with (observation/action layout)."""
+def model_agent(path: str, env_overrides: dict[str, Any] | None = None,
+                sample_seed: int | None = None) -> tuple[PolicyAgent, EnvConfig]:
+    """A saved model and the env config it was trained with (observation/action layout);
+    ``sample_seed``: act by seeded draws from its distribution (``PolicyAgent``)."""
     model, meta = load_model(path)
     env_cfg = resolve_encoders(EnvConfig.from_dict({**meta['env'], **(env_overrides or {})}),
                                Path(path).parent)
-    return PolicyAgent(model, meta['algorithm']), env_cfg
+    return PolicyAgent(model, meta['algorithm'], sample_seed), env_cfg
 
 
 def evaluate(agent: Agent, env_config: EnvConfig, specs: Sequence[ScenarioSpec],
              progress: bool = True, env: HydroCrowdNavEnv | None = None) -> list[dict]:
-    """One deterministic episode per spec; a row of metrics per episode."""
+    """One episode per spec (the agent reset with it); a row of metrics per episode."""
     env = env or HydroCrowdNavEnv(replace(env_config, scenario_set=None, record_trace=True))
     if hasattr(agent, 'model'):
         for name in ('observation_space', 'action_space'):
@@ -100,7 +138,7 @@ def evaluate(agent: Agent, env_config: EnvConfig, specs: Sequence[ScenarioSpec],
     rows = []
     for spec in tqdm(specs, desc=f'evaluate {agent.name}', disable=not progress, unit='ep'):
         obs, _ = env.reset(options={'spec': spec})
-        agent.reset()
+        agent.reset(spec)
         while True:
             obs, _, terminated, truncated, info = env.step(agent.act(obs, env))
             if terminated or truncated:

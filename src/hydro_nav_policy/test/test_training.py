@@ -214,3 +214,32 @@ def test_baselines_evaluate_on_the_same_scenarios(encoders):
     old = [{k: v for k, v in r.items() if k != 'seconds'} for r in rows]  # an older file
     assert summarize(old)['all']['TS'] == summary['all']['TS']
     assert math.isnan(summarize(old)['all']['TS_s'])
+
+
+def test_sampled_evaluation_draws_allowed_moves_reproducibly_per_scenario(tmp_path, encoders):
+    th.set_num_threads(1)
+    path = train(tiny_spec('maskable_ppo', encoders), tmp_path / 'run', progress_bar=False)
+    agent, env_cfg = model_agent(str(path), sample_seed=7)
+    env = HydroCrowdNavEnv(replace(env_cfg, scenario_set=None))
+    first, second = split('circle', per_cell=2)[:2]
+
+    def draws(spec, seed=7):
+        obs, _ = env.reset(options={'spec': first})
+        agent.sample_seed = seed
+        agent.reset(spec)
+        return [int(agent.act(obs, env)) for _ in range(40)]
+
+    moves = draws(first)
+    assert env.action_masks()[moves].all() and len(set(moves)) > 1  # draws, not the mode
+    assert draws(first) == moves  # fixed by (sample seed, scenario seed)
+    assert draws(second) != moves and draws(first, seed=8) != moves
+    obs, _ = env.reset(options={'spec': first})
+    agent.sample_seed = None
+    agent.reset(first)
+    assert len({int(agent.act(obs, env)) for _ in range(5)}) == 1  # the mode
+
+
+def test_sampled_evaluation_refuses_a_policy_without_a_distribution(tmp_path, encoders):
+    path = train(tiny_spec('sac', encoders), tmp_path / 'run', progress_bar=False)
+    with pytest.raises(ValueError, match='sampled evaluation needs'):
+        model_agent(str(path), sample_seed=0)
