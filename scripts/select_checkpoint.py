@@ -6,8 +6,9 @@ Environment 1; ``val_layout``, Environment 4, a layout neither trained nor teste
 or both, the same for every candidate), pools each candidate's sets by episodes
 (``evaluation.pool_validation``), picks the highest success rate (ties: the highest average
 return; ``evaluation.choose_checkpoint``) and writes a selection file naming every
-candidate's figures, per set and pooled, the rule and the choice. The test set is never
-read.
+candidate's figures, per set and pooled, the rule and the choice. A model evaluated both by
+its mode and by seeded draws (``evaluate.py --sample-seed N``) is two candidates, the second
+named ``MODEL sampled(N)``. The test set is never read.
 
 Example:
   python scripts/select_checkpoint.py results/train/RUN/val/*.json \\
@@ -26,6 +27,7 @@ from pathlib import Path
 from hydro_msgs_py.provenance import provenance
 from hydro_nav_policy.evaluation import choose_checkpoint, pool_validation
 from hydro_nav_policy.splits import VALIDATION_SETS
+from hydro_nav_policy.tables import candidate_name
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -36,22 +38,25 @@ def main(argv: list[str] | None = None) -> int:
                     help=f'evaluate.py JSON files (--set {" or ".join(VALIDATION_SETS)})')
     ap.add_argument('--out', type=Path, required=True, help='selection JSON')
     args = ap.parse_args(argv)
-    rows, files = [], {}
+    rows, files, models = [], {}, {}
     for path in args.results:
         data = json.loads(path.read_text())
         set_name = data['config'].get('set')
         if set_name not in VALIDATION_SETS:
             sys.exit(f'select_checkpoint: {path} is on set {set_name!r}, not a validation '
                      f'set ({", ".join(VALIDATION_SETS)})')
-        model = data['method'].get('model') if isinstance(data.get('method'), dict) else None
-        name = str(model or path)
+        method = data['method'] if isinstance(data.get('method'), dict) else {}
+        model = str(method.get('model') or path)
+        name = candidate_name(model, method.get('sample_seed'))
         rows.append((name, set_name, data['aggregate']['all']))
         files.setdefault(name, {})[set_name] = str(path)
+        models[name] = (model, method.get('sample_seed'))
     try:
         candidates = pool_validation(rows)
     except ValueError as err:
         sys.exit(f'select_checkpoint: {err}')
     for name, c in candidates.items():
+        c['model'], c['sample_seed'] = models[name]
         for set_name, figures in c['sets'].items():
             figures['results'] = files[name][set_name]
     best = choose_checkpoint(candidates)

@@ -12,9 +12,10 @@ from conftest import REPO
 SCRIPT = str(REPO / 'scripts' / 'select_checkpoint.py')
 
 
-def results(path, model: str, set_name: str, sr: float, ar: float, episodes: int):
+def results(path, model: str, set_name: str, sr: float, ar: float, episodes: int,
+            sample_seed: int | None = None):
     path.write_text(json.dumps({
-        'config': {'set': set_name}, 'method': {'model': model},
+        'config': {'set': set_name}, 'method': {'model': model, 'sample_seed': sample_seed},
         'aggregate': {'all': {'SR': sr, 'AR': ar, 'episodes': episodes}}}))
     return str(path)
 
@@ -42,3 +43,16 @@ def test_pools_each_candidates_validation_sets_and_refuses_the_test_set(tmp_path
     proc = select(*files[:3], out=tmp_path / 'bad.json')
     assert proc.returncode != 0 and 'compare candidates on the same sets' in proc.stderr
     assert not (tmp_path / 'bad.json').exists()
+
+
+def test_a_model_by_its_mode_and_by_seeded_draws_is_two_candidates(tmp_path):
+    files = [results(tmp_path / f'{kind}_{s}.json', 'a.zip', s, sr, 1.0, 50, seed)
+             for kind, seed, sr in (('mode', None, 0.4), ('drawn', 3, 0.6))
+             for s in ('val', 'val_layout')]
+    proc = select(*files, out=tmp_path / 'sel.json')
+    assert proc.returncode == 0, proc.stderr
+    sel = json.loads((tmp_path / 'sel.json').read_text())
+    assert sel['chosen'] == 'a.zip sampled(3)'
+    assert sel['candidates']['a.zip sampled(3)']['model'] == 'a.zip'
+    assert sel['candidates']['a.zip sampled(3)']['sample_seed'] == 3
+    assert sel['candidates']['a.zip']['sample_seed'] is None

@@ -75,17 +75,19 @@ def encoder_set(path: Path) -> str:
 
 
 def method_key(run: dict) -> tuple:
-    """(kind, name, HR on, terms switched off) of a run: what makes it a method of its own."""
+    """(kind, name, HR on, terms switched off) of a run: what makes it a method of its own
+    (a model acting by seeded draws, ``sample_seed``, is one per seed)."""
     m = run['method']
     if 'baseline' in m:
         return ('baseline', m['baseline'], None, None)
     clone = (f'BC({m.get("warm_start")})' + (' + DAgger' if m.get('dagger_rounds') else '')
              + (' early-stopped' if m.get('cloning_holdout') else ''))
     seen = f' [{m["encoders"]} encoders]' if m.get('encoders') else ''  # another input
+    drawn = '' if m.get('sample_seed') is None else f', sampled({m["sample_seed"]})'
     if m.get('warm_start') and m.get('rl_timesteps') == 0:  # behaviour cloning, no RL
-        return ('imitation', f'{m["algorithm"]} {clone}{seen}', None, None)
+        return ('imitation', f'{m["algorithm"]} {clone}{seen}{drawn}', None, None)
     terms = tuple(sorted(t for t, on in m.get('terms', {}).items() if not on))
-    name = m['algorithm'] + (f' + {clone}' if m.get('warm_start') else '') + seen
+    name = m['algorithm'] + (f' + {clone}' if m.get('warm_start') else '') + seen + drawn
     return ('model', name, bool(m['hydro_regularization']), terms)
 
 
@@ -359,6 +361,12 @@ def other_sets_table(runs: list[dict]) -> str:
     return '\n'.join(lines).strip()
 
 
+def candidate_name(model: str, sample_seed: int | None = None) -> str:
+    """A validation candidate's name: the model file, and ' sampled(N)' for one that acted by
+    draws seeded with N (``PolicyAgent``): the mode and the draws are candidates of their own."""
+    return model if sample_seed is None else f'{model} sampled({sample_seed})'
+
+
 def validation_sets(chosen: dict) -> str:
     """' (val 0.633 of 60, val_layout 0.550 of 40)' for a candidate pooled over several
     validation sets, '' for one chosen on one set (older selection files)."""
@@ -384,10 +392,11 @@ def selection_table(runs: list[dict], root: Path) -> str:
         how, val, count = 'not chosen on the validation set', '-', '-'
         if found is not None:
             sel = json.loads((root / found).read_text())
-            if sel.get('chosen') == str(model):
+            if sel.get('chosen') == candidate_name(str(model), r['method'].get('sample_seed')):
                 chosen = sel['candidates'][sel['chosen']]
                 how = f'{sel["rule"]} (`{found}`)'
-                kept = sum((root / c).is_file() for c in sel['candidates'])
+                kept = sum((root / c.get('model', name)).is_file()
+                           for name, c in sel['candidates'].items())
                 val = f'{chosen["SR"]:.3f} of {chosen["episodes"]}' + validation_sets(chosen)
                 count = f'{len(sel["candidates"])} ({kept})'
         lines.append(f'| {method_label(method_key(r))} | {r["method"].get("seed", "-")} | '

@@ -222,6 +222,30 @@ def test_a_model_cloned_with_dagger_is_labelled_so(tmp_path):
     assert '| maskable_ppo + BC(local_planner) + DAgger early-stopped | yes |' in text
 
 
+def test_a_model_acting_by_seeded_draws_is_a_row_of_its_own_and_its_choice_is_found(tmp_path):
+    model = 'results/train/r0/model.zip'
+    (tmp_path / 'results/train/r0').mkdir(parents=True)
+    (tmp_path / model).write_text('zip')
+    (tmp_path / 'results/train/r0/selection.json').write_text(json.dumps({
+        'rule': 'highest validation SR, ties: highest AR', 'chosen': f'{model} sampled(0)',
+        'candidates': {model: {'SR': 0.4, 'AR': 1.0, 'episodes': 20, 'model': model},
+                       f'{model} sampled(0)': {'SR': 0.6, 'AR': 2.0, 'episodes': 20,
+                                               'model': model, 'sample_seed': 0}}}))
+    method = {'algorithm': 'maskable_ppo', 'seed': 0, 'hydro_regularization': True,
+              'terms': {}, 'model': model}
+    for name, m in (('mode.json', method), ('drawn.json', dict(method, sample_seed=0))):
+        (tmp_path / name).write_text(json.dumps({
+            'command': 'evaluate.py ...', 'git_revision': 'abc', 'config': {'set': 'test'},
+            'method': m, 'aggregate': {'all': agg(0.5), 'env=2': agg(0.5)}, 'episodes': []}))
+    runs, _ = load([tmp_path / 'mode.json', tmp_path / 'drawn.json'], tmp_path)
+    text = write_tables(runs, [], tmp_path / 't', root=tmp_path).text
+    assert '| maskable_ppo | yes |' in text and '| maskable_ppo, sampled(0) | yes |' in text
+    assert (f'| maskable_ppo, sampled(0) + HR | 0 | `{model}` | highest validation SR, ties: '
+            'highest AR (`results/train/r0/selection.json`) | 0.600 of 20 | 2 (2) |') in text
+    assert ('| maskable_ppo + HR | 0 | `results/train/r0/model.zip` | not chosen on the '
+            'validation set | - | - |') in text
+
+
 def test_crossings_and_ethucy_get_a_table_of_their_own(tmp_path):
     for name, env, sr in (('a.json', {'react_to_agent': True}, 1.0),
                           ('b.json', {'react_to_agent': False}, 0.5)):
