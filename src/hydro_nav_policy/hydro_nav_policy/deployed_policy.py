@@ -18,8 +18,9 @@ For latency the deployed form computes the same numbers in fewer operations: the
 ``feature_extractor.FrozenEncoder`` (batch norm folded, the first convolution read off the
 label map; equal to the trained encoders to float rounding), a deterministic actor-critic
 action is the mode of the policy's distribution computed as SB3 computes it, without
-``model.predict``'s per-call overhead (the same action); ``command`` publishes before
-``prediction`` computes the "hydro" key (which the network never sees).
+``model.predict``'s per-call overhead (the same action), or with a ``sample_seed`` a draw
+from that distribution by the episode's seeded generator (``action_draws``); ``command``
+publishes before ``prediction`` computes the "hydro" key (which the network never sees).
 
 A MaskablePPO model also gets the env's action mask (``masks.FrameMasks``: the static mask
 read off the BEV, and the vehicle mask on the frames' vehicles, velocities by track id against
@@ -59,6 +60,7 @@ from hydro_msgs_py.data import (
     VehicleSet,
 )
 from hydro_msgs_py.route import locate
+from hydro_nav_policy.action_draws import draw_categorical, draw_gaussian, episode_generator
 from hydro_nav_policy.actions import ActionMap
 from hydro_nav_policy.hydro_obs import HYDRO_KEY, build_hydro_obs
 from hydro_nav_policy.masks import (
@@ -320,19 +322,25 @@ class DeployedPolicy:
 
     def __init__(self, model: Any, config: DeploymentConfig, encoders: SensorEncoders,
                  agent_box: np.ndarray, limits: tuple[np.ndarray, np.ndarray] | None = None,
-                 deterministic: bool = True, bev_resolution: float | None = None) -> None:
+                 deterministic: bool = True, bev_resolution: float | None = None,
+                 sample_seed: int | None = None) -> None:
         self.model, self.config, self.encoders = model, config, encoders
         self.observer = ContractObserver(encoders, config, agent_box)
         self.limits = limits
         self.deterministic = deterministic
+        self.sample_seed = sample_seed
         self.regularizer = HydroRegularizer(config.regularization, config.actions)
         policy = model.policy
         policy.set_training_mode(False)  # once, not on every predict
-        # deterministic actor-critic policies (PPO, A2C, TRPO, MaskablePPO) without a state
-        self.direct = (deterministic
-                       and isinstance(policy, (ActorCriticPolicy, MaskableActorCriticPolicy))
+        # actor-critic policies (PPO, A2C, TRPO, MaskablePPO) without a state
+        feedforward = (isinstance(policy, (ActorCriticPolicy, MaskableActorCriticPolicy))
                        and not isinstance(policy, RecurrentActorCriticPolicy)
                        and isinstance(policy.action_dist, DIRECT_DISTRIBUTIONS))
+        if sample_seed is not None and not feedforward:
+            raise ValueError('seeded draws (sample_seed) need a feed-forward actor-critic '
+                             'policy with a categorical or diagonal Gaussian distribution')
+        self.direct = feedforward and (deterministic or sample_seed is not None)
+        self.start_episode(0)
         # a model trained with action masks (MaskablePPO) gets the env's masks
         self.masks = (FrameMasks(config.actions, config.mask_horizon, bev_resolution,
                                  config.vehicle_horizon, config.vehicle_range,
@@ -345,16 +353,25 @@ class DeployedPolicy:
              limits: tuple[np.ndarray, np.ndarray] | None = None,
              fpv_encoder: str | None = None, bev_encoder: str | None = None,
              deterministic: bool = True, data: bytes | None = None,
-             bev_resolution: float | None = None) -> DeployedPolicy:
+             bev_resolution: float | None = None,
+             sample_seed: int | None = None) -> DeployedPolicy:
         """Load ``path`` (.zip + .json sidecar; ``data``: the zip's bytes, already read and
         checked); encoder files: given, else the sidecar's, else the shipped ones;
-        ``bev_resolution`` (m per pixel) turns on the static mask read off the BEV."""
+        ``bev_resolution`` (m per pixel) turns on the static mask read off the BEV;
+        ``sample_seed``: act by seeded draws (``start_episode``)."""
         model, meta = load_model(path, device=device, data=data)
         config = DeploymentConfig.from_meta(meta, Path(path))
         encoders = load_encoders_for(config, model.observation_space[OBS_KEY].shape[0], path,
                                      fpv_encoder, bev_encoder)
         return cls(model, config, encoders.frozen(), agent_box, limits, deterministic,
-                   bev_resolution)
+                   bev_resolution, sample_seed)
+
+    def start_episode(self, episode_seed: int) -> None:
+        """With a ``sample_seed``: this episode's draws come from
+        ``action_draws.episode_generator(sample_seed, episode_seed)``, as ``evaluate.py
+        --sample-seed`` draws on the scenario of that seed (else nothing to do)."""
+        self.rng = (None if self.sample_seed is None
+                    else episode_generator(self.sample_seed, episode_seed))
 
     def reset_history(self) -> None:
         """Forget the previous pedestrian and vehicle frames (a new episode or a gap)."""
@@ -387,7 +404,8 @@ class DeployedPolicy:
         computed here as SB3 and torch compute it (a
         categorical's argmax of softmax(logits - logsumexp(logits)), a Gaussian's mean clipped
         to the action space), without ``predict``'s per-call mode switch, copies and
-        distribution objects; else ``model.predict`` itself."""
+        distribution objects; with a ``sample_seed`` a draw from that distribution by the
+        episode's generator (``action_draws``); else ``model.predict`` itself."""
         if not self.direct:
             masks = {} if mask is None else {'action_masks': mask}
             return self.model.predict({OBS_KEY: observation}, deterministic=self.deterministic,
@@ -400,8 +418,12 @@ class DeployedPolicy:
             if mask is not None:  # MaskableCategoricalDistribution's masking
                 out = th.where(th.as_tensor(mask, device=out.device), out, -1e8)
             probs = F.softmax(out - out.logsumexp(-1, keepdim=True), dim=-1)
+            if self.rng is not None:
+                return draw_categorical(probs, self.rng)
             return probs.argmax(dim=1).cpu().numpy().reshape(())
         space = policy.action_space
+        if self.rng is not None:
+            return draw_gaussian(out, policy.log_std.exp(), space, self.rng)
         return np.clip(out.cpu().numpy().reshape(space.shape), space.low, space.high)
 
     @th.inference_mode()

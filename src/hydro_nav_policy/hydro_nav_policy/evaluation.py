@@ -4,8 +4,7 @@ Every method meets the same crowds: each ``ScenarioSpec`` fixes the scenario and
 the env records the episode (``record_trace``) and ``metrics`` turns it into numbers, the
 same code that evaluates a recorded bag. A model acts by its distribution's mode, or, with a
 ``sample_seed``, by draws from its distribution that the seed and the scenario's seed fix
-(the policy PPO trains is the sampled one; the mode of a broad distribution over a grid of
-moves can differ from every move it would draw).
+(``action_draws``).
 """
 
 from __future__ import annotations
@@ -22,6 +21,7 @@ import numpy as np
 import torch as th
 from tqdm import tqdm
 
+from hydro_nav_policy.action_draws import draw_categorical, draw_gaussian, episode_generator
 from hydro_nav_policy.baselines import BASELINES
 from hydro_nav_policy.env import FRAME_BASELINES, EnvConfig, HydroCrowdNavEnv
 from hydro_nav_policy.metrics import EpisodeMetrics, aggregate, episode_metrics
@@ -61,7 +61,7 @@ class PolicyAgent:
         self.state = None
         self.episode_start = np.ones((1,), dtype=bool)
         self.rng = (None if self.sample_seed is None
-                    else np.random.default_rng([self.sample_seed, spec.seed]))
+                    else episode_generator(self.sample_seed, spec.seed))
 
     def act(self, obs: dict[str, np.ndarray], env: HydroCrowdNavEnv) -> Any:
         mask = env.action_masks() if self.masked else None
@@ -85,13 +85,9 @@ class PolicyAgent:
         dist = (policy.get_distribution(tensor, action_masks=mask) if self.masked
                 else policy.get_distribution(tensor)).distribution
         if isinstance(dist, th.distributions.Categorical):
-            probs = dist.probs[0].double().cpu().numpy()
-            return np.asarray(self.rng.choice(len(probs), p=probs / probs.sum()))
+            return draw_categorical(dist.probs, self.rng)
         if isinstance(dist, th.distributions.Normal):
-            mean, std = (t[0].cpu().numpy() for t in (dist.mean, dist.stddev))
-            space = policy.action_space
-            return np.clip(mean + std * self.rng.standard_normal(mean.shape),
-                           space.low, space.high).astype(space.dtype)
+            return draw_gaussian(dist.mean, dist.stddev, policy.action_space, self.rng)
         raise ValueError(f'{self.name}: sampled evaluation supports categorical and '
                          f'diagonal Gaussian policies, not {type(dist).__name__}')
 

@@ -154,6 +154,11 @@ class PolicyNode(Node):
         box = p('agent_box', list(robot_box()),
                 'robot box b_x, b_y, b_z (m): v_hat (Eq. 4), the planner\'s footprint')
         self.deterministic = p('deterministic', True, 'deterministic actions')
+        sample_seed = p('sample_seed', -1, '-1: the mode of the action distribution; N >= 0: '
+                        'seeded draws from it, episode k from (N, episode_seed + k), what '
+                        'evaluate.py --sample-seed N draws on the scenario of that seed')
+        self.episode_seed = p('episode_seed', 0, "the first episode's seed (sim_node's "
+                              'seed); each new goal starts the next episode, >= 0')
         reliable = p('reliable_inputs', False, 'subscribe to the sensor topics reliably (a '
                      'lockstep simulator; a best-effort publisher then does not match)')
         threads = p('torch_threads', 1, 'CPU threads of torch (small networks: 1 is fastest '
@@ -201,6 +206,10 @@ class PolicyNode(Node):
               'velocity limits must be >= 0 (max_forward_speed and max_yaw_rate > 0)')
         check(threads >= 1, 'torch_threads must be >= 1')
         check(self.wait_cmd_subscribers >= 0, 'wait_cmd_subscribers must be >= 0')
+        check(sample_seed >= -1 and self.episode_seed >= 0,
+              'sample_seed must be >= -1 and episode_seed >= 0')
+        self.sample_seed = None if sample_seed < 0 else sample_seed
+        self.episode = 0  # episodes started (new goals) since the first
         th.set_num_threads(threads)
         check(len(box) == 3 and min(box) > 0, 'agent_box must be three extents > 0')
         try:
@@ -324,7 +333,9 @@ class PolicyNode(Node):
         runs)."""
         policy = DeployedPolicy.load(path, self.agent_box, self.device, self.limits,
                                      *self.encoder_files, deterministic=self.deterministic,
-                                     data=data, bev_resolution=self.bev_resolution)
+                                     data=data, bev_resolution=self.bev_resolution,
+                                     sample_seed=self.sample_seed)
+        policy.start_episode(self.episode_seed + self.episode)
         gc.freeze()
         return policy
 
@@ -440,6 +451,10 @@ class PolicyNode(Node):
         new_goal = self.last_goal is not None and (
             self.last_goal.stamp_ns != self.goal.stamp_ns
             or not np.array_equal(self.last_goal.position, self.goal.position))
+        if new_goal:
+            self.episode += 1
+            if self.planner is None:
+                self.policy.start_episode(self.episode_seed + self.episode)
         if gap or new_goal:
             self.policy.reset_history()
         self.last_stamp, self.last_goal = stamp, self.goal

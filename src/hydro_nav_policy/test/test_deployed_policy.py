@@ -27,7 +27,7 @@ from hydro_nav_policy.deployed_policy import (
     observation_layout,
 )
 from hydro_nav_policy.env import EnvConfig, HydroCrowdNavEnv
-from hydro_nav_policy.evaluation import model_agent
+from hydro_nav_policy.evaluation import PolicyAgent, model_agent
 from hydro_nav_policy.frame_sync import PlanInput
 from hydro_nav_policy.model_io import read_meta
 from hydro_nav_policy.splits import ScenarioSpec
@@ -269,6 +269,42 @@ def test_stochastic_actions_are_the_models_own(model_path):
     first = policy.action(obs)
     th.manual_seed(4)
     np.testing.assert_array_equal(first, policy.model.predict({OBS_KEY: obs})[0])
+
+
+@pytest.mark.parametrize('which', ['discrete', 'continuous'])
+def test_seeded_draws_are_the_evaluated_ones(which, model_path, discrete_path):
+    """With a sample seed the deployed action is a draw from the policy's distribution, the
+    one ``evaluate.py --sample-seed`` draws (``PolicyAgent``) on the same inputs and episode
+    seed; another episode seed draws otherwise; the mode is not what it returns."""
+    path = discrete_path if which == 'discrete' else model_path
+    loaded = DeployedPolicy.load(path, BOX)
+    policy = DeployedPolicy(loaded.model, loaded.config, loaded.encoders, BOX, sample_seed=2)
+    assert policy.direct
+    agent = PolicyAgent(loaded.model, which, sample_seed=2)
+    spaces = loaded.model.observation_space
+    inputs = np.random.default_rng(0).standard_normal((60, *spaces[OBS_KEY].shape))
+    hydro = np.zeros(spaces[HYDRO_KEY].shape, np.float32)
+
+    def draws(episode_seed: int) -> list[np.ndarray]:
+        policy.start_episode(episode_seed)
+        return [policy.action(obs) for obs in inputs.astype(np.float32)]
+
+    got = draws(9)
+    agent.reset(ScenarioSpec('custom', 1, 'SI', 1.0, 0, fixed_seed=9))
+    for obs, action in zip(inputs.astype(np.float32), got, strict=True):
+        np.testing.assert_array_equal(action, agent.sample({OBS_KEY: obs, HYDRO_KEY: hydro},
+                                                           None))
+    assert any(not np.array_equal(a, b) for a, b in zip(got, draws(10), strict=True))
+    mode = DeployedPolicy(loaded.model, loaded.config, loaded.encoders, BOX)
+    assert any(not np.array_equal(a, mode.action(obs))
+               for a, obs in zip(got, inputs.astype(np.float32), strict=True))
+
+
+def test_seeded_draws_need_a_feed_forward_actor_critic(model_path):
+    loaded = DeployedPolicy.load(model_path, BOX)
+    loaded.model.policy.action_dist = object()  # a distribution the direct path cannot draw
+    with pytest.raises(ValueError, match='seeded draws'):
+        DeployedPolicy(loaded.model, loaded.config, loaded.encoders, BOX, sample_seed=0)
 
 
 def test_the_shipped_policy_decides_as_in_the_env_on_a_road_with_vehicles():
