@@ -31,6 +31,7 @@ import yaml
 from results_io import write_results
 
 from hydro_crowd_sim.core.session import parse_env
+from hydro_nav_policy.deployed_policy import acting_path, sample_seed_of
 from hydro_nav_policy.env import EnvConfig
 from hydro_nav_policy.evaluation import (
     BASELINE_NAMES,
@@ -92,6 +93,11 @@ def main(argv: list[str] | None = None) -> int:
             where = {'set': args.scenario_set, 'per_cell': args.per_cell}
         if args.model is not None:
             agent, env_cfg = model_agent(str(args.model), overrides, args.sample_seed)
+            deployed = sample_seed_of(args.model)
+            if deployed is not None and args.sample_seed is None:
+                print(f'[evaluate] note: {acting_path(args.model)} says the model acts by '
+                      f'seeded draws (sample seed {deployed}), as policy_node runs it; this '
+                      f'evaluates its mode (--sample-seed {deployed}: as deployed)')
             reg = env_cfg.regularization
             meta = read_meta(args.model)
             method = {'model': str(args.model), 'algorithm': agent.name,

@@ -329,6 +329,7 @@ def test_bad_parameters_fail_at_start_naming_them(nodes, model):
     mode = nodes.start(*policy_args(model, '-p', 'mode:=sometimes'))
     bad = nodes.start(*policy_args(model, '-p', 'device:=tpu'))
     negative = nodes.start(*policy_args(model, '-p', 'wait_cmd_subscribers:=-1'))
+    seed = nodes.start(*policy_args(model, '-p', 'sample_seed:=-3'))
     # an unknown parameter (a typo, or a launch file's keys for other nodes) is said, not fatal
     typo = nodes.start(*policy_args(model, '-p', 'max_forward_sped:=3.0'))
     assert missing.wait(timeout=90) == 1
@@ -340,5 +341,7 @@ def test_bad_parameters_fail_at_start_naming_them(nodes, model):
     assert "device 'tpu': Expected one of" in out and 'Traceback' not in out, out
     assert negative.wait(timeout=90) == 1
     assert 'wait_cmd_subscribers must be >= 0' in nodes.output(negative)
+    assert seed.wait(timeout=90) == 1
+    assert 'sample_seed must be >= -2 and episode_seed >= 0' in nodes.output(seed)
     out = wait_for_text(nodes, typo, "ignoring unknown parameter(s) ['max_forward_sped']", 90)
     assert typo.poll() is None and 'Traceback' not in out, out

@@ -15,7 +15,9 @@ nodes:
     cmd: [policy_node]
     ros_args: [-p, "model:=${model}", -p, mode:=event, -p, cmd_stamped:=true,
                -p, reliable_inputs:=true, -p, vehicles_required:=true,
-               -p, wait_cmd_subscribers:=2]  # the simulator and the recorder
+               -p, wait_cmd_subscribers:=2,  # the simulator and the recorder
+               -p, "episode_seed:=${seed}"]  # a model acting by seeded draws draws the
+                                             # evaluated episode's (evaluate.py --sample-seed)
   - name: sim
     cmd: [sim_node]
     ros_args: [-p, "env:=${env}", -p, "path_type:=${path_type}", -p, "density:=${density}",

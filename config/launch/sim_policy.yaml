@@ -15,7 +15,7 @@ nodes:
                -p, pedestrian_range:=15.0]
   - name: policy
     cmd: [policy_node]
-    ros_args: [-p, "model:=${model}", -p, mode:=event]
+    ros_args: [-p, "model:=${model}", -p, mode:=event, -p, "episode_seed:=${seed}"]
 connected:
   - {topic: /cmd_vel, publishers: 1, subscribers: 1}
   - {topic: /odom, publishers: 1, subscribers: 1}

@@ -15,7 +15,8 @@ nodes:
     cmd: [policy_node]
     ros_args: [-p, "model:=${model}", -p, mode:=event, -p, cmd_stamped:=true,
                -p, reliable_inputs:=true, -p, vehicles_required:=true,
-               -p, wait_cmd_subscribers:=2]  # the simulator and the recorder
+               -p, wait_cmd_subscribers:=2,  # the simulator and the recorder
+               -p, "episode_seed:=${seed}"]  # seeded draws: the evaluated episode's
   - name: sim
     cmd: [sim_node]
     # pedestrian_range: only the pedestrians within 15 m go on the topics (and into the

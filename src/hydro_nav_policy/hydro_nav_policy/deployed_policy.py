@@ -34,6 +34,7 @@ rigid); the predicted velocity v_hat is published for inspection, the network ne
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -294,6 +295,28 @@ class ContractObserver:
                                 reg.smoothing_length)
         self._prev = pedestrians
         return hydro
+
+
+def acting_path(path: str | Path) -> Path:
+    """``model.acting.json`` beside ``model.zip``: how the model acts, chosen on the
+    validation set (``sample_seed_of``)."""
+    return Path(path).with_suffix('.acting.json')
+
+
+def sample_seed_of(path: str | Path) -> int | None:
+    """The sample seed a saved model acts with (seeded draws, ``action_draws``) as its
+    ``acting_path`` file says (``{"sample_seed": N, "chosen_by": ...}``), None (its mode)
+    without that file or with a null seed; a bad seed is a ``ValueError`` naming the file."""
+    file = acting_path(path)
+    if not file.is_file():
+        return None
+    try:
+        seed = json.loads(file.read_text()).get('sample_seed')
+    except (json.JSONDecodeError, AttributeError) as err:
+        raise ValueError(f'{file}: not a JSON object with a sample_seed: {err}') from None
+    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
+        raise ValueError(f'{file}: sample_seed must be null or an integer >= 0, got {seed!r}')
+    return seed
 
 
 def control_period_of(path: str | Path) -> float:

@@ -77,7 +77,7 @@ from hydro_msgs_py.qos import qos_for
 from hydro_msgs_py.runtime import check, declare, run_node
 from hydro_msgs_py.topics import relative
 from hydro_nav_policy.actions import ActionMap
-from hydro_nav_policy.deployed_policy import DeployedPolicy
+from hydro_nav_policy.deployed_policy import DeployedPolicy, sample_seed_of
 from hydro_nav_policy.frame_sync import (
     RAW_KINDS,
     SUBSCRIPTION_ORDER,
@@ -154,9 +154,11 @@ class PolicyNode(Node):
         box = p('agent_box', list(robot_box()),
                 'robot box b_x, b_y, b_z (m): v_hat (Eq. 4), the planner\'s footprint')
         self.deterministic = p('deterministic', True, 'deterministic actions')
-        sample_seed = p('sample_seed', -1, '-1: the mode of the action distribution; N >= 0: '
-                        'seeded draws from it, episode k from (N, episode_seed + k), what '
-                        'evaluate.py --sample-seed N draws on the scenario of that seed')
+        self.requested_seed = p(
+            'sample_seed', -1, "-1: as the model's acting file says (model.acting.json beside "
+            'model.zip: seeded draws, chosen on the validation set; none: the mode); -2: the '
+            'mode; N >= 0: seeded draws, episode k from (N, episode_seed + k), what '
+            'evaluate.py --sample-seed N draws on the scenario of that seed')
         self.episode_seed = p('episode_seed', 0, "the first episode's seed (sim_node's "
                               'seed); each new goal starts the next episode, >= 0')
         reliable = p('reliable_inputs', False, 'subscribe to the sensor topics reliably (a '
@@ -206,9 +208,8 @@ class PolicyNode(Node):
               'velocity limits must be >= 0 (max_forward_speed and max_yaw_rate > 0)')
         check(threads >= 1, 'torch_threads must be >= 1')
         check(self.wait_cmd_subscribers >= 0, 'wait_cmd_subscribers must be >= 0')
-        check(sample_seed >= -1 and self.episode_seed >= 0,
-              'sample_seed must be >= -1 and episode_seed >= 0')
-        self.sample_seed = None if sample_seed < 0 else sample_seed
+        check(self.requested_seed >= -2 and self.episode_seed >= 0,
+              'sample_seed must be >= -2 and episode_seed >= 0')
         self.episode = 0  # episodes started (new goals) since the first
         th.set_num_threads(threads)
         check(len(box) == 3 and min(box) > 0, 'agent_box must be three extents > 0')
@@ -331,11 +332,15 @@ class PolicyNode(Node):
         (torch, the model) leaves the cyclic garbage collector's full passes (``gc.freeze``:
         ~0.2-0.3 s each on this heap of ~350k objects, a stalled decision whenever one
         runs)."""
+        seed = (sample_seed_of(path) if self.requested_seed == -1
+                else None if self.requested_seed == -2 else self.requested_seed)
         policy = DeployedPolicy.load(path, self.agent_box, self.device, self.limits,
                                      *self.encoder_files, deterministic=self.deterministic,
                                      data=data, bev_resolution=self.bev_resolution,
-                                     sample_seed=self.sample_seed)
+                                     sample_seed=seed)
         policy.start_episode(self.episode_seed + self.episode)
+        self.get_logger().info(f'{path}: acting by its mode' if seed is None else
+                               f'{path}: acting by seeded draws, sample seed {seed}')
         gc.freeze()
         return policy
 

@@ -23,8 +23,10 @@ from hydro_nav_policy.deployed_policy import (
     DeployedPolicy,
     DeploymentConfig,
     Frames,
+    acting_path,
     load_encoders_for,
     observation_layout,
+    sample_seed_of,
 )
 from hydro_nav_policy.env import EnvConfig, HydroCrowdNavEnv
 from hydro_nav_policy.evaluation import PolicyAgent, model_agent
@@ -338,3 +340,18 @@ def test_the_shipped_policy_decides_as_in_the_env_on_a_road_with_vehicles():
         if terminated or truncated:
             break
     assert masked > 0 and vehicles > 0 and step > 40
+
+
+def test_a_models_acting_file_names_its_sample_seed(tmp_path):
+    model = tmp_path / 'model.zip'
+    assert acting_path(model) == tmp_path / 'model.acting.json'
+    assert sample_seed_of(model) is None  # no file: the mode
+    for text, seed in (('{"sample_seed": 3, "chosen_by": "x"}', 3),
+                       ('{"sample_seed": null}', None)):
+        acting_path(model).write_text(text)
+        assert sample_seed_of(model) == seed
+    for bad in ('{"sample_seed": -1}', '{"sample_seed": true}', '{"sample_seed": 1.5}', '[1]',
+                'not json'):
+        acting_path(model).write_text(bad)
+        with pytest.raises(ValueError, match=r'model\.acting\.json'):
+            sample_seed_of(model)
