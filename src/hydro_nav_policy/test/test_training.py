@@ -7,6 +7,7 @@ import json
 import math
 from dataclasses import replace
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -15,7 +16,13 @@ import torch as th
 from hydro_msgs_py.params import config_dir
 from hydro_nav_policy.deployed_policy import DeploymentConfig
 from hydro_nav_policy.env import EnvConfig, HydroCrowdNavEnv
-from hydro_nav_policy.evaluation import BaselineAgent, evaluate, model_agent, summarize
+from hydro_nav_policy.evaluation import (
+    BaselineAgent,
+    PolicyAgent,
+    evaluate,
+    model_agent,
+    summarize,
+)
 from hydro_nav_policy.feature_extractor import EncoderSpec, SemanticEncoder, save_encoder
 from hydro_nav_policy.model_io import load_model, save_without_optimizer_state, sidecar_path
 from hydro_nav_policy.splits import split
@@ -239,7 +246,9 @@ def test_sampled_evaluation_draws_allowed_moves_reproducibly_per_scenario(tmp_pa
     assert len({int(agent.act(obs, env)) for _ in range(5)}) == 1  # the mode
 
 
-def test_sampled_evaluation_refuses_a_policy_without_a_distribution(tmp_path, encoders):
-    path = train(tiny_spec('sac', encoders), tmp_path / 'run', progress_bar=False)
+def test_sampled_evaluation_refuses_a_policy_without_a_distribution():
+    from stable_baselines3.sac.policies import SACPolicy
+
+    assert not hasattr(SACPolicy, 'get_distribution')  # SAC, TD3, DQN: an actor, no such call
     with pytest.raises(ValueError, match='sampled evaluation needs'):
-        model_agent(str(path), sample_seed=0)
+        PolicyAgent(SimpleNamespace(policy=object()), 'sac', sample_seed=0)
