@@ -6,6 +6,7 @@ Every results file and every saved model records these (see ``scripts/results_io
 
 from __future__ import annotations
 
+import functools
 import os
 import platform
 import shlex
@@ -29,6 +30,14 @@ def git_revision(where: Path | str | None = None) -> str:
     except (OSError, subprocess.CalledProcessError):
         return 'unknown'
     return rev + ('-dirty' if dirty else '')
+
+
+@functools.cache
+def revision_at_start(where: str) -> str:
+    """``git_revision(where)`` the first time this process asks (a command asks as it
+    starts): the revision its results describe, whatever tracked files it writes as it goes
+    (a plot before its JSON, a second results file after a first)."""
+    return git_revision(where)
 
 
 def provenance(config: dict[str, Any] | None = None,

@@ -4,7 +4,7 @@ revision of the checkout they describe."""
 import subprocess
 from pathlib import Path
 
-from hydro_msgs_py.provenance import provenance, repo_relative
+from hydro_msgs_py.provenance import provenance, repo_relative, revision_at_start
 
 
 def test_paths_inside_the_repository_become_relative_and_others_stay():
@@ -38,6 +38,9 @@ def test_the_revision_is_of_the_checkout_named(tmp_path):
     head = subprocess.run([*git, 'rev-parse', 'HEAD'], check=True, capture_output=True,
                           text=True).stdout.strip()
     assert provenance({}, where=repo)['git_revision'] == head
+    assert revision_at_start(str(repo)) == head  # a command starting on the clean tree
     (repo / 'a.txt').write_text('b\n')
     assert provenance({}, where=repo)['git_revision'] == head + '-dirty'
+    # what it writes into the tree later does not change the revision it started at
+    assert revision_at_start(str(repo)) == head
     assert provenance({}, where=tmp_path)['git_revision'] == 'unknown'
