@@ -43,6 +43,7 @@ from hydro_nav_policy.evaluation import (
 )
 from hydro_nav_policy.model_io import read_meta
 from hydro_nav_policy.splits import SPLIT_NAMES, seeded_run, split
+from hydro_nav_policy.tables import candidate_name
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -116,9 +117,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f'evaluate.py: {err}', file=sys.stderr)
         return 2
     summary = summarize(rows, by=('env', 'density', 'path_type'))
-    sampled = '' if args.sample_seed is None else f' sampled({args.sample_seed})'
-    label = args.label or (f'{agent.name}{"+HR" if method.get("hydro_regularization") else ""}'
-                           f'{sampled}' if args.model else args.baseline)
+    label = args.label or (candidate_name(
+        f'{agent.name}{"+HR" if method.get("hydro_regularization") else ""}', args.sample_seed)
+        if args.model else args.baseline)
     write_results(args.out, {**where, 'env': env_cfg.to_dict()},
                   method={**method, 'label': label}, aggregate=summary, hits=hit_counts(rows),
                   episodes=rows)

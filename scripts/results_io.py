@@ -25,9 +25,8 @@ def write_results(path: Path | str, config: dict[str, Any], where: Path | None =
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(path.suffix + '.tmp')
-    head = header if header is not None else provenance(config, where)
-    if header is None and where is None:
-        head['git_revision'] = revision_at_start(str(REPO))
+    head = header if header is not None else provenance(
+        config, where, revision=None if where is not None else revision_at_start(str(REPO)))
     tmp.write_text(json.dumps(repo_relative({**head, **sections}, REPO),
                               indent=2,
                               default=float)

@@ -40,13 +40,13 @@ def revision_at_start(where: str) -> str:
     return git_revision(where)
 
 
-def provenance(config: dict[str, Any] | None = None,
-               where: Path | str | None = None) -> dict[str, Any]:
-    """Command line, git revision (of the repository holding ``where``, default this code's),
-    UTC time, machine and (optionally) the configuration."""
+def provenance(config: dict[str, Any] | None = None, where: Path | str | None = None,
+               revision: str | None = None) -> dict[str, Any]:
+    """Command line, git revision (``revision``, else that of the repository holding
+    ``where``, default this code's), UTC time, machine and (optionally) the configuration."""
     out: dict[str, Any] = {
         'command': shlex.join([Path(sys.executable).name, *sys.argv]),
-        'git_revision': git_revision(where),
+        'git_revision': revision or git_revision(where),
         'created_utc': time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime()),
         'machine': {'platform': platform.platform(), 'python': platform.python_version()},
     }

@@ -56,6 +56,8 @@ class PolicyAgent:
                                         or not hasattr(model.policy, 'get_distribution')):
             raise ValueError(f'{name}: sampled evaluation needs a non-recurrent actor-critic '
                              f'policy (PPO, A2C, TRPO, MaskablePPO)')
+        if sample_seed is not None:
+            model.policy.set_training_mode(False)  # once, not on every draw
 
     def reset(self, spec: ScenarioSpec) -> None:
         self.state = None
@@ -80,7 +82,6 @@ class PolicyAgent:
     def sample(self, obs: dict[str, np.ndarray], mask: np.ndarray | None) -> np.ndarray:
         """A draw from the policy's (masked) action distribution on ``obs`` by ``self.rng``."""
         policy = self.model.policy
-        policy.set_training_mode(False)
         tensor, _ = policy.obs_to_tensor(obs)
         dist = (policy.get_distribution(tensor, action_masks=mask) if self.masked
                 else policy.get_distribution(tensor)).distribution
