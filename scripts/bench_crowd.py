@@ -78,14 +78,14 @@ def open_space_crowd(n: int, side: float, rng: np.random.Generator, k: int) -> C
 
 
 def time_ours(crowd: CrowdData, walls: np.ndarray, params: CrowdParams, dt: float,
-              steps: int, rigid: bool) -> tuple[float, int]:  # fmt: skip
+              steps: int, mode: str) -> tuple[float, int]:  # fmt: skip
     """Steps per second of crowd update + contact detection, and contacts seen."""
     kp = params.kernel()
     prev = body_boxes(crowd)
     contacts = 0
     t0 = time.perf_counter()
     for _ in range(steps):
-        step_crowd(crowd, params, dt, walls, rigid=rigid, kernel_params=kp)
+        step_crowd(crowd, params, dt, walls, mode=mode, kernel_params=kp)
         now = body_boxes(crowd)
         contacts += len(crowd_contacts(prev, now, crowd.active, 2.0 * 0.13 * 2.0))
         prev = now
@@ -160,17 +160,18 @@ def main() -> None:
     params = CrowdParams.load()
     warm = open_space_crowd(20, args.side, np.random.default_rng(0), 4)
     walls = segments_as_boxes(square_walls(args.side))
-    time_ours(warm, walls, params, args.dt, 3, args.rigid)  # compile / load the numba cache
+    mode = 'rigid' if args.rigid else 'free'
+    time_ours(warm, walls, params, args.dt, 3, mode)  # compile / load the numba cache
 
     def measure(n: int, side: float, peers: bool) -> dict:
         rng = np.random.default_rng(args.seed)
         walls = segments_as_boxes(square_walls(side))
         crowd = open_space_crowd(n, side, rng, 64)
         fresh = crowd.copy()
-        time_ours(crowd, walls, params, args.dt, 20, args.rigid)  # settle caches
-        probe, _ = time_ours(crowd, walls, params, args.dt, 20, args.rigid)
+        time_ours(crowd, walls, params, args.dt, 20, mode)  # settle caches
+        probe, _ = time_ours(crowd, walls, params, args.dt, 20, mode)
         steps = max(50, int(probe * args.seconds))
-        rate, contacts = time_ours(crowd, walls, params, args.dt, steps, args.rigid)
+        rate, contacts = time_ours(crowd, walls, params, args.dt, steps, mode)
         psf_rate = rvo_rate = None
         if peers and not args.no_psf:
             psf_rate = time_pysocialforce(fresh, side, args.dt, args.psf_seconds, 2000)
@@ -226,7 +227,7 @@ def main() -> None:
         'config': {
             'side_m': args.side,
             'dt': args.dt,
-            'mode': 'rigid' if args.rigid else 'free',
+            'mode': mode,
             'seed': args.seed,
             'crowd_params': params.__dict__,
         },

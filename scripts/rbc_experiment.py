@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 
 from hydro_crowd_sim.core.scenario import PATH_TYPES_ROAD
-from hydro_crowd_sim.rbc import RbcConfig, run_experiment
+from hydro_crowd_sim.rbc import PAPER_GROUPS, RbcConfig, run_experiment
 
 ROOT = Path(__file__).resolve().parents[1]
 D = RbcConfig  # the defaults
@@ -32,12 +32,17 @@ def main() -> int:
     ap.add_argument('--dt', type=float, default=D.dt)
     ap.add_argument('--max-waypoints', type=int, default=D.max_waypoints)
     ap.add_argument('--seed', type=int, default=D.seed, help='base seed')
+    ap.add_argument('--split', action='store_true',
+                    help='also run turn_only (torso turns, rest box) and gait_only (yaw on the '
+                         'heading, gait box) from the same starts: which part of the '
+                         'deformation avoids the collisions (use another --out)')
     ap.add_argument('--out', type=Path, default=ROOT / 'results' / 'rbc')
     args = ap.parse_args()
     try:
         cfg = RbcConfig(n_repeat=args.n_repeat, envs=args.envs, densities=args.densities,
                         path_types=args.path_types, t_test=args.t_test, dt=args.dt,
-                        max_waypoints=args.max_waypoints, seed=args.seed)
+                        max_waypoints=args.max_waypoints, seed=args.seed,
+                        groups=PAPER_GROUPS + (('turn_only', 'gait_only') if args.split else ()))
     except ValueError as err:
         ap.error(str(err))
     command = ' '.join([Path(sys.argv[0]).name, *sys.argv[1:]])
@@ -51,7 +56,9 @@ def main() -> int:
               f'n_free {s["mean_n_free"]:.2f}  n_rigid {s["mean_n_rigid"]:.2f}  '
               f'n_rbc {s["n_rbc"]:+.2f} +- {s["n_rbc_ci95"]:.2f}  '
               f'share {100 * s["rbc_share"]:.1f}% (pairs that touched: '
-              f'{100 * s["rbc_share_pairs"]:.1f}%)  ({s["n_repeat"]} pairs)')  # fmt: skip
+              f'{100 * s["rbc_share_pairs"]:.1f}%)  ({s["n_repeat"]} pairs)'
+              + ''.join(f'  {k[len("avoided_"):]} avoids {100 * v:.1f}%' for k, v in s.items()
+                        if k.startswith('avoided_')))  # fmt: skip
     return 0
 
 

@@ -13,6 +13,12 @@ collision is; a second count, ``pairs_free`` and ``pairs_rigid``, takes one coll
 pair of pedestrian slots with at least one contact onset in the run (a pair that touches,
 parts and touches again counts once), with its own n_rbc and share.
 
+``groups`` adds the two modes between free and rigid (``crowd.MODE_LOCKS``), run from the
+same start: ``turn_only`` (the torso turns, the box stays at rest) and ``gait_only`` (yaw on
+the heading, the box changes with the gait). Per cell, the share of the rigid group's
+collisions that each avoids, ``(mean(n_rigid) - mean(n_g)) / mean(n_rigid)``, beside the free
+group's share, tells which part of the deformation does the avoiding.
+
 Repeat r of an environment uses path type ``path_types[r % len(path_types)]`` (the five
 road maps of the environment in turn; each map its own S_ped and n = rho S_ped).
 
@@ -36,15 +42,23 @@ import numpy as np
 from matplotlib.figure import Figure
 from tqdm import tqdm
 
+from hydro_crowd_sim.core.crowd import MODE_LOCKS
 from hydro_crowd_sim.core.scenario import PATH_TYPES_ROAD, Scenario, build_scenario, spawn_crowd
 from hydro_crowd_sim.core.sim import SimConfig, Simulator
 from hydro_msgs_py.params import config_dir
 from hydro_msgs_py.provenance import git_revision, repo_relative
 
-FIELDS = ['env', 'density', 'repeat', 'path_type', 'seed', 'n_ped', 'n_free', 'n_rigid',
-          'pairs_free', 'pairs_rigid']
+#: the paper's two groups; ``RbcConfig.groups`` may add the split modes of ``MODE_LOCKS``
+PAPER_GROUPS: tuple[str, ...] = ('free', 'rigid')
 #: settings that must match between runs appended to the same repeats.csv
-RUN_KEYS = ('t_test', 'dt', 'path_types', 'seed', 'max_waypoints')
+RUN_KEYS = ('t_test', 'dt', 'path_types', 'seed', 'max_waypoints', 'groups')
+
+
+def fields(groups: tuple[str, ...]) -> list[str]:
+    """The columns of ``repeats.csv``: the pair, then the onsets and the touching pairs of
+    each group."""
+    return (['env', 'density', 'repeat', 'path_type', 'seed', 'n_ped']
+            + [f'n_{g}' for g in groups] + [f'pairs_{g}' for g in groups])
 
 
 @dataclass(frozen=True)
@@ -59,9 +73,10 @@ class RbcConfig:
     dt: float = 0.1
     max_waypoints: int = 8
     seed: int = 0  # base seed
+    groups: tuple[str, ...] = PAPER_GROUPS  # free and rigid first, then split modes
 
     def __post_init__(self) -> None:
-        for name in ('envs', 'densities', 'path_types'):
+        for name in ('envs', 'densities', 'path_types', 'groups'):
             object.__setattr__(self, name, tuple(getattr(self, name)))
         if self.n_repeat < 1:
             raise ValueError(f'n_repeat: must be >= 1, got {self.n_repeat}')
@@ -72,6 +87,11 @@ class RbcConfig:
         if unknown or not self.path_types:
             raise ValueError(f'path_types: {list(self.path_types)} must be a non-empty subset '
                              f'of {list(PATH_TYPES_ROAD)}')
+        extra = self.groups[len(PAPER_GROUPS):]
+        if (self.groups[:len(PAPER_GROUPS)] != PAPER_GROUPS or len(set(extra)) != len(extra)
+                or not set(extra) <= set(MODE_LOCKS) - set(PAPER_GROUPS)):
+            raise ValueError(f'groups: {list(self.groups)} must be {list(PAPER_GROUPS)} followed '
+                             f'by distinct modes of {sorted(set(MODE_LOCKS) - set(PAPER_GROUPS))}')
 
     def run_settings(self) -> dict:
         """The settings of ``RUN_KEYS``, as ``meta.json`` records them."""
@@ -85,13 +105,13 @@ def pair_seed(base: int, env: int, density: float, repeat: int) -> int:
 
 
 def run_pair(scenario: Scenario, density: float, seed: int, steps: int, dt: float,
-             max_waypoints: int) -> dict[str, int]:
-    """``n_ped``, the contact onsets ``n_free`` and ``n_rigid`` and the pairs that touched
-    ``pairs_free`` and ``pairs_rigid``, for one pair of runs from the same initial crowd."""
+             max_waypoints: int, groups: tuple[str, ...] = PAPER_GROUPS) -> dict[str, int]:
+    """``n_ped``, and per group the contact onsets ``n_<group>`` and the pairs that touched
+    ``pairs_<group>``, for one set of runs from the same initial crowd."""
     rng = np.random.default_rng(seed)
     crowd = spawn_crowd(scenario, density, rng, max_waypoints=max_waypoints)
     counts = {'n_ped': crowd.n}
-    for mode in ('free', 'rigid'):
+    for mode in groups:
         cfg = SimConfig(dt=dt, mode=mode, with_agent=False, react_to_agent=False,
                         density=density, max_waypoints=max_waypoints,
                         count_crowd_contacts=True)  # fmt: skip
@@ -116,8 +136,9 @@ def read_done(path: Path) -> list[dict]:
         return list(csv.DictReader(fh))
 
 
-def summarize(rows: list[dict]) -> list[dict]:
-    """Per (env, density): means, n_rbc, its share, and a 95% CI of n_rbc (paired)."""
+def summarize(rows: list[dict], groups: tuple[str, ...] = PAPER_GROUPS) -> list[dict]:
+    """Per (env, density): means, n_rbc, its share, and a 95% CI of n_rbc (paired); per
+    split group g, ``avoided_g``: the share of the rigid group's onsets that g avoids."""
     out = []
     keys = sorted({(int(r['env']), float(r['density'])) for r in rows})
     for env, dens in keys:
@@ -135,24 +156,36 @@ def summarize(rows: list[dict]) -> list[dict]:
                     f'n_rbc{suffix}': n_rbc, f'n_rbc{suffix}_ci95': half,
                     f'rbc_share{suffix}': n_rbc / rigid.mean() if rigid.mean() > 0
                     else float('nan')}  # fmt: skip
+        rigid = np.array([int(r['n_rigid']) for r in sel], dtype=float)
+        for g in groups[len(PAPER_GROUPS):]:
+            onsets = np.array([int(r[f'n_{g}']) for r in sel], dtype=float)
+            row |= {f'mean_n_{g}': onsets.mean(),
+                    f'avoided_{g}': 1.0 - onsets.mean() / rigid.mean() if rigid.mean() > 0
+                    else float('nan')}  # fmt: skip
         out.append(row)
     return out
 
 
-def summary_markdown(summary: list[dict], t_test: float, meta: dict) -> str:
+def summary_markdown(summary: list[dict], t_test: float, meta: dict,
+                     groups: tuple[str, ...] = PAPER_GROUPS) -> str:
     """``summary`` as a Markdown table: per cell the pairs run, the crowd, the collisions
     of each group (onsets, and per pedestrian and minute in the free group), n_rbc with its
-    95% interval and its share, for both counts; the command and revision below."""
+    95% interval and its share, for both counts, and the share each split group avoids; the
+    command and revision below."""
+    split = groups[len(PAPER_GROUPS):]
     lines = ['| env | rho | pairs | pedestrians | n_free | n_rigid | free onsets / ped / min '
-             '| n_rbc (95% CI) | share of n_rigid | share, pairs that touched |',
-             '|---|---|---|---|---|---|---|---|---|---|']
+             '| n_rbc (95% CI) | share of n_rigid | share, pairs that touched |'
+             + ''.join(f' n_{g} | share avoided by {g} |' for g in split),
+             '|---|---|---|---|---|---|---|---|---|---|' + '---|---|' * len(split)]
     for r in summary:
         rate = r['mean_n_free'] / r['mean_n_ped'] / (t_test / 60.0) if r['mean_n_ped'] else 0.0
         lines.append(
             f"| {r['env']} | {r['density']:g} | {r['n_repeat']} | {r['mean_n_ped']:.0f} "
             f"| {r['mean_n_free']:.1f} | {r['mean_n_rigid']:.1f} | {rate:.2f} "
             f"| {r['n_rbc']:.1f} +- {r['n_rbc_ci95']:.1f} | {100 * r['rbc_share']:.1f}% "
-            f"| {100 * r['rbc_share_pairs']:.1f}% |")  # fmt: skip
+            f"| {100 * r['rbc_share_pairs']:.1f}% |"
+            + ''.join(f" {r[f'mean_n_{g}']:.1f} | {100 * r[f'avoided_{g}']:.1f}% |"
+                      for g in split))  # fmt: skip
     lines += ['', f"`{meta['command']}` at {meta['git_rev']}; t_test {t_test:g} s; the "
               "paper's share is 5-10% at every density (n_repeat 1000)."]
     return '\n'.join(lines) + '\n'
@@ -206,6 +239,7 @@ def run_experiment(cfg: RbcConfig, out: Path, command: str, progress: bool = Tru
     meta_path = out / 'meta.json'
     if meta_path.exists():
         old = json.loads(meta_path.read_text())['run']
+        old.setdefault('groups', list(PAPER_GROUPS))  # written before the split groups
         if old != run_cfg:
             raise ValueError(f'{meta_path}: existing results were made with {old}, not '
                              f'{run_cfg}; use another output folder to start afresh')
@@ -218,7 +252,7 @@ def run_experiment(cfg: RbcConfig, out: Path, command: str, progress: bool = Tru
     scenarios = {}
     new_file = not repeats_path.exists()
     with repeats_path.open('a', newline='') as fh:
-        writer = csv.DictWriter(fh, fieldnames=FIELDS)
+        writer = csv.DictWriter(fh, fieldnames=fields(cfg.groups))
         if new_file:
             writer.writeheader()
         for env, dens, rep in tqdm(todo, desc='RBC pairs', disable=not (todo and progress)):
@@ -227,7 +261,8 @@ def run_experiment(cfg: RbcConfig, out: Path, command: str, progress: bool = Tru
             if key not in scenarios:
                 scenarios[key] = build_scenario(env, path_type)
             seed = pair_seed(cfg.seed, env, dens, rep)
-            counts = run_pair(scenarios[key], dens, seed, steps, cfg.dt, cfg.max_waypoints)
+            counts = run_pair(scenarios[key], dens, seed, steps, cfg.dt, cfg.max_waypoints,
+                              cfg.groups)
             writer.writerow({'env': env, 'density': dens, 'repeat': rep, 'path_type': path_type,
                              'seed': seed, **counts})
             fh.flush()
@@ -235,7 +270,7 @@ def run_experiment(cfg: RbcConfig, out: Path, command: str, progress: bool = Tru
     rows = [r for r in read_done(repeats_path)
             if int(r['env']) in cfg.envs and float(r['density']) in cfg.densities
             and int(r['repeat']) < cfg.n_repeat]  # fmt: skip
-    summary = summarize(rows)
+    summary = summarize(rows, cfg.groups)
     with (out / 'summary.csv').open('w', newline='') as fh:
         writer = csv.DictWriter(fh, fieldnames=list(summary[0]))
         writer.writeheader()
@@ -249,6 +284,6 @@ def run_experiment(cfg: RbcConfig, out: Path, command: str, progress: bool = Tru
         'crowd_config': repo_relative(str(config_dir() / 'crowd.yaml'), config_dir().parent),
     }
     meta_path.write_text(json.dumps(meta, indent=2) + '\n')
-    (out / 'summary.md').write_text(summary_markdown(summary, cfg.t_test, meta))
+    (out / 'summary.md').write_text(summary_markdown(summary, cfg.t_test, meta, cfg.groups))
     plot(rows, out / 'fig4_rbc.png')
     return summary

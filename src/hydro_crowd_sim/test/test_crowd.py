@@ -103,7 +103,7 @@ def test_waypoints_are_followed_and_the_route_finishes():
     assert np.hypot(*c.velocity[0]) < 0.05  # finished: stops, waiting for a respawn
 
 
-def _pass(rigid):
+def _pass(mode):
     """Walk past a standing neighbour whose body is 0.3 m off the line of walking."""
     c = make_crowd([[0, 0], [4, 0.55]], [[10, 0], [4, 0.55]])
     c.reactive[1] = False
@@ -111,20 +111,34 @@ def _pass(rigid):
     c.velocity[0] = [1.3, 0.0]
     out = []
     for _ in range(60):
-        step_crowd(c, P, 0.1, rigid=rigid)
+        step_crowd(c, P, 0.1, mode=mode)
         heading = math.atan2(c.velocity[0, 1], c.velocity[0, 0])
         out.append((c.position[0, 0], c.yaw[0], heading, *c.box[0]))
     return np.array(out)
 
 
 def test_free_mode_turns_shoulders_to_pass_and_rigid_does_not():
-    free, rigid = _pass(False), _pass(True)
+    free, rigid = _pass('free'), _pass('rigid')
     near = (free[:, 0] > 2.5) & (free[:, 0] < 4.5)
     twist_free = np.abs(np.sin(free[:, 1] - free[:, 2]))
     assert twist_free[near].max() > math.sin(0.8)  # shoulders turned more than ~45 deg
     assert np.abs(np.sin(rigid[:, 1] - rigid[:, 2])).max() < 1e-9  # yaw == heading
     assert np.all(rigid[:, 3:] == REST)  # rest box, always
     assert free[near, 4].min() < REST[1] * (1 - 0.5 * P.shoulder_narrow)  # width narrows
+
+
+def test_the_split_modes_lock_one_part_of_the_deformation_each():
+    free, turn, gait = _pass('free'), _pass('turn_only'), _pass('gait_only')
+    near = (turn[:, 0] > 2.5) & (turn[:, 0] < 4.5)
+    # turn_only: the torso turns as in the free mode, the box stays at rest
+    assert np.abs(np.sin(turn[:, 1] - turn[:, 2]))[near].max() > math.sin(0.8)
+    assert np.all(turn[:, 3:] == REST)
+    # gait_only: the yaw is the heading (no twist, no narrowing), the stride changes the box
+    assert np.abs(np.sin(gait[:, 1] - gait[:, 2])).max() < 1e-9
+    assert gait[:, 3].max() > REST[0] * 1.05 and gait[:, 4].min() == pytest.approx(REST[1])
+    assert not np.array_equal(free, turn) and not np.array_equal(free, gait)
+    with pytest.raises(ValueError, match=r"mode: 'stiff' is not one of \['free', 'rigid'"):
+        step_crowd(make_crowd([[0, 0]]), P, 0.1, mode='stiff')
 
 
 def test_side_step_faces_forward_while_pushed_sideways():

@@ -16,9 +16,9 @@ def rows(path):
         return list(csv.DictReader(fh))
 
 
-def config(n_repeat: int, t_test: float = 1.5) -> RbcConfig:
+def config(n_repeat: int, t_test: float = 1.5, groups=rbc.PAPER_GROUPS) -> RbcConfig:
     return RbcConfig(n_repeat=n_repeat, envs=(2,), densities=(0.5, 1.0), path_types=('EOA',),
-                     t_test=t_test)
+                     t_test=t_test, groups=groups)
 
 
 def test_runs_writes_results_and_resumes(tmp_path):
@@ -56,7 +56,32 @@ def test_runs_writes_results_and_resumes(tmp_path):
         run_experiment(config(1, t_test=3.0), out, 'other', progress=False)
 
 
+def test_the_split_groups_run_from_the_same_starts_and_say_what_each_avoids(tmp_path):
+    run_experiment(config(2), tmp_path / 'paper', 'paper', progress=False)
+    split = ('free', 'rigid', 'turn_only', 'gait_only')
+    summary = run_experiment(config(2, groups=split), tmp_path / 'split', 'split',
+                             progress=False)
+    paper, reps = rows(tmp_path / 'paper' / 'repeats.csv'), rows(tmp_path / 'split' / 'repeats.csv')
+    assert list(reps[0]) == rbc.fields(split)
+    assert [{k: r[k] for k in paper[0]} for r in reps] == paper  # free, rigid as before
+    for s in summary:
+        sel = [r for r in reps if float(r['density']) == s['density']]
+        rigid = np.mean([int(r['n_rigid']) for r in sel])
+        for g in split[2:]:
+            assert s[f'avoided_{g}'] == pytest.approx(1 - np.mean([int(r[f'n_{g}'])
+                                                                  for r in sel]) / rigid)
+    table = (tmp_path / 'split' / 'summary.md').read_text().splitlines()
+    assert table[0].endswith('n_turn_only | share avoided by turn_only | n_gait_only | '
+                             'share avoided by gait_only |')
+    assert table[1].count('|') == table[0].count('|') == table[2].count('|')
+    # a folder of the paper's groups refuses the split: other run settings
+    with pytest.raises(ValueError, match=r"existing results were made with .*'groups'"):
+        run_experiment(config(2, groups=split), tmp_path / 'paper', 'again', progress=False)
+
+
 @pytest.mark.parametrize(('key', 'value', 'message'), [
+    ('groups', ('rigid', 'free'), r"groups: \['rigid', 'free'\] must be \['free', 'rigid'\]"),
+    ('groups', ('free', 'rigid', 'stiff'), 'followed by distinct modes of'),
     ('n_repeat', 0, 'n_repeat: must be >= 1, got 0'),
     ('t_test', 0.0, 't_test: must be > 0, got 0.0'),
     ('path_types', ('circle',), r"path_types: \['circle'\] must be a non-empty subset"),

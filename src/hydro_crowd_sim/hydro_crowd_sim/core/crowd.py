@@ -22,7 +22,10 @@ evaluated on the actual body shapes rather than on centre distances:
   towards a close neighbour it is passing (up to ``shoulder_turn_max``) with a first-order
   yaw response; the box follows ``posture.posture_box`` (gait and twist). The rigid mode
   locks the yaw to the velocity heading and the box to ``rest_box`` (paper Sec. IV-B); below
-  ``heading_min_speed`` the heading is undefined (noise) and the yaw is held.
+  ``heading_min_speed`` the heading is undefined (noise) and the yaw is held. Two modes in
+  between lock one of the two (``MODE_LOCKS``), to tell which part of the deformation
+  avoids the collisions: ``turn_only`` (the torso turns, the box stays at rest) and
+  ``gait_only`` (the yaw is the heading, so no twist: the box changes with the gait alone).
 
 Forces are accelerations (m/s^2); integration is semi-implicit Euler with a speed cap
 ``max_speed_factor * v0``. Slots with ``reactive = False`` (replayed pedestrians) are not
@@ -200,7 +203,7 @@ def _static_forces(pos, bodies, idx, statics, walls, n_always, gated, p, fx, fy)
 @kernel
 def _step_kernel(
     pos, vel, yaw, yaw_rate, box, rest_box, v0, phase, waypoints, route_len, route_index,
-    active, reactive, statics, n_always, gated, agent, agent_on, p, rigid, dt,
+    active, reactive, statics, n_always, gated, agent, agent_on, p, lock_yaw, lock_box, dt,
 ):  # fmt: skip
     """One social-force step of the live (active, reactive) slots, in place (module doc)."""
     n = pos.shape[0]
@@ -331,35 +334,44 @@ def _step_kernel(
         pos[i, 0] += vx * dt
         pos[i, 1] += vy * dt
         phase[i] = advance_gait(phase[i], speed, p.stride_length, dt)
-        if rigid:
+        if lock_yaw:
             if speed > p.heading_min_speed:
                 yaw[i] = math.atan2(vy, vx)
             yaw_rate[i] = ((yaw[i] - old_yaw + math.pi) % (2.0 * math.pi) - math.pi) / dt
+        else:
+            target = math.atan2(looky[i], lookx[i])
+            if near_gap[i] < p.shoulder_turn_gap:
+                urgency = 1.0 - max(near_gap[i], 0.0) / p.shoulder_turn_gap
+                side = lookx[i] * near_y[i] - looky[i] * near_x[i]
+                target += (1.0 if side >= 0.0 else -1.0) * p.shoulder_turn_max * urgency
+            err = (target - old_yaw + math.pi) % (2.0 * math.pi) - math.pi
+            rate = min(p.max_yaw_rate, max(-p.max_yaw_rate, err / p.yaw_time_constant))
+            if abs(rate * dt) > abs(err):
+                rate = err / dt
+            yaw[i] = (old_yaw + rate * dt + math.pi) % (2.0 * math.pi) - math.pi
+            yaw_rate[i] = rate
+        if lock_box:
             box[i, 0] = rest_box[i, 0]
             box[i, 1] = rest_box[i, 1]
             box[i, 2] = rest_box[i, 2]
-            continue
-        target = math.atan2(looky[i], lookx[i])
-        if near_gap[i] < p.shoulder_turn_gap:
-            urgency = 1.0 - max(near_gap[i], 0.0) / p.shoulder_turn_gap
-            side = lookx[i] * near_y[i] - looky[i] * near_x[i]
-            target += (1.0 if side >= 0.0 else -1.0) * p.shoulder_turn_max * urgency
-        err = (target - old_yaw + math.pi) % (2.0 * math.pi) - math.pi
-        rate = min(p.max_yaw_rate, max(-p.max_yaw_rate, err / p.yaw_time_constant))
-        if abs(rate * dt) > abs(err):
-            rate = err / dt
-        yaw[i] = (old_yaw + rate * dt + math.pi) % (2.0 * math.pi) - math.pi
-        yaw_rate[i] = rate
-        tw = twist_of(yaw[i], vx, vy, p.reference_speed)
-        bx, by, bz = posture_box(
-            rest_box[i, 0], rest_box[i, 1], rest_box[i, 2], speed, phase[i], tw,
-            p.reference_speed, p.stride_depth_gain, p.shoulder_narrow, p.gait_bob,
-        )  # fmt: skip
-        box[i, 0] = bx
-        box[i, 1] = by
-        box[i, 2] = bz
+        else:
+            tw = twist_of(yaw[i], vx, vy, p.reference_speed)
+            bx, by, bz = posture_box(
+                rest_box[i, 0], rest_box[i, 1], rest_box[i, 2], speed, phase[i], tw,
+                p.reference_speed, p.stride_depth_gain, p.shoulder_narrow, p.gait_bob,
+            )  # fmt: skip
+            box[i, 0] = bx
+            box[i, 1] = by
+            box[i, 2] = bz
 
 
+#: the degrees of freedom each simulation mode locks: (yaw to the velocity heading, box to
+#: ``rest_box``); free and rigid are the paper's two groups (Sec. IV-B), the other two split
+#: the deformation into the torso's turn and the gait's change of the box
+MODE_LOCKS: dict[str, tuple[bool, bool]] = {
+    'free': (False, False), 'rigid': (True, True),
+    'turn_only': (False, True), 'gait_only': (True, False),
+}
 _NO_AGENT = np.zeros(5)
 _NO_STATICS = np.zeros((0, 5))
 _NO_GATED = np.zeros(0, dtype=bool)
@@ -371,7 +383,7 @@ def step_crowd(
     dt: float,
     statics: np.ndarray | None = None,
     agent_box: np.ndarray | None = None,
-    rigid: bool = False,
+    mode: str = 'free',
     kernel_params: tuple | None = None,
     gates: np.ndarray | None = None,
     gated: np.ndarray | None = None,
@@ -380,13 +392,16 @@ def step_crowd(
 
     ``statics``: wall segments and obstacles as box rows (S, 5) (``collision.
     segments_as_boxes`` / ``boxes_from_arrays``); ``agent_box``: the agent's box row (5,)
-    when pedestrians react to it, else None; ``rigid``: lock yaw to heading, box to rest.
+    when pedestrians react to it, else None; ``mode``: which of the body's degrees of freedom
+    are locked (``MODE_LOCKS``: ``rigid`` locks the yaw to the heading and the box to rest).
     ``kernel_params``: ``params.kernel()`` cached by the caller (saves a few microseconds).
     ``gates`` (G, 5): walls that act only on the pedestrians where ``gated`` (N,) is True
     (closed crosswalks, for the people not already on them).
     """
     if not dt > 0.0:
         raise ValueError(f'dt: must be > 0, got {dt}')
+    if mode not in MODE_LOCKS:
+        raise ValueError(f'mode: {mode!r} is not one of {list(MODE_LOCKS)}')
     rows = _NO_STATICS if statics is None else statics
     n_always = rows.shape[0]
     if gates is not None and len(gates):
@@ -400,5 +415,5 @@ def step_crowd(
         crowd.desired_speed, crowd.gait_phase, crowd.waypoints, crowd.route_len,
         crowd.route_index, crowd.active, crowd.reactive, rows, n_always, gated,
         _NO_AGENT if agent_box is None else agent_box, agent_box is not None,
-        kernel_params or params.kernel(), bool(rigid), float(dt),
+        kernel_params or params.kernel(), *MODE_LOCKS[mode], float(dt),
     )  # fmt: skip

@@ -38,13 +38,13 @@ from hydro_crowd_sim.core.collision import (
     first_contact,
     segments_as_boxes,
 )
-from hydro_crowd_sim.core.crowd import CrowdParams, body_boxes, step_crowd
+from hydro_crowd_sim.core.crowd import MODE_LOCKS, CrowdParams, body_boxes, step_crowd
 from hydro_crowd_sim.core.spawn import KEEP_CLEAR_RADIUS
 from hydro_crowd_sim.core.state import CrowdData, DynamicObstacles
 from hydro_msgs_py.classes import CLASS_ID
 from hydro_msgs_py.params import bounded, check_ranges, config_dir, load_params
 
-MODES: tuple[str, ...] = ('free', 'rigid')
+MODES: tuple[str, ...] = tuple(MODE_LOCKS)
 COLLISION_KINDS: tuple[str, ...] = ('pedestrian', 'other')
 
 
@@ -53,7 +53,7 @@ class SimConfig:
     """How the simulation runs (``config/sim.yaml``)."""
 
     dt: float = bounded(0.1, 1e-3, 1.0)  # s
-    mode: str = 'free'  # 'free' (deformable pedestrians) or 'rigid'
+    mode: str = 'free'  # 'free' (deformable pedestrians), 'rigid' or a split (MODE_LOCKS)
     react_to_agent: bool = True  # pedestrians avoid the agent
     with_agent: bool = True  # False: crowd only (the RBC experiment)
     density: float | None = 1.0  # rho per m^2 of S_ped, [0, 10]; None: scenario's default N
@@ -215,7 +215,8 @@ class Simulator:
         # people already on a crosswalk finish crossing; the others stop at its gate
         gated = sc.on_crosswalk(self.crowd.position) < 0 if len(gates) else None
         step_crowd(self.crowd, self.crowd_params, dt, statics, self._agent_for_crowd(a1),
-                   cfg.mode == 'rigid', self._kernel_params, gates, gated)  # fmt: skip
+                   mode=cfg.mode, kernel_params=self._kernel_params, gates=gates,
+                   gated=gated)  # fmt: skip
         self._apply_replay()
         now = body_boxes(self.crowd)
         appeared = self.crowd.active & ~was_active  # replayed people entering: no sweep
