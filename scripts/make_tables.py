@@ -15,6 +15,13 @@
   table of each run's steps, last values and wall-clock time.
 - Encoders: the held-out pixel accuracy, mean IoU and the IoU of pedestrian, vehicle,
   obstacle and goal of each results file of scripts/pretrain_encoder.py.
+- The main job: how each episode of each launched run ended (results/launch/*.json, scored
+  from the bag or played in-process).
+
+The README's result tables are blocks this command fills (``<!-- make_tables: NAME -->`` ...
+``<!-- /make_tables -->``, NAME one of table_one, hr_change, table_two, paired, crossings,
+chosen, main_job): ``--readme`` rewrites them, ``--check`` only says whether they are current
+(exit 1 if not; a test runs it).
 
 Where several training seeds of a method exist, cells show mean +- the 95% confidence
 half-width (Student t over seeds). Reads every *.json given (or under results/eval/), writes
@@ -28,7 +35,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from hydro_nav_policy.tables import load, load_encoder_results, write_tables
+from hydro_nav_policy.tables import fill_blocks, load, load_named, table_sections, write_tables
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -44,7 +51,14 @@ def main() -> int:
     parser.add_argument('--encoders', nargs='*', type=Path, default=None,
                         help='results files of pretrain_encoder.py for the encoder IoU table '
                              '(default: results/encoder/*.json)')
+    parser.add_argument('--launch', nargs='*', type=Path, default=None,
+                        help='results files of launched runs for the main-job table '
+                             '(default: results/launch/*.json)')
     parser.add_argument('--out', type=Path, default=REPO / 'results' / 'tables')
+    parser.add_argument('--readme', type=Path, default=REPO / 'README.md',
+                        help='the Markdown file whose make_tables blocks are filled')
+    parser.add_argument('--check', action='store_true',
+                        help='write nothing; exit 1 if a block of --readme is not current')
     args = parser.parse_args()
     paths = args.results or sorted((REPO / 'results' / 'eval').rglob('*.json'))
     runs, skipped = load([p.resolve() for p in paths], REPO)
@@ -57,8 +71,28 @@ def main() -> int:
                   else sorted(p for p in (REPO / 'results' / 'train').glob('*') if p.is_dir()))
     encoder_files = (args.encoders if args.encoders is not None
                      else sorted((REPO / 'results' / 'encoder').glob('*.json')))
+    launch = load_named(args.launch if args.launch is not None
+                        else sorted((REPO / 'results' / 'launch').glob('*.json')), REPO)
+    readme = args.readme.read_text()
+    if args.check:
+        try:
+            current = fill_blocks(readme, table_sections(runs, REPO, launch)) == readme
+        except ValueError as err:
+            print(f'make_tables: {args.readme}: {err}', file=sys.stderr)
+            return 1
+        print(f'[make_tables] {args.readme}: blocks '
+              + ('current' if current else 'NOT current: run scripts/make_tables.py'))
+        return 0 if current else 1
     tables = write_tables(runs, train_dirs, args.out, root=REPO,
-                          encoders=load_encoder_results(encoder_files, REPO))
+                          encoders=load_named(encoder_files, REPO), launch=launch)
+    try:
+        filled = fill_blocks(readme, tables.sections)
+    except ValueError as err:
+        print(f'make_tables: {args.readme}: {err}', file=sys.stderr)
+        return 1
+    if filled != readme:
+        args.readme.write_text(filled)
+        tables.written.append(args.readme)
     print(tables.text)
     print(f'[make_tables] wrote {", ".join(map(str, tables.written))}')
     return 0

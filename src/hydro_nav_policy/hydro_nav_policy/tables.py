@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from collections import defaultdict
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -38,9 +39,9 @@ def relative_name(path: Path, root: Path) -> str:
     return str(path.relative_to(root) if path.is_relative_to(root) else path)
 
 
-def load_encoder_results(paths: Sequence[Path], root: Path) -> list[tuple[str, dict]]:
-    """(name relative to ``root``, contents) of each results file of
-    ``scripts/pretrain_encoder.py`` among ``paths``: what ``encoder_table`` reads."""
+def load_named(paths: Sequence[Path], root: Path) -> list[tuple[str, dict]]:
+    """(name relative to ``root``, contents) of each JSON file of ``paths``: what
+    ``encoder_table`` (results of ``scripts/pretrain_encoder.py``) and ``launch_table`` read."""
     return [(relative_name(p.resolve(), root), json.loads(p.read_text())) for p in paths]
 
 
@@ -436,29 +437,72 @@ def sources(runs: list[dict]) -> str:
 
 
 
+def launch_table(results: Sequence[tuple[str, dict]]) -> str:
+    """Each (path, results file) of a launched run, scored from its bag by
+    ``scripts/evaluate_bag.py`` or played in-process by ``scripts/evaluate.py``: how its
+    episodes ended, in order, and its SR; '' when none."""
+    lines = ['| results file | scored from | episodes | successes | SR | outcomes, in order |',
+             '|---|---|---|---|---|---|']
+    for path, data in results:
+        eps = data['episodes']
+        how = 'the bag' if 'bag' in data.get('config', {}) else 'an in-process run'
+        wins = sum(bool(e['success']) for e in eps)
+        lines.append(f'| `{path}` | {how} | {len(eps)} | {wins} | {wins / len(eps):.2f} | '
+                     + ', '.join(e['outcome'] for e in eps) + ' |')
+    return '\n'.join(lines) if len(lines) > 2 else ''
+
+
+#: a README block that ``make_tables.py --readme`` fills: ``<!-- make_tables: NAME -->``, the
+#: section NAME of ``Tables.sections``, then ``<!-- /make_tables -->``
+BLOCK = re.compile(r'(<!-- make_tables: ([\w-]+) -->\n)(.*?)(<!-- /make_tables -->)', re.S)
+
+
+def fill_blocks(text: str, sections: dict[str, str]) -> str:
+    """``text`` with the body of each ``BLOCK`` replaced by its section (a README's numbers
+    then come from the results files, never typed); ValueError naming an unknown block, or
+    when a block has no end marker."""
+    if text.count('<!-- make_tables: ') != len(BLOCK.findall(text)):
+        raise ValueError('a make_tables block without its end marker <!-- /make_tables -->')
+    unknown = sorted({m.group(2) for m in BLOCK.finditer(text)} - set(sections))
+    if unknown:
+        raise ValueError(f'unknown make_tables block(s) {unknown}; known: {sorted(sections)}')
+    return BLOCK.sub(lambda m: m.group(1) + (sections[m.group(2)] or '(none yet)') + '\n'
+                     + m.group(4), text)
+
+
 @dataclass(frozen=True)
 class Tables:
-    """What ``write_tables`` made: the Markdown and the files written."""
+    """What ``write_tables`` made: the Markdown, the files written and the sections by name
+    (the blocks ``fill_blocks`` fills)."""
 
     text: str
     written: list[Path]
+    sections: dict[str, str]
+
+
+def table_sections(runs: list[dict], root: Path, launch: Sequence[tuple[str, dict]] = ()
+                   ) -> dict[str, str]:
+    """The tables that need no training logs, by name: ``table_one``, ``hr_change``,
+    ``table_two``, ``paired``, ``crossings``, ``chosen`` and ``main_job`` (``launch``)."""
+    return {'table_one': table_one(runs), 'hr_change': hr_change_table(runs),
+            'table_two': table_two(runs), 'paired': paired_table(runs),
+            'crossings': other_sets_table(runs), 'chosen': selection_table(runs, root),
+            'main_job': launch_table(launch)}
 
 
 def write_tables(runs: list[dict], train_dirs: Sequence[Path], out: Path,
-                 root: Path | None = None,
-                 encoders: Sequence[tuple[str, dict]] = ()) -> Tables:
+                 root: Path | None = None, encoders: Sequence[tuple[str, dict]] = (),
+                 launch: Sequence[tuple[str, dict]] = ()) -> Tables:
     """Write ``out/tables.md`` (Tables I and II, the paired comparison, which model each row
     used, the training runs, the encoders' held-out IoU of each (path, results file) of
-    ``encoders`` and the sources), Fig. 6 when there are density sweeps and the training
-    curves when a run folder of ``train_dirs`` has both of ``CURVES``; model paths are
-    relative to ``root`` (default: the working directory)."""
+    ``encoders``, the launched runs of ``launch`` and the sources), Fig. 6 when there are
+    density sweeps and the training curves when a run folder of ``train_dirs`` has both of
+    ``CURVES``; model paths are relative to ``root`` (default: the working directory)."""
     out.mkdir(parents=True, exist_ok=True)
-    t1, t2 = table_one(runs), table_two(runs)
-    chosen = selection_table(runs, root or Path.cwd())
-    others = other_sets_table(runs)
+    sections = table_sections(runs, root or Path.cwd(), launch)
+    t1, t2, chosen = sections['table_one'], sections['table_two'], sections['chosen']
+    others, pairs, change = sections['crossings'], sections['paired'], sections['hr_change']
     curves = {d.name: c for d in train_dirs if set(CURVES) <= set(c := read_curves(d))}
-    pairs = paired_table(runs)
-    change = hr_change_table(runs)
     text = (f'# Table I: test set (Environments 2 and 3)\n\n{t1}\n\n'
             + (f"# HR's change, pooled over seeds (test set, seeds paired)\n\n{change}\n\n"
                if change else '')
@@ -472,6 +516,8 @@ def write_tables(runs: list[dict], train_dirs: Sequence[Path], out: Path,
                if curves else '')
             + (f'# Semantic encoders: held-out IoU\n\n{encoder_table(encoders)}\n\n'
                if encoders else '')
+            + (f'# The main job and its in-process twin\n\n{sections["main_job"]}\n\n'
+               if sections['main_job'] else '')
             + f'# Sources\n\n{sources(runs)}\n')
     (out / 'tables.md').write_text(text)
     written = [out / 'tables.md']
@@ -480,4 +526,4 @@ def write_tables(runs: list[dict], train_dirs: Sequence[Path], out: Path,
     if curves:
         training_figure(curves, out / 'fig_training.png')
         written.append(out / 'fig_training.png')
-    return Tables(text, written)
+    return Tables(text, written, sections)

@@ -4,9 +4,21 @@ numbers; the paired comparison and the training curves."""
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 from pathlib import Path
 
-from hydro_nav_policy.tables import Tables, encoder_table, load, write_tables
+import pytest
+
+from hydro_msgs_py.params import project_path
+from hydro_nav_policy.tables import (
+    Tables,
+    encoder_table,
+    fill_blocks,
+    launch_table,
+    load,
+    write_tables,
+)
 
 
 def write(path, scenario_set, method, aggregate):
@@ -304,3 +316,36 @@ def test_models_on_another_encoder_set_are_a_method_of_their_own(tmp_path):
     text = write_tables(runs, [], tmp_path / 'tables').text
     assert '| ppo | yes | 0.50 |' in text and '| ppo [12class_r64 encoders] | yes | 0.50 |' in text
     assert '| ppo | yes | 0.50 | 10.0 | 50.0 | - | - | - | 0.500 | 1 |' in text  # one seed each
+
+
+def test_readme_blocks_are_filled_from_the_sections_and_an_unknown_one_is_refused():
+    text = ('intro\n<!-- make_tables: paired -->\n| old | 0.99 |\n<!-- /make_tables -->\nmid\n'
+            '<!-- make_tables: hr_change -->\n<!-- /make_tables -->\nend\n')
+    filled = fill_blocks(text, {'paired': '| new | 0.50 |', 'hr_change': ''})
+    assert filled == ('intro\n<!-- make_tables: paired -->\n| new | 0.50 |\n<!-- /make_tables -->'
+                      '\nmid\n<!-- make_tables: hr_change -->\n(none yet)\n<!-- /make_tables -->'
+                      '\nend\n')
+    assert fill_blocks(filled, {'paired': '| new | 0.50 |', 'hr_change': ''}) == filled
+    with pytest.raises(ValueError, match=r"unknown make_tables block\(s\) \['table_9'\]"):
+        fill_blocks('<!-- make_tables: table_9 -->\n<!-- /make_tables -->', {'paired': ''})
+    with pytest.raises(ValueError, match='without its end marker'):
+        fill_blocks('<!-- make_tables: paired -->\n| old |\n', {'paired': ''})
+
+
+def test_the_main_job_table_says_how_each_episode_ended():
+    bag = {'config': {'bag': 'runs/x/bag'}, 'episodes': [
+        {'outcome': 'success', 'success': True}, {'outcome': 'timeout', 'success': False}]}
+    inproc = {'config': {'set': 'scenario'}, 'episodes': [{'outcome': 'success', 'success': True}]}
+    table = launch_table([('results/launch/a.json', bag), ('results/launch/b.json', inproc)])
+    assert table.splitlines()[2:] == [
+        '| `results/launch/a.json` | the bag | 2 | 1 | 0.50 | success, timeout |',
+        '| `results/launch/b.json` | an in-process run | 1 | 1 | 1.00 | success |']
+    assert launch_table([]) == ''
+
+
+def test_the_readmes_result_tables_are_the_ones_the_results_files_give():
+    """No number in the README's result tables is typed by hand: make_tables --check."""
+    script = project_path('scripts/make_tables.py')
+    done = subprocess.run([sys.executable, str(script), '--check'], capture_output=True,
+                          text=True, timeout=300)
+    assert done.returncode == 0, done.stdout + done.stderr
