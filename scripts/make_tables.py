@@ -20,8 +20,9 @@
 
 The README's result tables are blocks this command fills (``<!-- make_tables: NAME -->`` ...
 ``<!-- /make_tables -->``, NAME one of table_one, hr_change, table_two, paired, crossings,
-chosen, main_job): ``--readme`` rewrites them, ``--check`` only says whether they are current
-(exit 1 if not; a test runs it).
+chosen, main_job, or the name of a results/rbc* folder for the summary.md that
+scripts/rbc_experiment.py wrote there): ``--readme`` rewrites them, ``--check`` only says
+whether they are current (exit 1 if not; a test runs it).
 
 Where several training seeds of a method exist, cells show mean +- the 95% confidence
 half-width (Student t over seeds). Reads every *.json given (or under results/eval/), writes
@@ -35,7 +36,14 @@ import argparse
 import sys
 from pathlib import Path
 
-from hydro_nav_policy.tables import fill_blocks, load, load_named, table_sections, write_tables
+from hydro_nav_policy.tables import (
+    experiment_summaries,
+    fill_blocks,
+    load,
+    load_named,
+    table_sections,
+    write_tables,
+)
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -74,9 +82,10 @@ def main() -> int:
     launch = load_named(args.launch if args.launch is not None
                         else sorted((REPO / 'results' / 'launch').glob('*.json')), REPO)
     readme = args.readme.read_text()
+    summaries = experiment_summaries(sorted((REPO / 'results').glob('rbc*')))
     if args.check:
         try:
-            current = fill_blocks(readme, table_sections(runs, REPO, launch)) == readme
+            current = fill_blocks(readme, table_sections(runs, REPO, launch) | summaries) == readme
         except ValueError as err:
             print(f'make_tables: {args.readme}: {err}', file=sys.stderr)
             return 1
@@ -86,7 +95,7 @@ def main() -> int:
     tables = write_tables(runs, train_dirs, args.out, root=REPO,
                           encoders=load_named(encoder_files, REPO), launch=launch)
     try:
-        filled = fill_blocks(readme, tables.sections)
+        filled = fill_blocks(readme, tables.sections | summaries)
     except ValueError as err:
         print(f'make_tables: {args.readme}: {err}', file=sys.stderr)
         return 1

@@ -452,6 +452,14 @@ def launch_table(results: Sequence[tuple[str, dict]]) -> str:
     return '\n'.join(lines) if len(lines) > 2 else ''
 
 
+def experiment_summaries(folders: Sequence[Path]) -> dict[str, str]:
+    """The Markdown summary (``summary.md``) an experiment script wrote into each folder of
+    ``folders`` that has one (``scripts/rbc_experiment.py``), by the folder's name: README
+    blocks of their own."""
+    return {d.name: (d / 'summary.md').read_text().strip() for d in folders
+            if (d / 'summary.md').is_file()}
+
+
 #: a README block that ``make_tables.py --readme`` fills: ``<!-- make_tables: NAME -->``, the
 #: section NAME of ``Tables.sections``, then ``<!-- /make_tables -->``
 BLOCK = re.compile(r'(<!-- make_tables: ([\w-]+) -->\n)(.*?)(<!-- /make_tables -->)', re.S)

@@ -14,6 +14,7 @@ from hydro_msgs_py.params import project_path
 from hydro_nav_policy.tables import (
     Tables,
     encoder_table,
+    experiment_summaries,
     fill_blocks,
     launch_table,
     load,
@@ -330,6 +331,14 @@ def test_readme_blocks_are_filled_from_the_sections_and_an_unknown_one_is_refuse
         fill_blocks('<!-- make_tables: table_9 -->\n<!-- /make_tables -->', {'paired': ''})
     with pytest.raises(ValueError, match='without its end marker'):
         fill_blocks('<!-- make_tables: paired -->\n| old |\n', {'paired': ''})
+
+
+def test_an_experiments_summary_is_a_block_named_by_its_folder(tmp_path):
+    (tmp_path / 'rbc').mkdir()
+    (tmp_path / 'rbc' / 'summary.md').write_text('| env | share |\n|---|---|\n| 1 | 50% |\n')
+    (tmp_path / 'rbc_empty').mkdir()
+    assert experiment_summaries([tmp_path / 'rbc', tmp_path / 'rbc_empty']) == {
+        'rbc': '| env | share |\n|---|---|\n| 1 | 50% |'}
 
 
 def test_the_main_job_table_says_how_each_episode_ended():
