@@ -106,9 +106,25 @@ def episodes(rs: list[dict]) -> str:
     return '-' if None in counts else '/'.join(str(c) for c in counts)
 
 
+def newest_per_model(runs: list[dict]) -> list[dict]:
+    """One run per method, training seed and model file (or baseline): the newest. The same
+    model evaluated again at another revision, to pair it with others there, is not another
+    seed."""
+    def key(r: dict) -> tuple:
+        return method_key(r), r['method'].get('seed'), r['method'].get('model')
+
+    newest: dict[tuple, dict] = {}
+    for r in runs:
+        k = key(r)
+        if k not in newest or r.get('created_utc', '') > newest[k].get('created_utc', ''):
+            newest[k] = r
+    return [r for r in runs if newest[key(r)] is r]
+
+
 def table_one(runs: list[dict]) -> str:
-    """Table I: SR, AR, TS per test environment of each method with and without HR."""
-    test = [r for r in runs if r['config']['set'] == 'test']
+    """Table I: SR, AR, TS per test environment of each method with and without HR (each
+    model once: ``newest_per_model``)."""
+    test = newest_per_model([r for r in runs if r['config']['set'] == 'test'])
     groups: dict[tuple, list[dict]] = defaultdict(list)
     for r in test:
         key = method_key(r)

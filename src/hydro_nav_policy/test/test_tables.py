@@ -140,6 +140,28 @@ def test_paired_comparison_against_the_baselines(tmp_path):
     assert 'Paired against' not in make(pair, [], out).text
 
 
+def test_a_model_evaluated_again_at_another_revision_is_one_row_not_two_seeds(tmp_path):
+    def episodes(wins):
+        return [{'env': 2, 'path_type': 'SI', 'density': 1.5, 'seed': s, 'success': w}
+                for s, w in enumerate(wins)]
+
+    files = (('b_old.json', 'rev1', '2026-01-01T00:00:00Z', {'baseline': 'orca'}, [True, False]),
+             ('b_new.json', 'rev2', '2026-02-01T00:00:00Z', {'baseline': 'orca'}, [True, False]),
+             ('m_new.json', 'rev2', '2026-02-01T00:00:00Z',
+              {'algorithm': 'ppo', 'seed': 0, 'model': 'm.zip', 'hydro_regularization': True,
+               'terms': {}}, [True, True]))
+    for name, rev, when, method, wins in files:
+        sr = 0.5 if rev == 'rev1' else sum(wins) / 2 - 0.25 * (method.get('baseline') == 'orca')
+        (tmp_path / name).write_text(json.dumps({
+            'command': 'evaluate.py ...', 'git_revision': rev, 'created_utc': when,
+            'config': {'set': 'test'}, 'method': method,
+            'aggregate': {'all': agg(sr), 'env=2': agg(sr)}, 'episodes': episodes(wins)}))
+    text = make(sorted(tmp_path.glob('*.json')), [], tmp_path / 'tables').text
+    assert '| orca (baseline) | - | 0.25 | 10.0 | 50.0 | - | - | - | 0.250 | 1 | - |' in text
+    # the paired table still pairs the model with the baseline file of its own revision
+    assert '| ppo + HR | 0 | orca | 2 |' in text
+
+
 def test_hrs_change_is_pooled_over_the_seeds_both_variants_ran(tmp_path):
     def episodes(wins):
         return [{'env': 2, 'path_type': 'SI', 'density': 1.5, 'seed': s, 'success': w}
