@@ -21,8 +21,9 @@
 The README's result tables are blocks this command fills (``<!-- make_tables: NAME -->`` ...
 ``<!-- /make_tables -->``, NAME one of table_one, hr_change, table_two, paired, crossings,
 chosen, main_job, or the name of a results/rbc* folder for the summary.md that
-scripts/rbc_experiment.py wrote there): ``--readme`` rewrites them, ``--check`` only says
-whether they are current (exit 1 if not; a test runs it).
+scripts/rbc_experiment.py wrote there): run over all the results files (no files given),
+the command rewrites README.md's blocks (``--readme`` names another file); ``--check`` only
+says whether they are current (exit 1 if not; a test runs it).
 
 Where several training seeds of a method exist, cells show mean +- the 95% confidence
 half-width (Student t over seeds). Reads every *.json given (or under results/eval/), writes
@@ -63,8 +64,9 @@ def main() -> int:
                         help='results files of launched runs for the main-job table '
                              '(default: results/launch/*.json)')
     parser.add_argument('--out', type=Path, default=REPO / 'results' / 'tables')
-    parser.add_argument('--readme', type=Path, default=REPO / 'README.md',
-                        help='the Markdown file whose make_tables blocks are filled')
+    parser.add_argument('--readme', type=Path, default=None,
+                        help='the Markdown file whose make_tables blocks are filled (default: '
+                             'README.md when no results files are given, else none)')
     parser.add_argument('--check', action='store_true',
                         help='write nothing; exit 1 if a block of --readme is not current')
     args = parser.parse_args()
@@ -81,15 +83,18 @@ def main() -> int:
                      else sorted((REPO / 'results' / 'encoder').glob('*.json')))
     launch = load_named(args.launch if args.launch is not None
                         else sorted((REPO / 'results' / 'launch').glob('*.json')), REPO)
-    readme = args.readme.read_text()
+    readme_path = args.readme or (None if args.results else REPO / 'README.md')
+    if args.check and readme_path is None:
+        parser.error('--check needs --readme when results files are given')
+    readme = readme_path.read_text() if readme_path else ''
     summaries = experiment_summaries(sorted((REPO / 'results').glob('rbc*')))
     if args.check:
         try:
             current = fill_blocks(readme, table_sections(runs, REPO, launch) | summaries) == readme
         except ValueError as err:
-            print(f'make_tables: {args.readme}: {err}', file=sys.stderr)
+            print(f'make_tables: {readme_path}: {err}', file=sys.stderr)
             return 1
-        print(f'[make_tables] {args.readme}: blocks '
+        print(f'[make_tables] {readme_path}: blocks '
               + ('current' if current else 'NOT current: run scripts/make_tables.py'))
         return 0 if current else 1
     tables = write_tables(runs, train_dirs, args.out, root=REPO,
@@ -97,11 +102,11 @@ def main() -> int:
     try:
         filled = fill_blocks(readme, tables.sections | summaries)
     except ValueError as err:
-        print(f'make_tables: {args.readme}: {err}', file=sys.stderr)
+        print(f'make_tables: {readme_path}: {err}', file=sys.stderr)
         return 1
-    if filled != readme:
-        args.readme.write_text(filled)
-        tables.written.append(args.readme)
+    if readme_path and filled != readme:
+        readme_path.write_text(filled)
+        tables.written.append(readme_path)
     print(tables.text)
     print(f'[make_tables] wrote {", ".join(map(str, tables.written))}')
     return 0

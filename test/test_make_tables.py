@@ -23,9 +23,34 @@ def test_writes_the_tables_of_the_given_files_and_fails_without_any(tmp_path):
                            str(tmp_path / 'bench.json'), '--train', '--out', str(out)],
                           capture_output=True, text=True, check=False)
     assert proc.returncode == 0, proc.stderr
-    assert sorted(p.name for p in out.iterdir()) == ['tables.md']
+    assert sorted(p.name for p in out.iterdir()) == ['tables.md']  # and no README touched
     assert '| social_force (baseline) |' in (out / 'tables.md').read_text()
     proc = subprocess.run([sys.executable, SCRIPT, str(tmp_path / 'bench.json'), '--train',
                            '--out', str(tmp_path / 'none')], capture_output=True, text=True,
                           check=False)
     assert proc.returncode == 1 and not (tmp_path / 'none').exists()
+
+
+def test_fills_the_blocks_of_a_named_markdown_file_and_checks_them(tmp_path):
+    (tmp_path / 'sf.json').write_text(json.dumps({
+        'command': 'evaluate.py ...', 'git_revision': 'abc123', 'config': {'set': 'test'},
+        'method': {'baseline': 'social_force'}, 'episodes': [],
+        'aggregate': {'all': {'SR': 0.1}, 'env=2': {'SR': 0.1}}}))
+    doc = tmp_path / 'doc.md'
+    doc.write_text('# x\n<!-- make_tables: table_one -->\nstale\n<!-- /make_tables -->\n')
+    args = [sys.executable, SCRIPT, str(tmp_path / 'sf.json'), '--train', '--launch',
+            '--readme', str(doc), '--out', str(tmp_path / 'tables')]
+    check = subprocess.run([*args, '--check'], capture_output=True, text=True, check=False)
+    assert check.returncode == 1 and 'NOT current' in check.stdout
+    assert subprocess.run(args, capture_output=True, text=True, check=False).returncode == 0
+    assert '| social_force (baseline) |' in doc.read_text() and 'stale' not in doc.read_text()
+    check = subprocess.run([*args, '--check'], capture_output=True, text=True, check=False)
+    assert check.returncode == 0, check.stdout + check.stderr
+
+
+def test_the_readmes_result_tables_are_the_ones_the_results_files_give():
+    """No number in the README's result tables is typed by hand: make_tables --check over
+    the repository's results files."""
+    proc = subprocess.run([sys.executable, SCRIPT, '--check'], capture_output=True, text=True,
+                          check=False, timeout=300)
+    assert proc.returncode == 0, proc.stdout + proc.stderr

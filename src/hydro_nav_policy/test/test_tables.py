@@ -4,13 +4,10 @@ numbers; the paired comparison and the training curves."""
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
-from hydro_msgs_py.params import project_path
 from hydro_nav_policy.tables import (
     Tables,
     encoder_table,
@@ -373,10 +370,3 @@ def test_the_main_job_table_says_how_each_episode_ended():
         '| `results/launch/b.json` | an in-process run | 1 | 1 | 1.00 | success |']
     assert launch_table([]) == ''
 
-
-def test_the_readmes_result_tables_are_the_ones_the_results_files_give():
-    """No number in the README's result tables is typed by hand: make_tables --check."""
-    script = project_path('scripts/make_tables.py')
-    done = subprocess.run([sys.executable, str(script), '--check'], capture_output=True,
-                          text=True, timeout=300)
-    assert done.returncode == 0, done.stdout + done.stderr
