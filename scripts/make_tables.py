@@ -15,12 +15,15 @@
   table of each run's steps, last values and wall-clock time.
 - Encoders: the held-out pixel accuracy, mean IoU and the IoU of pedestrian, vehicle,
   obstacle and goal of each results file of scripts/pretrain_encoder.py.
+- Beside the paper: the paper's Table I (``data/paper/table_one.yaml``: each algorithm's SR
+  with HR and HR's change, per test environment) beside HR's change of each of our methods
+  that ran both variants, or what of that algorithm ran ('not run' where nothing did).
 - The main job: how each episode of each launched run ended (results/launch/*.json, scored
   from the bag or played in-process).
 
 The README's result tables are blocks this command fills (``<!-- make_tables: NAME -->`` ...
-``<!-- /make_tables -->``, NAME one of table_one, hr_change, table_two, paired, crossings,
-chosen, main_job, or the name of a results/rbc* folder for the summary.md that
+``<!-- /make_tables -->``, NAME one of table_one, hr_change, beside_paper, table_two, paired,
+crossings, chosen, main_job, or the name of a results/rbc* folder for the summary.md that
 scripts/rbc_experiment.py wrote there): run over all the results files (no files given),
 the command rewrites README.md's blocks (``--readme`` names another file); ``--check`` only
 says whether they are current (exit 1 if not; a test runs it).
@@ -42,6 +45,7 @@ from hydro_nav_policy.tables import (
     fill_blocks,
     load,
     load_named,
+    load_paper_table,
     table_sections,
     write_tables,
 )
@@ -63,6 +67,9 @@ def main() -> int:
     parser.add_argument('--launch', nargs='*', type=Path, default=None,
                         help='results files of launched runs for the main-job table '
                              '(default: results/launch/*.json)')
+    parser.add_argument('--paper', type=Path, default=REPO / 'data' / 'paper' / 'table_one.yaml',
+                        help="the paper's Table I, for the table beside it (default: "
+                             'data/paper/table_one.yaml)')
     parser.add_argument('--out', type=Path, default=REPO / 'results' / 'tables')
     parser.add_argument('--readme', type=Path, default=None,
                         help='the Markdown file whose make_tables blocks are filled (default: '
@@ -87,10 +94,16 @@ def main() -> int:
     if args.check and readme_path is None:
         parser.error('--check needs --readme when results files are given')
     readme = readme_path.read_text() if readme_path else ''
+    try:
+        paper = load_paper_table(args.paper)
+    except (OSError, ValueError) as err:
+        print(f'make_tables: --paper: {err}', file=sys.stderr)
+        return 1
     summaries = experiment_summaries(sorted((REPO / 'results').glob('rbc*')))
     if args.check:
         try:
-            current = fill_blocks(readme, table_sections(runs, REPO, launch) | summaries) == readme
+            sections = table_sections(runs, REPO, launch, paper) | summaries
+            current = fill_blocks(readme, sections) == readme
         except ValueError as err:
             print(f'make_tables: {readme_path}: {err}', file=sys.stderr)
             return 1
@@ -98,7 +111,7 @@ def main() -> int:
               + ('current' if current else 'NOT current: run scripts/make_tables.py'))
         return 0 if current else 1
     tables = write_tables(runs, train_dirs, args.out, root=REPO,
-                          encoders=load_named(encoder_files, REPO), launch=launch)
+                          encoders=load_named(encoder_files, REPO), launch=launch, paper=paper)
     try:
         filled = fill_blocks(readme, tables.sections | summaries)
     except ValueError as err:

@@ -54,3 +54,25 @@ def test_the_readmes_result_tables_are_the_ones_the_results_files_give():
     proc = subprocess.run([sys.executable, SCRIPT, '--check'], capture_output=True, text=True,
                           check=False, timeout=300)
     assert proc.returncode == 0, proc.stdout + proc.stderr
+
+
+def test_the_papers_table_one_stands_beside_ours_and_a_bad_copy_fails_naming_the_key(tmp_path):
+    (tmp_path / 'sf.json').write_text(json.dumps({
+        'command': 'evaluate.py ...', 'git_revision': 'abc123', 'config': {'set': 'test'},
+        'method': {'baseline': 'social_force'}, 'episodes': [],
+        'aggregate': {'all': {'SR': 0.1}, 'env=2': {'SR': 0.1}}}))
+    out = tmp_path / 'tables'
+    proc = subprocess.run([sys.executable, SCRIPT, str(tmp_path / 'sf.json'), '--train',
+                           '--out', str(out)], capture_output=True, text=True, check=False)
+    assert proc.returncode == 0, proc.stderr
+    text = (out / 'tables.md').read_text()
+    beside = text.split("# Beside the paper's Table I")[1].split('\n# ')[0]
+    rows = [line for line in beside.splitlines() if line.startswith('| ') and 'paper' not in line]
+    assert len(rows) == 11 and all('| not run |' in row for row in rows)  # only a baseline ran
+    assert '| maskable_ppo | 0.60 (+0.05) | 0.56 (+0.07) | +0.060 |' in beside
+    bad = tmp_path / 'paper.yaml'
+    bad.write_text('dqn: {env2: {sr: 0.42}, env3: {sr: 0.55, change: 0.01}}\n')
+    proc = subprocess.run([sys.executable, SCRIPT, str(tmp_path / 'sf.json'), '--train',
+                           '--out', str(tmp_path / 'bad'), '--paper', str(bad)],
+                          capture_output=True, text=True, check=False)
+    assert proc.returncode == 1 and 'dqn.env2.change = None' in proc.stderr

@@ -18,9 +18,15 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import yaml
 from matplotlib.figure import Figure
 
-from hydro_nav_policy.statistics import mcnemar_p, mean_ci, paired_sr_difference
+from hydro_nav_policy.statistics import (
+    PairedDifference,
+    mcnemar_p,
+    mean_ci,
+    paired_sr_difference,
+)
 
 TERMS = ('trans', 'deform', 'rotate', 'posture')
 
@@ -205,19 +211,29 @@ def paired_table(runs: list[dict]) -> str:
     return '\n'.join(lines) if len(lines) > 2 else ''
 
 
-def hr_change_table(runs: list[dict]) -> str:
-    """HR's change of the test-set SR per algorithm (and warm start), pooled over the seeds
-    that both variants ran at one git revision (``statistics.paired_sr_difference``: the
-    difference with its 95% BCa interval over scenarios, the discordant pairs and the exact
-    McNemar p pooled over the seed pairs); '' when no algorithm has both variants."""
+@dataclass(frozen=True)
+class HrChange:
+    """HR's change of one method's test-set SR, seeds paired (``hr_changes``)."""
+
+    name: str            # the method (``method_key``'s name, without '+ HR')
+    algorithm: str       # scripts/train.py's name of its algorithm
+    sr_without: float
+    sr_with: float
+    diff: PairedDifference
+
+
+def hr_changes(runs: list[dict]) -> list[HrChange]:
+    """HR's change of the test-set SR per method (algorithm, warm start, acting), pooled over
+    the seeds that both variants ran at one git revision (``statistics.paired_sr_difference``:
+    the difference with its 95% BCa interval over scenarios, the discordant pairs and the exact
+    McNemar p pooled over the seed pairs), on the scenarios every one of those runs played."""
     test = [r for r in runs if r['config']['set'] == 'test' and r['episodes']]
-    variants: dict[tuple, dict[bool, dict[tuple, dict]]] = defaultdict(lambda: defaultdict(dict))
+    variants: dict[str, dict[bool, dict[tuple, dict]]] = defaultdict(lambda: defaultdict(dict))
     for r in test:
         key = method_key(r)
         if key[0] == 'model' and not key[3]:
             variants[key[1]][key[2]][(r['git_revision'], r['method'].get('seed'))] = r
-    lines = ['| method | seeds | scenarios | SR without HR | SR with HR | change [95% CI] | '
-             'only with HR | only without | McNemar p (pooled) |', '|' + '---|' * 9]
+    out = []
     for name, by_hr in sorted(variants.items()):
         common = sorted(by_hr[True].keys() & by_hr[False].keys(), key=str)
         if not common:
@@ -229,11 +245,74 @@ def hr_change_table(runs: list[dict]) -> str:
             continue
         a = np.array([[x[k] for k in scenarios] for x in with_hr], float)
         b = np.array([[x[k] for k in scenarios] for x in without], float)
-        d = paired_sr_difference(a, b)
-        lines.append(f'| {name} | {d.seeds} | {d.scenarios} | {b.mean():.3f} | {a.mean():.3f} | '
-                     f'{d.diff:+.3f} [{d.low:+.3f}, {d.high:+.3f}] | {d.only_a} | {d.only_b} | '
-                     f'{d.p:.3f} |')
+        out.append(HrChange(name, by_hr[True][common[0]]['method']['algorithm'],
+                            float(b.mean()), float(a.mean()), paired_sr_difference(a, b)))
+    return out
+
+
+def hr_change_table(runs: list[dict]) -> str:
+    """HR's change per method (``hr_changes``) as Markdown; '' when no method has both
+    variants."""
+    lines = ['| method | seeds | scenarios | SR without HR | SR with HR | change [95% CI] | '
+             'only with HR | only without | McNemar p (pooled) |', '|' + '---|' * 9]
+    for c in hr_changes(runs):
+        d = c.diff
+        lines.append(f'| {c.name} | {d.seeds} | {d.scenarios} | {c.sr_without:.3f} | '
+                     f'{c.sr_with:.3f} | {d.diff:+.3f} [{d.low:+.3f}, {d.high:+.3f}] | '
+                     f'{d.only_a} | {d.only_b} | {d.p:.3f} |')
     return '\n'.join(lines) if len(lines) > 2 else ''
+
+
+PAPER_ENVS = ('env2', 'env3')
+
+
+def load_paper_table(path: Path) -> dict[str, dict[str, dict[str, float]]]:
+    """The paper's Table I (``data/paper/table_one.yaml``): per algorithm and test
+    environment, the SR with HR (``sr``, in [0, 1]) and HR's change (``change``, in
+    [-1, 1]). A missing or out-of-range value raises ValueError naming the key."""
+    data = yaml.safe_load(Path(path).read_text()) or {}
+    if not isinstance(data, dict) or not data:
+        raise ValueError(f'{path}: expected a map of algorithms')
+    for algo, envs in data.items():
+        for env in PAPER_ENVS:
+            for field, (lo, hi) in (('sr', (0.0, 1.0)), ('change', (-1.0, 1.0))):
+                value = (envs or {}).get(env, {}).get(field) if isinstance(envs, dict) else None
+                if not isinstance(value, (int, float)) or not lo <= value <= hi:
+                    raise ValueError(f'{path}: {algo}.{env}.{field} = {value!r}; expected a '
+                                     f'number in [{lo:g}, {hi:g}]')
+    return data
+
+
+def paper_table(paper: dict[str, dict[str, dict[str, float]]], runs: list[dict]) -> str:
+    """The paper's Table I beside ours: per algorithm of ``paper`` (``load_paper_table``),
+    its SR with HR and HR's change on Environments 2 and 3, and for each of our methods of
+    that algorithm with both variants HR's change over both environments (``hr_changes``);
+    an algorithm we have no such pair of says what of it ran: 'not run', 'with HR only' or
+    'without HR only'."""
+    changes = hr_changes(runs)
+    ran: dict[str, set[bool]] = defaultdict(set)
+    for r in runs:
+        key = method_key(r)
+        if r['config']['set'] == 'test' and key[0] == 'model' and not key[3]:
+            ran[r['method']['algorithm']].add(key[2])
+    lines = ["| algorithm | paper: Env 2 SR with HR (HR's change) | paper: Env 3 SR with HR "
+             "(HR's change) | paper: HR's change, mean of both | our method | seeds | our SR "
+             "without HR | our SR with HR | our change [95% CI] |", '|' + '---|' * 9]
+    for algo, envs in paper.items():
+        cells = [f'{envs[e]["sr"]:.2f} ({envs[e]["change"]:+.2f})' for e in PAPER_ENVS]
+        cells.append(f'{np.mean([envs[e]["change"] for e in PAPER_ENVS]):+.3f}')
+        mine = [c for c in changes if c.algorithm == algo]
+        for c in mine:
+            d = c.diff
+            lines.append(f'| {algo} | ' + ' | '.join(cells) + f' | {c.name} | {d.seeds} | '
+                         f'{c.sr_without:.3f} | {c.sr_with:.3f} | '
+                         f'{d.diff:+.3f} [{d.low:+.3f}, {d.high:+.3f}] |')
+        if not mine:
+            status = {frozenset(): 'not run', frozenset({True}): 'with HR only',
+                      frozenset({False}): 'without HR only'}.get(frozenset(ran[algo]),
+                                                                  'both, never paired')
+            lines.append(f'| {algo} | ' + ' | '.join(cells) + f' | {status} | - | - | - | - |')
+    return '\n'.join(lines)
 
 
 def densities_of(runs: list[dict]) -> list[str]:
@@ -504,11 +583,13 @@ class Tables:
     sections: dict[str, str]
 
 
-def table_sections(runs: list[dict], root: Path, launch: Sequence[tuple[str, dict]] = ()
-                   ) -> dict[str, str]:
+def table_sections(runs: list[dict], root: Path, launch: Sequence[tuple[str, dict]] = (),
+                   paper: dict | None = None) -> dict[str, str]:
     """The tables that need no training logs, by name: ``table_one``, ``hr_change``,
-    ``table_two``, ``paired``, ``crossings``, ``chosen`` and ``main_job`` (``launch``)."""
+    ``table_two``, ``paired``, ``crossings``, ``chosen``, ``main_job`` (``launch``) and
+    ``beside_paper`` (``paper``, ``load_paper_table``; '' without it)."""
     return {'table_one': table_one(runs), 'hr_change': hr_change_table(runs),
+            'beside_paper': paper_table(paper, runs) if paper else '',
             'table_two': table_two(runs), 'paired': paired_table(runs),
             'crossings': other_sets_table(runs), 'chosen': selection_table(runs, root),
             'main_job': launch_table(launch)}
@@ -516,20 +597,23 @@ def table_sections(runs: list[dict], root: Path, launch: Sequence[tuple[str, dic
 
 def write_tables(runs: list[dict], train_dirs: Sequence[Path], out: Path,
                  root: Path | None = None, encoders: Sequence[tuple[str, dict]] = (),
-                 launch: Sequence[tuple[str, dict]] = ()) -> Tables:
+                 launch: Sequence[tuple[str, dict]] = (), paper: dict | None = None) -> Tables:
     """Write ``out/tables.md`` (Tables I and II, the paired comparison, which model each row
     used, the training runs, the encoders' held-out IoU of each (path, results file) of
-    ``encoders``, the launched runs of ``launch`` and the sources), Fig. 6 when there are
+    ``encoders``, the launched runs of ``launch``, the paper's Table I beside ours when
+    ``paper`` is given, and the sources), Fig. 6 when there are
     density sweeps and the training curves when a run folder of ``train_dirs`` has both of
     ``CURVES``; model paths are relative to ``root`` (default: the working directory)."""
     out.mkdir(parents=True, exist_ok=True)
-    sections = table_sections(runs, root or Path.cwd(), launch)
+    sections = table_sections(runs, root or Path.cwd(), launch, paper)
     t1, t2, chosen = sections['table_one'], sections['table_two'], sections['chosen']
     others, pairs, change = sections['crossings'], sections['paired'], sections['hr_change']
     curves = {d.name: c for d in train_dirs if set(CURVES) <= set(c := read_curves(d))}
     text = (f'# Table I: test set (Environments 2 and 3)\n\n{t1}\n\n'
             + (f"# HR's change, pooled over seeds (test set, seeds paired)\n\n{change}\n\n"
                if change else '')
+            + (f"# Beside the paper's Table I (HR's change of the SR)\n\n"
+               f"{sections['beside_paper']}\n\n" if sections['beside_paper'] else '')
             + f'# Table II: MaskablePPO ablation, success rate per density\n\n{t2}\n\n'
             + (f'# Paired against the baselines (test set, same scenarios, same git '
                f'revision)\n\n{pairs}\n\n' if pairs else '')

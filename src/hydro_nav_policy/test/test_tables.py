@@ -15,6 +15,8 @@ from hydro_nav_policy.tables import (
     fill_blocks,
     launch_table,
     load,
+    load_paper_table,
+    paper_table,
     write_tables,
 )
 
@@ -181,6 +183,47 @@ def test_hrs_change_is_pooled_over_the_seeds_both_variants_ran(tmp_path):
     low, high = (float(v) for v in cells[5].split('[')[1].rstrip(']').split(','))
     assert 0.0 <= low < 0.2 < high <= 1.0  # per scenario: 0 x 7, 0.5, 1, 0.5 (BCa: skewed)
     assert cells[6:] == ['4', '0', '0.125']  # 2 * (1/2)^4
+
+
+PAPER = {algo: {'env2': {'sr': 0.6, 'change': 0.05}, 'env3': {'sr': 0.56, 'change': 0.07}}
+         for algo in ('dqn', 'ppo', 'maskable_ppo')}
+
+
+def test_beside_the_paper_each_algorithm_shows_hrs_change_or_what_of_it_ran(tmp_path):
+    def episodes(wins):
+        return [{'env': 3, 'path_type': 'RA', 'density': 1.0, 'seed': s, 'success': w}
+                for s, w in enumerate(wins)]
+
+    def write_run(name, algo, hr, wins):
+        (tmp_path / f'{name}.json').write_text(json.dumps({
+            'command': 'evaluate.py ...', 'git_revision': 'abc123', 'config': {'set': 'test'},
+            'method': {'algorithm': algo, 'seed': 0, 'hydro_regularization': hr, 'terms': {}},
+            'aggregate': {'all': agg(0.5)}, 'episodes': episodes(wins)}))
+
+    write_run('m_hr', 'maskable_ppo', True, [True] * 6 + [False] * 4)
+    write_run('m_plain', 'maskable_ppo', False, [True] * 4 + [False] * 6)
+    write_run('p_hr', 'ppo', True, [True] * 5 + [False] * 5)  # no run without HR
+    runs, _ = load(sorted(tmp_path.glob('*.json')), tmp_path)
+    rows = {line.split('|')[1].strip(): [c.strip() for c in line.strip('|').split('|')]
+            for line in paper_table(PAPER, runs).splitlines()[2:]}
+    assert rows['dqn'][1:4] == ['0.60 (+0.05)', '0.56 (+0.07)', '+0.060']
+    assert rows['dqn'][4:] == ['not run', '-', '-', '-', '-']  # never a zero
+    assert rows['ppo'][4] == 'with HR only'
+    assert rows['maskable_ppo'][4:8] == ['maskable_ppo', '1', '0.400', '0.600']
+    assert rows['maskable_ppo'][8].startswith('+0.200 [')
+
+
+def test_the_papers_table_is_validated_naming_the_key(tmp_path):
+    good = tmp_path / 'good.yaml'
+    good.write_text('dqn: {env2: {sr: 0.42, change: 0.07}, env3: {sr: 0.55, change: 0.01}}\n')
+    assert load_paper_table(good)['dqn']['env3']['sr'] == 0.55
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('dqn: {env2: {sr: 42, change: 0.07}, env3: {sr: 0.55, change: 0.01}}\n')
+    with pytest.raises(ValueError, match=r'dqn\.env2\.sr = 42; expected a number in \[0, 1\]'):
+        load_paper_table(bad)
+    bad.write_text('dqn: {env2: {sr: 0.4, change: 0.07}}\n')
+    with pytest.raises(ValueError, match=r'dqn\.env3\.sr = None'):
+        load_paper_table(bad)
 
 
 def test_load_names_runs_by_their_path_under_the_root_and_skips_other_json(tmp_path):
