@@ -354,8 +354,9 @@ def figure_six(runs: list[dict], png: Path) -> bool:
              and (method_key(r)[0] != 'model' or not method_key(r)[3])]
     if not sweep:
         return False
-    fig = Figure(figsize=(11, 4))
+    fig = Figure(figsize=(11, 5))
     axes = fig.subplots(1, 2, sharey=True)
+    legend: dict[str, object] = {}  # one legend below both panels, each method once
     for ax, s in zip(axes, ('density_train', 'density_test')):
         by_method: dict[tuple, list[dict]] = defaultdict(list)
         for r in sweep:
@@ -366,17 +367,20 @@ def figure_six(runs: list[dict], png: Path) -> bool:
             stats = [mean_ci([r['aggregate'][f'density={d}']['SR'] for r in rs
                               if f'density={d}' in r['aggregate']]) for d in dens]
             label = method_label(key)
-            ax.errorbar([float(d) for d in dens], [m for m, _ in stats],
-                        yerr=[h for _, h in stats], marker='o', capsize=3, label=label)
+            legend.setdefault(label, ax.errorbar(
+                [float(d) for d in dens], [m for m, _ in stats], yerr=[h for _, h in stats],
+                marker='o', capsize=3, label=label))
         ax.set_title('training set (Env 1)' if s == 'density_train' else 'test set (Env 2, 3)')
         ax.set_xlabel('crowd density ρ [1/m²]')
+        ax.set_ylim(0.0, 1.02)
         ax.grid(alpha=0.3)
-        if by_method:
-            ax.legend(fontsize=8)
-        else:
+        if not by_method:
             ax.text(0.5, 0.5, f'no {s} results', ha='center', transform=ax.transAxes)
     axes[0].set_ylabel('success rate')
-    fig.tight_layout()
+    fig.legend(list(legend.values()), list(legend), loc='lower center', fontsize=8,
+               ncol=min(2, len(legend)), frameon=False)
+    rows = -(-len(legend) // 2)
+    fig.tight_layout(rect=(0.0, min(0.4, 0.06 * rows + 0.02), 1.0, 1.0))
     png.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(png, dpi=110)
     return True
