@@ -129,7 +129,10 @@ def newest_per_model(runs: list[dict]) -> list[dict]:
 
 def table_one(runs: list[dict]) -> str:
     """Table I: SR, AR, TS per test environment of each method with and without HR (each
-    model once: ``newest_per_model``)."""
+    model once: ``newest_per_model``) and HR's change; where both variants ran seeds paired at
+    one git revision, the change of the SR over both environments is ``hr_changes``' (with
+    its 95% interval and, in the seeds column, the seed pairs), else the difference of the
+    variants' means."""
     test = newest_per_model([r for r in runs if r['config']['set'] == 'test'])
     groups: dict[tuple, list[dict]] = defaultdict(list)
     for r in test:
@@ -139,6 +142,7 @@ def table_one(runs: list[dict]) -> str:
     lines = ['| method | HR | Env 2 SR | Env 2 AR | Env 2 TS | Env 3 SR | Env 3 AR | Env 3 TS |'
              ' SR (both) | seeds | episodes per seed |', '|' + '---|' * 11]
     algos = sorted({k[1] for k in groups if k[0] == 'model'})
+    paired = {c.name: c.diff for c in hr_changes(runs)}
     for algo in algos:
         for hr in (False, True):
             rs = groups.get(('model', algo, hr, ()), [])
@@ -161,9 +165,11 @@ def table_one(runs: list[dict]) -> str:
                     a, b = (mean_ci([r['aggregate'].get(f'env={env}', {}).get(metric)
                                      for r in rs])[0] for rs in (hr_runs, plain))
                     row.append('-' if math.isnan(a - b) else fmt.format(a - b))
-            row.append('{:+.3f}'.format(mean_ci([r['aggregate']['all']['SR'] for r in hr_runs])[0]
-                                        - mean_ci([r['aggregate']['all']['SR'] for r in plain])[0]))
-            lines.append('| ' + ' | '.join([*row, '', '']) + ' |')
+            d = paired.get(algo)
+            row.append(f'{d.diff:+.3f} [{d.low:+.3f}, {d.high:+.3f}]' if d else '{:+.3f}'.format(
+                mean_ci([r['aggregate']['all']['SR'] for r in hr_runs])[0]
+                - mean_ci([r['aggregate']['all']['SR'] for r in plain])[0]))
+            lines.append('| ' + ' | '.join([*row, str(d.seeds) if d else '', '']) + ' |')
     others = sorted(((k, v) for k, v in groups.items() if k[0] != 'model'),
                     key=lambda kv: (kv[0][0] == 'baseline', kv[0][1]))
     for key, rs in others:

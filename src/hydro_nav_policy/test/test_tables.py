@@ -183,6 +183,10 @@ def test_hrs_change_is_pooled_over_the_seeds_both_variants_ran(tmp_path):
     low, high = (float(v) for v in cells[5].split('[')[1].rstrip(']').split(','))
     assert 0.0 <= low < 0.2 < high <= 1.0  # per scenario: 0 x 7, 0.5, 1, 0.5 (BCa: skewed)
     assert cells[6:] == ['4', '0', '0.125']  # 2 * (1/2)^4
+    # Table I's change row carries the same paired change and interval, over its 2 seed pairs
+    change = next(x for x in text.splitlines() if x.startswith('| maskable_ppo | change |'))
+    cells = [c.strip() for c in change.strip('|').split('|')]
+    assert cells[8] == row.split('|')[6].strip() and cells[9] == '2'
 
 
 PAPER = {algo: {'env2': {'sr': 0.6, 'change': 0.05}, 'env3': {'sr': 0.56, 'change': 0.07}}
