@@ -32,6 +32,32 @@ def git_revision(where: Path | str | None = None) -> str:
     return rev + ('-dirty' if dirty else '')
 
 
+def cpu_model() -> str:
+    """The CPU's model name (Linux ``/proc/cpuinfo``), else ``platform.processor()``."""
+    try:
+        for line in Path('/proc/cpuinfo').read_text().splitlines():
+            if line.startswith('model name'):
+                return line.split(':', 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or 'unknown'
+
+
+def numpy_simd() -> list[str]:
+    """The SIMD targets NumPy dispatches to on this CPU (beyond its build's baseline).
+    They change results: NumPy's ``exp``, ``log1p`` and ``tanh`` give other last bits on a
+    CPU with AVX-512 than on one without (or with ``NPY_DISABLE_CPU_FEATURES``), so the same
+    seeded crowd can move differently on another host."""
+    from numpy._core._multiarray_umath import __cpu_dispatch__, __cpu_features__
+    return [name for name in __cpu_dispatch__ if __cpu_features__.get(name)]
+
+
+def machine() -> dict[str, Any]:
+    """The platform, Python, CPU model and NumPy's SIMD targets of this machine."""
+    return {'platform': platform.platform(), 'python': platform.python_version(),
+            'cpu': cpu_model(), 'numpy_simd': numpy_simd()}
+
+
 @functools.cache
 def revision_at_start(where: str) -> str:
     """``git_revision(where)`` the first time this process asks (a command asks as it
@@ -48,7 +74,7 @@ def provenance(config: dict[str, Any] | None = None, where: Path | str | None = 
         'command': shlex.join([Path(sys.executable).name, *sys.argv]),
         'git_revision': revision or git_revision(where),
         'created_utc': time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime()),
-        'machine': {'platform': platform.platform(), 'python': platform.python_version()},
+        'machine': machine(),
     }
     if config is not None:
         out['config'] = config

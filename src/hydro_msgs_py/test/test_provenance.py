@@ -1,7 +1,9 @@
 """Results files hold repo-relative paths (hydro_msgs_py.provenance.repo_relative) and the
 revision of the checkout they describe."""
 
+import os
 import subprocess
+import sys
 from pathlib import Path
 
 from hydro_msgs_py.provenance import provenance, repo_relative, revision_at_start
@@ -44,3 +46,19 @@ def test_the_revision_is_of_the_checkout_named(tmp_path):
     # what it writes into the tree later does not change the revision it started at
     assert revision_at_start(str(repo)) == head
     assert provenance({}, where=tmp_path)['git_revision'] == 'unknown'
+
+
+def test_the_machine_names_its_cpu_and_the_simd_targets_numpy_dispatches_to():
+    machine = provenance()['machine']
+    assert machine['cpu'] and machine['cpu'] != 'unknown'
+    found = machine['numpy_simd']
+    if not found:  # a CPU at NumPy's build baseline: nothing to switch off
+        return
+    # a target switched off (NPY_DISABLE_CPU_FEATURES) is not recorded: the record is NumPy's
+    # dispatch, which is what changes the last bits of exp, log1p and tanh
+    code = ('from hydro_msgs_py.provenance import numpy_simd; '
+            'print(" ".join(numpy_simd()))')
+    env = {**os.environ, 'NPY_DISABLE_CPU_FEATURES': found[-1]}
+    out = subprocess.run([sys.executable, '-c', code], env=env, check=True,
+                         capture_output=True, text=True).stdout.split()
+    assert found[-1] not in out and set(out) < set(found)
