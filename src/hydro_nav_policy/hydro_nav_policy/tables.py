@@ -190,9 +190,19 @@ def successes(run: dict) -> dict[tuple, bool]:
             for e in run['episodes']}
 
 
+def run_where(run: dict) -> tuple[str, str, str]:
+    """(git revision, platform, CPU) a results file was made at: runs pair only where all
+    three agree, since other code, or the same code on another host's CPU
+    (``provenance.numpy_simd``), may meet other crowds from the same seed. Older files name
+    no CPU; their platform string (with the kernel) tells their hosts apart."""
+    machine = run.get('machine') or {}
+    return run['git_revision'], machine.get('platform', ''), machine.get('cpu', '')
+
+
 def paired_table(runs: list[dict]) -> str:
-    """Each test-set model against each baseline of the same git revision on their common
-    scenarios, with the exact McNemar p; '' when no pair exists."""
+    """Each test-set model against each baseline of the same git revision and host
+    (``run_where``) on their common scenarios, with the exact McNemar p; '' when no pair
+    exists."""
     test = [r for r in runs if r['config']['set'] == 'test' and r['episodes']]
     baselines = [r for r in test if method_key(r)[0] == 'baseline']
     lines = ['| method | seed | against | scenarios | SR | SR against | only method | '
@@ -202,7 +212,7 @@ def paired_table(runs: list[dict]) -> str:
         name = method_label(key)
         mine = successes(r)
         for b in baselines:
-            if b['git_revision'] != r['git_revision']:  # other code may meet other crowds
+            if run_where(b) != run_where(r):
                 continue
             theirs = successes(b)
             common = sorted(mine.keys() & theirs.keys())
@@ -230,7 +240,8 @@ class HrChange:
 
 def hr_changes(runs: list[dict]) -> list[HrChange]:
     """HR's change of the test-set SR per method (algorithm, warm start, acting), pooled over
-    the seeds that both variants ran at one git revision (``statistics.paired_sr_difference``:
+    the seeds that both variants ran at one git revision on one host (``run_where``;
+    ``statistics.paired_sr_difference``:
     the difference with its 95% BCa interval over scenarios, the discordant pairs and the exact
     McNemar p pooled over the seed pairs), on the scenarios every one of those runs played."""
     test = [r for r in runs if r['config']['set'] == 'test' and r['episodes']]
@@ -238,7 +249,7 @@ def hr_changes(runs: list[dict]) -> list[HrChange]:
     for r in test:
         key = method_key(r)
         if key[0] == 'model' and not key[3]:
-            variants[key[1]][key[2]][(r['git_revision'], r['method'].get('seed'))] = r
+            variants[key[1]][key[2]][(*run_where(r), r['method'].get('seed'))] = r
     out = []
     for name, by_hr in sorted(variants.items()):
         common = sorted(by_hr[True].keys() & by_hr[False].keys(), key=str)

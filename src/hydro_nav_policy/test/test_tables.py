@@ -137,6 +137,14 @@ def test_paired_comparison_against_the_baselines(tmp_path):
     data = json.loads((tmp_path / 'b.json').read_text())
     (tmp_path / 'b.json').write_text(json.dumps(dict(data, git_revision='def456')))
     assert 'Paired against' not in make(pair, [], out).text
+    # nor one at the same revision on another host (its CPU's numerics, other crowds)
+    host = {'platform': 'Linux-6.18.44-fc-v5725', 'python': '3.11.7', 'cpu': 'AMD EPYC'}
+    (tmp_path / 'b.json').write_text(json.dumps(dict(data, machine=host)))
+    assert 'Paired against' not in make(pair, [], out).text
+    for name in ('m.json', 'b.json'):  # both on that host: paired again
+        data = json.loads((tmp_path / name).read_text())
+        (tmp_path / name).write_text(json.dumps(dict(data, machine=host)))
+    assert '| straight_to_goal | 12 | 0.583 | 0.250 | 4 | 0 | 0.125 |' in make(pair, [], out).text
 
 
 def test_a_model_evaluated_again_at_another_revision_is_one_row_not_two_seeds(tmp_path):
