@@ -12,11 +12,16 @@ from conftest import REPO
 SCRIPT = str(REPO / 'scripts' / 'make_tables.py')
 
 
-def test_writes_the_tables_of_the_given_files_and_fails_without_any(tmp_path):
-    (tmp_path / 'sf.json').write_text(json.dumps({
+def write_baseline(path):
+    """A test-set results file of the social-force baseline, SR 0.1."""
+    path.write_text(json.dumps({
         'command': 'evaluate.py ...', 'git_revision': 'abc123', 'config': {'set': 'test'},
         'method': {'baseline': 'social_force'}, 'episodes': [],
         'aggregate': {'all': {'SR': 0.1}, 'env=2': {'SR': 0.1}}}))
+
+
+def test_writes_the_tables_of_the_given_files_and_fails_without_any(tmp_path):
+    write_baseline(tmp_path / 'sf.json')
     (tmp_path / 'bench.json').write_text(json.dumps({'bench': 1}))
     out = tmp_path / 'tables'
     proc = subprocess.run([sys.executable, SCRIPT, str(tmp_path / 'sf.json'),
@@ -32,10 +37,7 @@ def test_writes_the_tables_of_the_given_files_and_fails_without_any(tmp_path):
 
 
 def test_fills_the_blocks_of_a_named_markdown_file_and_checks_them(tmp_path):
-    (tmp_path / 'sf.json').write_text(json.dumps({
-        'command': 'evaluate.py ...', 'git_revision': 'abc123', 'config': {'set': 'test'},
-        'method': {'baseline': 'social_force'}, 'episodes': [],
-        'aggregate': {'all': {'SR': 0.1}, 'env=2': {'SR': 0.1}}}))
+    write_baseline(tmp_path / 'sf.json')
     doc = tmp_path / 'doc.md'
     doc.write_text('# x\n<!-- make_tables: table_one -->\nstale\n<!-- /make_tables -->\n')
     args = [sys.executable, SCRIPT, str(tmp_path / 'sf.json'), '--train', '--launch',
@@ -57,10 +59,7 @@ def test_the_readmes_result_tables_are_the_ones_the_results_files_give():
 
 
 def test_the_papers_table_one_stands_beside_ours_and_a_bad_copy_fails_naming_the_key(tmp_path):
-    (tmp_path / 'sf.json').write_text(json.dumps({
-        'command': 'evaluate.py ...', 'git_revision': 'abc123', 'config': {'set': 'test'},
-        'method': {'baseline': 'social_force'}, 'episodes': [],
-        'aggregate': {'all': {'SR': 0.1}, 'env=2': {'SR': 0.1}}}))
+    write_baseline(tmp_path / 'sf.json')
     out = tmp_path / 'tables'
     proc = subprocess.run([sys.executable, SCRIPT, str(tmp_path / 'sf.json'), '--train',
                            '--out', str(out)], capture_output=True, text=True, check=False)

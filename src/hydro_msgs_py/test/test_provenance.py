@@ -6,6 +6,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from hydro_msgs_py.provenance import provenance, repo_relative, revision_at_start
 
 
@@ -52,8 +54,8 @@ def test_the_machine_names_its_cpu_and_the_simd_targets_numpy_dispatches_to():
     machine = provenance()['machine']
     assert machine['cpu'] and machine['cpu'] != 'unknown'
     found = machine['numpy_simd']
-    if not found:  # a CPU at NumPy's build baseline: nothing to switch off
-        return
+    if not found:
+        pytest.skip("a CPU at NumPy's build baseline: no SIMD target to switch off")
     # a target switched off (NPY_DISABLE_CPU_FEATURES) is not recorded: the record is NumPy's
     # dispatch, which is what changes the last bits of exp, log1p and tanh
     code = ('from hydro_msgs_py.provenance import numpy_simd; '

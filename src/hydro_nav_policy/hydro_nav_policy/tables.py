@@ -166,7 +166,7 @@ def table_one(runs: list[dict]) -> str:
                                      for r in rs])[0] for rs in (hr_runs, plain))
                     row.append('-' if math.isnan(a - b) else fmt.format(a - b))
             d = paired.get(algo)
-            row.append(f'{d.diff:+.3f} [{d.low:+.3f}, {d.high:+.3f}]' if d else '{:+.3f}'.format(
+            row.append(change_cell(d) if d else '{:+.3f}'.format(
                 mean_ci([r['aggregate']['all']['SR'] for r in hr_runs])[0]
                 - mean_ci([r['aggregate']['all']['SR'] for r in plain])[0]))
             lines.append('| ' + ' | '.join([*row, str(d.seeds) if d else '', '']) + ' |')
@@ -227,6 +227,11 @@ def paired_table(runs: list[dict]) -> str:
     return '\n'.join(lines) if len(lines) > 2 else ''
 
 
+def change_cell(d: PairedDifference) -> str:
+    """'+0.033 [-0.020, +0.083]': a paired SR difference with its 95% interval."""
+    return f'{d.diff:+.3f} [{d.low:+.3f}, {d.high:+.3f}]'
+
+
 @dataclass(frozen=True)
 class HrChange:
     """HR's change of one method's test-set SR, seeds paired (``hr_changes``)."""
@@ -275,8 +280,7 @@ def hr_change_table(runs: list[dict]) -> str:
     for c in hr_changes(runs):
         d = c.diff
         lines.append(f'| {c.name} | {d.seeds} | {d.scenarios} | {c.sr_without:.3f} | '
-                     f'{c.sr_with:.3f} | {d.diff:+.3f} [{d.low:+.3f}, {d.high:+.3f}] | '
-                     f'{d.only_a} | {d.only_b} | {d.p:.3f} |')
+                     f'{c.sr_with:.3f} | {change_cell(d)} | {d.only_a} | {d.only_b} | {d.p:.3f} |')
     return '\n'.join(lines) if len(lines) > 2 else ''
 
 
@@ -293,7 +297,8 @@ def load_paper_table(path: Path) -> dict[str, dict[str, dict[str, float]]]:
     for algo, envs in data.items():
         for env in PAPER_ENVS:
             for field, (lo, hi) in (('sr', (0.0, 1.0)), ('change', (-1.0, 1.0))):
-                value = (envs or {}).get(env, {}).get(field) if isinstance(envs, dict) else None
+                entry = envs.get(env) if isinstance(envs, dict) else None
+                value = entry.get(field) if isinstance(entry, dict) else None
                 if not isinstance(value, (int, float)) or not lo <= value <= hi:
                     raise ValueError(f'{path}: {algo}.{env}.{field} = {value!r}; expected a '
                                      f'number in [{lo:g}, {hi:g}]')
@@ -322,8 +327,7 @@ def paper_table(paper: dict[str, dict[str, dict[str, float]]], runs: list[dict])
         for c in mine:
             d = c.diff
             lines.append(f'| {algo} | ' + ' | '.join(cells) + f' | {c.name} | {d.seeds} | '
-                         f'{c.sr_without:.3f} | {c.sr_with:.3f} | '
-                         f'{d.diff:+.3f} [{d.low:+.3f}, {d.high:+.3f}] |')
+                         f'{c.sr_without:.3f} | {c.sr_with:.3f} | {change_cell(d)} |')
         if not mine:
             status = {frozenset(): 'not run', frozenset({True}): 'with HR only',
                       frozenset({False}): 'without HR only'}.get(frozenset(ran[algo]),
