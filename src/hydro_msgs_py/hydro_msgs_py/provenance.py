@@ -52,6 +52,26 @@ def numpy_simd() -> list[str]:
     return [name for name in __cpu_dispatch__ if __cpu_features__.get(name)]
 
 
+#: the NumPy functions ``ufunc_digests`` hashes (the crowd model's elementwise math)
+UFUNCS = ('exp', 'log1p', 'tanh', 'sin', 'cos', 'sqrt', 'arctan2', 'hypot')
+
+
+def ufunc_digests(names: tuple[str, ...] = UFUNCS, size: int = 1_000_000) -> dict[str, str]:
+    """SHA-256 (16 hex digits) of each NumPy function of ``names`` applied to ``size``
+    seeded values in [0.01, 20] (binary ones to the values and their reverse): equal digests
+    under two SIMD settings mean equal last bits."""
+    import hashlib
+
+    import numpy as np
+    x = np.random.default_rng(0).uniform(0.01, 20.0, size)
+    out = {}
+    for name in names:
+        f = getattr(np, name)
+        y = f(x, x[::-1]) if f.nin == 2 else f(x)
+        out[name] = hashlib.sha256(y.tobytes()).hexdigest()[:16]
+    return out
+
+
 def machine() -> dict[str, Any]:
     """The platform, Python, CPU model and NumPy's SIMD targets of this machine."""
     return {'platform': platform.platform(), 'python': platform.python_version(),

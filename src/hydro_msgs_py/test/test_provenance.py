@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from hydro_msgs_py.provenance import provenance, repo_relative, revision_at_start
+from hydro_msgs_py.provenance import provenance, repo_relative, revision_at_start, ufunc_digests
 
 
 def test_paths_inside_the_repository_become_relative_and_others_stay():
@@ -64,3 +64,9 @@ def test_the_machine_names_its_cpu_and_the_simd_targets_numpy_dispatches_to():
     out = subprocess.run([sys.executable, '-c', code], env=env, check=True,
                          capture_output=True, text=True).stdout.split()
     assert found[-1] not in out and set(out) < set(found)
+
+
+def test_ufunc_digests_are_reproducible_and_tell_functions_apart():
+    first = ufunc_digests(('exp', 'arctan2'), size=1000)
+    assert first == ufunc_digests(('exp', 'arctan2'), size=1000)
+    assert first['exp'] != first['arctan2'] and len(first['exp']) == 16
