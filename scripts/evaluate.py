@@ -39,9 +39,9 @@ from hydro_nav_policy.evaluation import (
     evaluate,
     hit_counts,
     model_agent,
+    model_method,
     summarize,
 )
-from hydro_nav_policy.model_io import read_meta
 from hydro_nav_policy.splits import SPLIT_NAMES, seeded_run, split
 from hydro_nav_policy.tables import candidate_name
 
@@ -99,14 +99,7 @@ def main(argv: list[str] | None = None) -> int:
                 print(f'[evaluate] note: {acting_path(args.model)} says the model acts by '
                       f'seeded draws (sample seed {deployed}), as policy_node runs it; this '
                       f'evaluates its mode (--sample-seed {deployed}: as deployed)')
-            reg = env_cfg.regularization
-            meta = read_meta(args.model)
-            method = {'model': str(args.model), 'algorithm': agent.name,
-                      'hydro_regularization': reg.enabled, 'seed': meta['seed'],
-                      'warm_start': (meta.get('warm_start') or {}).get('expert'),
-                      'rl_timesteps': meta['num_timesteps'], 'sample_seed': args.sample_seed,
-                      'terms': {'trans': reg.use_trans, 'deform': reg.use_deform,
-                                'rotate': reg.use_rotate, 'posture': reg.use_posture}}
+            method = model_method(args.model, agent, env_cfg)
         else:
             agent = BaselineAgent(args.baseline)
             env_cfg = replace(EnvConfig.from_dict({**EnvConfig.load().to_dict(), **overrides}),

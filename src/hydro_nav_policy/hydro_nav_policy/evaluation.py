@@ -25,7 +25,8 @@ from hydro_nav_policy.action_draws import draw_categorical, draw_gaussian, episo
 from hydro_nav_policy.baselines import BASELINES
 from hydro_nav_policy.env import FRAME_BASELINES, EnvConfig, HydroCrowdNavEnv
 from hydro_nav_policy.metrics import EpisodeMetrics, aggregate, episode_metrics
-from hydro_nav_policy.model_io import load_model
+from hydro_nav_policy.model_io import load_model, read_meta
+from hydro_nav_policy.model_trust import sha256_of
 from hydro_nav_policy.splits import ScenarioSpec
 from hydro_nav_policy.training import resolve_encoders
 
@@ -121,6 +122,20 @@ def model_agent(path: str, env_overrides: dict[str, Any] | None = None,
     env_cfg = resolve_encoders(EnvConfig.from_dict({**meta['env'], **(env_overrides or {})}),
                                Path(path).parent)
     return PolicyAgent(model, meta['algorithm'], sample_seed), env_cfg
+
+
+def model_method(path: str | Path, agent: PolicyAgent, env_config: EnvConfig) -> dict[str, Any]:
+    """The ``method`` section of a model's results file: its path and the sha256 of its bytes
+    (a path such as ``models/default_policy/model.zip`` has held other models over time), the
+    algorithm, HR and its terms (Eq. 9-12), the seed, warm start and RL steps of its sidecar,
+    and how it acts (``sample_seed``; None: its mode)."""
+    reg, meta = env_config.regularization, read_meta(path)
+    return {'model': str(path), 'model_sha256': sha256_of(Path(path).read_bytes()),
+            'algorithm': agent.name, 'hydro_regularization': reg.enabled, 'seed': meta.get('seed'),
+            'warm_start': (meta.get('warm_start') or {}).get('expert'),
+            'rl_timesteps': meta['num_timesteps'], 'sample_seed': agent.sample_seed,
+            'terms': {'trans': reg.use_trans, 'deform': reg.use_deform,
+                      'rotate': reg.use_rotate, 'posture': reg.use_posture}}
 
 
 def evaluate(agent: Agent, env_config: EnvConfig, specs: Sequence[ScenarioSpec],

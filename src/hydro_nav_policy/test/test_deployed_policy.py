@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 
 import numpy as np
 import pytest
@@ -29,7 +30,7 @@ from hydro_nav_policy.deployed_policy import (
     sample_seed_of,
 )
 from hydro_nav_policy.env import EnvConfig, HydroCrowdNavEnv
-from hydro_nav_policy.evaluation import PolicyAgent, model_agent
+from hydro_nav_policy.evaluation import PolicyAgent, model_agent, model_method
 from hydro_nav_policy.frame_sync import PlanInput
 from hydro_nav_policy.model_io import read_meta
 from hydro_nav_policy.splits import ScenarioSpec
@@ -355,3 +356,17 @@ def test_a_models_acting_file_names_its_sample_seed(tmp_path):
         acting_path(model).write_text(bad)
         with pytest.raises(ValueError, match=r'model\.acting\.json'):
             sample_seed_of(model)
+
+
+def test_results_name_the_model_by_its_bytes(model_path, discrete_path):
+    """A results file's ``method`` ties it to the model it measured: the sha256 of the file,
+    so two models at one path (``models/default_policy/model.zip`` over time) differ, with the
+    steps of its sidecar and how it acts."""
+    methods = {}
+    for path, sample_seed in ((model_path, None), (discrete_path, 3)):
+        agent, cfg = model_agent(str(path), sample_seed=sample_seed)
+        methods[path] = model_method(path, agent, cfg)
+        assert methods[path]['model_sha256'] == hashlib.sha256(path.read_bytes()).hexdigest()
+        assert methods[path]['rl_timesteps'] == read_meta(path)['num_timesteps']
+        assert methods[path]['sample_seed'] == sample_seed
+    assert methods[model_path]['model_sha256'] != methods[discrete_path]['model_sha256']
