@@ -9,7 +9,9 @@
 - Fig. 6: SR against crowd density, with and without HR (PNG).
 - Paired: each test-set model against each baseline evaluated at the same git revision, on
   the scenarios both ran: successes of one only, of the other only, and the exact two-sided
-  McNemar p of that split.
+  McNemar p of that split; and pooled: each model method with two or more seeds against
+  each baseline of their revision and host, its SR difference with a 95% interval and the
+  McNemar p of the discordant pairs summed over its seeds.
 - Training: SB3's rollout success rate and mean episode return against env steps for each
   training run folder with TensorBoard logs (default ``results/train/*``), as a PNG and a
   table of each run's steps, last values and wall-clock time.
@@ -23,7 +25,7 @@
 
 The README's result tables are blocks this command fills (``<!-- make_tables: NAME -->`` ...
 ``<!-- /make_tables -->``, NAME one of table_one, hr_change, beside_paper, table_two, paired,
-crossings, chosen, main_job, or the name of a results/rbc* folder for the summary.md that
+pooled_paired, crossings, chosen, main_job, or the name of a results/rbc* folder for the summary.md that
 scripts/rbc_experiment.py wrote there): run over all the results files (no files given),
 the command rewrites README.md's blocks (``--readme`` names another file); ``--check`` only
 says whether they are current (exit 1 if not; a test runs it).

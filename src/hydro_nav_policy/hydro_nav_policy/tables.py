@@ -227,6 +227,41 @@ def paired_table(runs: list[dict]) -> str:
     return '\n'.join(lines) if len(lines) > 2 else ''
 
 
+def pooled_against_baselines(runs: list[dict]) -> str:
+    """Each test-set model method with two or more seeds against each baseline, pooled over
+    the seeds evaluated at the baseline's git revision and host (``run_where``): the
+    method's SR minus the baseline's with its 95% BCa interval over scenarios and the exact
+    McNemar p of the discordant pairs summed over the seeds (``paired_sr_difference``; a
+    baseline plays each scenario once, so it stands beside every seed), on the scenarios all
+    of them played; '' when no method has two seeds beside a baseline."""
+    test = [r for r in runs if r['config']['set'] == 'test' and r['episodes']]
+    baselines = {(run_where(r), method_key(r)[1]): r for r in test
+                 if method_key(r)[0] == 'baseline'}
+    methods: dict[tuple, dict] = defaultdict(dict)
+    for r in test:
+        if method_key(r)[0] == 'model':
+            methods[(method_key(r), run_where(r))][r['method'].get('seed')] = r
+    lines = ['| method | seeds | against | scenarios | SR | SR against | change [95% CI] | '
+             'only method | only against | McNemar p (pooled) |', '|' + '---|' * 10]
+    for (key, where), by_seed in sorted(methods.items(), key=lambda kv: str(kv[0])):
+        if len(by_seed) < 2:
+            continue
+        mine = [successes(r) for _, r in sorted(by_seed.items(), key=lambda kv: str(kv[0]))]
+        for (b_where, b_name), b in sorted(baselines.items(), key=lambda kv: kv[0][1]):
+            if b_where != where:
+                continue
+            theirs = successes(b)
+            common = sorted(set.intersection(set(theirs), *(set(m) for m in mine)))
+            if not common:
+                continue
+            a = np.array([[m[k] for k in common] for m in mine], float)
+            d = paired_sr_difference(a, np.tile([theirs[k] for k in common], (len(mine), 1)))
+            lines.append(f'| {method_label(key)} | {d.seeds} | {b_name} | {d.scenarios} | '
+                         f'{a.mean():.3f} | {np.mean([theirs[k] for k in common]):.3f} | '
+                         f'{change_cell(d)} | {d.only_a} | {d.only_b} | {d.p:.3f} |')
+    return '\n'.join(lines) if len(lines) > 2 else ''
+
+
 def change_cell(d: PairedDifference) -> str:
     """'+0.033 [-0.020, +0.083]': a paired SR difference with its 95% interval."""
     return f'{d.diff:+.3f} [{d.low:+.3f}, {d.high:+.3f}]'
@@ -611,11 +646,13 @@ class Tables:
 def table_sections(runs: list[dict], root: Path, launch: Sequence[tuple[str, dict]] = (),
                    paper: dict | None = None) -> dict[str, str]:
     """The tables that need no training logs, by name: ``table_one``, ``hr_change``,
-    ``table_two``, ``paired``, ``crossings``, ``chosen``, ``main_job`` (``launch``) and
+    ``table_two``, ``paired``, ``pooled_paired``, ``crossings``, ``chosen``, ``main_job``
+    (``launch``) and
     ``beside_paper`` (``paper``, ``load_paper_table``; '' without it)."""
     return {'table_one': table_one(runs), 'hr_change': hr_change_table(runs),
             'beside_paper': paper_table(paper, runs) if paper else '',
             'table_two': table_two(runs), 'paired': paired_table(runs),
+            'pooled_paired': pooled_against_baselines(runs),
             'crossings': other_sets_table(runs), 'chosen': selection_table(runs, root),
             'main_job': launch_table(launch)}
 
@@ -642,6 +679,8 @@ def write_tables(runs: list[dict], train_dirs: Sequence[Path], out: Path,
             + f'# Table II: MaskablePPO ablation, success rate per density\n\n{t2}\n\n'
             + (f'# Paired against the baselines (test set, same scenarios, same git '
                f'revision)\n\n{pairs}\n\n' if pairs else '')
+            + ('# Pooled over seeds against the baselines (test set, same revision and host)'
+               f"\n\n{sections['pooled_paired']}\n\n" if sections['pooled_paired'] else '')
             + (f'# Beyond the road worlds: crossings and ETH/UCY\n\n{others}\n\n'
                if others else '')
             + (f'# Which model each row used\n\n{chosen}\n\n' if chosen else '')
