@@ -25,10 +25,10 @@
 
 The README's result tables are blocks this command fills (``<!-- make_tables: NAME -->`` ...
 ``<!-- /make_tables -->``, NAME one of table_one, hr_change, beside_paper, table_two, paired,
-pooled_paired, crossings, chosen, main_job, or the name of a results/rbc* folder for the summary.md that
-scripts/rbc_experiment.py wrote there): run over all the results files (no files given),
-the command rewrites README.md's blocks (``--readme`` names another file); ``--check`` only
-says whether they are current (exit 1 if not; a test runs it).
+pooled_paired, crossings, chosen, main_job, or the name of a results/rbc* folder for the
+summary.md that scripts/rbc_experiment.py wrote there): run over all the results files (no
+files given), the command rewrites README.md's blocks (``--readme`` names another file);
+``--check`` only says whether they are current (exit 1 if not; a test runs it).
 
 Where several training seeds of a method exist, cells show mean +- the 95% confidence
 half-width (Student t over seeds). Reads every *.json given (or under results/eval/), writes
