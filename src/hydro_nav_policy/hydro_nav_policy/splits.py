@@ -14,6 +14,12 @@ crowds: each entry's seed is a hash of its name, never drawn at run time.
   Environments 2 and 3, five paths, 100 each (Table II, Fig. 6);
 - ``ethucy``: each shipped ETH/UCY file, 100 crossings;
 - ``circle`` / ``square``: CrowdNav's open-space crossings with 5, 10, 20 pedestrians, 100 each.
+- ``train_mix``: ``train``'s entries (the same seeds) and open-space crossings, circle and
+  square with 5, 10, 20 pedestrians x 100 (600, seeds of their own): to train a policy that
+  also crosses open space (2600);
+- ``val_open``: circle and square crossings x 5, 10, 20 x 100 (600), seeds of their own
+  (disjoint from ``circle``'s, ``square``'s and ``train_mix``'s): to choose such a policy
+  without reading the crossings it is tested on.
 
 ``per_cell`` keeps the first k entries of every (environment, path, density) cell, for quick
 runs that still cover every cell.
@@ -35,6 +41,8 @@ VALIDATION_SETS = ('val', 'val_layout')
 TRAIN_DENSITIES = (0.5, 1.0, 1.5, 2.0)
 SWEEP_DENSITIES = (0.0, 0.5, 1.0, 1.5, 2.0)
 OPEN_SPACE_SIZES = (5, 10, 20)
+#: CrowdNav's open-space crossings (``circle``, ``square``)
+OPEN_SPACE_PATHS = ('circle', 'square')
 REPEATS = 100
 #: the shipped ETH/UCY files, repo-relative (``data/eth_ucy/README.md``: attribution, licence)
 ETHUCY_DIR = Path('data') / 'eth_ucy'
@@ -101,8 +109,12 @@ def split(name: str, per_cell: int | None = None) -> list[ScenarioSpec]:
         return _grid(name, (1,), PATHS, SWEEP_DENSITIES, k)
     if name == 'density_test':
         return _grid(name, (2, 3), PATHS, SWEEP_DENSITIES, k)
-    if name in ('circle', 'square'):
+    if name in OPEN_SPACE_PATHS:
         return _grid(name, ('open',), (name,), OPEN_SPACE_SIZES, k)
+    if name == 'train_mix':
+        return split('train', k) + _grid(name, ('open',), OPEN_SPACE_PATHS, OPEN_SPACE_SIZES, k)
+    if name == 'val_open':
+        return _grid(name, ('open',), OPEN_SPACE_PATHS, OPEN_SPACE_SIZES, k)
     if name == 'ethucy':
         folder = project_path(ETHUCY_DIR)
         # entries name their file repo-relative: seeds and results do not depend on where the
@@ -115,4 +127,4 @@ def split(name: str, per_cell: int | None = None) -> list[ScenarioSpec]:
 
 
 SPLIT_NAMES = ('train', 'val', 'val_layout', 'test', 'density_train', 'density_test', 'ethucy',
-               'circle', 'square')
+               'circle', 'square', 'train_mix', 'val_open')

@@ -193,6 +193,21 @@ def test_yaw_rates_of_tracks_matched_by_id_wrap_across_pi():
         track_yaw_rates(prev, cur, 0.0)
 
 
+def test_the_mixed_training_set_is_train_and_open_crossings_none_of_them_tested_on():
+    mix, road = split('train_mix'), split('train')
+    assert mix[:len(road)] == road  # the road entries are train's, the same seeds
+    crossings = mix[len(road):]
+    assert len(crossings) == 2 * 3 * 100
+    assert {s.cell for s in crossings} == {s.cell for s in split('circle') + split('square')}
+    val = split('val_open')
+    assert {s.cell for s in val} == {s.cell for s in crossings}
+    seeds = [{s.seed for s in specs} for specs in
+             (crossings, val, split('circle') + split('square'))]
+    assert [len(x) for x in seeds] == [600, 600, 600]
+    assert not (seeds[0] & seeds[1] or seeds[0] & seeds[2] or seeds[1] & seeds[2])
+    assert len(split('train_mix', per_cell=2)) == (5 * 4 + 2 * 3) * 2
+
+
 def test_the_paper_splits_have_the_paper_sizes_and_fixed_unique_seeds():
     assert len(split('train')) == 1 * 5 * 4 * 100
     assert len(split('test')) == 2 * 5 * 1 * 100
