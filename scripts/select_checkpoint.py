@@ -2,8 +2,9 @@
 """Choose a run's model from its checkpoint series on the validation set.
 
 Reads the ``scripts/evaluate.py`` results of each candidate on the validation sets (``val``,
-Environment 1; ``val_layout``, Environment 4, a layout neither trained nor tested on; one
-or both, the same for every candidate), pools each candidate's sets by episodes
+Environment 1; ``val_layout``, Environment 4, a layout neither trained nor tested on;
+``val_open``, open-space crossings for a policy trained on ``train_mix``; any of them, the
+same for every candidate), pools each candidate's sets by episodes
 (``evaluation.pool_validation``), picks the highest success rate (ties: the highest average
 return; ``evaluation.choose_checkpoint``) and writes a selection file naming every
 candidate's figures, per set and pooled, the rule and the choice. A model evaluated both by

@@ -56,3 +56,15 @@ def test_a_model_by_its_mode_and_by_seeded_draws_is_two_candidates(tmp_path):
     assert sel['candidates']['a.zip sampled(3)']['model'] == 'a.zip'
     assert sel['candidates']['a.zip sampled(3)']['sample_seed'] == 3
     assert sel['candidates']['a.zip']['sample_seed'] is None
+
+
+def test_an_open_space_policy_is_chosen_on_val_open_never_on_the_crossings_it_is_tested_on(
+        tmp_path):
+    files = [results(tmp_path / f'{m}_open.json', f'{m}.zip', 'val_open', sr, 1.0, 60)
+             for m, sr in (('a', 0.8), ('b', 0.6))]
+    proc = select(*files, out=tmp_path / 'sel.json')
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads((tmp_path / 'sel.json').read_text())['chosen'] == 'a.zip'
+    circle = results(tmp_path / 'circle.json', 'a.zip', 'circle', 1.0, 1.0, 60)
+    proc = select(circle, out=tmp_path / 'bad.json')
+    assert proc.returncode != 0 and "is on set 'circle', not a validation set" in proc.stderr

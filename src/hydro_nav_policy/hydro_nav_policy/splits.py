@@ -37,7 +37,7 @@ PATHS = ('SI', 'USI', 'RAB', 'LANE', 'EOA')
 #: the road worlds ``config/worlds/env<N>.yaml``: 1 trains, 2 and 3 test, 4 validates
 ROAD_WORLDS = (1, 2, 3, 4)
 #: the sets a model is chosen on (``scripts/select_checkpoint.py``); never the test set
-VALIDATION_SETS = ('val', 'val_layout')
+VALIDATION_SETS = ('val', 'val_layout', 'val_open')
 TRAIN_DENSITIES = (0.5, 1.0, 1.5, 2.0)
 SWEEP_DENSITIES = (0.0, 0.5, 1.0, 1.5, 2.0)
 OPEN_SPACE_SIZES = (5, 10, 20)
