@@ -11,6 +11,13 @@ choose a model after the run), `--resume` continues an interrupted run; the fina
 OUT/model.zip with its full config in OUT/model.json.
 
 Example: python scripts/train.py maskable_ppo --timesteps 200000 --out runs/mppo_hr_s0
+
+`--warm-from RUN` starts RL from RUN's policy before RL (RUN/imitation.zip) instead of cloning
+again, for the runs of one recipe that differ only in the regularizer (without HR, Table II's
+ablations): the policy weights are those the run's own warm start would give, in none of its
+time. Example (v_Deform ablated, from seed 0's HR run, the same recipe otherwise):
+  python scripts/train.py maskable_ppo --ablate deform --warm-from results/train/RUN \
+      --out runs/RUN_no_deform --timesteps 139264 --seed 0 ...  (RUN's other settings)
 """
 
 from __future__ import annotations
@@ -66,6 +73,12 @@ def main(argv: list[str] | None = None) -> int:
                              'early stopping: holdout (share of each round held out, its '
                              'latest steps; default 0), patience (epochs without a better '
                              'held-out agreement before stopping; default 0: all)')
+    parser.add_argument('--warm-from', type=Path, default=None, metavar='RUN',
+                        help="start RL from the run folder RUN's policy before RL "
+                             '(RUN/imitation.zip) instead of cloning again: its warm-start '
+                             'settings are this run\'s, and every other setting but HR, the '
+                             'ablated terms and the budget must be RUN\'s (e.g. the same '
+                             'recipe without HR, or a Table II ablation)')
     parser.add_argument('--n-envs', type=int, default=None, help='override n_envs')
     parser.add_argument('--vec-env', choices=['subproc', 'dummy'], default=None,
                         help='override vec_env (dummy: all envs in this process)')
@@ -93,7 +106,7 @@ def main(argv: list[str] | None = None) -> int:
                         env_overrides=key_values(args.env_set, '--env-set'),
                         hyper_overrides=key_values(args.hyper, '--hyper'), n_envs=args.n_envs,
                         vec_env=args.vec_env, warm_start=warm,
-                        keep_checkpoints=args.keep_checkpoints)
+                        keep_checkpoints=args.keep_checkpoints, warm_from=args.warm_from)
     except (ValueError, TypeError, OSError) as err:
         print(f'train.py: {err}', file=sys.stderr)
         return 2
@@ -101,7 +114,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f'[train] {args.algorithm} {label} Hydrodynamics Regularization'
           f'{" ablating " + ",".join(args.ablate) if args.ablate else ""}, seed {args.seed}, '
           f'{args.timesteps} steps, {spec.n_envs} envs, set {spec.env.scenario_set}'
-          f'{", warm start from " + warm.expert if warm else ""}')
+          f'{", warm start from " + warm.expert if warm else ""}'
+          f'{", policy before RL adopted from " + spec.warm_from if spec.warm_from else ""}')
     try:
         path = train(spec, args.out, resume=args.resume, progress_bar=not args.no_progress,
                      max_minutes=args.max_minutes)

@@ -41,6 +41,7 @@ from hydro_nav_policy.model_io import (
     save_model,
     sidecar_path,
 )
+from hydro_nav_policy.model_trust import sha256_of
 from hydro_nav_policy.regularization import HydroRegConfig, load_regularization_yaml
 
 #: ablation name -> the HydroRegConfig switch it turns off (Table II)
@@ -152,12 +153,14 @@ class RunSpec:
     checkpoint_every: int
     warm_start: WarmStart | None = None
     keep_checkpoints: int = 0
+    warm_from: str | None = None  # a run folder whose policy before RL this run adopts
 
     def meta(self) -> dict[str, Any]:
         return {
             'seed': self.seed, 'timesteps': self.timesteps,
             'env': self.env.to_dict(), 'regularization': self.regularization.to_dict(),
             'warm_start': None if self.warm_start is None else self.warm_start.to_dict(),
+            'warm_from': self.warm_from,
             'policy': self.algo.policy, 'hyperparams': self.algo.hyperparams,
             'n_envs': self.n_envs, 'vec_env': self.vec_env,
             **provenance(),
@@ -208,8 +211,15 @@ def run_spec(config: TrainConfig, algorithm: str, seed: int, timesteps: int, hr:
              hyper_overrides: dict[str, Any] | None = None,
              n_envs: int | None = None, vec_env: str | None = None,
              warm_start: WarmStart | None = None,
-             keep_checkpoints: int | None = None) -> RunSpec:
-    """Resolve a run: the algorithm's entry, the env and regularization configs, overrides."""
+             keep_checkpoints: int | None = None, warm_from: Path | None = None) -> RunSpec:
+    """Resolve a run: the algorithm's entry, the env and regularization configs, overrides.
+    ``warm_from``: a run folder whose policy before RL (``imitation.zip``) this run adopts
+    instead of cloning its own (``adopted_warm_start``): its warm-start settings become this
+    run's, and every other setting its policy depends on must be the same."""
+    if warm_from is not None:
+        if warm_start is not None:
+            raise ValueError('--warm-from: the warm start is that run\'s; drop --warm-start')
+        warm_start = WarmStart(**source_warm_start(Path(warm_from)))
     if algorithm not in config.algorithms:
         raise ValueError(f'unknown algorithm {algorithm!r}; configured: '
                          f'{sorted(config.algorithms)}')
@@ -238,7 +248,21 @@ def run_spec(config: TrainConfig, algorithm: str, seed: int, timesteps: int, hr:
     keep = (config.keep_checkpoints if keep_checkpoints is None else
             int_setting('keep_checkpoints', keep_checkpoints, *KEEP_RANGE))
     return RunSpec(algorithm, seed, timesteps, env, reg, algo, n_envs or config.n_envs,
-                   vec_env or config.vec_env, config.checkpoint_every, warm_start, keep)
+                   vec_env or config.vec_env, config.checkpoint_every, warm_start, keep,
+                   None if warm_from is None else str(warm_from))
+
+
+def source_warm_start(run: Path) -> dict[str, Any]:
+    """The warm-start settings of the run folder ``run``'s policy before RL
+    (``imitation.zip``'s sidecar); ValueError when it has none."""
+    path = run / f'{IMITATION}.zip'
+    if not path.is_file():
+        raise ValueError(f'--warm-from: {path} does not exist (a run folder trained with '
+                         '--warm-start holds one)')
+    warm = read_meta(path).get('warm_start')
+    if not warm:
+        raise ValueError(f'--warm-from: {path} names no warm start in its sidecar')
+    return warm
 
 
 def worker_env(config: EnvConfig) -> HydroCrowdNavEnv:
@@ -370,7 +394,9 @@ def train(spec: RunSpec, out: Path, resume: bool = False, progress_bar: bool = T
                         tensorboard_log=str(out / 'tensorboard'),
                         hydro_reg=spec.regularization, action_map=spec.env.actions,
                         **spec.algo.hyperparams)
-            if spec.warm_start is not None:
+            if spec.warm_from is not None:
+                adopted_warm_start(model, spec, out, meta)
+            elif spec.warm_start is not None:
                 warm_start(model, venv, spec, out, meta, progress_bar)
         remaining = spec.timesteps - model.num_timesteps
         if remaining > 0:
@@ -386,8 +412,11 @@ def train(spec: RunSpec, out: Path, resume: bool = False, progress_bar: bool = T
 
 
 #: the settings a resumed run must share with its checkpoint (the budget may grow)
-RESUME_KEYS = ('seed', 'env', 'regularization', 'warm_start', 'policy', 'hyperparams',
-               'n_envs', 'vec_env')
+RESUME_KEYS = ('seed', 'env', 'regularization', 'warm_start', 'warm_from', 'policy',
+               'hyperparams', 'n_envs', 'vec_env')
+#: what a run adopting another's policy before RL (``adopted_warm_start``) may set otherwise:
+#: the regularizer (HR on or off, Table II's terms) and the budget
+ADOPT_FREE = ('regularization', 'warm_from', 'timesteps')
 
 
 def run_relative_encoders(meta: dict[str, Any], folder: Path, out: Path) -> dict[str, Any]:
@@ -468,6 +497,40 @@ def warm_start(model: Any, venv: VecEnv, spec: RunSpec, out: Path, meta: dict[st
               f'{r["episodes"]} episodes, {r["successes"]} successes), student before: '
               f'{scores(r, "student_")}; {r["dataset_steps"]} steps in all, '
               f'{epochs_run(r)}, final nll {r["nll"]:.3f}, {scores(r)}', flush=True)
+
+
+def adopted_warm_start(model: Any, spec: RunSpec, out: Path, meta: dict[str, Any]) -> None:
+    """Start RL from the policy before RL of the run folder ``spec.warm_from`` instead of
+    cloning again: the weights of its ``imitation.zip`` (the cloning's own optimizer is not
+    the model's, so nothing else carries over), saved as this run's ``out/imitation.zip``,
+    and its ``warm_start.json`` with where it came from. The source must have been trained
+    with every setting but the regularizer and the budget the same (``ADOPT_FREE``), and
+    on encoders of the same bytes; else ValueError naming what differs. The policy weights
+    are then those this run's own warm start would give at its seed; the crowds RL meets
+    are not (the cloning's episodes advanced the envs of a run that cloned itself)."""
+    source = Path(spec.warm_from)
+    path = source / f'{IMITATION}.zip'
+    apart = ('regularization', 'fpv_encoder', 'bev_encoder')  # the encoders: by their bytes
+
+    def compared(m: dict[str, Any]) -> dict[str, Any]:
+        return {**m, 'env': {k: v for k, v in m['env'].items() if k not in apart}}
+
+    differ = [k for k in differing_settings(compared(read_meta(path)), compared(meta))
+              if k.split('.')[0] not in ADOPT_FREE]
+    for sensor in ('fpv', 'bev'):
+        if (source / 'encoders' / f'{sensor}.pt').read_bytes() != (
+                out / 'encoders' / f'{sensor}.pt').read_bytes():
+            differ.append(f'env.{sensor}_encoder (its bytes)')
+    if differ:
+        raise ValueError(f'--warm-from {source}: its policy before RL was trained with other '
+                         f'settings: {", ".join(differ)}')
+    adopted, _ = load_model(path, algorithm=spec.algorithm)
+    model.policy.load_state_dict(adopted.policy.state_dict())
+    save_model(model, out / IMITATION, spec.algorithm, meta)
+    record = json.loads((source / 'warm_start.json').read_text())
+    record['adopted_from'] = {'run': str(source), 'imitation_sha256': sha256_of(path.read_bytes())}
+    (out / 'warm_start.json').write_text(json.dumps(record, indent=1) + '\n')
+    print(f'[train] warm start adopted from {path} (no cloning of its own)', flush=True)
 
 
 def epochs_run(stats: dict[str, Any]) -> str:

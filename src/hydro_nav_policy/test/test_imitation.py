@@ -4,6 +4,7 @@ train()."""
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -13,6 +14,7 @@ from test_training import CONFIG, encoders, tiny_spec  # noqa: F401 (fixture)
 
 from hydro_nav_policy.actions import ActionMap
 from hydro_nav_policy.algorithms import ALGORITHMS
+from hydro_nav_policy.feature_extractor import EncoderSpec, SemanticEncoder, save_encoder
 from hydro_nav_policy.imitation import (
     Demonstrations,
     WarmStart,
@@ -342,3 +344,44 @@ def test_training_with_a_warm_start_records_it(tmp_path, encoders, algorithm, ro
                                                    trained.policy.parameters(), strict=True))
     plain = run_spec(CONFIG, algorithm, seed=1, timesteps=32)
     assert plain.warm_start is None and plain.meta()['warm_start'] is None
+
+
+def test_a_run_adopts_another_runs_policy_before_rl_only_with_the_same_settings(
+        tmp_path, encoders):  # noqa: F811
+    th.set_num_threads(1)
+    warm = WarmStart(expert='local_planner', steps=200, epochs=2)
+    source = tmp_path / 'hr'
+    train(tiny_spec('maskable_ppo', encoders, warm_start=warm), source, progress_bar=False)
+    # the same recipe without HR (and a longer budget) starts RL from the same weights
+    spec = tiny_spec('maskable_ppo', encoders, hr=False, timesteps=48, warm_from=source)
+    assert spec.warm_start == warm and spec.meta()['warm_from'] == str(source)
+    path = train(spec, tmp_path / 'plain', progress_bar=False)
+    theirs, _ = load_model(source / 'imitation.zip', algorithm='maskable_ppo')
+    mine, _ = load_model(tmp_path / 'plain' / 'imitation.zip', algorithm='maskable_ppo')
+    assert all(th.equal(a, b) for a, b in zip(theirs.policy.parameters(),
+                                               mine.policy.parameters(), strict=True))
+    record = json.loads((tmp_path / 'plain' / 'warm_start.json').read_text())
+    assert record['adopted_from']['run'] == str(source)
+    assert len(record['adopted_from']['imitation_sha256']) == 64
+    meta = json.loads(path.with_suffix('.json').read_text())
+    assert meta['warm_start'] == warm.to_dict() and meta['num_timesteps'] >= 48
+    assert not meta['regularization']['enabled']
+    # anything the policy before RL depends on, other than HR and the budget, must agree
+    same = tiny_spec('maskable_ppo', encoders, warm_from=source)
+    th.manual_seed(1)
+    save_encoder(tmp_path / 'other_fpv.pt', SemanticEncoder(EncoderSpec(sensor='fpv')), {})
+    others = {'seed': replace(same, seed=2),
+              'hyperparams.n_epochs': replace(same, algo=replace(
+                  same.algo, hyperparams={**same.algo.hyperparams, 'n_epochs': 2})),
+              'env.progress_window': tiny_spec('maskable_ppo', encoders, warm_from=source,
+                                               env_overrides={'progress_window': 1.0}),
+              r'env.fpv_encoder \(its bytes\)': tiny_spec(
+                  'maskable_ppo', encoders, warm_from=source,
+                  env_overrides={'fpv_encoder': str(tmp_path / 'other_fpv.pt')})}
+    for k, (named, other) in enumerate(others.items()):
+        with pytest.raises(ValueError, match=named):
+            train(other, tmp_path / f'bad_{k}', progress_bar=False)
+    with pytest.raises(ValueError, match='drop --warm-start'):
+        tiny_spec('maskable_ppo', encoders, warm_start=warm, warm_from=source)
+    with pytest.raises(ValueError, match='does not exist'):
+        tiny_spec('maskable_ppo', encoders, warm_from=tmp_path / 'nowhere')
