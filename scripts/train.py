@@ -76,9 +76,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--warm-from', type=Path, default=None, metavar='RUN',
                         help="start RL from the run folder RUN's policy before RL "
                              '(RUN/imitation.zip) instead of cloning again: its warm-start '
-                             'settings are this run\'s, and every other setting but HR, the '
-                             'ablated terms and the budget must be RUN\'s (e.g. the same '
-                             'recipe without HR, or a Table II ablation)')
+                             'settings are this run\'s, and every other setting but the '
+                             'regularizer\'s (HR, its terms, its weights) and the budget must '
+                             'be RUN\'s (e.g. the same recipe without HR, or a Table II '
+                             'ablation)')
     parser.add_argument('--n-envs', type=int, default=None, help='override n_envs')
     parser.add_argument('--vec-env', choices=['subproc', 'dummy'], default=None,
                         help='override vec_env (dummy: all envs in this process)')

@@ -130,7 +130,8 @@ def model_method(path: str | Path, agent: PolicyAgent, env_config: EnvConfig) ->
     algorithm, HR and its terms (Eq. 9-12), the seed, warm start and RL steps of its sidecar,
     and how it acts (``sample_seed``; None: its mode)."""
     reg, meta = env_config.regularization, read_meta(path)
-    return {'model': str(path), 'model_sha256': sha256_of(Path(path).read_bytes()),
+    digest = sha256_of(Path(path).with_suffix('.zip').read_bytes())
+    return {'model': str(path), 'model_sha256': digest,
             'algorithm': agent.name, 'hydro_regularization': reg.enabled, 'seed': meta.get('seed'),
             'warm_start': (meta.get('warm_start') or {}).get('expert'),
             'rl_timesteps': meta['num_timesteps'], 'sample_seed': agent.sample_seed,

@@ -43,6 +43,22 @@ def mcnemar_p(only_a: int, only_b: int) -> float:
     return float(stats.binomtest(only_a, n, 0.5, alternative='two-sided').pvalue)
 
 
+def scenario_sign_test(a: np.ndarray, b: np.ndarray) -> tuple[int, int, float]:
+    """(scenarios where A is ahead, where B is, exact two-sided p) of the sign test over
+    scenarios of the per-scenario SR difference, each scenario's successes averaged over the
+    seeds first. ``a``, ``b``: (seeds, scenarios) successes, as ``paired_sr_difference``'s.
+    For a method whose seeds all meet one run of B (a baseline plays each scenario once) the
+    seeds' discordant pairs at a scenario are not independent (B's one outcome points them
+    the same way), so the unit of the test is the scenario; with one seed it is McNemar's."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    if a.ndim != 2 or a.shape != b.shape or a.size == 0:
+        raise ValueError(f'a, b: equal non-empty (seeds, scenarios) arrays, got {a.shape} '
+                         f'and {b.shape}')
+    per_scenario = a.mean(axis=0) - b.mean(axis=0)
+    ahead, behind = int((per_scenario > 0).sum()), int((per_scenario < 0).sum())
+    return ahead, behind, mcnemar_p(ahead, behind)
+
+
 @dataclass(frozen=True)
 class PairedDifference:
     """Method A against method B on the same scenarios, pooled over seed pairs."""

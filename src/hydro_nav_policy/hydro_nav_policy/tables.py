@@ -26,6 +26,7 @@ from hydro_nav_policy.statistics import (
     mcnemar_p,
     mean_ci,
     paired_sr_difference,
+    scenario_sign_test,
 )
 
 TERMS = ('trans', 'deform', 'rotate', 'posture')
@@ -229,24 +230,27 @@ def paired_table(runs: list[dict]) -> str:
 
 def pooled_against_baselines(runs: list[dict]) -> str:
     """Each test-set model method with two or more seeds against each baseline, pooled over
-    the seeds evaluated at the baseline's git revision and host (``run_where``): the
-    method's SR minus the baseline's with its 95% BCa interval over scenarios and the exact
-    McNemar p of the discordant pairs summed over the seeds (``paired_sr_difference``; a
-    baseline plays each scenario once, so it stands beside every seed), on the scenarios all
-    of them played; '' when no method has two seeds beside a baseline."""
+    the seeds evaluated at the baseline's git revision and host (``run_where``; per seed and
+    per baseline there the newest file): the method's SR minus the baseline's with its 95%
+    BCa interval over scenarios (``paired_sr_difference``, the baseline's one run beside
+    every seed) and the exact sign test over scenarios (``scenario_sign_test``: the seeds
+    share the baseline's outcomes, so the scenario is the unit), on the scenarios all of
+    them played; '' when no method has two seeds beside a baseline."""
     test = [r for r in runs if r['config']['set'] == 'test' and r['episodes']]
-    baselines = {(run_where(r), method_key(r)[1]): r for r in test
-                 if method_key(r)[0] == 'baseline'}
+    baselines: dict[tuple, dict] = {}
     methods: dict[tuple, dict] = defaultdict(dict)
-    for r in test:
-        if method_key(r)[0] == 'model':
-            methods[(method_key(r), run_where(r))][r['method'].get('seed')] = r
+    for r in sorted(test, key=lambda r: r.get('created_utc', '')):  # the newest last, kept
+        key, seed = method_key(r), r['method'].get('seed')
+        if key[0] == 'baseline':
+            baselines[(run_where(r), key[1])] = r
+        elif key[0] == 'model' and seed is not None:
+            methods[(key, run_where(r))][seed] = r
     lines = ['| method | seeds | against | scenarios | SR | SR against | change [95% CI] | '
-             'only method | only against | McNemar p (pooled) |', '|' + '---|' * 10]
+             'scenarios ahead | scenarios behind | sign test p |', '|' + '---|' * 10]
     for (key, where), by_seed in sorted(methods.items(), key=lambda kv: str(kv[0])):
         if len(by_seed) < 2:
             continue
-        mine = [successes(r) for _, r in sorted(by_seed.items(), key=lambda kv: str(kv[0]))]
+        mine = [successes(r) for _, r in sorted(by_seed.items())]
         for (b_where, b_name), b in sorted(baselines.items(), key=lambda kv: kv[0][1]):
             if b_where != where:
                 continue
@@ -255,10 +259,12 @@ def pooled_against_baselines(runs: list[dict]) -> str:
             if not common:
                 continue
             a = np.array([[m[k] for k in common] for m in mine], float)
-            d = paired_sr_difference(a, np.tile([theirs[k] for k in common], (len(mine), 1)))
+            tiled = np.tile([theirs[k] for k in common], (len(mine), 1)).astype(float)
+            d = paired_sr_difference(a, tiled)
+            ahead, behind, p = scenario_sign_test(a, tiled)
             lines.append(f'| {method_label(key)} | {d.seeds} | {b_name} | {d.scenarios} | '
-                         f'{a.mean():.3f} | {np.mean([theirs[k] for k in common]):.3f} | '
-                         f'{change_cell(d)} | {d.only_a} | {d.only_b} | {d.p:.3f} |')
+                         f'{a.mean():.3f} | {tiled[0].mean():.3f} | {change_cell(d)} | '
+                         f'{ahead} | {behind} | {p:.3f} |')
     return '\n'.join(lines) if len(lines) > 2 else ''
 
 

@@ -220,6 +220,7 @@ def run_spec(config: TrainConfig, algorithm: str, seed: int, timesteps: int, hr:
         if warm_start is not None:
             raise ValueError('--warm-from: the warm start is that run\'s; drop --warm-start')
         warm_start = WarmStart(**source_warm_start(Path(warm_from)))
+        warm_from = project_relative(Path(warm_from))
     if algorithm not in config.algorithms:
         raise ValueError(f'unknown algorithm {algorithm!r}; configured: '
                          f'{sorted(config.algorithms)}')
@@ -250,6 +251,13 @@ def run_spec(config: TrainConfig, algorithm: str, seed: int, timesteps: int, hr:
     return RunSpec(algorithm, seed, timesteps, env, reg, algo, n_envs or config.n_envs,
                    vec_env or config.vec_env, config.checkpoint_every, warm_start, keep,
                    None if warm_from is None else str(warm_from))
+
+
+def project_relative(path: Path) -> Path:
+    """``path`` relative to the repository when it lies inside it (how results name files,
+    wherever the command ran from), else absolute."""
+    resolved, root = path.resolve(), project_path('.').resolve()
+    return resolved.relative_to(root) if resolved.is_relative_to(root) else resolved
 
 
 def source_warm_start(run: Path) -> dict[str, Any]:
@@ -414,9 +422,10 @@ def train(spec: RunSpec, out: Path, resume: bool = False, progress_bar: bool = T
 #: the settings a resumed run must share with its checkpoint (the budget may grow)
 RESUME_KEYS = ('seed', 'env', 'regularization', 'warm_start', 'warm_from', 'policy',
                'hyperparams', 'n_envs', 'vec_env')
-#: what a run adopting another's policy before RL (``adopted_warm_start``) may set otherwise:
-#: the regularizer (HR on or off, Table II's terms) and the budget
-ADOPT_FREE = ('regularization', 'warm_from', 'timesteps')
+#: what a run adopting another's policy before RL (``adopted_warm_start``) may set otherwise
+#: (the budget is not compared at all): the regularizer, on or off, its terms (Table II) and
+#: weights, none of which the cloning reads
+ADOPT_FREE = ('regularization', 'warm_from')
 
 
 def run_relative_encoders(meta: dict[str, Any], folder: Path, out: Path) -> dict[str, Any]:
@@ -504,16 +513,17 @@ def adopted_warm_start(model: Any, spec: RunSpec, out: Path, meta: dict[str, Any
     cloning again: the weights of its ``imitation.zip`` (the cloning's own optimizer is not
     the model's, so nothing else carries over), saved as this run's ``out/imitation.zip``,
     and its ``warm_start.json`` with where it came from. The source must have been trained
-    with every setting but the regularizer and the budget the same (``ADOPT_FREE``), and
+    with every setting but the regularizer's and the budget the same (``ADOPT_FREE``), and
     on encoders of the same bytes; else ValueError naming what differs. The policy weights
     are then those this run's own warm start would give at its seed; the crowds RL meets
     are not (the cloning's episodes advanced the envs of a run that cloned itself)."""
-    source = Path(spec.warm_from)
+    source = project_path(spec.warm_from)
     path = source / f'{IMITATION}.zip'
     apart = ('regularization', 'fpv_encoder', 'bev_encoder')  # the encoders: by their bytes
 
-    def compared(m: dict[str, Any]) -> dict[str, Any]:
-        return {**m, 'env': {k: v for k, v in m['env'].items() if k not in apart}}
+    def compared(m: dict[str, Any]) -> dict[str, Any]:  # an older sidecar: defaults filled
+        return {**m, 'env': {k: v for k, v in m['env'].items() if k not in apart},
+                'warm_start': WarmStart(**m['warm_start']).to_dict()}
 
     differ = [k for k in differing_settings(compared(read_meta(path)), compared(meta))
               if k.split('.')[0] not in ADOPT_FREE]
@@ -528,7 +538,9 @@ def adopted_warm_start(model: Any, spec: RunSpec, out: Path, meta: dict[str, Any
     model.policy.load_state_dict(adopted.policy.state_dict())
     save_model(model, out / IMITATION, spec.algorithm, meta)
     record = json.loads((source / 'warm_start.json').read_text())
-    record['adopted_from'] = {'run': str(source), 'imitation_sha256': sha256_of(path.read_bytes())}
+    record['adopted_from'] = {'run': spec.warm_from,
+                              'imitation_sha256': sha256_of(path.read_bytes()),
+                              'source_seconds': record.pop('seconds')}  # its cloning's time
     (out / 'warm_start.json').write_text(json.dumps(record, indent=1) + '\n')
     print(f'[train] warm start adopted from {path} (no cloning of its own)', flush=True)
 

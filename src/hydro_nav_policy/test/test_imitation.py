@@ -354,14 +354,15 @@ def test_a_run_adopts_another_runs_policy_before_rl_only_with_the_same_settings(
     train(tiny_spec('maskable_ppo', encoders, warm_start=warm), source, progress_bar=False)
     # the same recipe without HR (and a longer budget) starts RL from the same weights
     spec = tiny_spec('maskable_ppo', encoders, hr=False, timesteps=48, warm_from=source)
-    assert spec.warm_start == warm and spec.meta()['warm_from'] == str(source)
+    assert spec.warm_start == warm and spec.meta()['warm_from'] == str(source.resolve())
     path = train(spec, tmp_path / 'plain', progress_bar=False)
     theirs, _ = load_model(source / 'imitation.zip', algorithm='maskable_ppo')
     mine, _ = load_model(tmp_path / 'plain' / 'imitation.zip', algorithm='maskable_ppo')
     assert all(th.equal(a, b) for a, b in zip(theirs.policy.parameters(),
                                                mine.policy.parameters(), strict=True))
     record = json.loads((tmp_path / 'plain' / 'warm_start.json').read_text())
-    assert record['adopted_from']['run'] == str(source)
+    assert record['adopted_from']['run'] == str(source.resolve())
+    assert 'seconds' not in record and record['adopted_from']['source_seconds'] >= 0
     assert len(record['adopted_from']['imitation_sha256']) == 64
     meta = json.loads(path.with_suffix('.json').read_text())
     assert meta['warm_start'] == warm.to_dict() and meta['num_timesteps'] >= 48
@@ -381,6 +382,14 @@ def test_a_run_adopts_another_runs_policy_before_rl_only_with_the_same_settings(
     for k, (named, other) in enumerate(others.items()):
         with pytest.raises(ValueError, match=named):
             train(other, tmp_path / f'bad_{k}', progress_bar=False)
+    # a source whose sidecar predates warm-start keys (their defaults: the old behaviour)
+    for name in ('imitation.json', 'model.json'):
+        meta = json.loads((source / name).read_text())
+        for key in ('holdout', 'patience'):
+            del meta['warm_start'][key]
+        (source / name).write_text(json.dumps(meta))
+    train(tiny_spec('maskable_ppo', encoders, hr=False, warm_from=source), tmp_path / 'old',
+          progress_bar=False)
     with pytest.raises(ValueError, match='drop --warm-start'):
         tiny_spec('maskable_ppo', encoders, warm_start=warm, warm_from=source)
     with pytest.raises(ValueError, match='does not exist'):

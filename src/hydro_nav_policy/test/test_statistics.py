@@ -7,7 +7,12 @@ import math
 import numpy as np
 import pytest
 
-from hydro_nav_policy.statistics import mcnemar_p, mean_ci, paired_sr_difference
+from hydro_nav_policy.statistics import (
+    mcnemar_p,
+    mean_ci,
+    paired_sr_difference,
+    scenario_sign_test,
+)
 
 
 def test_mean_ci_is_the_student_t_half_width():
@@ -79,3 +84,18 @@ def test_the_paired_difference_of_identical_methods_is_exactly_zero():
 def test_the_paired_difference_refuses_bad_input(a, b, message):
     with pytest.raises(ValueError, match=message):
         paired_sr_difference(a, b)
+
+
+def test_the_sign_test_takes_the_scenario_as_its_unit():
+    base = np.array([1, 0, 0, 0, 1, 0], float)
+    seeds = np.array([[1, 1, 1, 0, 1, 0], [1, 1, 1, 0, 0, 0], [1, 1, 1, 1, 1, 0]], float)
+    ahead, behind, p = scenario_sign_test(seeds, np.tile(base, (3, 1)))
+    # per scenario: 0, +1, +1, +1/3, -1/3, 0: ahead at 3, behind at 1
+    assert (ahead, behind) == (3, 1) and p == pytest.approx(mcnemar_p(3, 1))
+    # summed over the seeds, the discordant pairs would count 7 against 1: a smaller p
+    assert paired_sr_difference(seeds, np.tile(base, (3, 1))).p < p
+    # one seed: McNemar's test
+    one = scenario_sign_test(seeds[:1], base[None])
+    assert one == (2, 0, mcnemar_p(2, 0))
+    with pytest.raises(ValueError, match='equal non-empty'):
+        scenario_sign_test(seeds, base[None])

@@ -152,25 +152,27 @@ def test_a_methods_seeds_are_pooled_against_a_baseline_of_their_revision_and_hos
         return [{'env': 2, 'path_type': 'SI', 'density': 1.5, 'seed': s, 'success': w}
                 for s, w in enumerate(wins)]
 
-    files = {'m0.json': ({'seed': 0}, [True] * 8 + [False] * 2),
-             'm1.json': ({'seed': 1}, [True] * 6 + [False] * 4),
-             'b.json': ({'baseline': 'local_planner'}, [True] * 5 + [False] * 5),
-             'b_old.json': ({'baseline': 'orca'}, [False] * 10)}
-    for name, (method, wins) in files.items():
+    files = {'m0.json': ({'seed': 0}, [True] * 8 + [False] * 2, '2026-01-02'),
+             'm1.json': ({'seed': 1}, [True] * 6 + [False] * 4, '2026-01-02'),
+             'm1_old.json': ({'seed': 1}, [False] * 10, '2026-01-01'),  # superseded
+             'b.json': ({'baseline': 'local_planner'}, [True] * 5 + [False] * 5, '2026-01-02'),
+             'b_old.json': ({'baseline': 'orca'}, [False] * 10, '2026-01-02')}
+    for name, (method, wins, when) in files.items():
         if 'seed' in method:
             method = {**method, 'algorithm': 'maskable_ppo', 'hydro_regularization': True,
-                      'terms': {}}
+                      'terms': {}, 'model': name}
         (tmp_path / name).write_text(json.dumps({
             'command': 'evaluate.py ...', 'config': {'set': 'test'}, 'method': method,
-            'git_revision': 'old' if name == 'b_old.json' else 'abc123',
+            'git_revision': 'old' if name == 'b_old.json' else 'abc123', 'created_utc': when,
             'aggregate': {'all': agg(0.5), 'env=2': agg(0.5)}, 'episodes': episodes(wins)}))
     text = make(sorted(tmp_path.glob('*.json')), [], tmp_path / 'tables').text
     pooled = text.split('# Pooled over seeds against the baselines')[1]
     row = next(x for x in pooled.splitlines() if x.startswith('| maskable_ppo + HR | 2 |'))
     cells = [c.strip() for c in row.strip('|').split('|')]
-    # 14 of 20 against 5 of 10 in each seed's row; discordant: 3 + 1 method only, none against
+    # 14 of 20 against 5 of 10 in each seed's row (seed 1's newest file); per scenario the
+    # method is ahead at the 6th (by 1), 7th and 8th (by 1/2), behind nowhere: p = 2 / 2^3
     assert cells[2:6] == ['local_planner', '10', '0.700', '0.500']
-    assert cells[6].startswith('+0.200 [') and cells[7:] == ['4', '0', '0.125']
+    assert cells[6].startswith('+0.200 [') and cells[7:] == ['3', '0', '0.250']
     assert 'orca' not in pooled  # another revision: other crowds, not paired
     # one seed only: the per-seed paired table has it, the pooled one does not
     text = make([tmp_path / 'm0.json', tmp_path / 'b.json'], [], tmp_path / 'tables').text
