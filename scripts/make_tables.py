@@ -11,7 +11,7 @@
   the scenarios both ran: successes of one only, of the other only, and the exact two-sided
   McNemar p of that split; and pooled: each model method with two or more seeds against
   each baseline of their revision and host, its SR difference with a 95% interval and the
-  exact sign test over scenarios.
+  paired permutation test over scenarios.
 - Training: SB3's rollout success rate and mean episode return against env steps for each
   training run folder with TensorBoard logs (default ``results/train/*``), as a PNG and a
   table of each run's steps, last values and wall-clock time.

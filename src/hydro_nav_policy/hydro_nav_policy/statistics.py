@@ -43,20 +43,29 @@ def mcnemar_p(only_a: int, only_b: int) -> float:
     return float(stats.binomtest(only_a, n, 0.5, alternative='two-sided').pvalue)
 
 
-def scenario_sign_test(a: np.ndarray, b: np.ndarray) -> tuple[int, int, float]:
-    """(scenarios where A is ahead, where B is, exact two-sided p) of the sign test over
-    scenarios of the per-scenario SR difference, each scenario's successes averaged over the
-    seeds first. ``a``, ``b``: (seeds, scenarios) successes, as ``paired_sr_difference``'s.
-    For a method whose seeds all meet one run of B (a baseline plays each scenario once) the
-    seeds' discordant pairs at a scenario are not independent (B's one outcome points them
-    the same way), so the unit of the test is the scenario; with one seed it is McNemar's."""
+def scenario_flip_test(a: np.ndarray, b: np.ndarray, resamples: int = 9999,
+                       seed: int = 0) -> tuple[int, int, float]:
+    """(scenarios where A is ahead, where B is, two-sided p) of the paired permutation test
+    over scenarios: each scenario's SR difference (its successes averaged over the seeds
+    first) keeps or flips its sign, and p is the share of flips whose mean difference is at
+    least as far from zero as the observed one (``scipy.stats.permutation_test``, exact when
+    the scenarios allow, else ``resamples`` flips seeded by ``seed``). ``a``, ``b``: (seeds,
+    scenarios) successes, as ``paired_sr_difference``'s. For a method whose seeds all meet one
+    run of B (a baseline plays each scenario once) the seeds' discordant pairs at a scenario
+    are not independent (B's one outcome points them the same way), so the scenario is the
+    unit; the statistic is the interval's, the mean; with one seed it is McNemar's test."""
     a, b = np.asarray(a, float), np.asarray(b, float)
     if a.ndim != 2 or a.shape != b.shape or a.size == 0:
         raise ValueError(f'a, b: equal non-empty (seeds, scenarios) arrays, got {a.shape} '
                          f'and {b.shape}')
     per_scenario = a.mean(axis=0) - b.mean(axis=0)
     ahead, behind = int((per_scenario > 0).sum()), int((per_scenario < 0).sum())
-    return ahead, behind, mcnemar_p(ahead, behind)
+    if ahead + behind == 0:
+        return 0, 0, 1.0
+    test = stats.permutation_test((per_scenario,), np.mean, permutation_type='samples',
+                                  n_resamples=resamples, alternative='two-sided',
+                                  rng=np.random.default_rng(seed))
+    return ahead, behind, float(min(1.0, test.pvalue))
 
 
 @dataclass(frozen=True)

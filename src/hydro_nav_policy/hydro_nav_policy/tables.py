@@ -26,7 +26,7 @@ from hydro_nav_policy.statistics import (
     mcnemar_p,
     mean_ci,
     paired_sr_difference,
-    scenario_sign_test,
+    scenario_flip_test,
 )
 
 TERMS = ('trans', 'deform', 'rotate', 'posture')
@@ -233,9 +233,9 @@ def pooled_against_baselines(runs: list[dict]) -> str:
     the seeds evaluated at the baseline's git revision and host (``run_where``; per seed and
     per baseline there the newest file): the method's SR minus the baseline's with its 95%
     BCa interval over scenarios (``paired_sr_difference``, the baseline's one run beside
-    every seed) and the exact sign test over scenarios (``scenario_sign_test``: the seeds
-    share the baseline's outcomes, so the scenario is the unit), on the scenarios all of
-    them played; '' when no method has two seeds beside a baseline."""
+    every seed) and the paired permutation test over scenarios (``scenario_flip_test``: the
+    seeds share the baseline's outcomes, so the scenario is the unit), on the scenarios all
+    of them played; '' when no method has two seeds beside a baseline."""
     test = [r for r in runs if r['config']['set'] == 'test' and r['episodes']]
     baselines: dict[tuple, dict] = {}
     methods: dict[tuple, dict] = defaultdict(dict)
@@ -246,7 +246,7 @@ def pooled_against_baselines(runs: list[dict]) -> str:
         elif key[0] == 'model' and seed is not None:
             methods[(key, run_where(r))][seed] = r
     lines = ['| method | seeds | against | scenarios | SR | SR against | change [95% CI] | '
-             'scenarios ahead | scenarios behind | sign test p |', '|' + '---|' * 10]
+             'scenarios ahead | scenarios behind | p (scenarios) |', '|' + '---|' * 10]
     for (key, where), by_seed in sorted(methods.items(), key=lambda kv: str(kv[0])):
         if len(by_seed) < 2:
             continue
@@ -261,7 +261,7 @@ def pooled_against_baselines(runs: list[dict]) -> str:
             a = np.array([[m[k] for k in common] for m in mine], float)
             tiled = np.tile([theirs[k] for k in common], (len(mine), 1)).astype(float)
             d = paired_sr_difference(a, tiled)
-            ahead, behind, p = scenario_sign_test(a, tiled)
+            ahead, behind, p = scenario_flip_test(a, tiled)
             lines.append(f'| {method_label(key)} | {d.seeds} | {b_name} | {d.scenarios} | '
                          f'{a.mean():.3f} | {tiled[0].mean():.3f} | {change_cell(d)} | '
                          f'{ahead} | {behind} | {p:.3f} |')

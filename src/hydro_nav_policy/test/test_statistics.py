@@ -11,7 +11,7 @@ from hydro_nav_policy.statistics import (
     mcnemar_p,
     mean_ci,
     paired_sr_difference,
-    scenario_sign_test,
+    scenario_flip_test,
 )
 
 
@@ -86,16 +86,17 @@ def test_the_paired_difference_refuses_bad_input(a, b, message):
         paired_sr_difference(a, b)
 
 
-def test_the_sign_test_takes_the_scenario_as_its_unit():
+def test_the_flip_test_takes_the_scenario_as_its_unit():
     base = np.array([1, 0, 0, 0, 1, 0], float)
     seeds = np.array([[1, 1, 1, 0, 1, 0], [1, 1, 1, 0, 0, 0], [1, 1, 1, 1, 1, 0]], float)
-    ahead, behind, p = scenario_sign_test(seeds, np.tile(base, (3, 1)))
-    # per scenario: 0, +1, +1, +1/3, -1/3, 0: ahead at 3, behind at 1
-    assert (ahead, behind) == (3, 1) and p == pytest.approx(mcnemar_p(3, 1))
+    ahead, behind, p = scenario_flip_test(seeds, np.tile(base, (3, 1)))
+    # per scenario: 0, +1, +1, +1/3, -1/3, 0 (sum 2); a flip's sum is as far from zero when
+    # the two 1s keep one sign and the thirds do not both oppose it: 6 of 16 patterns
+    assert (ahead, behind) == (3, 1) and p == pytest.approx(6 / 16)
     # summed over the seeds, the discordant pairs would count 7 against 1: a smaller p
     assert paired_sr_difference(seeds, np.tile(base, (3, 1))).p < p
     # one seed: McNemar's test
-    one = scenario_sign_test(seeds[:1], base[None])
-    assert one == (2, 0, mcnemar_p(2, 0))
+    assert scenario_flip_test(seeds[:1], base[None]) == (2, 0, mcnemar_p(2, 0))
+    assert scenario_flip_test(base[None], base[None]) == (0, 0, 1.0)
     with pytest.raises(ValueError, match='equal non-empty'):
-        scenario_sign_test(seeds, base[None])
+        scenario_flip_test(seeds, base[None])
