@@ -200,6 +200,14 @@ def run_where(run: dict) -> tuple[str, str, str]:
     return run['git_revision'], machine.get('platform', ''), machine.get('cpu', '')
 
 
+def where_label(run: dict) -> str:
+    """'5f3cffa on 6.18.44-fc-v5725': the revision and host (its kernel; a CPU where the file
+    names one) of ``run_where``, for a row's 'run at' cell."""
+    revision, platform, cpu = run_where(run)
+    kernel = re.sub(r'^Linux-|-(x86_64|aarch64|arm64).*$', '', platform)
+    return f'{revision[:7]} on {kernel or "?"}' + (f' ({cpu})' if cpu else '')
+
+
 def paired_table(runs: list[dict]) -> str:
     """Each test-set model against each baseline of the same git revision and host
     (``run_where``) on their common scenarios, with the exact McNemar p; '' when no pair
@@ -207,7 +215,7 @@ def paired_table(runs: list[dict]) -> str:
     test = [r for r in runs if r['config']['set'] == 'test' and r['episodes']]
     baselines = [r for r in test if method_key(r)[0] == 'baseline']
     lines = ['| method | seed | against | scenarios | SR | SR against | only method | '
-             'only against | McNemar p |', '|---|---|---|---|---|---|---|---|---|']
+             'only against | McNemar p | run at |', '|' + '---|' * 10]
     for r in sorted((r for r in test if method_key(r)[0] != 'baseline'), key=lambda r: r['path']):
         key = method_key(r)
         name = method_label(key)
@@ -224,7 +232,7 @@ def paired_table(runs: list[dict]) -> str:
             lines.append(f'| {name} | {r["method"].get("seed", "-")} | {method_key(b)[1]} | '
                          f'{len(common)} | {np.mean([mine[k] for k in common]):.3f} | '
                          f'{np.mean([theirs[k] for k in common]):.3f} | {only_a} | {only_b} | '
-                         f'{mcnemar_p(only_a, only_b):.3f} |')
+                         f'{mcnemar_p(only_a, only_b):.3f} | {where_label(r)} |')
     return '\n'.join(lines) if len(lines) > 2 else ''
 
 
@@ -246,7 +254,7 @@ def pooled_against_baselines(runs: list[dict]) -> str:
         elif key[0] == 'model' and seed is not None:
             methods[(key, run_where(r))][seed] = r
     lines = ['| method | seeds | against | scenarios | SR | SR against | change [95% CI] | '
-             'scenarios ahead | scenarios behind | p (scenarios) |', '|' + '---|' * 10]
+             'scenarios ahead | scenarios behind | p (scenarios) | run at |', '|' + '---|' * 11]
     for (key, where), by_seed in sorted(methods.items(), key=lambda kv: str(kv[0])):
         if len(by_seed) < 2:
             continue
@@ -264,7 +272,7 @@ def pooled_against_baselines(runs: list[dict]) -> str:
             ahead, behind, p = scenario_flip_test(a, tiled)
             lines.append(f'| {method_label(key)} | {d.seeds} | {b_name} | {d.scenarios} | '
                          f'{a.mean():.3f} | {tiled[0].mean():.3f} | {change_cell(d)} | '
-                         f'{ahead} | {behind} | {p:.3f} |')
+                         f'{ahead} | {behind} | {p:.3f} | {where_label(b)} |')
     return '\n'.join(lines) if len(lines) > 2 else ''
 
 

@@ -144,7 +144,8 @@ def test_paired_comparison_against_the_baselines(tmp_path):
     for name in ('m.json', 'b.json'):  # both on that host: paired again
         data = json.loads((tmp_path / name).read_text())
         (tmp_path / name).write_text(json.dumps(dict(data, machine=host)))
-    assert '| straight_to_goal | 12 | 0.583 | 0.250 | 4 | 0 | 0.125 |' in make(pair, [], out).text
+    assert ('| straight_to_goal | 12 | 0.583 | 0.250 | 4 | 0 | 0.125 | abc123 on 6.18.44-fc-v5725 '
+            '(AMD EPYC) |' in make(pair, [], out).text)
 
 
 def test_a_methods_seeds_are_pooled_against_a_baseline_of_their_revision_and_host(tmp_path):
@@ -172,7 +173,7 @@ def test_a_methods_seeds_are_pooled_against_a_baseline_of_their_revision_and_hos
     # 14 of 20 against 5 of 10 in each seed's row (seed 1's newest file); per scenario the
     # method is ahead at the 6th (by 1), 7th and 8th (by 1/2), behind nowhere: p = 2 / 2^3
     assert cells[2:6] == ['local_planner', '10', '0.700', '0.500']
-    assert cells[6].startswith('+0.200 [') and cells[7:] == ['3', '0', '0.250']
+    assert cells[6].startswith('+0.200 [') and cells[7:] == ['3', '0', '0.250', 'abc123 on ?']
     assert 'orca' not in pooled  # another revision: other crowds, not paired
     # one seed only: the per-seed paired table has it, the pooled one does not
     text = make([tmp_path / 'm0.json', tmp_path / 'b.json'], [], tmp_path / 'tables').text
