@@ -551,12 +551,18 @@ def selection_table(runs: list[dict], root: Path) -> str:
     """Which model file each test-set model row was measured on and why: the run folder's
     ``selection.json`` (``scripts/select_checkpoint.py``: the validation-set rule, the
     candidates' count, how many of their files the repository holds, and the chosen one's
-    validation SR), '' when no row names a model."""
+    validation SR), once per row and model file however often it was evaluated (on other
+    hosts, at other revisions); '' when no row names a model."""
     lines = ['| method | seed | model file | chosen by | validation SR | candidates (kept) |',
              '|---|---|---|---|---|---|']
     test = [r for r in runs if r['config']['set'] == 'test' and 'model' in r['method']]
+    seen = set()
     for r in sorted(test, key=lambda r: r['path']):
         model = Path(r['method']['model'])
+        row = (method_key(r), r['method'].get('seed'), model)
+        if row in seen:
+            continue
+        seen.add(row)
         found = next((d / 'selection.json' for d in model.parents
                       if (root / d / 'selection.json').is_file()), None)
         how, val, count = 'not chosen on the validation set', '-', '-'

@@ -292,14 +292,16 @@ def test_each_model_row_says_which_checkpoint_it_used_and_why(tmp_path):
     method = {'algorithm': 'maskable_ppo', 'seed': 0, 'hydro_regularization': True,
               'terms': {}, 'model': chosen}
     other = dict(method, model='results/train/r0/model.zip', seed=1)
-    for name, m in (('a.json', method), ('b.json', other)):
+    for name, m, rev in (('a.json', method, 'abc'), ('b.json', other, 'abc'),
+                         ('a_again.json', method, 'def')):  # re-evaluated elsewhere
         (tmp_path / name).write_text(json.dumps({
-            'command': 'evaluate.py ...', 'git_revision': 'abc', 'config': {'set': 'test'},
+            'command': 'evaluate.py ...', 'git_revision': rev, 'config': {'set': 'test'},
             'method': m, 'aggregate': {'all': agg(0.5), 'env=2': agg(0.5)}, 'episodes': []}))
-    runs, _ = load([tmp_path / 'a.json', tmp_path / 'b.json'], tmp_path)
+    runs, _ = load(sorted(tmp_path.glob('*.json')), tmp_path)
     text = write_tables(runs, [], tmp_path / 'tables', root=tmp_path).text
-    assert (f'| maskable_ppo + HR | 0 | `{chosen}` | highest validation SR, ties: highest AR '
-            '(`results/train/r0/selection.json`) | 0.450 of 20 | 2 (1) |') in text
+    row = (f'| maskable_ppo + HR | 0 | `{chosen}` | highest validation SR, ties: highest AR '
+           '(`results/train/r0/selection.json`) | 0.450 of 20 | 2 (1) |')
+    assert text.count(row) == 1
     # a model the selection did not choose is said to be so
     assert ('| maskable_ppo + HR | 1 | `results/train/r0/model.zip` | not chosen on the '
             'validation set | - | - |') in text
