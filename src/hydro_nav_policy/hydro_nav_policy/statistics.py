@@ -43,6 +43,16 @@ def mcnemar_p(only_a: int, only_b: int) -> float:
     return float(stats.binomtest(only_a, n, 0.5, alternative='two-sided').pvalue)
 
 
+def seed_scenario_pair(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``a``, ``b`` as float arrays, or ValueError unless they are equal, non-empty
+    (seeds, scenarios) arrays."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    if a.ndim != 2 or a.shape != b.shape or a.size == 0:
+        raise ValueError(f'a, b: equal non-empty (seeds, scenarios) arrays, got {a.shape} '
+                         f'and {b.shape}')
+    return a, b
+
+
 def scenario_flip_test(a: np.ndarray, b: np.ndarray, resamples: int = 9999,
                        seed: int = 0) -> tuple[int, int, float]:
     """(scenarios where A is ahead, where B is, two-sided p) of the paired permutation test
@@ -54,10 +64,7 @@ def scenario_flip_test(a: np.ndarray, b: np.ndarray, resamples: int = 9999,
     run of B (a baseline plays each scenario once) the seeds' discordant pairs at a scenario
     are not independent (B's one outcome points them the same way), so the scenario is the
     unit; the statistic is the interval's, the mean; with one seed it is McNemar's test."""
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    if a.ndim != 2 or a.shape != b.shape or a.size == 0:
-        raise ValueError(f'a, b: equal non-empty (seeds, scenarios) arrays, got {a.shape} '
-                         f'and {b.shape}')
+    a, b = seed_scenario_pair(a, b)
     per_scenario = a.mean(axis=0) - b.mean(axis=0)
     ahead, behind = int((per_scenario > 0).sum()), int((per_scenario < 0).sum())
     if ahead + behind == 0:
@@ -95,10 +102,7 @@ def paired_sr_difference(a: np.ndarray, b: np.ndarray, level: float = 0.95,
     seed pairs (stratified by seed: under no difference each discordant pair is a fair coin
     in every stratum).
     """
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    if a.ndim != 2 or a.shape != b.shape or a.size == 0:
-        raise ValueError(f'a, b: equal non-empty (seeds, scenarios) arrays, got {a.shape} '
-                         f'and {b.shape}')
+    a, b = seed_scenario_pair(a, b)
     if not (np.isin(a, (0.0, 1.0)).all() and np.isin(b, (0.0, 1.0)).all()):
         raise ValueError('a, b: successes must be 0 or 1')
     if not 0.0 < level < 1.0:

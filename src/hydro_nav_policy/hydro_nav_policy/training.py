@@ -29,7 +29,7 @@ from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 
 from hydro_msgs_py.params import project_path
-from hydro_msgs_py.provenance import provenance
+from hydro_msgs_py.provenance import provenance, repo_relative
 from hydro_nav_policy.algorithms import ALGORITHMS
 from hydro_nav_policy.env import ACTION_SPACES, SET_KEYS, EnvConfig, HydroCrowdNavEnv
 from hydro_nav_policy.feature_extractor import default_encoder_path
@@ -211,7 +211,7 @@ def run_spec(config: TrainConfig, algorithm: str, seed: int, timesteps: int, hr:
              hyper_overrides: dict[str, Any] | None = None,
              n_envs: int | None = None, vec_env: str | None = None,
              warm_start: WarmStart | None = None,
-             keep_checkpoints: int | None = None, warm_from: Path | None = None) -> RunSpec:
+             keep_checkpoints: int | None = None, warm_from: Path | str | None = None) -> RunSpec:
     """Resolve a run: the algorithm's entry, the env and regularization configs, overrides.
     ``warm_from``: a run folder whose policy before RL (``imitation.zip``) this run adopts
     instead of cloning its own (``adopted_warm_start``): its warm-start settings become this
@@ -220,7 +220,8 @@ def run_spec(config: TrainConfig, algorithm: str, seed: int, timesteps: int, hr:
         if warm_start is not None:
             raise ValueError('--warm-from: the warm start is that run\'s; drop --warm-start')
         warm_start = WarmStart(**source_warm_start(Path(warm_from)))
-        warm_from = project_relative(Path(warm_from))
+        # repo-relative when inside the repository, as results files name paths
+        warm_from = repo_relative(str(Path(warm_from).resolve()), project_path('.').resolve())
     if algorithm not in config.algorithms:
         raise ValueError(f'unknown algorithm {algorithm!r}; configured: '
                          f'{sorted(config.algorithms)}')
@@ -250,14 +251,7 @@ def run_spec(config: TrainConfig, algorithm: str, seed: int, timesteps: int, hr:
             int_setting('keep_checkpoints', keep_checkpoints, *KEEP_RANGE))
     return RunSpec(algorithm, seed, timesteps, env, reg, algo, n_envs or config.n_envs,
                    vec_env or config.vec_env, config.checkpoint_every, warm_start, keep,
-                   None if warm_from is None else str(warm_from))
-
-
-def project_relative(path: Path) -> Path:
-    """``path`` relative to the repository when it lies inside it (how results name files,
-    wherever the command ran from), else absolute."""
-    resolved, root = path.resolve(), project_path('.').resolve()
-    return resolved.relative_to(root) if resolved.is_relative_to(root) else resolved
+                   warm_from)
 
 
 def source_warm_start(run: Path) -> dict[str, Any]:
