@@ -13,7 +13,7 @@ import json
 import math
 import re
 from collections import defaultdict
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -391,24 +391,32 @@ def densities_of(runs: list[dict]) -> list[str]:
     return sorted((k.split('=')[1] for k in keys), key=float)
 
 
+SWEEPS = ('density_train', 'density_test')
+
+
+def density_sweeps(runs: list[dict], keep: Callable[[dict], bool]) -> list[dict]:
+    """The runs of the density sweeps that ``keep`` accepts, a model once per sweep (its
+    newest, ``newest_per_model``: a model swept again on another host is not a second seed)."""
+    return [r for s in SWEEPS for r in newest_per_model(
+        [r for r in runs if r['config']['set'] == s and keep(r)])]
+
+
 def table_two(runs: list[dict]) -> str:
     """Table II: MaskablePPO + HR with terms switched off, SR per density sweep cell."""
-    sweep = [r for r in runs if r['config']['set'] in ('density_train', 'density_test')
-             and method_key(r)[0] == 'model' and method_key(r)[2]
-             and r['method']['algorithm'] == 'maskable_ppo']
+    sweep = density_sweeps(runs, lambda r: method_key(r)[0] == 'model' and method_key(r)[2]
+                           and r['method']['algorithm'] == 'maskable_ppo')
     if not sweep:
         return '(no MaskablePPO density-sweep results yet)'
     dens = densities_of(sweep)
     header = ['method', 'v_Trans', 'v_Deform', 'v_Rotate', 'posture']
-    sets = ('density_train', 'density_test')
-    cols = [f'{"train" if s == "density_train" else "test"} ρ={d}' for s in sets for d in dens]
+    cols = [f'{"train" if s == "density_train" else "test"} ρ={d}' for s in SWEEPS for d in dens]
     lines = ['| ' + ' | '.join(header + cols) + ' |', '|' + '---|' * (len(header) + len(cols))]
     # a warm-started model is its own method here too: its ablations are its own rows
     rows = sorted({(method_key(r)[1], method_key(r)[3]) for r in sweep},
                   key=lambda k: (k[0], len(k[1]), k[1]))
     for name, off in rows:
         row = [name, *('✗' if t in off else '✓' for t in TERMS)]
-        for s in sets:
+        for s in SWEEPS:
             rs = [r for r in sweep if r['config']['set'] == s
                   and method_key(r)[1::2] == (name, off)]
             for d in dens:
@@ -420,14 +428,13 @@ def table_two(runs: list[dict]) -> str:
 
 def figure_six(runs: list[dict], png: Path) -> bool:
     """Fig. 6 (PNG): SR against density per method; False (nothing written) without sweeps."""
-    sweep = [r for r in runs if r['config']['set'] in ('density_train', 'density_test')
-             and (method_key(r)[0] != 'model' or not method_key(r)[3])]
+    sweep = density_sweeps(runs, lambda r: method_key(r)[0] != 'model' or not method_key(r)[3])
     if not sweep:
         return False
     fig = Figure(figsize=(11, 5))
     axes = fig.subplots(1, 2, sharey=True)
     legend: dict[str, object] = {}  # one legend below both panels, each method once
-    for ax, s in zip(axes, ('density_train', 'density_test')):
+    for ax, s in zip(axes, SWEEPS):
         by_method: dict[tuple, list[dict]] = defaultdict(list)
         for r in sweep:
             if r['config']['set'] == s:

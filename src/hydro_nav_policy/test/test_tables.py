@@ -460,3 +460,21 @@ def test_the_main_job_table_says_how_each_episode_ended():
         '| `results/launch/b.json` | an in-process run | 1 | 1 | 1.00 | success |']
     assert launch_table([]) == ''
 
+
+
+def test_a_model_swept_again_on_another_host_is_one_table_two_row_not_two_seeds(tmp_path):
+    terms = {'trans': True, 'deform': True, 'rotate': True, 'posture': True}
+    method = {'algorithm': 'maskable_ppo', 'hydro_regularization': True, 'seed': 0,
+              'terms': terms, 'model': 'results/train/run/model.zip'}
+    for name, when, sr in (('old_host', '2026-01-01T00:00:00Z', 0.2),
+                           ('new_host', '2026-02-01T00:00:00Z', 0.6)):
+        (tmp_path / f'{name}.json').write_text(json.dumps({
+            'command': 'evaluate.py ...', 'git_revision': 'abc123', 'created_utc': when,
+            'config': {'set': 'density_test'}, 'method': method,
+            'aggregate': {'all': agg(sr), 'density=1.0': agg(sr)}, 'episodes': []}))
+    ablated = {**method, 'terms': {**terms, 'rotate': False}, 'model': 'other/model.zip'}
+    write(tmp_path / 'no_rotate.json', 'density_test', ablated,
+          {'all': agg(0.4), 'density=1.0': agg(0.4)})
+    text = make(sorted(tmp_path.glob('*.json')), [], tmp_path / 'tables').text
+    assert '| maskable_ppo | ✓ | ✓ | ✓ | ✓ | - | 0.60 |' in text  # the newest, no ± of two
+    assert '| maskable_ppo | ✓ | ✓ | ✗ | ✓ | - | 0.40 |' in text
