@@ -25,9 +25,10 @@
 
 The README's result tables are blocks this command fills (``<!-- make_tables: NAME -->`` ...
 ``<!-- /make_tables -->``, NAME one of table_one, hr_change, beside_paper, table_two, paired,
-pooled_paired, crossings, chosen, main_job, or the name of a results/rbc* folder for the
-summary.md that scripts/rbc_experiment.py wrote there): run over all the results files (no
-files given), the command rewrites README.md's blocks (``--readme`` names another file);
+pooled_paired, crossings, chosen, main_job, or the name of a results/ folder for the
+summary.md an experiment wrote there: scripts/rbc_experiment.py, measure_hydro_terms.py):
+run over all the results files (no files given), the command rewrites README.md's blocks
+(``--readme`` names another file);
 ``--check`` only says whether they are current (exit 1 if not; a test runs it).
 
 Where several training seeds of a method exist, cells show mean +- the 95% confidence
@@ -101,7 +102,8 @@ def main() -> int:
     except (OSError, ValueError) as err:
         print(f'make_tables: --paper: {err}', file=sys.stderr)
         return 1
-    summaries = experiment_summaries(sorted((REPO / 'results').glob('rbc*')))
+    experiments = sorted(p.parent for p in (REPO / 'results').glob('*/summary.md'))
+    summaries = experiment_summaries(experiments)
     if args.check:
         try:
             sections = table_sections(runs, REPO, launch, paper) | summaries

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Train one of the eleven algorithms on HydroCrowdNav-v0, with or without Hydrodynamics
+r"""Train one of the eleven algorithms on HydroCrowdNav-v0, with or without Hydrodynamics
 Regularization and with any ablation of Table II.
 
 Hyperparameters come from config/train.yaml (RL-Zoo style, per algorithm); the env from
