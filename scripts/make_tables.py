@@ -5,7 +5,8 @@
   and 3 (the test set): SR, AR, TS, SR over both, and the change HR brings; baselines as
   extra rows; a model warm-started by imitation is its own method, named with its expert,
   and its policy before RL (``imitation.zip``) a row of its own.
-- Table II: MaskablePPO's ablation of v_Trans, v_Deform, v_Rotate and posture: SR per density.
+- Table II: MaskablePPO's ablation of v_Trans, v_Deform, v_Rotate and posture: SR per density,
+  with the paper's rows (``data/paper/table_two.yaml``) below ours.
 - Fig. 6: SR against crowd density, with and without HR (PNG).
 - Paired: each test-set model against each baseline evaluated at the same git revision, on
   the scenarios both ran: successes of one only, of the other only, and the exact two-sided
@@ -49,6 +50,7 @@ from hydro_nav_policy.tables import (
     load,
     load_named,
     load_paper_table,
+    load_paper_table_two,
     table_sections,
     write_tables,
 )
@@ -73,6 +75,10 @@ def main() -> int:
     parser.add_argument('--paper', type=Path, default=REPO / 'data' / 'paper' / 'table_one.yaml',
                         help="the paper's Table I, for the table beside it (default: "
                              'data/paper/table_one.yaml)')
+    parser.add_argument('--paper-two', type=Path,
+                        default=REPO / 'data' / 'paper' / 'table_two.yaml',
+                        help="the paper's Table II, for its rows below ours (default: "
+                             'data/paper/table_two.yaml)')
     parser.add_argument('--out', type=Path, default=REPO / 'results' / 'tables')
     parser.add_argument('--readme', type=Path, default=None,
                         help='the Markdown file whose make_tables blocks are filled (default: '
@@ -102,11 +108,16 @@ def main() -> int:
     except (OSError, ValueError) as err:
         print(f'make_tables: --paper: {err}', file=sys.stderr)
         return 1
+    try:
+        paper_two = load_paper_table_two(args.paper_two)
+    except (OSError, ValueError) as err:
+        print(f'make_tables: --paper-two: {err}', file=sys.stderr)
+        return 1
     experiments = sorted(p.parent for p in (REPO / 'results').glob('*/summary.md'))
     summaries = experiment_summaries(experiments)
     if args.check:
         try:
-            sections = table_sections(runs, REPO, launch, paper) | summaries
+            sections = table_sections(runs, REPO, launch, paper, paper_two) | summaries
             current = fill_blocks(readme, sections) == readme
         except ValueError as err:
             print(f'make_tables: {readme_path}: {err}', file=sys.stderr)
@@ -115,7 +126,8 @@ def main() -> int:
               + ('current' if current else 'NOT current: run scripts/make_tables.py'))
         return 0 if current else 1
     tables = write_tables(runs, train_dirs, args.out, root=REPO,
-                          encoders=load_named(encoder_files, REPO), launch=launch, paper=paper)
+                          encoders=load_named(encoder_files, REPO), launch=launch, paper=paper,
+                          paper_two=paper_two)
     try:
         filled = fill_blocks(readme, tables.sections | summaries)
     except ValueError as err:

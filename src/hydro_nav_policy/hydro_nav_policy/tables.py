@@ -16,6 +16,7 @@ from collections import defaultdict
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import yaml
@@ -391,7 +392,9 @@ def densities_of(runs: list[dict]) -> list[str]:
     return sorted((k.split('=')[1] for k in keys), key=float)
 
 
-SWEEPS = ('density_train', 'density_test')
+#: the density sweeps (Fig. 6, Table II) and their field in the paper's Table II
+SWEEP_FIELDS = {'density_train': 'train', 'density_test': 'test'}
+SWEEPS = tuple(SWEEP_FIELDS)
 
 
 def density_sweeps(runs: list[dict], keep: Callable[[dict], bool]) -> list[dict]:
@@ -401,8 +404,39 @@ def density_sweeps(runs: list[dict], keep: Callable[[dict], bool]) -> list[dict]
         [r for r in runs if r['config']['set'] == s and keep(r)])]
 
 
-def table_two(runs: list[dict]) -> str:
-    """Table II: MaskablePPO + HR with terms switched off, SR per density sweep cell."""
+def load_paper_table_two(path: Path) -> dict[str, Any]:
+    """The paper's Table II (``data/paper/table_two.yaml``): its ``densities`` and ``rows``,
+    each the term switched off (``without``: one of ``TERMS`` or null) and the SR per density on
+    the training and the test set (``train``, ``test``, in [0, 1]). A missing or
+    out-of-range value raises ValueError naming the key."""
+    data = yaml.safe_load(Path(path).read_text()) or {}
+    dens = data.get('densities') if isinstance(data, dict) else None
+    if not isinstance(dens, list) or not dens or not all(
+            isinstance(d, (int, float)) for d in dens):
+        raise ValueError(f'{path}: densities = {dens!r}; expected a list of numbers')
+    rows = data.get('rows')
+    if not isinstance(rows, list) or not rows:
+        raise ValueError(f'{path}: rows = {rows!r}; expected a list of rows')
+    for i, row in enumerate(rows):
+        off = row.get('without', 'missing') if isinstance(row, dict) else 'missing'
+        if off is not None and off not in TERMS:
+            raise ValueError(f'{path}: rows[{i}].without = {off!r}; expected one of {TERMS} '
+                             'or null')
+        for field in SWEEP_FIELDS.values():
+            values = row.get(field)
+            if not isinstance(values, list) or len(values) != len(dens):
+                raise ValueError(f'{path}: rows[{i}].{field} = {values!r}; expected '
+                                 f'{len(dens)} numbers, one per density')
+            for k, v in enumerate(values):
+                if not isinstance(v, (int, float)) or not 0.0 <= v <= 1.0:
+                    raise ValueError(f'{path}: rows[{i}].{field}[{k}] = {v!r}; expected a '
+                                     f'number in [0, 1]')
+    return data
+
+
+def table_two(runs: list[dict], paper: dict[str, Any] | None = None) -> str:
+    """Table II: MaskablePPO + HR with terms switched off, SR per density sweep cell, and
+    the paper's rows below ours when ``paper`` (``load_paper_table_two``) is given."""
     sweep = density_sweeps(runs, lambda r: method_key(r)[0] == 'model' and method_key(r)[2]
                            and r['method']['algorithm'] == 'maskable_ppo')
     if not sweep:
@@ -423,17 +457,39 @@ def table_two(runs: list[dict]) -> str:
                 row.append(cell([r['aggregate'].get(f'density={d}', {}).get('SR') for r in rs],
                                 '{:.2f}') if rs else '-')
         lines.append('| ' + ' | '.join(row) + ' |')
+    for entry in (paper or {}).get('rows', []):
+        sr = {(s, float(d)): v for s, f in SWEEP_FIELDS.items()
+              for d, v in zip(paper['densities'], entry[f])}
+        cells = [f'{sr[s, float(d)]:.2f}' if (s, float(d)) in sr else '-'
+                 for s in SWEEPS for d in dens]
+        lines.append('| the paper (maskable_ppo) | '
+                     + ' | '.join('✗' if t == entry['without'] else '✓' for t in TERMS) + ' | '
+                     + ' | '.join(cells) + ' |')
     return '\n'.join(lines)
 
 
 def figure_six(runs: list[dict], png: Path) -> bool:
     """Fig. 6 (PNG): SR against density per method; False (nothing written) without sweeps."""
+    fig = density_figure(runs)
+    if fig is None:
+        return False
+    png.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(png, dpi=110)
+    return True
+
+
+def density_figure(runs: list[dict]) -> Figure | None:
+    """Fig. 6's two panels (training and test sweeps), a method in one colour in both;
+    None without sweeps."""
     sweep = density_sweeps(runs, lambda r: method_key(r)[0] != 'model' or not method_key(r)[3])
     if not sweep:
-        return False
+        return None
     fig = Figure(figsize=(11, 5))
     axes = fig.subplots(1, 2, sharey=True)
     legend: dict[str, object] = {}  # one legend below both panels, each method once
+    # a method keeps its colour in both panels, whichever of them it was swept on
+    colours = {k: f'C{i % 10}' for i, k in enumerate(sorted({method_key(r) for r in sweep},
+                                                            key=str))}
     for ax, s in zip(axes, SWEEPS):
         by_method: dict[tuple, list[dict]] = defaultdict(list)
         for r in sweep:
@@ -446,7 +502,7 @@ def figure_six(runs: list[dict], png: Path) -> bool:
             label = method_label(key)
             legend.setdefault(label, ax.errorbar(
                 [float(d) for d in dens], [m for m, _ in stats], yerr=[h for _, h in stats],
-                marker='o', capsize=3, label=label))
+                marker='o', capsize=3, label=label, color=colours[key]))
         ax.set_title('training set (Env 1)' if s == 'density_train' else 'test set (Env 2, 3)')
         ax.set_xlabel('crowd density ρ [1/m²]')
         ax.set_ylim(0.0, 1.02)
@@ -458,9 +514,7 @@ def figure_six(runs: list[dict], png: Path) -> bool:
                ncol=min(2, len(legend)), frameon=False)
     rows = -(-len(legend) // 2)
     fig.tight_layout(rect=(0.0, min(0.4, 0.06 * rows + 0.02), 1.0, 1.0))
-    png.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(png, dpi=110)
-    return True
+    return fig
 
 
 CURVES = ('rollout/success_rate', 'rollout/ep_rew_mean')
@@ -671,14 +725,15 @@ class Tables:
 
 
 def table_sections(runs: list[dict], root: Path, launch: Sequence[tuple[str, dict]] = (),
-                   paper: dict | None = None) -> dict[str, str]:
+                   paper: dict | None = None,
+                   paper_two: dict | None = None) -> dict[str, str]:
     """The tables that need no training logs, by name: ``table_one``, ``hr_change``,
-    ``table_two``, ``paired``, ``pooled_paired``, ``crossings``, ``chosen``, ``main_job``
-    (``launch``) and
+    ``table_two`` (with the paper's rows: ``paper_two``, ``load_paper_table_two``),
+    ``paired``, ``pooled_paired``, ``crossings``, ``chosen``, ``main_job`` (``launch``) and
     ``beside_paper`` (``paper``, ``load_paper_table``; '' without it)."""
     return {'table_one': table_one(runs), 'hr_change': hr_change_table(runs),
             'beside_paper': paper_table(paper, runs) if paper else '',
-            'table_two': table_two(runs), 'paired': paired_table(runs),
+            'table_two': table_two(runs, paper_two), 'paired': paired_table(runs),
             'pooled_paired': pooled_against_baselines(runs),
             'crossings': other_sets_table(runs), 'chosen': selection_table(runs, root),
             'main_job': launch_table(launch)}
@@ -686,7 +741,8 @@ def table_sections(runs: list[dict], root: Path, launch: Sequence[tuple[str, dic
 
 def write_tables(runs: list[dict], train_dirs: Sequence[Path], out: Path,
                  root: Path | None = None, encoders: Sequence[tuple[str, dict]] = (),
-                 launch: Sequence[tuple[str, dict]] = (), paper: dict | None = None) -> Tables:
+                 launch: Sequence[tuple[str, dict]] = (), paper: dict | None = None,
+                 paper_two: dict | None = None) -> Tables:
     """Write ``out/tables.md`` (Tables I and II, the paired comparison, which model each row
     used, the training runs, the encoders' held-out IoU of each (path, results file) of
     ``encoders``, the launched runs of ``launch``, the paper's Table I beside ours when
@@ -694,7 +750,7 @@ def write_tables(runs: list[dict], train_dirs: Sequence[Path], out: Path,
     density sweeps and the training curves when a run folder of ``train_dirs`` has both of
     ``CURVES``; model paths are relative to ``root`` (default: the working directory)."""
     out.mkdir(parents=True, exist_ok=True)
-    sections = table_sections(runs, root or Path.cwd(), launch, paper)
+    sections = table_sections(runs, root or Path.cwd(), launch, paper, paper_two)
     t1, t2, chosen = sections['table_one'], sections['table_two'], sections['chosen']
     others, pairs, change = sections['crossings'], sections['paired'], sections['hr_change']
     curves = {d.name: c for d in train_dirs if set(CURVES) <= set(c := read_curves(d))}

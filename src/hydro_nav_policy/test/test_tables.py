@@ -8,15 +8,19 @@ from pathlib import Path
 
 import pytest
 
+from hydro_msgs_py.params import project_path
 from hydro_nav_policy.tables import (
     Tables,
+    density_figure,
     encoder_table,
     experiment_summaries,
     fill_blocks,
     launch_table,
     load,
     load_paper_table,
+    load_paper_table_two,
     paper_table,
+    table_two,
     write_tables,
 )
 
@@ -271,6 +275,36 @@ def test_the_papers_table_is_validated_naming_the_key(tmp_path):
         load_paper_table(bad)
 
 
+def test_the_papers_table_two_is_validated_and_its_rows_go_below_ours(tmp_path):
+    shipped = load_paper_table_two(project_path('data/paper/table_two.yaml'))
+    assert [r['without'] for r in shipped['rows']] == ['trans', 'deform', 'rotate', 'posture', None]
+    good = tmp_path / 'good.yaml'
+    good.write_text('densities: [0.5, 2.0]\nrows:\n'
+                    '  - {without: rotate, train: [0.9, 0.6], test: [0.7, 0.4]}\n')
+    paper = load_paper_table_two(good)
+    terms = {'trans': True, 'deform': True, 'rotate': True, 'posture': True}
+    run = {'path': 'a.json', 'config': {'set': 'density_test'}, 'episodes': [],
+           'method': {'algorithm': 'maskable_ppo', 'hydro_regularization': True, 'seed': 0,
+                      'terms': terms},
+           'aggregate': {'all': agg(0.5), 'density=0.5': agg(0.8), 'density=1.0': agg(0.6)}}
+    table = table_two([run], paper)
+    assert '| maskable_ppo | ✓ | ✓ | ✓ | ✓ | - | - | 0.80 | 0.60 |' in table
+    # the paper's densities matched by value; ours without a paper value say '-'
+    assert table.endswith('| the paper (maskable_ppo) | ✓ | ✓ | ✗ | ✓ | 0.90 | - | 0.70 | - |')
+    for text, message in (
+            ('densities: [0.5]\nrows:\n  - {without: spin, train: [0.9], test: [0.7]}\n',
+             r"rows\[0\]\.without = 'spin'; expected one of"),
+            ('densities: [0.5]\nrows:\n  - {without: null, train: [0.9, 1], test: [0.7]}\n',
+             r'rows\[0\]\.train = \[0\.9, 1\]; expected 1 numbers, one per density'),
+            ('densities: [0.5]\nrows:\n  - {without: null, train: [0.9], test: [87]}\n',
+             r'rows\[0\]\.test\[0\] = 87; expected a number in \[0, 1\]'),
+            ('rows: []\n', r'densities = None; expected a list of numbers')):
+        bad = tmp_path / 'bad.yaml'
+        bad.write_text(text)
+        with pytest.raises(ValueError, match=message):
+            load_paper_table_two(bad)
+
+
 def test_load_names_runs_by_their_path_under_the_root_and_skips_other_json(tmp_path):
     write(tmp_path / 'sf.json', 'test', {'baseline': 'social_force'}, {'all': agg(0.1)})
     (tmp_path / 'other.json').write_text(json.dumps({'bench': 1}))
@@ -478,3 +512,19 @@ def test_a_model_swept_again_on_another_host_is_one_table_two_row_not_two_seeds(
     text = make(sorted(tmp_path.glob('*.json')), [], tmp_path / 'tables').text
     assert '| maskable_ppo | ✓ | ✓ | ✓ | ✓ | - | 0.60 |' in text  # the newest, no ± of two
     assert '| maskable_ppo | ✓ | ✓ | ✗ | ✓ | - | 0.40 |' in text
+
+
+def test_fig_six_draws_a_method_in_one_colour_in_both_panels():
+    def sweep(name, scenario_set, method):
+        return {'path': name, 'config': {'set': scenario_set}, 'episodes': [], 'method': method,
+                'aggregate': {'all': agg(0.5), 'density=0.5': agg(0.5), 'density=1.0': agg(0.6)}}
+
+    model = {'algorithm': 'maskable_ppo', 'hydro_regularization': True, 'seed': 0, 'terms': {}}
+    runs = [sweep('a', 'density_train', model), sweep('b', 'density_test', model),
+            sweep('c', 'density_test', {'baseline': 'aaa_first_by_name'})]  # only on one panel
+    fig = density_figure(runs)
+    colour = {ax.get_title(): {c.get_label(): c.lines[0].get_color() for c in ax.containers}
+              for ax in fig.axes}
+    train, test = colour['training set (Env 1)'], colour['test set (Env 2, 3)']
+    assert train['maskable_ppo + HR'] == test['maskable_ppo + HR'] != test['aaa_first_by_name']
+    assert density_figure([sweep('d', 'test', model)]) is None
