@@ -52,6 +52,7 @@ from hydro_nav_policy.tables import (
     load_paper_table,
     load_paper_table_two,
     table_sections,
+    with_summaries,
     write_tables,
 )
 
@@ -117,7 +118,8 @@ def main() -> int:
     summaries = experiment_summaries(experiments)
     if args.check:
         try:
-            sections = table_sections(runs, REPO, launch, paper, paper_two) | summaries
+            sections = with_summaries(table_sections(runs, REPO, launch, paper, paper_two),
+                                      summaries)
             current = fill_blocks(readme, sections) == readme
         except ValueError as err:
             print(f'make_tables: {readme_path}: {err}', file=sys.stderr)
@@ -129,7 +131,7 @@ def main() -> int:
                           encoders=load_named(encoder_files, REPO), launch=launch, paper=paper,
                           paper_two=paper_two)
     try:
-        filled = fill_blocks(readme, tables.sections | summaries)
+        filled = fill_blocks(readme, with_summaries(tables.sections, summaries))
     except ValueError as err:
         print(f'make_tables: {readme_path}: {err}', file=sys.stderr)
         return 1

@@ -6,8 +6,8 @@ of every step: the speeds of v_Trans, v_Deform and v_Rotate (Eq. 10) and of v_ha
 term and with each switched off (Table II's ablations), mean, median and 95th percentile.
 L_speed (Eq. 12) pulls the speed the action commands towards v_hat: a variant far slower
 than v_hat pulls the policy towards standing still. Writes OUT/terms.json (command, config,
-git revision, the speeds, the episodes' SR) and OUT/summary.md, the README block named OUT's
-folder (``make_tables.py``).
+git revision, the speeds, the episodes' SR) and OUT/summary.md: with OUT a folder directly
+under results/, ``make_tables.py`` fills the README block named after it.
 
 Example (the shipped recipe's HR model on the validation set, by its draws):
   python scripts/measure_hydro_terms.py \

@@ -690,10 +690,19 @@ def launch_table(results: Sequence[tuple[str, dict]]) -> str:
 
 def experiment_summaries(folders: Sequence[Path]) -> dict[str, str]:
     """The Markdown summary (``summary.md``) an experiment script wrote into each folder of
-    ``folders`` that has one (``scripts/rbc_experiment.py``), by the folder's name: README
-    blocks of their own."""
+    ``folders`` that has one (``scripts/rbc_experiment.py``, ``measure_hydro_terms.py``), by
+    the folder's name: README blocks of their own."""
     return {d.name: (d / 'summary.md').read_text().strip() for d in folders
             if (d / 'summary.md').is_file()}
+
+
+def with_summaries(sections: dict[str, str], summaries: dict[str, str]) -> dict[str, str]:
+    """``sections`` and the ``experiment_summaries`` together; ValueError when a summary's
+    folder has a table's name (it would replace the table)."""
+    clash = sorted(set(sections) & set(summaries))
+    if clash:
+        raise ValueError(f'results folder(s) {clash} have the name of a table; rename them')
+    return sections | summaries
 
 
 #: a README block that ``make_tables.py --readme`` fills: ``<!-- make_tables: NAME -->``, the

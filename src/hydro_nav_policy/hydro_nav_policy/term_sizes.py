@@ -16,7 +16,7 @@ import numpy as np
 from hydro_nav_policy.env import EnvConfig, HydroCrowdNavEnv
 from hydro_nav_policy.evaluation import Agent, evaluate
 from hydro_nav_policy.hydro_obs import HYDRO_KEY, HydroObsLayout
-from hydro_nav_policy.hydrodynamics import TERMS
+from hydro_nav_policy.hydrodynamics import TERMS, combine_terms
 from hydro_nav_policy.splits import ScenarioSpec
 
 #: v_hat with every term, and with each switched off in turn (Table II's speed ablations)
@@ -26,32 +26,36 @@ VARIANTS: dict[str, tuple[str, ...]] = {
 }
 
 
-def term_speeds(hydro: np.ndarray, layout: HydroObsLayout) -> dict[str, np.ndarray]:
-    """Per row of ``hydro`` (steps, layout.size): the speed of each term (``v_trans``, ...)
-    and of each ``VARIANTS`` sum, m/s."""
-    hydro = np.asarray(hydro, dtype=np.float64)
-    if hydro.ndim != 2 or hydro.shape[1] != layout.size:
-        raise ValueError(f"hydro must be (steps, {layout.size}), got {hydro.shape}")
-    terms = hydro[:, layout.terms].reshape(-1, len(TERMS), 3)
-    out = {f"v_{t}": np.linalg.norm(terms[:, i], axis=-1) for i, t in enumerate(TERMS)}
+def term_speeds(terms: np.ndarray) -> dict[str, np.ndarray]:
+    """Per row of ``terms`` (steps, 9: v_Trans, v_Deform, v_Rotate, the "hydro" key's
+    ``HydroObsLayout.terms``): the speed of each term (``v_trans``, ...) and of each
+    ``VARIANTS`` sum (``hydrodynamics.combine_terms``, as the ablations sum them), m/s."""
+    terms = np.asarray(terms, dtype=np.float64)
+    if terms.ndim != 2 or terms.shape[1] != 3 * len(TERMS):
+        raise ValueError(f"terms must be (steps, {3 * len(TERMS)}), got {terms.shape}")
+    parts = terms.reshape(-1, len(TERMS), 3).transpose(1, 0, 2)
+    out = {f"v_{t}": np.linalg.norm(v, axis=-1) for t, v in zip(TERMS, parts)}
     for name, kept in VARIANTS.items():
-        summed = terms[:, [TERMS.index(t) for t in kept]].sum(axis=1)
-        out[name] = np.linalg.norm(summed, axis=-1)
+        out[name] = np.linalg.norm(combine_terms(*parts, terms=kept), axis=-1)
     return out
 
 
 class RecordingAgent:
-    """``agent``, keeping the "hydro" key of every observation it acts on (``hydro``)."""
+    """``agent``, keeping the Helmholtz terms of the "hydro" key (``layout.terms``) of every
+    observation it acts on (``terms``); a model agent's ``model`` stays visible, so that
+    ``evaluate`` still checks its spaces against the env's."""
 
-    def __init__(self, agent: Agent) -> None:
-        self.agent, self.name = agent, agent.name
-        self.hydro: list[np.ndarray] = []
+    def __init__(self, agent: Agent, layout: HydroObsLayout) -> None:
+        self.agent, self.name, self.layout = agent, agent.name, layout
+        if hasattr(agent, "model"):
+            self.model = agent.model
+        self.terms: list[np.ndarray] = []
 
     def reset(self, spec: ScenarioSpec) -> None:
         self.agent.reset(spec)
 
     def act(self, obs: dict[str, np.ndarray], env: HydroCrowdNavEnv) -> Any:
-        self.hydro.append(np.array(obs[HYDRO_KEY], dtype=np.float64))
+        self.terms.append(np.array(obs[HYDRO_KEY][self.layout.terms], dtype=np.float64))
         return self.agent.act(obs, env)
 
 
@@ -72,10 +76,9 @@ def measure_term_speeds(
 ) -> tuple[dict[str, dict[str, float]], list[dict]]:
     """``speed_summary`` of the terms along ``agent``'s episodes on ``specs``, and the
     episodes' metric rows (``evaluate``)."""
-    recorder = RecordingAgent(agent)
+    recorder = RecordingAgent(agent, env_config.regularization.layout)
     rows = evaluate(recorder, env_config, specs, progress)
-    layout = env_config.regularization.layout
-    return speed_summary(term_speeds(np.stack(recorder.hydro), layout)), rows
+    return speed_summary(term_speeds(np.stack(recorder.terms))), rows
 
 
 def summary_table(speeds: dict[str, dict[str, float]]) -> str:

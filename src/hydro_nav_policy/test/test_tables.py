@@ -21,6 +21,7 @@ from hydro_nav_policy.tables import (
     load_paper_table_two,
     paper_table,
     table_two,
+    with_summaries,
     write_tables,
 )
 
@@ -482,6 +483,9 @@ def test_an_experiments_summary_is_a_block_named_by_its_folder(tmp_path):
     (tmp_path / 'rbc_empty').mkdir()
     assert experiment_summaries([tmp_path / 'rbc', tmp_path / 'rbc_empty']) == {
         'rbc': '| env | share |\n|---|---|\n| 1 | 50% |'}
+    assert with_summaries({'table_two': 't2'}, {'rbc': 's'}) == {'table_two': 't2', 'rbc': 's'}
+    with pytest.raises(ValueError, match=r"results folder\(s\) \['table_two'\] have the name"):
+        with_summaries({'table_two': 't2'}, {'table_two': 'a summary'})
 
 
 def test_the_main_job_table_says_how_each_episode_ended():
