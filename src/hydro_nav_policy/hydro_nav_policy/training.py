@@ -536,7 +536,8 @@ def adopted_warm_start(model: Any, spec: RunSpec, out: Path, meta: dict[str, Any
                               'imitation_sha256': sha256_of(path.read_bytes()),
                               'source_seconds': record.pop('seconds')}  # its cloning's time
     (out / 'warm_start.json').write_text(json.dumps(record, indent=1) + '\n')
-    print(f'[train] warm start adopted from {path} (no cloning of its own)', flush=True)
+    print(f'[train] warm start adopted from {spec.warm_from}/{IMITATION}.zip (no cloning of its '
+          'own)', flush=True)  # repo-relative: the log is committed with the run
 
 
 def epochs_run(stats: dict[str, Any]) -> str:

@@ -347,7 +347,7 @@ def test_training_with_a_warm_start_records_it(tmp_path, encoders, algorithm, ro
 
 
 def test_a_run_adopts_another_runs_policy_before_rl_only_with_the_same_settings(
-        tmp_path, encoders):  # noqa: F811
+        tmp_path, encoders, capsys):  # noqa: F811
     th.set_num_threads(1)
     warm = WarmStart(expert='local_planner', steps=200, epochs=2)
     source = tmp_path / 'hr'
@@ -355,7 +355,10 @@ def test_a_run_adopts_another_runs_policy_before_rl_only_with_the_same_settings(
     # the same recipe without HR (and a longer budget) starts RL from the same weights
     spec = tiny_spec('maskable_ppo', encoders, hr=False, timesteps=48, warm_from=source)
     assert spec.warm_start == warm and spec.meta()['warm_from'] == str(source.resolve())
+    capsys.readouterr()
     path = train(spec, tmp_path / 'plain', progress_bar=False)
+    # the log names the source as the sidecar does (repo-relative inside the repository)
+    assert f"adopted from {spec.meta()['warm_from']}/imitation.zip" in capsys.readouterr().out
     theirs, _ = load_model(source / 'imitation.zip', algorithm='maskable_ppo')
     mine, _ = load_model(tmp_path / 'plain' / 'imitation.zip', algorithm='maskable_ppo')
     assert all(th.equal(a, b) for a, b in zip(theirs.policy.parameters(),
