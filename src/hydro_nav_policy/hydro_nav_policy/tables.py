@@ -349,10 +349,15 @@ def load_paper_table(path: Path) -> dict[str, dict[str, dict[str, float]]]:
             for field, (lo, hi) in (('sr', (0.0, 1.0)), ('change', (-1.0, 1.0))):
                 entry = envs.get(env) if isinstance(envs, dict) else None
                 value = entry.get(field) if isinstance(entry, dict) else None
-                if not isinstance(value, (int, float)) or not lo <= value <= hi:
-                    raise ValueError(f'{path}: {algo}.{env}.{field} = {value!r}; expected a '
-                                     f'number in [{lo:g}, {hi:g}]')
+                check_number(path, f'{algo}.{env}.{field}', value, lo, hi)
     return data
+
+
+def check_number(path: Path, key: str, value: Any, lo: float, hi: float) -> None:
+    """ValueError naming ``key`` of the paper's table ``path`` unless ``value`` is a number
+    in [lo, hi]."""
+    if not isinstance(value, (int, float)) or not lo <= value <= hi:
+        raise ValueError(f'{path}: {key} = {value!r}; expected a number in [{lo:g}, {hi:g}]')
 
 
 def paper_table(paper: dict[str, dict[str, dict[str, float]]], runs: list[dict]) -> str:
@@ -428,9 +433,7 @@ def load_paper_table_two(path: Path) -> dict[str, Any]:
                 raise ValueError(f'{path}: rows[{i}].{field} = {values!r}; expected '
                                  f'{len(dens)} numbers, one per density')
             for k, v in enumerate(values):
-                if not isinstance(v, (int, float)) or not 0.0 <= v <= 1.0:
-                    raise ValueError(f'{path}: rows[{i}].{field}[{k}] = {v!r}; expected a '
-                                     f'number in [0, 1]')
+                check_number(path, f'rows[{i}].{field}[{k}]', v, 0.0, 1.0)
     return data
 
 
@@ -443,7 +446,7 @@ def table_two(runs: list[dict], paper: dict[str, Any] | None = None) -> str:
         return '(no MaskablePPO density-sweep results yet)'
     dens = densities_of(sweep)
     header = ['method', 'v_Trans', 'v_Deform', 'v_Rotate', 'posture']
-    cols = [f'{"train" if s == "density_train" else "test"} ρ={d}' for s in SWEEPS for d in dens]
+    cols = [f'{SWEEP_FIELDS[s]} ρ={d}' for s in SWEEPS for d in dens]
     lines = ['| ' + ' | '.join(header + cols) + ' |', '|' + '---|' * (len(header) + len(cols))]
     # a warm-started model is its own method here too: its ablations are its own rows
     rows = sorted({(method_key(r)[1], method_key(r)[3]) for r in sweep},
