@@ -18,6 +18,8 @@ ablations): the policy weights are those the run's own warm start would give, in
 time. Example (v_Deform ablated, from seed 0's HR run, the same recipe otherwise):
   python scripts/train.py maskable_ppo --ablate deform --warm-from results/train/RUN \
       --out runs/RUN_no_deform --timesteps 139264 --seed 0 ...  (RUN's other settings)
+RUN may be another algorithm's with the same policy network: PPO in MaskablePPO's discrete
+action space (`--action-space discrete`) starts from the same policy and learns without masks.
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ import torch
 import yaml
 
 from hydro_msgs_py.params import config_dir
+from hydro_nav_policy.env import ACTION_SPACES
 from hydro_nav_policy.imitation import EXPERTS, WarmStart
 from hydro_nav_policy.training import ABLATIONS, TrainConfig, run_spec, train
 
@@ -80,6 +83,9 @@ def main(argv: list[str] | None = None) -> int:
                              'regularizer\'s (HR, its terms, its weights) and the budget must '
                              'be RUN\'s (e.g. the same recipe without HR, or a Table II '
                              'ablation)')
+    parser.add_argument('--action-space', choices=list(ACTION_SPACES), default=None,
+                        help="act in this action space instead of config/train.yaml's for the "
+                             'algorithm (PPO, A2C, TRPO, RecurrentPPO: either)')
     parser.add_argument('--n-envs', type=int, default=None, help='override n_envs')
     parser.add_argument('--vec-env', choices=['subproc', 'dummy'], default=None,
                         help='override vec_env (dummy: all envs in this process)')
@@ -107,7 +113,8 @@ def main(argv: list[str] | None = None) -> int:
                         env_overrides=key_values(args.env_set, '--env-set'),
                         hyper_overrides=key_values(args.hyper, '--hyper'), n_envs=args.n_envs,
                         vec_env=args.vec_env, warm_start=warm,
-                        keep_checkpoints=args.keep_checkpoints, warm_from=args.warm_from)
+                        keep_checkpoints=args.keep_checkpoints, warm_from=args.warm_from,
+                        action_space=args.action_space)
     except (ValueError, TypeError, OSError) as err:
         print(f'train.py: {err}', file=sys.stderr)
         return 2

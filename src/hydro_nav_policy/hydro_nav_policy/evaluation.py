@@ -28,7 +28,7 @@ from hydro_nav_policy.metrics import EpisodeMetrics, aggregate, episode_metrics
 from hydro_nav_policy.model_io import load_model, read_meta
 from hydro_nav_policy.model_trust import sha256_of
 from hydro_nav_policy.splits import ScenarioSpec
-from hydro_nav_policy.training import resolve_encoders
+from hydro_nav_policy.training import action_spaces_of, resolve_encoders
 
 
 class Agent(Protocol):
@@ -128,10 +128,13 @@ def model_method(path: str | Path, agent: PolicyAgent, env_config: EnvConfig) ->
     """The ``method`` section of a model's results file: its path and the sha256 of its bytes
     (a path such as ``models/default_policy/model.zip`` has held other models over time), the
     algorithm, HR and its terms (Eq. 9-12), the seed, warm start and RL steps of its sidecar,
-    and how it acts (``sample_seed``; None: its mode)."""
+    how it acts (``sample_seed``; None: its mode), and for an algorithm that acts in either
+    action space (``training.action_spaces_of``: PPO, ...) the one it was trained in."""
     reg, meta = env_config.regularization, read_meta(path)
     digest = sha256_of(Path(path).with_suffix('.zip').read_bytes())
+    either = len(action_spaces_of(agent.name)) > 1
     return {'model': str(path), 'model_sha256': digest,
+            **({'action_space': env_config.action_space} if either else {}),
             'algorithm': agent.name, 'hydro_regularization': reg.enabled, 'seed': meta.get('seed'),
             'warm_start': (meta.get('warm_start') or {}).get('expert'),
             'rl_timesteps': meta['num_timesteps'], 'sample_seed': agent.sample_seed,

@@ -69,12 +69,28 @@ def load(paths: Sequence[Path], root: Path) -> tuple[list[dict], list[Path]]:
             data['method'].setdefault('encoders', encoder_set(root / bev))
         sidecar = (root / model).with_suffix('.json') if model else None
         if sidecar is not None and sidecar.is_file():  # DAgger rounds of the warm start
-            warm = json.loads(sidecar.read_text()).get('warm_start') or {}
+            meta = json.loads(sidecar.read_text())
+            warm = meta.get('warm_start') or {}
             data['method'].setdefault('dagger_rounds', warm.get('dagger_rounds', 0))
             # a cloning that chose its epochs on held-out steps is another recipe
             data['method'].setdefault('cloning_holdout', warm.get('holdout', 0.0))
+            data['method'].setdefault('rl_again', rl_again(meta, root))
         runs.append(data)
     return runs, skipped
+
+
+def rl_again(meta: dict, root: Path) -> bool:
+    """Whether a model's sidecar ``meta`` is of a run that adopted (``train.py --warm-from``)
+    the policy before RL of a run of its own algorithm and regularizer: the same recipe's RL
+    run again from the same weights, meeting other crowds (a control for Table II's ablations,
+    which adopt so too), not another seed of it."""
+    source = meta.get('warm_from')
+    path = root / source / 'imitation.json' if source else None
+    if path is None or not path.is_file():
+        return False
+    theirs = json.loads(path.read_text())
+    return (theirs.get('algorithm'), theirs.get('regularization')) == (
+        meta.get('algorithm'), meta.get('regularization'))
 
 
 def encoder_set(path: Path) -> str:
@@ -92,11 +108,15 @@ def method_key(run: dict) -> tuple:
     clone = (f'BC({m.get("warm_start")})' + (' + DAgger' if m.get('dagger_rounds') else '')
              + (' early-stopped' if m.get('cloning_holdout') else ''))
     seen = f' [{m["encoders"]} encoders]' if m.get('encoders') else ''  # another input
+    if m.get('action_space'):  # an algorithm of either space (PPO): which one it acted in
+        seen += f' [{m["action_space"]} actions]'
     drawn = '' if m.get('sample_seed') is None else f', sampled({m["sample_seed"]})'
     if m.get('warm_start') and m.get('rl_timesteps') == 0:  # behaviour cloning, no RL
         return ('imitation', f'{m["algorithm"]} {clone}{seen}{drawn}', None, None)
     terms = tuple(sorted(t for t, on in m.get('terms', {}).items() if not on))
-    name = m['algorithm'] + (f' + {clone}' if m.get('warm_start') else '') + seen + drawn
+    again = ', RL again' if m.get('rl_again') else ''  # its own recipe's weights, RL again
+    name = (m['algorithm'] + (f' + {clone}' if m.get('warm_start') else '') + seen + again
+            + drawn)
     return ('model', name, bool(m['hydro_regularization']), terms)
 
 

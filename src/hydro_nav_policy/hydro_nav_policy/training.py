@@ -22,6 +22,7 @@ from typing import Any
 
 import torch
 import yaml
+from gymnasium import spaces
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
@@ -51,6 +52,8 @@ VEC_ENVS = {'subproc': SubprocVecEnv, 'dummy': DummyVecEnv}
 #: algorithms a behaviour-cloning warm start applies to (a feed-forward actor-critic policy)
 WARM_STARTABLE = tuple(name for name, cls in sorted(ALGORITHMS.items())
                        if issubclass(cls, OnPolicyAlgorithm) and name != 'recurrent_ppo')
+#: the env's action space name of each gymnasium space class an algorithm can act in
+SPACE_NAMES = {spaces.Discrete: 'discrete', spaces.Box: 'continuous'}
 CHECKPOINT = 'checkpoint'
 SERIES = 'checkpoints'  # the kept series: SERIES/step_<env steps>.zip (+ .json)
 FINAL = 'model'
@@ -206,16 +209,24 @@ def check_hyperparams(algorithm: str, hyperparams: dict[str, Any]) -> None:
             raise ValueError(f'hyperparameter {name}: must be >= 0, got {value!r}')
 
 
+def action_spaces_of(algorithm: str) -> tuple[str, ...]:
+    """The env action spaces (``ACTION_SPACES`` names) ``algorithm`` trains in, with or
+    without HR: PPO, A2C, TRPO and RecurrentPPO either, DQN and QR-DQN discrete, ...."""
+    return tuple(SPACE_NAMES[s] for s in ALGORITHMS[algorithm].hydro_action_spaces)
+
+
 def run_spec(config: TrainConfig, algorithm: str, seed: int, timesteps: int, hr: bool = True,
              ablate: tuple[str, ...] = (), env_overrides: dict[str, Any] | None = None,
              hyper_overrides: dict[str, Any] | None = None,
              n_envs: int | None = None, vec_env: str | None = None,
              warm_start: WarmStart | None = None,
-             keep_checkpoints: int | None = None, warm_from: Path | str | None = None) -> RunSpec:
+             keep_checkpoints: int | None = None, warm_from: Path | str | None = None,
+             action_space: str | None = None) -> RunSpec:
     """Resolve a run: the algorithm's entry, the env and regularization configs, overrides.
     ``warm_from``: a run folder whose policy before RL (``imitation.zip``) this run adopts
     instead of cloning its own (``adopted_warm_start``): its warm-start settings become this
-    run's, and every other setting its policy depends on must be the same."""
+    run's, and every other setting its policy depends on must be the same.
+    ``action_space``: instead of the algorithm's entry's (one of ``action_spaces_of``)."""
     if warm_from is not None:
         if warm_start is not None:
             raise ValueError('--warm-from: the warm start is that run\'s; drop --warm-start')
@@ -234,6 +245,12 @@ def run_spec(config: TrainConfig, algorithm: str, seed: int, timesteps: int, hr:
     if unknown:
         raise ValueError(f'unknown ablation(s) {sorted(unknown)}; known: {sorted(ABLATIONS)}')
     algo = config.algorithms[algorithm]
+    if action_space is not None:
+        if action_space not in action_spaces_of(algorithm):
+            raise ValueError(f'action_space: {algorithm} acts in '
+                             f'{" or ".join(action_spaces_of(algorithm))} action spaces, not '
+                             f'{action_space!r}')
+        algo = replace(algo, action_space=action_space)
     algo = replace(algo, hyperparams={**algo.hyperparams, **(hyper_overrides or {})})
     check_hyperparams(algorithm, algo.hyperparams)
     reg, amap = load_regularization_yaml(config.regularization)
@@ -508,7 +525,9 @@ def adopted_warm_start(model: Any, spec: RunSpec, out: Path, meta: dict[str, Any
     the model's, so nothing else carries over), saved as this run's ``out/imitation.zip``,
     and its ``warm_start.json`` with where it came from. The source must have been trained
     with every setting but the regularizer's and the budget the same (``ADOPT_FREE``), and
-    on encoders of the same bytes; else ValueError naming what differs. The policy weights
+    on encoders of the same bytes; else ValueError naming what differs. The source may be
+    another algorithm's whose policy network is the same (MaskablePPO's for PPO: one network,
+    RL with and without action masks). The policy weights
     are then those this run's own warm start would give at its seed; the crowds RL meets
     are not (the cloning's episodes advanced the envs of a run that cloned itself)."""
     source = project_path(spec.warm_from)
@@ -528,11 +547,11 @@ def adopted_warm_start(model: Any, spec: RunSpec, out: Path, meta: dict[str, Any
     if differ:
         raise ValueError(f'--warm-from {source}: its policy before RL was trained with other '
                          f'settings: {", ".join(differ)}')
-    adopted, _ = load_model(path, algorithm=spec.algorithm)
+    adopted, source_meta = load_model(path)  # another algorithm's too (PPO from MaskablePPO)
     model.policy.load_state_dict(adopted.policy.state_dict())
     save_model(model, out / IMITATION, spec.algorithm, meta)
     record = json.loads((source / 'warm_start.json').read_text())
-    record['adopted_from'] = {'run': spec.warm_from,
+    record['adopted_from'] = {'run': spec.warm_from, 'algorithm': source_meta['algorithm'],
                               'imitation_sha256': sha256_of(path.read_bytes()),
                               'source_seconds': record.pop('seconds')}  # its cloning's time
     (out / 'warm_start.json').write_text(json.dumps(record, indent=1) + '\n')

@@ -361,7 +361,7 @@ def test_a_models_acting_file_names_its_sample_seed(tmp_path):
 def test_results_name_the_model_by_its_bytes(model_path, discrete_path):
     """A results file's ``method`` ties it to the model it measured: the sha256 of the file,
     so two models at one path (``models/default_policy/model.zip`` over time) differ, with the
-    steps of its sidecar and how it acts."""
+    steps of its sidecar, how it acts and in which action space."""
     methods = {}
     for path, sample_seed in ((model_path, None), (discrete_path, 3)):
         agent, cfg = model_agent(str(path), sample_seed=sample_seed)
@@ -370,3 +370,6 @@ def test_results_name_the_model_by_its_bytes(model_path, discrete_path):
         assert methods[path]['rl_timesteps'] == read_meta(path)['num_timesteps']
         assert methods[path]['sample_seed'] == sample_seed
     assert methods[model_path]['model_sha256'] != methods[discrete_path]['model_sha256']
+    # PPO acts in either action space: the file says which (a row of its own in the tables)
+    assert methods[model_path]['action_space'] == 'continuous'
+    assert methods[discrete_path]['action_space'] == 'discrete'

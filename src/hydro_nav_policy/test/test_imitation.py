@@ -393,6 +393,19 @@ def test_a_run_adopts_another_runs_policy_before_rl_only_with_the_same_settings(
         (source / name).write_text(json.dumps(meta))
     train(tiny_spec('maskable_ppo', encoders, hr=False, warm_from=source), tmp_path / 'old',
           progress_bar=False)
+    # PPO in MaskablePPO's discrete action space starts RL from the same network's weights
+    ppo = run_spec(CONFIG, 'ppo', seed=1, timesteps=32, env_overrides=same.env.to_dict(),
+                   hyper_overrides=same.algo.hyperparams, n_envs=1, vec_env='dummy',
+                   warm_from=source, action_space='discrete')
+    train(ppo, tmp_path / 'ppo', progress_bar=False)
+    mine, _ = load_model(tmp_path / 'ppo' / 'imitation.zip', algorithm='ppo')
+    assert all(th.equal(a, b) for a, b in zip(theirs.policy.parameters(),
+                                               mine.policy.parameters(), strict=True))
+    record = json.loads((tmp_path / 'ppo' / 'warm_start.json').read_text())
+    assert record['adopted_from']['algorithm'] == 'maskable_ppo'
+    with pytest.raises(ValueError, match=r'env\.action_space'):  # PPO's own: continuous
+        train(replace(ppo, env=replace(ppo.env, action_space='continuous')),
+              tmp_path / 'ppo_box', progress_bar=False)
     with pytest.raises(ValueError, match='drop --warm-start'):
         tiny_spec('maskable_ppo', encoders, warm_start=warm, warm_from=source)
     with pytest.raises(ValueError, match='does not exist'):

@@ -19,6 +19,7 @@ from hydro_nav_policy.tables import (
     load,
     load_paper_table,
     load_paper_table_two,
+    method_key,
     paper_table,
     table_two,
     with_summaries,
@@ -461,6 +462,53 @@ def test_models_on_another_encoder_set_are_a_method_of_their_own(tmp_path):
     text = write_tables(runs, [], tmp_path / 'tables').text
     assert '| ppo | yes | 0.50 |' in text and '| ppo [12class_r64 encoders] | yes | 0.50 |' in text
     assert '| ppo | yes | 0.50 | 10.0 | 50.0 | - | - | - | 0.500 | 1 |' in text  # one seed each
+
+
+def test_an_algorithm_of_either_action_space_is_a_method_per_space(tmp_path):
+    """PPO in the discrete action space (its results file says which) and in the continuous
+    one are two rows; an algorithm of one space only (no ``action_space``) is unlabelled."""
+    paths = []
+    for k, (algo, space) in enumerate((('ppo', 'discrete'), ('ppo', 'continuous'),
+                                       ('maskable_ppo', None))):
+        method = {'model': f'm{k}/model.zip', 'algorithm': algo, 'hydro_regularization': True,
+                  'seed': 0, **({'action_space': space} if space else {})}
+        paths.append(tmp_path / f'{k}.json')
+        write(paths[-1], 'test', method, {'all': agg(0.2 + 0.1 * k)})
+    text = make(paths, [], tmp_path / 'tables').text
+    assert '| ppo [discrete actions] | yes |' in text and '| maskable_ppo | yes |' in text
+    assert '| ppo [continuous actions] | yes |' in text
+
+
+def test_a_run_adopting_its_own_recipes_weights_is_rl_again_not_another_seed(tmp_path):
+    """A run that adopted (``--warm-from``) a run of its algorithm and regularizer is the
+    recipe's RL again (a row of its own); one with a term off, or another algorithm, is not."""
+    full = {'enabled': True, 'use_trans': True}
+    (tmp_path / 'src').mkdir()
+    (tmp_path / 'src' / 'imitation.json').write_text(json.dumps(
+        {'algorithm': 'maskable_ppo', 'regularization': full}))
+    runs = {'own': ('maskable_ppo', None, full), 'again': ('maskable_ppo', 'src', full),
+            'ablated': ('maskable_ppo', 'src', {**full, 'use_trans': False}),
+            'ppo': ('ppo', 'src', full), 'gone': ('maskable_ppo', 'nowhere', full)}
+    paths = []
+    for name, (algo, source, reg) in runs.items():
+        (tmp_path / name).mkdir()
+        (tmp_path / name / 'model.json').write_text(json.dumps(
+            {'algorithm': algo, 'warm_from': source, 'regularization': reg,
+             'warm_start': {'expert': 'local_planner'}}))
+        paths.append(tmp_path / f'{name}.json')
+        write(paths[-1], 'test', {'model': f'{name}/model.zip', 'algorithm': algo,
+                                  'hydro_regularization': True, 'seed': 0}, {'all': agg(0.5)})
+    loaded, _ = load(paths, tmp_path)
+    names = {Path(r['method']['model']).parent.name: method_key(r)[1] for r in loaded}
+    assert names == {'own': 'maskable_ppo', 'again': 'maskable_ppo, RL again',
+                     'ablated': 'maskable_ppo', 'ppo': 'ppo', 'gone': 'maskable_ppo'}
+    # the adopted weights themselves, before any RL, are the source's imitation, not RL again
+    before = tmp_path / 'again_imitation.json'
+    write(before, 'test', {'model': 'again/model.zip', 'algorithm': 'maskable_ppo',
+                           'hydro_regularization': True, 'seed': 0, 'warm_start': 'local_planner',
+                           'rl_timesteps': 0}, {'all': agg(0.5)})
+    (key,), _ = load([before], tmp_path)
+    assert method_key(key) == ('imitation', 'maskable_ppo BC(local_planner)', None, None)
 
 
 def test_readme_blocks_are_filled_from_the_sections_and_an_unknown_one_is_refused():

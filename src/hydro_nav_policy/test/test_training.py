@@ -167,6 +167,13 @@ def test_bad_training_input_fails_before_training(tmp_path, encoders):
         run_spec(CONFIG, 'ppo', 0, 10, ablate=('speed',))
     with pytest.raises(ValueError, match=r"env: unknown key\(s\) \['densty'\]"):
         run_spec(CONFIG, 'ppo', 0, 10, env_overrides={'densty': 1})
+    # an action space other than the algorithm's entry's: only one it acts in
+    assert run_spec(CONFIG, 'ppo', 0, 10, action_space='discrete').env.action_space == 'discrete'
+    assert CONFIG.algorithms['ppo'].action_space == 'continuous'
+    for algo, space in (('dqn', 'continuous'), ('maskable_ppo', 'continuous'),
+                        ('sac', 'discrete')):
+        with pytest.raises(ValueError, match=f"action_space: {algo} acts in .* not '{space}'"):
+            run_spec(CONFIG, algo, 0, 10, action_space=space)
     bad = tmp_path / 'train.yaml'
     bad.write_text('algorithms:\n  ppo: {action_space: discrete, policy: MultiInputPolicy}\n'
                    'n_env: 2\n')
