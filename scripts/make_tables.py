@@ -104,16 +104,15 @@ def main() -> int:
     if args.check and readme_path is None:
         parser.error('--check needs --readme when results files are given')
     readme = readme_path.read_text() if readme_path else ''
-    try:
-        paper = load_paper_table(args.paper)
-    except (OSError, ValueError) as err:
-        print(f'make_tables: --paper: {err}', file=sys.stderr)
-        return 1
-    try:
-        paper_two = load_paper_table_two(args.paper_two)
-    except (OSError, ValueError) as err:
-        print(f'make_tables: --paper-two: {err}', file=sys.stderr)
-        return 1
+    papers = []  # the paper's Tables I and II
+    for flag, loader, path in (('--paper', load_paper_table, args.paper),
+                               ('--paper-two', load_paper_table_two, args.paper_two)):
+        try:
+            papers.append(loader(path))
+        except (OSError, ValueError) as err:
+            print(f'make_tables: {flag}: {err}', file=sys.stderr)
+            return 1
+    paper, paper_two = papers
     experiments = sorted(p.parent for p in (REPO / 'results').glob('*/summary.md'))
     summaries = experiment_summaries(experiments)
     if args.check:

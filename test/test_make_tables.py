@@ -75,3 +75,9 @@ def test_the_papers_table_one_stands_beside_ours_and_a_bad_copy_fails_naming_the
                            '--out', str(tmp_path / 'bad'), '--paper', str(bad)],
                           capture_output=True, text=True, check=False)
     assert proc.returncode == 1 and 'dqn.env2.change = None' in proc.stderr
+    bad.write_text('densities: []\n')  # and a bad copy of its Table II, naming the flag
+    proc = subprocess.run([sys.executable, SCRIPT, str(tmp_path / 'sf.json'), '--train',
+                           '--out', str(tmp_path / 'bad'), '--paper-two', str(bad)],
+                          capture_output=True, text=True, check=False)
+    assert proc.returncode == 1 and 'make_tables: --paper-two:' in proc.stderr
+    assert 'densities = []' in proc.stderr
