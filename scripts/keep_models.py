@@ -2,7 +2,7 @@
 """Copy trained models into the repository without their optimizer state.
 
 Each model (SB3 zip + sidecar) is copied into the folder ``--into`` under its own name, with
-the optimizer's per-parameter state emptied (``model_io.save_without_optimizer_state``): the
+each optimizer's per-parameter state emptied (``model_io.save_without_optimizer_state``): the
 copy loads and acts exactly as the original at about a third of its size, which is what a
 committed, evaluated candidate needs (only resuming training reads that state).
 

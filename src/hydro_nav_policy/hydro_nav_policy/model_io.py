@@ -74,27 +74,29 @@ def save_model(model: Any, path: Path | str, algorithm: str, meta: dict[str, Any
     return path
 
 
-#: the SB3 zip member holding the optimizer's state (Adam: two moments per parameter)
-OPTIMIZER_MEMBER = 'policy.optimizer.pth'
+#: how SB3 names the zip members of optimizers' states (Adam: two moments per parameter):
+#: ``policy.optimizer.pth`` (PPO, DQN, ...), ``actor.optimizer.pth`` and
+#: ``critic.optimizer.pth`` (SAC, TD3, ...), ``ent_coef_optimizer.pth`` (SAC's temperature)
+OPTIMIZER_SUFFIX = 'optimizer.pth'
 
 
 def save_without_optimizer_state(src: Path | str, dst: Path | str) -> Path:
-    """Copy the model ``src`` (zip + sidecar) to ``dst`` with the optimizer's per-parameter
-    state (Adam's moment estimates: twice the policy's size, read only to resume training)
-    emptied: the copy loads and acts exactly as ``src`` at about a third of its size, which
-    is what a committed, evaluated candidate needs; training it further starts the moments
-    afresh. The sidecar is copied as it is (its encoder paths are relative to the model's
-    folder: keep the run folder's layout). Returns ``dst`` (.zip)."""
+    """Copy the model ``src`` (zip + sidecar) to ``dst`` with each optimizer's per-parameter
+    state (Adam's moment estimates: twice the size of what it trains, read only to resume
+    training) emptied: the copy loads and acts exactly as ``src`` at about a third of its
+    size, which is what a committed, evaluated candidate needs; training it further starts
+    the moments afresh. The sidecar is copied as it is (its encoder paths are relative to
+    the model's folder: keep the run folder's layout). Returns ``dst`` (.zip)."""
     src, dst = Path(src).with_suffix('.zip'), Path(dst).with_suffix('.zip')
     read_meta(src)
     dst.parent.mkdir(parents=True, exist_ok=True)
     tmp = dst.with_name(dst.stem + '.tmp.zip')
     with zipfile.ZipFile(src) as zin, zipfile.ZipFile(tmp, 'w', zipfile.ZIP_DEFLATED) as zout:
-        if OPTIMIZER_MEMBER not in zin.namelist():
-            raise ValueError(f'{src}: has no {OPTIMIZER_MEMBER}')
+        if not any(name.endswith(OPTIMIZER_SUFFIX) for name in zin.namelist()):
+            raise ValueError(f'{src}: has no *{OPTIMIZER_SUFFIX}')
         for info in zin.infolist():
             data = zin.read(info)
-            if info.filename == OPTIMIZER_MEMBER:
+            if info.filename.endswith(OPTIMIZER_SUFFIX):
                 state = torch.load(io.BytesIO(data), map_location='cpu', weights_only=True)
                 buffer = io.BytesIO()
                 torch.save({**state, 'state': {}}, buffer)

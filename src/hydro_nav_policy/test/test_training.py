@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import replace
+from operator import attrgetter
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -124,8 +125,10 @@ def test_a_checkpoint_series_keeps_the_newest_and_each_loads(tmp_path, encoders)
     assert (tmp_path / 'no_series' / 'checkpoint.zip').is_file()
 
 
-def test_a_copy_without_optimizer_state_acts_as_the_model_and_is_smaller(tmp_path, encoders):
-    path = train(tiny_spec('maskable_ppo', encoders, timesteps=32), tmp_path / 'run',
+@pytest.mark.parametrize('algorithm', ['maskable_ppo', 'sac'])  # one optimizer; three
+def test_a_copy_without_optimizer_state_acts_as_the_model_and_is_smaller(tmp_path, encoders,
+                                                                          algorithm):
+    path = train(tiny_spec(algorithm, encoders, timesteps=32), tmp_path / 'run',
                  progress_bar=False)
     copy = save_without_optimizer_state(path, tmp_path / 'kept' / 'model.zip')
     assert copy.stat().st_size < 0.6 * path.stat().st_size
@@ -134,8 +137,11 @@ def test_a_copy_without_optimizer_state_acts_as_the_model_and_is_smaller(tmp_pat
     for a, b in zip(model.policy.state_dict().values(), slim.policy.state_dict().values(),
                     strict=True):
         assert th.equal(a, b)
-    assert slim.policy.optimizer.state_dict()['state'] == {}
-    assert model.policy.optimizer.state_dict()['state']  # the original had Adam's moments
+    optimizers = [n for n in model._get_torch_save_params()[0] if 'optimizer' in n]
+    assert len(optimizers) == (1 if algorithm == 'maskable_ppo' else 3)  # SAC: actor, critic, α
+    for name in optimizers:
+        assert attrgetter(name)(slim).state_dict()['state'] == {}
+        assert attrgetter(name)(model).state_dict()['state']  # the original had Adam's moments
     obs = slim.observation_space.sample()
     np.testing.assert_array_equal(model.predict(obs, deterministic=True)[0],
                                   slim.predict(obs, deterministic=True)[0])
