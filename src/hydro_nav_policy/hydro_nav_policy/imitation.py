@@ -195,9 +195,8 @@ def collect_demonstrations(venv: VecEnv, warm: WarmStart, gamma: float,
     if policy is not None and rng is None:
         raise ValueError('a student-driven collection needs a seeded rng')
     n = venv.num_envs
-    (space,) = venv.get_attr('action_space', [0])
-    action_space = 'discrete' if hasattr(space, 'n') else 'continuous'
-    actions = venv.get_attr('config', [0])[0].actions
+    (config,) = venv.get_attr('config', [0])
+    action_space, actions = config.action_space, config.actions
     obs_steps, act_steps, mask_steps, rewards, dones = [], [], [], [], []
     episodes = successes = 0
     obs = venv.reset()

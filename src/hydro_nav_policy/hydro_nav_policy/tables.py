@@ -75,6 +75,8 @@ def load(paths: Sequence[Path], root: Path) -> tuple[list[dict], list[Path]]:
             # a cloning that chose its epochs on held-out steps is another recipe
             data['method'].setdefault('cloning_holdout', warm.get('holdout', 0.0))
             data['method'].setdefault('rl_again', rl_again(meta, root))
+            # a model trained on another scenario set (``train_mix``) is another method
+            data['method'].setdefault('trained_on', meta.get('env', {}).get('scenario_set'))
         runs.append(data)
     return runs, skipped
 
@@ -110,6 +112,8 @@ def method_key(run: dict) -> tuple:
     seen = f' [{m["encoders"]} encoders]' if m.get('encoders') else ''  # another input
     if m.get('action_space'):  # an algorithm of either space (PPO): which one it acted in
         seen += f' [{m["action_space"]} actions]'
+    if m.get('trained_on') not in (None, 'train'):  # other crowds to learn from
+        seen += f' [trained on {m["trained_on"]}]'
     drawn = '' if m.get('sample_seed') is None else f', sampled({m["sample_seed"]})'
     if m.get('warm_start') and m.get('rl_timesteps') == 0:  # behaviour cloning, no RL
         return ('imitation', f'{m["algorithm"]} {clone}{seen}{drawn}', None, None)
