@@ -83,6 +83,12 @@ def main(argv: list[str] | None = None) -> int:
                              'regularizer\'s (HR, its terms, its weights) and the budget must '
                              'be RUN\'s (e.g. the same recipe without HR, or a Table II '
                              'ablation)')
+    parser.add_argument('--continue-from', type=Path, default=None, metavar='RUN',
+                        help="train RUN's final model (RUN/model.zip) on: the same recipe "
+                             'with more steps. Every setting must be RUN\'s (the regularizer '
+                             'too); --timesteps counts RUN\'s steps, --max-minutes this '
+                             'command\'s; the optimizer starts afresh where the model was '
+                             'kept without its state (keep_models.py)')
     parser.add_argument('--action-space', choices=list(ACTION_SPACES), default=None,
                         help="act in this action space instead of config/train.yaml's for the "
                              'algorithm (PPO, A2C, TRPO, RecurrentPPO: either)')
@@ -114,7 +120,7 @@ def main(argv: list[str] | None = None) -> int:
                         hyper_overrides=key_values(args.hyper, '--hyper'), n_envs=args.n_envs,
                         vec_env=args.vec_env, warm_start=warm,
                         keep_checkpoints=args.keep_checkpoints, warm_from=args.warm_from,
-                        action_space=args.action_space)
+                        action_space=args.action_space, continue_from=args.continue_from)
     except (ValueError, TypeError, OSError) as err:
         print(f'train.py: {err}', file=sys.stderr)
         return 2
@@ -123,7 +129,8 @@ def main(argv: list[str] | None = None) -> int:
           f'{" ablating " + ",".join(args.ablate) if args.ablate else ""}, seed {args.seed}, '
           f'{args.timesteps} steps, {spec.n_envs} envs, set {spec.env.scenario_set}'
           f'{", warm start from " + warm.expert if warm else ""}'
-          f'{", policy before RL adopted from " + spec.warm_from if spec.warm_from else ""}')
+          f'{", policy before RL adopted from " + spec.warm_from if spec.warm_from else ""}'
+          f'{", continuing " + spec.continue_from if spec.continue_from else ""}')
     try:
         path = train(spec, args.out, resume=args.resume, progress_bar=not args.no_progress,
                      max_minutes=args.max_minutes)

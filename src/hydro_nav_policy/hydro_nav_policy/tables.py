@@ -77,6 +77,8 @@ def load(paths: Sequence[Path], root: Path) -> tuple[list[dict], list[Path]]:
             data['method'].setdefault('rl_again', rl_again(meta, root))
             # a model trained on another scenario set (``train_mix``) is another method
             data['method'].setdefault('trained_on', meta.get('env', {}).get('scenario_set'))
+            # a run that trained another run's final model on (``--continue-from``)
+            data['method'].setdefault('continued', bool(meta.get('continue_from')))
         runs.append(data)
     return runs, skipped
 
@@ -119,8 +121,9 @@ def method_key(run: dict) -> tuple:
         return ('imitation', f'{m["algorithm"]} {clone}{seen}{drawn}', None, None)
     terms = tuple(sorted(t for t, on in m.get('terms', {}).items() if not on))
     again = ', RL again' if m.get('rl_again') else ''  # its own recipe's weights, RL again
+    longer = ', RL continued' if m.get('continued') else ''  # a trained model, RL on
     name = (m['algorithm'] + (f' + {clone}' if m.get('warm_start') else '') + seen + again
-            + drawn)
+            + longer + drawn)
     return ('model', name, bool(m['hydro_regularization']), terms)
 
 

@@ -34,6 +34,7 @@ from hydro_msgs_py.provenance import provenance, repo_relative
 from hydro_nav_policy.algorithms import ALGORITHMS
 from hydro_nav_policy.env import ACTION_SPACES, SET_KEYS, EnvConfig, HydroCrowdNavEnv
 from hydro_nav_policy.feature_extractor import default_encoder_path
+from hydro_nav_policy.hydro_obs import HydroCombinedExtractor
 from hydro_nav_policy.imitation import WarmStart, dagger
 from hydro_nav_policy.model_io import (
     beside_model,
@@ -157,13 +158,14 @@ class RunSpec:
     warm_start: WarmStart | None = None
     keep_checkpoints: int = 0
     warm_from: str | None = None  # a run folder whose policy before RL this run adopts
+    continue_from: str | None = None  # a trained model whose RL this run continues
 
     def meta(self) -> dict[str, Any]:
         return {
             'seed': self.seed, 'timesteps': self.timesteps,
             'env': self.env.to_dict(), 'regularization': self.regularization.to_dict(),
             'warm_start': None if self.warm_start is None else self.warm_start.to_dict(),
-            'warm_from': self.warm_from,
+            'warm_from': self.warm_from, 'continue_from': self.continue_from,
             'policy': self.algo.policy, 'hyperparams': self.algo.hyperparams,
             'n_envs': self.n_envs, 'vec_env': self.vec_env,
             **provenance(),
@@ -221,13 +223,28 @@ def run_spec(config: TrainConfig, algorithm: str, seed: int, timesteps: int, hr:
              n_envs: int | None = None, vec_env: str | None = None,
              warm_start: WarmStart | None = None,
              keep_checkpoints: int | None = None, warm_from: Path | str | None = None,
-             action_space: str | None = None) -> RunSpec:
+             action_space: str | None = None,
+             continue_from: Path | str | None = None) -> RunSpec:
     """Resolve a run: the algorithm's entry, the env and regularization configs, overrides.
     ``warm_from``: a run folder whose policy before RL (``imitation.zip``) this run adopts
     instead of cloning its own (``adopted_warm_start``): its warm-start settings become this
     run's, and every other setting its policy depends on must be the same.
-    ``action_space``: instead of the algorithm's entry's (one of ``action_spaces_of``)."""
-    if warm_from is not None:
+    ``action_space``: instead of the algorithm's entry's (one of ``action_spaces_of``).
+    ``continue_from``: a run folder whose final model (``model.zip``) this run trains on
+    (``continued_model``): its warm start (cloned or adopted) is this run's history too."""
+    if continue_from is not None:
+        if warm_start is not None or warm_from is not None:
+            raise ValueError('--continue-from: the warm start is that run\'s; drop '
+                             '--warm-start and --warm-from')
+        source = Path(continue_from) / f'{FINAL}.zip'
+        if not source.is_file():
+            raise ValueError(f'--continue-from: {source} does not exist (a trained run '
+                             'folder holds one)')
+        history = read_meta(source)
+        warm_start = WarmStart(**history['warm_start']) if history.get('warm_start') else None
+        warm_from = history.get('warm_from')
+        continue_from = repo_relative(str(source.resolve()), project_path('.').resolve())
+    elif warm_from is not None:
         if warm_start is not None:
             raise ValueError('--warm-from: the warm start is that run\'s; drop --warm-start')
         warm_start = WarmStart(**source_warm_start(Path(warm_from)))
@@ -268,7 +285,7 @@ def run_spec(config: TrainConfig, algorithm: str, seed: int, timesteps: int, hr:
             int_setting('keep_checkpoints', keep_checkpoints, *KEEP_RANGE))
     return RunSpec(algorithm, seed, timesteps, env, reg, algo, n_envs or config.n_envs,
                    vec_env or config.vec_env, config.checkpoint_every, warm_start, keep,
-                   warm_from)
+                   warm_from, continue_from)
 
 
 def source_warm_start(run: Path) -> dict[str, Any]:
@@ -407,6 +424,8 @@ def train(spec: RunSpec, out: Path, resume: bool = False, progress_bar: bool = T
         elif resume and (out / f'{FINAL}.zip').exists():
             read_meta(out / f'{FINAL}.zip')
             return out / f'{FINAL}.zip'
+        elif spec.continue_from is not None:
+            model = continued_model(venv, spec, out, meta)
         else:
             cls = ALGORITHMS[spec.algorithm]
             model = cls(spec.algo.policy, venv, seed=spec.seed, verbose=0,
@@ -431,8 +450,8 @@ def train(spec: RunSpec, out: Path, resume: bool = False, progress_bar: bool = T
 
 
 #: the settings a resumed run must share with its checkpoint (the budget may grow)
-RESUME_KEYS = ('seed', 'env', 'regularization', 'warm_start', 'warm_from', 'policy',
-               'hyperparams', 'n_envs', 'vec_env')
+RESUME_KEYS = ('seed', 'env', 'regularization', 'warm_start', 'warm_from', 'continue_from',
+               'policy', 'hyperparams', 'n_envs', 'vec_env')
 #: what a run adopting another's policy before RL (``adopted_warm_start``) may set otherwise
 #: (the budget is not compared at all): the regularizer, on or off, its terms (Table II) and
 #: weights, none of which the cloning reads
@@ -450,9 +469,23 @@ def run_relative_encoders(meta: dict[str, Any], folder: Path, out: Path) -> dict
     return {**meta, 'env': env}
 
 
+def given_hyperparams(meta: dict[str, Any]) -> dict[str, Any]:
+    """``meta`` with its hyperparameters as given: without the feature extractor the
+    regularized algorithms add to ``policy_kwargs`` where none is named (``algorithms.mixin``;
+    a sidecar saved after the model was built names it, a run about to build one does not)."""
+    kwargs = (meta.get('hyperparams') or {}).get('policy_kwargs')
+    if not isinstance(kwargs, dict):
+        return meta
+    kwargs = {k: v for k, v in kwargs.items() if not (
+        k == 'features_extractor_class' and str(v) == str(HydroCombinedExtractor))}
+    return {**meta, 'hyperparams': {**meta['hyperparams'], 'policy_kwargs': kwargs}}
+
+
 def differing_settings(saved: dict[str, Any], wanted: dict[str, Any]) -> list[str]:
-    """The ``RESUME_KEYS`` (``key.subkey`` inside a map) whose values differ."""
+    """The ``RESUME_KEYS`` (``key.subkey`` inside a map) whose values differ, hyperparameters
+    as given (``given_hyperparams``)."""
     out = []
+    saved, wanted = given_hyperparams(saved), given_hyperparams(wanted)
     for key in RESUME_KEYS:
         a, b = saved.get(key), json.loads(json.dumps(wanted.get(key), default=str))
         if isinstance(a, dict) and isinstance(b, dict):
@@ -532,18 +565,7 @@ def adopted_warm_start(model: Any, spec: RunSpec, out: Path, meta: dict[str, Any
     are not (the cloning's episodes advanced the envs of a run that cloned itself)."""
     source = project_path(spec.warm_from)
     path = source / f'{IMITATION}.zip'
-    apart = ('regularization', 'fpv_encoder', 'bev_encoder')  # the encoders: by their bytes
-
-    def compared(m: dict[str, Any]) -> dict[str, Any]:  # an older sidecar: defaults filled
-        return {**m, 'env': {k: v for k, v in m['env'].items() if k not in apart},
-                'warm_start': WarmStart(**m['warm_start']).to_dict()}
-
-    differ = [k for k in differing_settings(compared(read_meta(path)), compared(meta))
-              if k.split('.')[0] not in ADOPT_FREE]
-    for sensor in ('fpv', 'bev'):
-        if (source / 'encoders' / f'{sensor}.pt').read_bytes() != (
-                out / 'encoders' / f'{sensor}.pt').read_bytes():
-            differ.append(f'env.{sensor}_encoder (its bytes)')
+    differ = settings_apart(path, out, meta, free=ADOPT_FREE)
     if differ:
         raise ValueError(f'--warm-from {source}: its policy before RL was trained with other '
                          f'settings: {", ".join(differ)}')
@@ -557,6 +579,48 @@ def adopted_warm_start(model: Any, spec: RunSpec, out: Path, meta: dict[str, Any
     (out / 'warm_start.json').write_text(json.dumps(record, indent=1) + '\n')
     print(f'[train] warm start adopted from {spec.warm_from}/{IMITATION}.zip (no cloning of its '
           'own)', flush=True)  # repo-relative: the log is committed with the run
+
+
+def settings_apart(path: Path, out: Path, meta: dict[str, Any],
+                   free: tuple[str, ...]) -> list[str]:
+    """The ``RESUME_KEYS`` in which the model ``path``'s sidecar differs from a run's
+    ``meta`` (``key.subkey``), but for those under ``free``; its encoders are compared by
+    their bytes with the run folder ``out``'s (``env.fpv_encoder (its bytes)``)."""
+    apart = ('regularization', 'fpv_encoder', 'bev_encoder')
+
+    def compared(m: dict[str, Any]) -> dict[str, Any]:  # an older sidecar: defaults filled
+        warm = m.get('warm_start')
+        return {**m, 'env': {k: v for k, v in m['env'].items() if k not in apart},
+                'warm_start': WarmStart(**warm).to_dict() if warm else None}
+
+    differ = [k for k in differing_settings(compared(read_meta(path)), compared(meta))
+              if k.split('.')[0] not in free]
+    for sensor in ('fpv', 'bev'):
+        if (path.parent / 'encoders' / f'{sensor}.pt').read_bytes() != (
+                out / 'encoders' / f'{sensor}.pt').read_bytes():
+            differ.append(f'env.{sensor}_encoder (its bytes)')
+    return differ
+
+
+def continued_model(venv: VecEnv, spec: RunSpec, out: Path, meta: dict[str, Any]) -> Any:
+    """The model ``spec.continue_from`` to train on: the same recipe given more steps (its
+    RL goes on from its ``num_timesteps``, which the budget counts). Every setting must be
+    the model's (``RESUME_KEYS``, the regularizer's included: a continuation is one run,
+    longer), else ValueError naming what differs. The optimizer's state is the model's
+    (empty for a copy ``keep_models.py`` made: Adam starts afresh), the envs and the random
+    generators start from the run's seed."""
+    path = project_path(spec.continue_from)
+    differ = settings_apart(path, out, meta, free=('continue_from',))
+    if differ:
+        raise ValueError(f'--continue-from {path}: that model was trained with other '
+                         f'settings: {", ".join(differ)}')
+    model, source_meta = load_model(path, env=venv, algorithm=spec.algorithm)
+    model.set_random_seed(spec.seed)  # the envs too: learn() resets them, not the saved
+    model._last_obs = None  # observation of an episode these envs never played
+    model.tensorboard_log = str(out / 'tensorboard')
+    print(f'[train] continuing {spec.continue_from} from its step {model.num_timesteps} '
+          f'(trained at {str(source_meta.get("git_revision"))[:12]})', flush=True)
+    return model
 
 
 def epochs_run(stats: dict[str, Any]) -> str:

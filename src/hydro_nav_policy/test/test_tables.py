@@ -479,22 +479,24 @@ def test_an_algorithm_of_either_action_space_is_a_method_per_space(tmp_path):
     assert '| ppo [continuous actions] | yes |' in text
 
 
-def test_a_model_trained_on_another_scenario_set_is_a_method_of_its_own(tmp_path):
+def test_a_model_trained_on_another_scenario_set_or_longer_is_a_method_of_its_own(tmp_path):
     """A run trained on ``train_mix`` (its sidecar's env says) is labelled so, a row beside
-    the run of the paper's training set; a sidecar that names no set is the training set."""
+    the run of the paper's training set; a sidecar that names no set is the training set. A
+    run that trained another's final model on (``continue_from``) is a row of its own."""
     paths = []
-    for name, scenario_set in (('road', 'train'), ('mix', 'train_mix'), ('old', None)):
+    for name, scenario_set, source in (('road', 'train', None), ('mix', 'train_mix', None),
+                                       ('old', None, None), ('on', 'train', 'road/model.zip')):
         (tmp_path / name).mkdir()
         env = {} if scenario_set is None else {'scenario_set': scenario_set}
         (tmp_path / name / 'model.json').write_text(json.dumps(
-            {'algorithm': 'maskable_ppo', 'env': env}))
+            {'algorithm': 'maskable_ppo', 'env': env, 'continue_from': source}))
         paths.append(tmp_path / f'{name}.json')
         write(paths[-1], 'test', {'model': f'{name}/model.zip', 'algorithm': 'maskable_ppo',
                                   'hydro_regularization': True, 'seed': 0}, {'all': agg(0.5)})
     loaded, _ = load(paths, tmp_path)
     names = {Path(r['method']['model']).parent.name: method_key(r)[1] for r in loaded}
     assert names == {'road': 'maskable_ppo', 'mix': 'maskable_ppo [trained on train_mix]',
-                     'old': 'maskable_ppo'}
+                     'old': 'maskable_ppo', 'on': 'maskable_ppo, RL continued'}
 
 
 def test_a_run_adopting_its_own_recipes_weights_is_rl_again_not_another_seed(tmp_path):

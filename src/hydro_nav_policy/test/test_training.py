@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+import shutil
 from dataclasses import replace
 from operator import attrgetter
 from pathlib import Path
@@ -25,6 +26,7 @@ from hydro_nav_policy.evaluation import (
     summarize,
 )
 from hydro_nav_policy.feature_extractor import EncoderSpec, SemanticEncoder, save_encoder
+from hydro_nav_policy.imitation import WarmStart
 from hydro_nav_policy.model_io import load_model, save_without_optimizer_state, sidecar_path
 from hydro_nav_policy.splits import split
 from hydro_nav_policy.training import TrainConfig, run_spec, train
@@ -48,10 +50,11 @@ def encoders(tmp_path_factory):
     return {'fpv_encoder': str(folder / 'fpv.pt'), 'bev_encoder': str(folder / 'bev.pt')}
 
 
-def tiny_spec(algorithm, encoders, hr=True, timesteps=32, env_overrides=None, **kw):
+def tiny_spec(algorithm, encoders, hr=True, timesteps=32, env_overrides=None, config=CONFIG,
+              **kw):
     env = {'scenario_set': None, 'env': 'open', 'path_type': 'circle', 'density': 2, **encoders,
            **(env_overrides or {})}
-    return run_spec(CONFIG, algorithm, seed=1, timesteps=timesteps, hr=hr, env_overrides=env,
+    return run_spec(config, algorithm, seed=1, timesteps=timesteps, hr=hr, env_overrides=env,
                     hyper_overrides=TINY[algorithm], n_envs=1, vec_env='dummy', **kw)
 
 
@@ -105,6 +108,38 @@ def test_resume_refuses_other_settings_and_falls_back_past_a_truncated_checkpoin
     path = train(replace(spec, timesteps=64), tmp_path, resume=True, progress_bar=False)
     model, meta = load_model(path)
     assert meta['num_timesteps'] == model.num_timesteps >= 64
+
+
+def test_a_run_continues_a_trained_models_rl_only_with_its_settings(tmp_path, encoders):
+    th.set_num_threads(1)
+    warm = WarmStart(steps=40, epochs=1, batch_size=16)
+    source = tmp_path / 'source'
+    train(tiny_spec('maskable_ppo', encoders, warm_start=warm), source, progress_bar=False)
+    kept = tmp_path / 'kept'  # as committed: no optimizer state, the run folder's layout
+    save_without_optimizer_state(source / 'model.zip', kept / 'model.zip')
+    shutil.copytree(source / 'encoders', kept / 'encoders')
+    # the configuration as a fresh process reads it (this one's models have built from it)
+    spec = tiny_spec('maskable_ppo', encoders, timesteps=64, continue_from=kept,
+                     config=TrainConfig.load(config_dir() / 'train.yaml'))
+    assert 'features_extractor_class' not in spec.algo.hyperparams['policy_kwargs']
+    assert spec.warm_start == warm and spec.warm_from is None  # its history is the model's
+    paths = [train(spec, tmp_path / name, progress_bar=False) for name in ('a', 'b')]
+    (a, meta), (b, _), (before, before_meta) = (load_model(p) for p in (*paths,
+                                                                         kept / 'model.zip'))
+    assert meta['continue_from'] == str((kept / 'model.zip').resolve())
+    assert meta['warm_start'] == warm.to_dict()
+    assert meta['num_timesteps'] == a.num_timesteps >= 64 > before_meta['num_timesteps']
+    weights = [[p.detach() for p in m.policy.parameters()] for m in (a, b, before)]
+    assert any(not th.equal(x, y) for x, y in zip(weights[0], weights[2], strict=True))
+    assert all(th.equal(x, y) for x, y in zip(weights[0], weights[1], strict=True))  # seeded
+    # a continuation is the same run, longer: the regularizer may not change either
+    with pytest.raises(ValueError, match=r'other settings: regularization\.enabled'):
+        train(tiny_spec('maskable_ppo', encoders, hr=False, timesteps=64, continue_from=kept),
+              tmp_path / 'plain', progress_bar=False)
+    with pytest.raises(ValueError, match='drop --warm-start and --warm-from'):
+        tiny_spec('maskable_ppo', encoders, warm_start=warm, continue_from=kept)
+    with pytest.raises(ValueError, match='does not exist'):
+        tiny_spec('maskable_ppo', encoders, continue_from=tmp_path / 'nowhere')
 
 
 def test_a_checkpoint_series_keeps_the_newest_and_each_loads(tmp_path, encoders):
