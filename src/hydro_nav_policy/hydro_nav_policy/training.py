@@ -519,6 +519,7 @@ def resume_model(out: Path, venv: VecEnv, spec: RunSpec, meta: dict[str, Any]) -
             continue
         if path != ckpt:
             print(f'[train] resuming from {path}, the newest intact checkpoint')
+        model._last_obs = None  # saved from envs this process never made: learn() resets
         return model
     raise ValueError(f'{out}: no intact checkpoint to resume from')
 
