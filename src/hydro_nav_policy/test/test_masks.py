@@ -31,7 +31,9 @@ CAR = np.array([[2.0, 4.5, -math.pi / 2, 2.25, 0.9]])
 CAR_VELOCITY = np.array([[0.0, -8.0]])
 STOP = int(np.flatnonzero((GRID == 0).all(axis=1))[0])
 FULL_AHEAD = (GRID[:, 0] == GRID[:, 0].max()) & (GRID[:, 1] == 0) & (GRID[:, 2] == 0)
-SHIPPED = project_path('models/default_policy/model.zip')
+#: a trained MaskablePPO that walks off at the start of the scenario below (the run the
+#: shipped policy continued; the shipped one stands there for its first decision)
+WALKER = project_path('results/train/mppo_dagger4_es_lp_hr_sfpv_s0/model.zip')
 OUTLINE = footprint_outline(0.3, 0.5, 0.0625)  # the robot's box at half a 0.125 m pixel
 
 
@@ -143,7 +145,7 @@ def test_vehicle_mask_tracks_velocities_by_id_across_frames():
 
 
 def test_the_deployed_maskable_policy_never_picks_a_move_into_a_car():
-    """The shipped MaskablePPO: a car approaching across the move it picks unmasked makes it
+    """A deployed MaskablePPO: a car approaching across the move it picks unmasked makes it
     pick another, the one ``model.predict`` gives under the same mask; without vehicles
     nothing changes."""
     from hydro_crowd_sim.core.reward import RewardConfig
@@ -154,7 +156,7 @@ def test_the_deployed_maskable_policy_never_picks_a_move_into_a_car():
     from hydro_nav_policy.deployed_policy import OBS_KEY, DeployedPolicy, Frames
 
     box = np.array([0.3, 0.5, 1.6])
-    policy = DeployedPolicy.load(SHIPPED, box)
+    policy = DeployedPolicy.load(WALKER, box)
     amap = policy.config.actions
     scenario, density = scenario_for(1, 'SI', 1.0, 0.1, 3)
     sim = SimSession(scenario, SimConfig(dt=0.1, density=density), RewardConfig(),
@@ -181,7 +183,7 @@ def test_the_deployed_maskable_policy_never_picks_a_move_into_a_car():
         expected_mask.update(car)
     mask = expected_mask.mask(o, box)
     assert not mask[free] and mask.any()
-    static = DeployedPolicy.load(SHIPPED, box).action_mask(
+    static = DeployedPolicy.load(WALKER, box).action_mask(
         Frames(snap.pedestrians, o, snap.goal, snap.fpv, snap.bev))  # the map's part alone
     policy.reset_history()
     for car in cars:
